@@ -39,7 +39,7 @@ BARS = {8: 1.0, 10: 10.0}
 
 def run_cell(method: str, n: int, hmax: int, seeds: list[int], limit: float) -> list[dict]:
     """Solve each seed's instance with ``method``; stop once the median must exceed ``limit``."""
-    from milp_topo.generate import paper_instance
+    from milp_topo.core.generate import paper_instance
     from milp_topo.solve import solve
 
     rows: list[dict] = []
@@ -52,13 +52,25 @@ def run_cell(method: str, n: int, hmax: int, seeds: list[int], limit: float) -> 
         proven = str(sol.status) == "optimal"
         over += not proven or secs > limit
         nodes = sol.info.get("bnb_nodes", {}).get("explored", sol.info.get("mip_nodes", ""))
-        rows.append({
-            "method": method, "n": n, "hmax": hmax, "seed": seed, "seconds": round(secs, 6),
-            "status": str(sol.status), "objective": sol.objective, "lower_bound": sol.lower_bound,
-            "gap": sol.gap, "nodes": nodes,
-        })
-        print(f"  {method:5s} n={n:2d} h={hmax:2d} seed={seed:2d}  {secs:8.3f} s  {sol.status}  "
-              f"{sol.objective:.6f}", file=sys.stderr, flush=True)
+        rows.append(
+            {
+                "method": method,
+                "n": n,
+                "hmax": hmax,
+                "seed": seed,
+                "seconds": round(secs, 6),
+                "status": str(sol.status),
+                "objective": sol.objective,
+                "lower_bound": sol.lower_bound,
+                "gap": sol.gap,
+                "nodes": nodes,
+            }
+        )
+        print(
+            f"  {method:5s} n={n:2d} h={hmax:2d} seed={seed:2d}  {secs:8.3f} s  {sol.status}  {sol.objective:.6f}",
+            file=sys.stderr,
+            flush=True,
+        )
         if over > len(seeds) // 2:
             break
     return rows
@@ -79,8 +91,13 @@ def median_text(rows: list[dict], n_seeds: int, limit: float) -> tuple[str, floa
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=None,
-                        help="sizes to run (default: 8, 10, then 12, 14, ... until the bnb fails the limit)")
+    parser.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=None,
+        help="sizes to run (default: 8, 10, then 12, 14, ... until the bnb fails the limit)",
+    )
     parser.add_argument("--max-n", type=int, default=30, help="largest n of the default scan")
     parser.add_argument("--seeds", type=int, default=10, help="instances per cell (>= 10 for the issue's bars)")
     parser.add_argument("--limit", type=float, default=60.0, help="seconds per run")
@@ -121,8 +138,17 @@ def main(argv: list[str] | None = None) -> int:
             ratio = texts["milp"][1] / bnb_med if "milp" in texts and bnb_med > 0 else float("nan")
             bar = BARS.get(n)
             verdict = "" if bar is None else ("yes" if bnb_med < bar else "NO")
-            table.append((n, h, texts["bnb"][0], verdict, texts.get("milp", ("not run", 0))[0],
-                          _ratio_text(ratio), texts.get("brute", ("-", 0))[0]))
+            table.append(
+                (
+                    n,
+                    h,
+                    texts["bnb"][0],
+                    verdict,
+                    texts.get("milp", ("not run", 0))[0],
+                    _ratio_text(ratio),
+                    texts.get("brute", ("-", 0))[0],
+                )
+            )
         _write_csv(args.out, rows)
         if bnb_failed and args.sizes is None:
             stopped_at = n
@@ -137,10 +163,15 @@ def main(argv: list[str] | None = None) -> int:
     ]
     lines += [f"| {n} | {h} | {b} | {v} | {m} | {r} | {br} |" for n, h, b, v, m, r, br in table]
     lines.append("")
-    lines.append("Largest n whose bnb median is within the limit: "
-                 + ", ".join(f"h_max={h}: {largest[h]}" for h in HMAX)
-                 + (f"  (the scan stopped at n={stopped_at}, the first that failed)" if stopped_at
-                    else f"  (no size failed up to n={sizes[-1]}, the end of the scan)"))
+    lines.append(
+        "Largest n whose bnb median is within the limit: "
+        + ", ".join(f"h_max={h}: {largest[h]}" for h in HMAX)
+        + (
+            f"  (the scan stopped at n={stopped_at}, the first that failed)"
+            if stopped_at
+            else f"  (no size failed up to n={sizes[-1]}, the end of the scan)"
+        )
+    )
     lines.append(f"Objective disagreements between proven results: {disagreements}")
     lines.append(f"Total benchmark time: {time.perf_counter() - t_start:.0f} s")
     text = "\n".join(lines)
@@ -151,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _warm_up(args: argparse.Namespace) -> None:
     """Import and first-call costs (Pyomo, HiGHS, networkx) are not part of any timing."""
-    from milp_topo.generate import paper_instance
+    from milp_topo.core.generate import paper_instance
     from milp_topo.solve import solve
 
     inst = paper_instance(6, 12345, 3)

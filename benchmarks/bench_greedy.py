@@ -1,9 +1,9 @@
 """Growth of the paper's greedy (Algorithm 5) with n: time and cost evaluations.
 
-Paper-style instances (``milp_topo.generate.paper_instance``: uniform random tree,
+Paper-style instances (``milp_topo.core.generate.paper_instance``: uniform random tree,
 random root, U(0,1) flows scaled to 1) with unlimited budgets (the worst case of
 eq. 10: every non-root node active and free) and with ``h_max`` 10 and 3.  For
-each size: the median time of :func:`milp_topo.paper.greedy_tree` over the
+each size: the median time of :func:`milp_topo.heuristics.paper.algorithms.greedy_tree` over the
 instances, the median number of cost evaluations, and for unlimited budgets the
 paper's count ``sum_{i=1}^{n-1} i (n - i)``.  The log-log slope of time and
 evaluations against n is fitted over the larger sizes.
@@ -28,9 +28,9 @@ import time
 
 import numpy as np
 
-from milp_topo.generate import paper_instance
-from milp_topo.paper import greedy_tree, select_moving_nodes
-from milp_topo.trees import tree_distances
+from milp_topo.core.generate import paper_instance
+from milp_topo.core.trees import tree_distances
+from milp_topo.heuristics.paper.algorithms import greedy_tree, select_moving_nodes
 
 HMAX = (None, 10, 3)
 
@@ -108,8 +108,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  n={n} done", file=sys.stderr)
 
     print(f"Greedy (Algorithm 5 + 2 + 4), median over {args.instances} paper-style instances per cell.\n")
-    print("| n | eq. 10 count | unlimited: s | unlimited: evals | h_max=10: s | h_max=10: evals "
-          "| h_max=3: s | h_max=3: evals |")
+    print(
+        "| n | eq. 10 count | unlimited: s | unlimited: evals | h_max=10: s | h_max=10: evals "
+        "| h_max=3: s | h_max=3: evals |"
+    )
     print("|---:|---:|---:|---:|---:|---:|---:|---:|")
     for row in rows:
         n = row["n"]
@@ -127,13 +129,16 @@ def main(argv: list[str] | None = None) -> int:
         print("|---|---:|---:|")
         for h in HMAX:
             name = "unlimited" if h is None else f"h_max={h}"
-            print(f"| {name} | {slope(ns, [times[h][i] for i in fit]):.2f} "
-                  f"| {slope(ns, [evals[h][i] for i in fit]):.2f} |")
+            print(
+                f"| {name} | {slope(ns, [times[h][i] for i in fit]):.2f} "
+                f"| {slope(ns, [evals[h][i] for i in fit]):.2f} |"
+            )
 
     small = [n for n in args.sizes if n <= args.naive_max]
     if small:
-        print("\nIncremental vs naive evaluation (unlimited budgets, same run, same instances; "
-              "the trees' costs agree):\n")
+        print(
+            "\nIncremental vs naive evaluation (unlimited budgets, same run, same instances; the trees' costs agree):\n"
+        )
         print("| n | naive s | incremental s | speed-up |")
         print("|---:|---:|---:|---:|")
         for n in small:

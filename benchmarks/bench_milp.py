@@ -32,12 +32,28 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from milp_topo.generate import paper_instance  # noqa: E402
-from milp_topo.solve import METHODS, _load_methods, solve  # noqa: E402
+from milp_topo import METHODS, solve  # noqa: E402
+from milp_topo.core.generate import paper_instance  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
-FIELDS = ["table", "method", "n", "hmax", "seed", "status", "seconds", "objective", "lower_bound", "gap",
-          "greedy_objective", "time_limit", "build_seconds", "variables", "constraints", "note"]
+FIELDS = [
+    "table",
+    "method",
+    "n",
+    "hmax",
+    "seed",
+    "status",
+    "seconds",
+    "objective",
+    "lower_bound",
+    "gap",
+    "greedy_objective",
+    "time_limit",
+    "build_seconds",
+    "variables",
+    "constraints",
+    "note",
+]
 
 
 def run_milp(inst, formulation, time_limit):
@@ -50,9 +66,9 @@ def run_cbc(inst, time_limit):
     """The default formulation's Pyomo model, solved by CBC through Pyomo's ``cbc`` plugin."""
     import pyomo.environ as pyo
 
-    from milp_topo.milp import build_model, model_tree
-    from milp_topo.solution import Termination
-    from milp_topo.solve import finalize
+    from milp_topo.core.result import RawResult, Termination
+    from milp_topo.core.solution import finalize
+    from milp_topo.exact.milp import build_model, model_tree
 
     t0 = time.perf_counter()
     r = inst.root_index()
@@ -70,9 +86,11 @@ def run_cbc(inst, time_limit):
         parent = model_tree(model)
     lb = res.problem.lower_bound
     bound = float(lb) if lb is not None and math.isfinite(float(lb)) else None
-    sol = finalize(inst, parent, method="milp-cbc",
-                   termination=Termination.PROVEN if proven else Termination.TIME_LIMIT,
-                   bound=bound, seconds=time.perf_counter() - t0, info={"cbc_termination": str(tc)})
+    # CBC's ratio and allowance gaps are 0, so its "optimal" is a proof here.
+    raw = RawResult(
+        parent, Termination.PROVEN if proven else Termination.TIME_LIMIT, bound=bound, info={"cbc_termination": str(tc)}
+    )
+    sol = finalize(inst, raw, method="milp-cbc", seconds=time.perf_counter() - t0)
     return sol, time.perf_counter() - t0
 
 
@@ -94,13 +112,22 @@ def row(table, method, n, h, seed, sol, seconds, time_limit, greedy=None, note="
     info = sol.info if sol is not None else {}
     size = info.get("model_size", {})
     return {
-        "table": table, "method": method, "n": n, "hmax": "inf" if h is None else h, "seed": seed,
-        "status": "skipped" if sol is None else str(sol.status), "seconds": seconds,
+        "table": table,
+        "method": method,
+        "n": n,
+        "hmax": "inf" if h is None else h,
+        "seed": seed,
+        "status": "skipped" if sol is None else str(sol.status),
+        "seconds": seconds,
         "objective": None if sol is None else sol.objective,
         "lower_bound": None if sol is None else sol.lower_bound,
-        "gap": None if sol is None else sol.gap, "greedy_objective": greedy, "time_limit": time_limit,
-        "build_seconds": info.get("build_seconds"), "variables": size.get("variables"),
-        "constraints": size.get("constraints"), "note": note,
+        "gap": None if sol is None else sol.gap,
+        "greedy_objective": greedy,
+        "time_limit": time_limit,
+        "build_seconds": info.get("build_seconds"),
+        "variables": size.get("variables"),
+        "constraints": size.get("constraints"),
+        "note": note,
     }
 
 
@@ -118,11 +145,19 @@ def main(argv=None) -> int:
     p.add_argument("--sizes", type=int, nargs="*", default=[10, 15, 20, 30, 50])
     p.add_argument("--hmax", type=int, nargs="*", default=[1, 3, 10])
     p.add_argument("--seeds", type=int, default=10, help="instances per cell (seeds 0..k-1)")
-    p.add_argument("--methods", nargs="*", default=["anchor", "ancestor", "cbc", "bnb"],
-                   help="anchor, ancestor (MILP formulations), cbc, bnb, greedy, local")
+    p.add_argument(
+        "--methods",
+        nargs="*",
+        default=["anchor", "ancestor", "cbc", "bnb"],
+        help="anchor, ancestor (MILP formulations), cbc, bnb, greedy, local",
+    )
     p.add_argument("--time-limit", type=float, default=600.0, help="seconds per solve in the main grid")
-    p.add_argument("--give-up", type=int, default=2,
-                   help="skip a method for the rest of a cell, and for larger n, after this many time-outs")
+    p.add_argument(
+        "--give-up",
+        type=int,
+        default=2,
+        help="skip a method for the rest of a cell, and for larger n, after this many time-outs",
+    )
     p.add_argument("--core", type=int, nargs="*", default=[10, 15, 20], help="sizes of the core table")
     p.add_argument("--large", type=int, nargs="*", default=[100, 200], help="sizes run with --large-limit")
     p.add_argument("--large-limit", type=float, default=60.0)
@@ -135,7 +170,6 @@ def main(argv=None) -> int:
         args.sizes, args.seeds, args.time_limit = [10, 15, 20, 30], 3, 120.0
         args.large, args.large_limit, args.unlimited = [100], 60.0, [50, 200]
     large_seeds = args.large_seeds or args.seeds
-    _load_methods()
     methods = []
     for m in args.methods:
         if m in ("anchor", "ancestor", "cbc") or m in METHODS:
@@ -170,8 +204,19 @@ def main(argv=None) -> int:
         for h in args.hmax:
             for method in methods:
                 if (method, h) in given_up:
-                    emit(row("grid", method, n, h, -1, None, None, args.time_limit,
-                             note=f"skipped: gave up at n={given_up[method, h]}"))
+                    emit(
+                        row(
+                            "grid",
+                            method,
+                            n,
+                            h,
+                            -1,
+                            None,
+                            None,
+                            args.time_limit,
+                            note=f"skipped: gave up at n={given_up[method, h]}",
+                        )
+                    )
                     continue
                 timeouts = 0
                 for seed in range(args.seeds):
@@ -183,8 +228,11 @@ def main(argv=None) -> int:
                     if str(sol.status) != "optimal" and method not in ("greedy", "local"):
                         timeouts += 1
                     emit(row("grid", method, n, h, seed, sol, sec, args.time_limit))
-                    print(f"grid {method:9s} n={n:3d} h={h:2d} seed={seed} {sol.status!s:10s} {sec:8.2f}s "
-                          f"obj={sol.objective:.6f} gap={sol.gap:.2e}", flush=True)
+                    print(
+                        f"grid {method:9s} n={n:3d} h={h:2d} seed={seed} {sol.status!s:10s} {sec:8.2f}s "
+                        f"obj={sol.objective:.6f} gap={sol.gap:.2e}",
+                        flush=True,
+                    )
                 if timeouts >= args.give_up:
                     given_up[method, h] = n
 
@@ -196,8 +244,11 @@ def main(argv=None) -> int:
                 greedy = solve(inst, method="greedy").objective if has_greedy else None
                 sol, sec = run_milp(inst, None, args.large_limit)
                 emit(row("large", "anchor", n, h, seed, sol, sec, args.large_limit, greedy=greedy))
-                print(f"large n={n} h={h} seed={seed} {sol.status!s:10s} {sec:7.2f}s obj={sol.objective:.6f} "
-                      f"gap={sol.gap:.2e} greedy={fmt(greedy, '.6f')}", flush=True)
+                print(
+                    f"large n={n} h={h} seed={seed} {sol.status!s:10s} {sec:7.2f}s obj={sol.objective:.6f} "
+                    f"gap={sol.gap:.2e} greedy={fmt(greedy, '.6f')}",
+                    flush=True,
+                )
 
     # --- unlimited budgets -------------------------------------------------------------
     for n in args.unlimited:
@@ -226,8 +277,13 @@ def report(rows, methods, args, has_greedy):
         print(f"| {n} | " + " | ".join(fmt(v) for v in vals) + " |")
 
     print("\n## Main grid: median seconds (proven/run); ratio = method median / anchor median")
-    print("| n | h_max | " + " | ".join(methods) + " | " + " | ".join(f"{m}/anchor" for m in methods if m != "anchor")
-          + " |")
+    print(
+        "| n | h_max | "
+        + " | ".join(methods)
+        + " | "
+        + " | ".join(f"{m}/anchor" for m in methods if m != "anchor")
+        + " |"
+    )
     print("|---|---|" + "---|" * (2 * len(methods) - 1))
     sizes = sorted({r["n"] for r in grid})
     for n in sizes:
@@ -242,7 +298,8 @@ def report(rows, methods, args, has_greedy):
                 texts.append("not run" if not rs else f"{fmt(med)} ({proven}/{len(rs)})")
             ratios = [
                 fmt(meds[m] / meds["anchor"], ".1f") if meds.get(m) and meds.get("anchor") else "-"
-                for m in methods if m != "anchor"
+                for m in methods
+                if m != "anchor"
             ]
             print(f"| {n} | {h} | " + " | ".join(texts) + " | " + " | ".join(ratios) + " |")
 
@@ -266,12 +323,17 @@ def report(rows, methods, args, has_greedy):
                 rs = [r for r in large if r["n"] == n and r["hmax"] == h]
                 if not rs:
                     continue
-                rel = [(r["objective"] - r["greedy_objective"]) / r["greedy_objective"]
-                       for r in rs if r["greedy_objective"]]
-                print(f"| {n} | {h} | {sum(r['status'] == 'optimal' for r in rs)}/{len(rs)} | "
-                      f"{fmt(median([r['gap'] for r in rs]), '.2%')} | {fmt(max(r['gap'] for r in rs), '.2%')} | "
-                      f"{fmt(median([r['seconds'] for r in rs]))} | "
-                      f"{fmt(median(rel), '.2%') if has_greedy else 'greedy not installed'} |")
+                rel = [
+                    (r["objective"] - r["greedy_objective"]) / r["greedy_objective"]
+                    for r in rs
+                    if r["greedy_objective"]
+                ]
+                print(
+                    f"| {n} | {h} | {sum(r['status'] == 'optimal' for r in rs)}/{len(rs)} | "
+                    f"{fmt(median([r['gap'] for r in rs]), '.2%')} | {fmt(max(r['gap'] for r in rs), '.2%')} | "
+                    f"{fmt(median([r['seconds'] for r in rs]))} | "
+                    f"{fmt(median(rel), '.2%') if has_greedy else 'greedy not installed'} |"
+                )
 
     unl = [r for r in rows if r["table"] == "unlimited"]
     if unl:
@@ -280,8 +342,10 @@ def report(rows, methods, args, has_greedy):
         print("|---|---|---|---|")
         for n in args.unlimited:
             rs = [r for r in unl if r["n"] == n]
-            print(f"| {n} | {sum(r['status'] == 'optimal' for r in rs)}/{len(rs)} | "
-                  f"{fmt(median([r['seconds'] for r in rs]))} | {fmt(max(r['seconds'] for r in rs))} |")
+            print(
+                f"| {n} | {sum(r['status'] == 'optimal' for r in rs)}/{len(rs)} | "
+                f"{fmt(median([r['seconds'] for r in rs]))} | {fmt(max(r['seconds'] for r in rs))} |"
+            )
 
 
 if __name__ == "__main__":

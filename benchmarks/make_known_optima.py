@@ -1,7 +1,7 @@
 """Regenerate ``instances/known_optima/``: instances with optima certified by two exact methods.
 
 Every instance is rebuilt from its generator and seed (:func:`build`), solved by
-the MILP and by the native branch-and-bound (:func:`milp_topo.certify.certify`),
+the MILP and by the native branch-and-bound (:func:`milp_topo.exact.certify.certify`),
 and written only if both proved optimality and agree within 1e-9 relative.  The
 file carries ``"known_optimum": {"objective": ..., "certified_by": ["milp",
 "bnb"]}`` (the objective is the evaluator's cost of the branch-and-bound's tree,
@@ -48,19 +48,52 @@ def specs() -> Iterator[dict[str, Any]]:
         for root in (0, n // 2, n - 1):
             yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "root": root}
     # Sparse flows (many pairs without traffic), some unlimited budgets.
-    for n, seed, hmax, density in ((5, 1, 2, 0.3), (7, 2, 3, 0.25), (8, 3, 10, 0.4), (9, 4, None, 0.3),
-                                   (10, 5, 3, 0.2), (12, 6, 1, 0.3), (12, 7, 10, 0.15)):
-        yield {"kind": "random", "n": n, "seed": seed, "hmax": hmax, "density": density,
-               "integer_rates": False, "unlimited_share": 0.25}
+    for n, seed, hmax, density in (
+        (5, 1, 2, 0.3),
+        (7, 2, 3, 0.25),
+        (8, 3, 10, 0.4),
+        (9, 4, None, 0.3),
+        (10, 5, 3, 0.2),
+        (12, 6, 1, 0.3),
+        (12, 7, 10, 0.15),
+    ):
+        yield {
+            "kind": "random",
+            "n": n,
+            "seed": seed,
+            "hmax": hmax,
+            "density": density,
+            "integer_rates": False,
+            "unlimited_share": 0.25,
+        }
     # Integer rates in {1, 2, 3}: ties between trees are common.
-    for n, seed, hmax, density in ((4, 8, 3, 1.0), (6, 9, 1, 1.0), (7, 10, 10, 0.5), (8, 11, None, 1.0),
-                                   (10, 12, 3, 0.6), (11, 13, 10, 0.8)):
-        yield {"kind": "random", "n": n, "seed": seed, "hmax": hmax, "density": density,
-               "integer_rates": True, "unlimited_share": 0.0}
+    for n, seed, hmax, density in (
+        (4, 8, 3, 1.0),
+        (6, 9, 1, 1.0),
+        (7, 10, 10, 0.5),
+        (8, 11, None, 1.0),
+        (10, 12, 3, 0.6),
+        (11, 13, 10, 0.8),
+    ):
+        yield {
+            "kind": "random",
+            "n": n,
+            "seed": seed,
+            "hmax": hmax,
+            "density": density,
+            "integer_rates": True,
+            "unlimited_share": 0.0,
+        }
     # OCST benchmark requirements on a random initial tree.
-    for file, hmax, seed in (("Berry_6.txt", 1, 1), ("Berry_6.txt", 3, 2), ("Berry_6.txt", None, 3),
-                             ("Palmer_6.txt", 1, 4), ("Palmer_6.txt", 10, 5), ("Palmer_12.txt", 3, 6),
-                             ("Raidl_10.txt", 10, 7)):
+    for file, hmax, seed in (
+        ("Berry_6.txt", 1, 1),
+        ("Berry_6.txt", 3, 2),
+        ("Berry_6.txt", None, 3),
+        ("Palmer_6.txt", 1, 4),
+        ("Palmer_6.txt", 10, 5),
+        ("Palmer_12.txt", 3, 6),
+        ("Raidl_10.txt", 10, 7),
+    ):
         yield {"kind": "ocst", "file": file, "seed": seed, "hmax": hmax}
 
 
@@ -79,15 +112,21 @@ def file_name(spec: dict[str, Any]) -> str:
 
 def build(spec: dict[str, Any]):
     """The instance a spec describes, with ``generator`` set to the spec."""
-    from milp_topo.generate import paper_instance, random_instance
-    from milp_topo.instance import read_ocst
+    from milp_topo.core.generate import paper_instance, random_instance
+    from milp_topo.core.instance import read_ocst
 
     kind = spec["kind"]
     if kind == "paper":
         inst = paper_instance(spec["n"], spec["seed"], spec["hmax"])
     elif kind == "random":
-        inst = random_instance(spec["n"], spec["seed"], hmax=spec["hmax"], density=spec["density"],
-                               integer_rates=spec["integer_rates"], unlimited_share=spec["unlimited_share"])
+        inst = random_instance(
+            spec["n"],
+            spec["seed"],
+            hmax=spec["hmax"],
+            density=spec["density"],
+            integer_rates=spec["integer_rates"],
+            unlimited_share=spec["unlimited_share"],
+        )
     elif kind == "ocst":
         inst = read_ocst(OCST_DIR / spec["file"], root="random", hmax=spec["hmax"], seed=spec["seed"])
     else:
@@ -99,7 +138,7 @@ def build(spec: dict[str, Any]):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from milp_topo.certify import Verdict, certify
+    from milp_topo.exact.certify import Verdict, certify
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--check", action="store_true", help="rebuild and compare with the files; write nothing")
@@ -135,8 +174,7 @@ def main(argv: list[str] | None = None) -> int:
             inst, meta={**inst.meta, "known_optimum": {"objective": objective, "certified_by": ["milp", "bnb"]}}
         )
         inst.to_json(path)
-        print(f"{name}: n={inst.n} objective {objective:.12g} (initial {cert.bnb.initial_objective:.6g})  "
-              f"{secs:.2f} s")
+        print(f"{name}: n={inst.n} objective {objective:.12g} (initial {cert.bnb.initial_objective:.6g})  {secs:.2f} s")
     if not args.check:
         for stale in sorted(OUT.glob("*.json")):
             if stale.name not in wanted:

@@ -6,21 +6,30 @@ stays connected throughout (Navaravong et al.), solved exactly by a Pyomo MILP
 with HiGHS.
 
 The public API: :class:`Instance` and the readers, :func:`evaluate` (the one
-evaluator), :func:`solve` (every method), :func:`build_model` (the MILP, to extend).
+evaluator), :func:`solve` (every method of :data:`METHODS`), :func:`build_model`
+(the MILP, to extend) and :func:`solution_from_model` (a checked solution from a
+model solved by any Pyomo solver).  The layers are described in
+``models/architecture.md``.
 """
 
-from .bounds import gomory_hu
-from .evaluate import Evaluation, evaluate, format_label, label_distance, traffic
-from .instance import Instance, InstanceError, read_instance, read_ocst, read_tree
-from .plan import Plan, build_plan, simulate
-from .solution import Solution, Status, Termination
-from .solve import METHODS, solve
+from .core.bounds import gomory_hu
+from .core.evaluate import Evaluation, evaluate, format_label, label_distance, traffic
+from .core.instance import Instance, read_instance, read_ocst, read_tree
+from .core.result import RawResult, Status, Termination
+from .core.solution import Solution
+from .errors import InstanceError, MilpTopoError, OptionError, SolverBug
+from .plan.schedule import Plan, build_plan, simulate
+from .registry import METHODS
+from .solve import solve
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Instance",
     "InstanceError",
+    "MilpTopoError",
+    "OptionError",
+    "SolverBug",
     "read_instance",
     "read_ocst",
     "read_tree",
@@ -33,20 +42,22 @@ __all__ = [
     "Plan",
     "build_plan",
     "simulate",
+    "RawResult",
     "Solution",
     "Status",
     "Termination",
     "solve",
     "METHODS",
     "build_model",
+    "solution_from_model",
     "__version__",
 ]
 
 
 def __getattr__(name: str):
     # Pyomo takes ~1 s to import; load the MILP builder only when asked for.
-    if name == "build_model":
-        from .milp import build_model
+    if name in ("build_model", "solution_from_model"):
+        from .exact.milp import model
 
-        return build_model
+        return getattr(model, name)
     raise AttributeError(f"module 'milp_topo' has no attribute {name!r}")

@@ -1,9 +1,11 @@
-"""One entry point for every method: root choice, dispatch, and the final check.
+"""One entry point for every method: checks at the door, root choice, dispatch, final check.
 
-:func:`solve` picks the root (given, ``random`` or ``best``), runs the chosen
-method and passes its tree through :func:`finalize`, which re-evaluates it with
-the one evaluator, refuses an infeasible tree, combines the bounds and sets the
-status.  Methods register themselves in :data:`METHODS`.
+:func:`solve` checks its arguments and the method's options once, for every
+method (:func:`milp_topo.registry.check_options`), picks the root (given,
+``random`` or ``best``), runs the method from the registry with a
+:class:`~milp_topo.core.result.Deadline`, and passes its raw result through the
+solution layer (:func:`milp_topo.core.solution.finalize`), which re-evaluates the
+tree with the one evaluator and sets the status.
 
 References
 ----------
@@ -13,92 +15,36 @@ References
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from .bounds import gomory_hu
-from .evaluate import evaluate
-from .instance import Instance, InstanceError, NodeId
-from .solution import Solution, Status, Termination
+from .core.instance import Instance, NodeId
+from .core.result import Deadline, Status, Termination, is_positive_seconds
+from .core.solution import Solution, finalize
+from .errors import OptionError
+from .registry import METHODS, check_options, method_spec
 
-__all__ = ["solve", "finalize", "METHODS", "register_method", "resolve_root", "SolverBug"]
-
-MethodFn = Callable[..., Solution]
-METHODS: dict[str, MethodFn] = {}
-_REL_TOL = 1e-6
-_BOUND_TOL = 1e-12
+__all__ = ["solve", "resolve_root", "check_time_limit", "check_seed", "METHODS"]
 
 
-class SolverBug(RuntimeError):
-    """A method returned a tree the evaluator contradicts (never expected)."""
+def check_time_limit(time_limit: Any) -> float | None:
+    """``None`` or a positive finite number of seconds, else :class:`OptionError`."""
+    if time_limit is None:
+        return None
+    if not is_positive_seconds(time_limit):
+        raise OptionError("time_limit", f"expected a positive, finite number of seconds, got {time_limit!r}")
+    return float(time_limit)
 
 
-def register_method(name: str) -> Callable[[MethodFn], MethodFn]:
-    """Decorator: make ``fn(instance, root_index, *, time_limit, seed, **options)`` a method."""
-
-    def deco(fn: MethodFn) -> MethodFn:
-        METHODS[name] = fn
-        return fn
-
-    return deco
-
-
-def finalize(
-    instance: Instance,
-    parent: np.ndarray,
-    *,
-    method: str,
-    termination: Termination,
-    bound: float | None = None,
-    seconds: float = 0.0,
-    info: dict[str, Any] | None = None,
-    solver_objective: float | None = None,
-) -> Solution:
-    """Check a method's tree with the evaluator and wrap it as a :class:`Solution`.
-
-    ``bound`` is the method's own proven lower bound (if any); the reported
-    bound is the larger of it and the Gomory-Hu value, clipped to the objective.
-    A ``PROVEN`` termination makes the bound the objective (status optimal); so
-    does any result whose cost the bound meets (``info["optimal_by"] = "bound"``),
-    e.g. a heuristic that found a tree as cheap as the Gomory-Hu value.
-
-    Raises
-    ------
-    SolverBug
-        If the tree is infeasible, or a solver's own objective disagrees with the
-        evaluator's cost by more than 1e-6 relative.
-    """
-    ev = evaluate(instance, np.asarray(parent, dtype=np.int64))
-    if not ev.feasible:
-        bad = ", ".join(f"{instance.nodes[x.node]!r} moves {x.hops} > {x.budget}" for x in ev.violations)
-        raise SolverBug(f"method {method!r} returned an infeasible tree: {bad}")
-    if solver_objective is not None and abs(solver_objective - ev.cost) > _REL_TOL * max(1.0, abs(ev.cost)):
-        raise SolverBug(f"method {method!r} reports objective {solver_objective!r}, the evaluator finds {ev.cost!r}")
-    gh = gomory_hu(instance).cost
-    if termination == Termination.PROVEN:
-        lb = ev.cost
-        status = Status.OPTIMAL
-    else:
-        lb = max(gh, bound if bound is not None else -np.inf)
-        lb = min(lb, ev.cost)
-        status = Status.TIME_LIMIT if termination == Termination.TIME_LIMIT else Status.FEASIBLE
-        if lb >= ev.cost - _BOUND_TOL * max(1.0, abs(ev.cost)):
-            # A valid bound (the method's or Gomory-Hu's) meets the tree's cost: the
-            # tree is optimal whatever the method, heuristics included.
-            status = Status.OPTIMAL
-            info = {**(info or {}), "optimal_by": "bound"}
-    return Solution(
-        method=method,
-        status=status,
-        termination=termination,
-        evaluation=ev,
-        lower_bound=float(lb),
-        unconstrained_optimum=float(gh),
-        solve_seconds=float(seconds),
-        info=dict(info or {}),
-    )
+def check_seed(seed: Any) -> int | None:
+    """``None`` or a non-negative integer, else :class:`OptionError`."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise OptionError("seed", f"expected a non-negative integer, got {seed!r}")
+    return int(seed)
 
 
 def resolve_root(instance: Instance, root: NodeId | str | None, seed: int | None = None) -> int | str:
@@ -112,7 +58,7 @@ def resolve_root(instance: Instance, root: NodeId | str | None, seed: int | None
         return instance.root_index()
     if isinstance(root, str) and root not in instance.index and str(root) not in map(str, instance.nodes):
         if root == "random":
-            return int(np.random.default_rng(seed).integers(instance.n))
+            return int(np.random.default_rng(check_seed(seed)).integers(instance.n))
         if root == "best":
             return "best"
     return instance.resolve(root, where="root")
@@ -133,8 +79,7 @@ def solve(
     ----------
     instance : Instance
     method : str
-        A key of :data:`METHODS` (``milp``, ``brute``, and the other methods that
-        are installed).
+        A key of :data:`milp_topo.METHODS`.
     root : node id, "random", "best", optional
         Default: the instance's root.  ``best`` solves every root and keeps the
         lowest optimum (status optimal only if every root was proven).
@@ -143,7 +88,7 @@ def solve(
     time_limit : float, optional
         Seconds in total (for ``best``: shared out over the roots).
     **options
-        Passed to the method (e.g. ``formulation``, ``presolve`` for ``milp``).
+        The method's declared options (``milp_topo.METHODS[method].options``).
 
     Returns
     -------
@@ -151,8 +96,13 @@ def solve(
 
     Raises
     ------
+    TypeError
+        If ``instance`` is not an :class:`Instance`.
+    OptionError
+        On an unknown method, an option the method does not declare, a bad
+        option value, time limit or seed.
     InstanceError
-        On an unknown method or root.
+        On an unknown root.
 
     Examples
     --------
@@ -161,41 +111,63 @@ def solve(
     >>> sol = solve(inst)
     >>> sol.status, sol.objective
     (<Status.OPTIMAL: 'optimal'>, 1.0)
+    >>> solve(inst, method="greedy", formulation="anchor")
+    Traceback (most recent call last):
+    ...
+    milp_topo.errors.OptionError: option 'formulation': method 'greedy' takes no option 'formulation' (it takes: none)
     """
-    _load_methods()
-    if method not in METHODS:
-        raise InstanceError(
-            "<options>", "method", f"unknown method {method!r} (available: {', '.join(sorted(METHODS))})"
-        )
-    fn = METHODS[method]
+    t0 = time.perf_counter()
+    if not isinstance(instance, Instance):
+        raise TypeError(f"solve() needs an Instance (see milp_topo.read_instance), got {type(instance).__name__}")
+    spec = method_spec(method)
+    opts = check_options(spec, options)
+    limit = check_time_limit(time_limit)
+    seed = check_seed(seed)
+    deadline = Deadline.after(limit)
+    fn = spec.load()
     r = resolve_root(instance, root, seed)
     if r != "best":
-        return fn(instance, r, time_limit=time_limit, seed=seed, **options)
+        return _run(fn, spec.name, instance, r, deadline, seed, opts, t0)
 
-    t0 = time.perf_counter()
-    deadline = None if time_limit is None else t0 + time_limit
     results: list[Solution] = []
-    for k, cand in enumerate(range(instance.n)):
-        left = None if deadline is None else max((deadline - time.perf_counter()) / (instance.n - k), 0.01)
-        results.append(fn(instance, cand, time_limit=left, seed=seed, **options))
-    best = min(results, key=lambda s: (s.objective, s.evaluation.root))
-    all_proven = all(s.status == Status.OPTIMAL for s in results)
-    lower = min(s.lower_bound for s in results)
+    for k in range(instance.n):
+        share = deadline.share(1.0 / (instance.n - k), minimum=0.01)
+        results.append(_run(fn, spec.name, instance, k, share, seed, opts, time.perf_counter()))
+    return _best_of(results, t0)
+
+
+def _run(fn, method: str, instance: Instance, root: int, deadline: Deadline, seed, opts, t0: float) -> Solution:
+    raw = fn(instance, root, deadline=deadline, seed=seed, **opts)
+    return finalize(instance, raw, method=method, seconds=time.perf_counter() - t0, root=root)
+
+
+def _best_of(results: list[Solution], t0: float) -> Solution:
+    """``root="best"``: the lowest objective over the roots, proven only if every root was."""
+    best = min(results, key=lambda s: (s.objective, s.instance.index[s.root]))
     per_root = {
-        str(instance.nodes[s.evaluation.root]): {"objective": s.objective, "status": str(s.status)} for s in results
+        str(s.root): {"objective": s.objective if s.has_tree else None, "status": str(s.status)} for s in results
     }
-    termination = best.termination if all_proven else Termination.TIME_LIMIT
-    status = (
-        Status.OPTIMAL
-        if all_proven
-        else (Status.TIME_LIMIT if any(s.status == Status.TIME_LIMIT for s in results) else Status.FEASIBLE)
+    info = {**best.info, "root_choice": "best", "roots": per_root}
+    if not best.has_tree:  # no root has a tree
+        all_proven = all(s.termination == Termination.PROVEN for s in results)
+        return replace(
+            best,
+            termination=Termination.PROVEN if all_proven else best.termination,
+            info=info,
+            solve_seconds=time.perf_counter() - t0,
+        )
+    all_proven = all(
+        s.status == Status.OPTIMAL or (not s.has_tree and s.termination == Termination.PROVEN) for s in results
     )
-    info = dict(best.info)
-    info["root_choice"] = "best"
-    info["roots"] = per_root
+    lower = min(s.lower_bound for s in results)
+    if all_proven:
+        termination = Termination.PROVEN
+    else:
+        stops = [s.termination for s in results if s.status != Status.OPTIMAL]
+        termination = next((t for t in stops if t != Termination.COMPLETED), stops[0])
     return Solution(
         method=best.method,
-        status=status,
+        status=Status.OPTIMAL if all_proven else Status.FEASIBLE,
         termination=termination,
         evaluation=best.evaluation,
         lower_bound=best.objective if all_proven else min(lower, best.objective),
@@ -203,10 +175,3 @@ def solve(
         solve_seconds=time.perf_counter() - t0,
         info=info,
     )
-
-
-def _load_methods() -> None:
-    """Import the method modules so they register (kept lazy: Pyomo is slow to import)."""
-    # Not "if METHODS: return": a solver module imported on its own (milp_topo.bnb)
-    # registers itself first, and the others must still be loaded.
-    from . import methods  # noqa: F401

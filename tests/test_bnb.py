@@ -11,14 +11,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import milp_topo.bnb as bnb_module
+import milp_topo.exact.bnb.search as bnb_module
 from milp_topo import Instance, evaluate, read_instance, solve
-from milp_topo.bnb import branch_and_bound, forced_stay, stay_sets
-from milp_topo.bounds import gomory_hu
-from milp_topo.bruteforce import brute_force
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.solution import Status
-from milp_topo.trees import is_rooted_tree, prufer_to_edges
+from milp_topo.core.bounds import gomory_hu
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.result import Status, Termination
+from milp_topo.core.trees import is_rooted_tree, prufer_to_edges
+from milp_topo.exact.bnb.search import branch_and_bound, forced_stay, stay_sets
+from milp_topo.exact.bruteforce import brute_force
 
 SMALL = [
     (gen, n, h, seed)
@@ -72,7 +72,7 @@ def test_paper_example_reaches_the_papers_desired_tree(paper_example_path, paper
 
 
 def read_instance_tree(path, inst):
-    from milp_topo.instance import read_tree
+    from milp_topo.core.instance import read_tree
 
     edges, _ = read_tree(path, inst)
     return edges
@@ -115,7 +115,7 @@ def test_time_limited_bound_brackets_the_milp_optimum():
 def test_time_limit_returns_the_incumbent_with_a_valid_bound():
     inst = paper_instance(24, 4, 10)  # the full search takes minutes
     sol = solve(inst, method="bnb", time_limit=0.05)
-    assert sol.status == Status.TIME_LIMIT and sol.status != Status.OPTIMAL
+    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
     check_tree(inst, sol)
     assert gomory_hu(inst).cost - 1e-12 <= sol.lower_bound <= sol.objective
     assert sol.objective <= sol.initial_objective + 1e-12
@@ -165,7 +165,15 @@ def test_bnb_imports_neither_the_milp_nor_an_lp_solver():
             imported |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             imported.add(("." * node.level) + (node.module or ""))
-    banned = {"pyomo", "highspy", ".milp", ".presolve", "milp_topo.milp", "milp_topo.presolve", ".formulations"}
+    banned = {
+        "pyomo",
+        "highspy",
+        ".milp",
+        ".presolve",
+        "milp_topo.exact.milp.model",
+        "milp_topo.exact.milp.presolve",
+        ".formulations",
+    }
     assert not {m for m in imported if m.split(".")[0] in {"pyomo", "highspy"} or m in banned}
 
 
@@ -247,7 +255,7 @@ def test_max_flow_value_equals_the_least_cut():
         a = int(rng.integers(1, n))
         b = int(rng.integers(0, n - a + 1))
         src = np.isin(np.arange(n), perm[:a])
-        snk = np.isin(np.arange(n), perm[a:a + b])
+        snk = np.isin(np.arange(n), perm[a : a + b])
         free = np.flatnonzero(~src & ~snk)
         least = min(
             S[x][:, ~x].sum()

@@ -6,10 +6,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from milp_topo.bounds import certified_min_cut, gomory_hu, gusfield_cut_tree, gusfield_cut_tree_exact
-from milp_topo.evaluate import traffic
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.trees import root_tree
+from milp_topo.core.bounds import certified_min_cut, gomory_hu, gusfield_cut_tree, gusfield_cut_tree_exact
+from milp_topo.core.evaluate import traffic
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.trees import root_tree
 
 
 def _cost(inst, parent):

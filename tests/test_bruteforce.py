@@ -7,10 +7,10 @@ import itertools
 import pytest
 
 from milp_topo import evaluate
-from milp_topo.bruteforce import MAX_BRUTE_N, brute_force
-from milp_topo.generate import random_instance
-from milp_topo.instance import InstanceError
-from milp_topo.trees import prufer_to_edges, root_tree, spanning_tree_problem
+from milp_topo.core.generate import random_instance
+from milp_topo.core.instance import InstanceError
+from milp_topo.core.trees import prufer_to_edges, root_tree, spanning_tree_problem
+from milp_topo.exact.bruteforce import MAX_BRUTE_N, brute_force
 
 
 @pytest.mark.parametrize("n", [2, 3, 4])

@@ -7,28 +7,28 @@ import json
 import pytest
 
 from milp_topo import read_instance
-from milp_topo.certify import Certificate, Verdict, certify, compare
-from milp_topo.cli import main
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.solution import Termination
-from milp_topo.solve import METHODS, _load_methods, finalize, solve
+from milp_topo.cli.main import main
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.result import RawResult, Termination
+from milp_topo.core.solution import finalize
+from milp_topo.exact.certify import Certificate, Verdict, certify, compare
+from milp_topo.registry import METHODS, MethodSpec
+from milp_topo.solve import solve
 
 
-def fake_bnb(instance, root, *, time_limit=None, seed=None, **options):
+def fake_bnb(instance, root, *, deadline, seed=None, **options):
     """A broken exact method: claims the initial tree is optimal."""
-    return finalize(instance, instance.initial_parent(root), method="bnb", termination=Termination.PROVEN)
+    return RawResult(instance.initial_parent(root), Termination.PROVEN)
 
 
 @pytest.fixture
 def broken_bnb(monkeypatch):
-    _load_methods()
-    monkeypatch.setitem(METHODS, "bnb", fake_bnb)
+    monkeypatch.setitem(METHODS._specs, "bnb", MethodSpec("bnb", f"{__name__}:fake_bnb", "broken", exact=True))
 
 
 @pytest.mark.parametrize(
     "inst",
-    [paper_instance(7, 0, 3), paper_instance(9, 1, 10), random_instance(8, 2, hmax=3, density=0.3,
-                                                                        integer_rates=True)],
+    [paper_instance(7, 0, 3), paper_instance(9, 1, 10), random_instance(8, 2, hmax=3, density=0.3, integer_rates=True)],
     ids=["paper7", "paper9", "sparse8-ties"],
 )
 def test_both_methods_certify_the_same_optimum(inst):
@@ -62,8 +62,7 @@ def test_a_wrong_optimality_claim_is_a_disagreement(broken_bnb):
 def test_a_bound_above_a_feasible_tree_is_a_disagreement_even_unproven():
     inst = paper_instance(8, 0, 10)
     good = solve(inst, method="bnb")
-    initial = finalize(inst, inst.initial_parent(inst.root_index()), method="milp",
-                       termination=Termination.TIME_LIMIT)
+    initial = finalize(inst, RawResult(inst.initial_parent(inst.root_index()), Termination.TIME_LIMIT), method="milp")
     # A "milp" with a time limit but a lower bound above bnb's tree: contradiction.
     from dataclasses import replace
 
@@ -71,7 +70,7 @@ def test_a_bound_above_a_feasible_tree_is_a_disagreement_even_unproven():
     assert compare(inst, lying, good).verdict == Verdict.DISAGREE
     honest = compare(inst, initial, good)
     assert honest.verdict == Verdict.UNPROVEN
-    assert "milp time_limit" in honest.reason and "bnb optimal" in honest.reason
+    assert "milp feasible (time_limit)" in honest.reason and "bnb optimal" in honest.reason
 
 
 def test_results_for_different_roots_are_refused():
@@ -86,7 +85,7 @@ def test_a_time_limit_gives_unproven_with_both_bounds():
     inst = paper_instance(24, 4, 10)  # the bnb needs minutes
     cert = certify(inst, time_limit=0.05)
     assert cert.verdict == Verdict.UNPROVEN
-    assert cert.bnb.status == "time_limit"
+    assert cert.bnb.status == "feasible" and cert.bnb.termination == "time_limit"
     for sol in (cert.milp, cert.bnb):
         assert sol.lower_bound <= sol.objective
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from milp_topo.cli import main
+from milp_topo.cli.main import main
 
 from .conftest import OCST
 
@@ -60,7 +60,7 @@ def test_evaluate_reports_each_violation(capsys, tmp_path, paper_example_path):
     assert code == 0 and doc["status"] == "infeasible" and not doc["feasible"]
     assert doc["violations"] == [{"node": "D", "hops": 4, "budget": 2}]
     code, out, _ = run(capsys, "evaluate", paper_example_path, tree)
-    assert "budget violations:" in out and "D: moves 4 hops, budget 2" in out
+    assert "limit violations:" in out and "D: moves 4 hops, budget 2" in out
 
 
 @pytest.mark.parametrize(
@@ -70,12 +70,20 @@ def test_evaluate_reports_each_violation(capsys, tmp_path, paper_example_path):
         (["solve", "{paper}", "--root", "Z"], "root: unknown node 'Z'"),
         (["solve", "{paper}", "--method", "nope"], "unknown method 'nope'"),
         (["solve", "{paper}", "--hmax", "3"], "only applies to OCST files"),
-        (["solve", "{paper}", "--formulation", "nope"], "unknown formulation 'nope'"),
+        (
+            ["solve", "{paper}", "--formulation", "nope"],
+            "formulation' of method 'milp': expected one of anchor, ancestor",
+        ),
+        (
+            ["solve", "{paper}", "--method", "greedy", "--threads", "2"],
+            "--threads: applies to --method milp, not 'greedy'",
+        ),
+        (["solve", "{paper}", "--method", "simplex"], "method: unknown method 'simplex'"),
         (["evaluate", "{paper}", "{schema}"], "expected a JSON object with 'edges' or 'parent'"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, paper_example_path, args, message):
-    from milp_topo.instance import SCHEMA_PATH
+    from milp_topo.core.instance import SCHEMA_PATH
 
     args = [a.replace("{paper}", str(paper_example_path)).replace("{schema}", str(SCHEMA_PATH)) for a in args]
     code, out, err = run(capsys, *args)

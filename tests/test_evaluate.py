@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from milp_topo.evaluate import (
+from milp_topo.core.evaluate import (
     evaluate,
     format_label,
     label_distance,
@@ -16,8 +16,8 @@ from milp_topo.evaluate import (
     traffic,
     traffic_by_pairs,
 )
-from milp_topo.instance import Instance, InstanceError, read_instance, read_tree
-from milp_topo.trees import ancestor_matrix, depths, random_tree_edges, root_tree, tree_distances
+from milp_topo.core.instance import Instance, InstanceError, read_instance, read_tree
+from milp_topo.core.trees import ancestor_matrix, depths, random_tree_edges, root_tree, tree_distances
 
 
 def random_case(n: int, seed: int, *, budget=None):
@@ -98,7 +98,7 @@ def test_moving_set_anchors_and_labels(case):
     inst, final = random_case(*case)
     ev = evaluate(inst, final)
     pi = ev.initial_parent
-    r = ev.root
+    r = ev.root_index
     z = ancestor_matrix(final)
     for v in range(inst.n):
         if v == r:
@@ -161,7 +161,7 @@ def test_feasibility_against_budgets(paper_example_path, paper_final_path):
     tight = inst.with_budgets({"E": 3})
     ev = evaluate(tight, edges)
     assert not ev.feasible
-    assert [(tight.nodes[x.node], x.hops, x.budget) for x in ev.violations] == [("E", 4, 3)]
+    assert [(x.node, x.hops, x.budget) for x in ev.violations] == [("E", 4, 3)]
 
 
 def test_dotted_labels_when_a_suffix_has_two_digits():

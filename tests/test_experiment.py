@@ -8,10 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from milp_topo import InstanceError, evaluate
-from milp_topo.cli import main
-from milp_topo.commands.experiment import _int_list
-from milp_topo.experiment import (
+from milp_topo import InstanceError, OptionError, evaluate
+from milp_topo.cli.commands.experiment import _int_list
+from milp_topo.cli.main import main
+from milp_topo.core.generate import paper_instance
+from milp_topo.experiments.run import (
     COLUMNS,
     KEY_COLUMNS,
     ExperimentError,
@@ -24,8 +25,7 @@ from milp_topo.experiment import (
     run_experiment,
     run_task,
 )
-from milp_topo.generate import paper_instance
-from milp_topo.solve import METHODS
+from milp_topo.registry import METHODS, MethodSpec
 
 EXACT = "milp"
 
@@ -64,7 +64,7 @@ def test_budget_model_max_gives_every_node_hmax():
     inst = experiment_instance(5, 2, 3, budget_model="max")
     assert inst.budgets == (3,) * 5
     assert inst.edges == paper_instance(5, 2, 3).edges
-    with pytest.raises(InstanceError, match="unknown budget model 'odd'"):
+    with pytest.raises(OptionError, match="unknown budget model 'odd'"):
         experiment_instance(5, 2, 3, budget_model="odd")
 
 
@@ -84,7 +84,7 @@ def test_root_draws_are_seeded_and_shared():
 
 
 def test_unknown_method_is_a_clear_error():
-    with pytest.raises(InstanceError, match=r"--methods: unknown method 'simplex' \(available: initial, gomory-hu"):
+    with pytest.raises(OptionError, match=r"--methods: unknown method 'simplex' \(available: initial, gomory-hu"):
         check_methods(["initial", "simplex"])
     assert set(check_methods(None)) <= {"initial", "greedy", "paper-bnb", "milp", "gomory-hu"}
     assert {"initial", "gomory-hu", *METHODS} <= set(available_methods())
@@ -102,7 +102,7 @@ def test_unknown_method_is_a_clear_error():
 )
 def test_plan_validation(kwargs, match):
     args = {"sizes": [4], "hmax": [1], "instances": 1, "methods": ["initial"]} | kwargs
-    with pytest.raises(InstanceError, match=match):
+    with pytest.raises(OptionError, match=match):
         plan_tasks(**args)
 
 
@@ -154,11 +154,11 @@ def test_dask_local_cluster_gives_the_same_rows(small):
 
 def test_unreachable_scheduler_is_bad_input(monkeypatch):
     pytest.importorskip("distributed")
-    import milp_topo.experiment as experiment
+    import milp_topo.experiments.run as experiment
 
     monkeypatch.setattr(experiment, "DASK_CONNECT_TIMEOUT", "1s")
     tasks = plan_tasks(sizes=[3], hmax=[1], instances=1, methods=["initial"])
-    with pytest.raises(InstanceError, match="--scheduler: cannot reach"):
+    with pytest.raises(OptionError, match="--scheduler: cannot reach"):
         run_experiment(tasks, scheduler="tcp://127.0.0.1:9", progress=False)
 
 
@@ -197,11 +197,12 @@ def test_interrupted_csv_loses_nothing(tmp_path, small):
     pd.testing.assert_frame_equal(_sorted(read_results(out)), _sorted(small))
 
 
-def test_failed_solves_are_reported_not_written(tmp_path, monkeypatch):
-    def boom(instance, root, **kwargs):
-        raise RuntimeError("solver exploded")
+def boom(instance, root, **kwargs):
+    raise RuntimeError("solver exploded")
 
-    monkeypatch.setitem(METHODS, "boom", boom)
+
+def test_failed_solves_are_reported_not_written(tmp_path, monkeypatch):
+    monkeypatch.setitem(METHODS._specs, "boom", MethodSpec("boom", f"{__name__}:boom", "fails", exact=False))
     out = tmp_path / "r.csv"
     tasks = plan_tasks(sizes=[3], hmax=[1], instances=2, methods=["initial", "boom"])
     with pytest.raises(ExperimentError, match=r"2 of 4 solves failed(.|\n)*solver exploded"):
@@ -223,8 +224,14 @@ def test_bad_results_file(tmp_path):
 
 def test_time_limit_rows_are_partial_not_optimal():
     """A solve stopped by its limit is a time_limit row with its gap, never 'optimal'."""
-    task = plan_tasks(sizes=[14], hmax=[10], instances=1, methods=["paper-bnb"] if "paper-bnb" in METHODS
-                      else [EXACT], seed=0, time_limit=0.05)[0]
+    task = plan_tasks(
+        sizes=[14],
+        hmax=[10],
+        instances=1,
+        methods=["paper-bnb"] if "paper-bnb" in METHODS else [EXACT],
+        seed=0,
+        time_limit=0.05,
+    )[0]
     row = run_task(task)
     assert row["status"] in ("time_limit", "feasible", "optimal")
     if row["status"] == "time_limit":
@@ -243,8 +250,26 @@ def test_progress_bar_only_when_asked(capsys):
 
 def test_cli_experiment(tmp_path, capsys):
     out = tmp_path / "fig2.csv"
-    rc = main(["experiment", "fig2", "--sizes", "4", "--hmax", "1", "--instances", "2", "--roots", "3",
-               "--methods", "initial,milp", "--workers", "1", "--out", str(out)])
+    rc = main(
+        [
+            "experiment",
+            "fig2",
+            "--sizes",
+            "4",
+            "--hmax",
+            "1",
+            "--instances",
+            "2",
+            "--roots",
+            "3",
+            "--methods",
+            "initial,milp",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     frame = read_results(out)
     assert len(frame) == 2 * 4 * 2 and set(frame["root_rule"]) == {"all"}

@@ -6,13 +6,19 @@ import numpy as np
 import pyomo.environ as pyo
 import pytest
 
-from milp_topo.bruteforce import brute_force
-from milp_topo.evaluate import evaluate, traffic
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.instance import InstanceError
-from milp_topo.milp import DEFAULT_FORMULATION, FORMULATIONS, build_model, model_tree, solve_milp, solve_model
-from milp_topo.solution import Status
-from milp_topo.trees import prufer_to_edges, root_tree
+from milp_topo.core.evaluate import evaluate, traffic
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.result import Status, Termination
+from milp_topo.core.trees import prufer_to_edges, root_tree
+from milp_topo.errors import OptionError
+from milp_topo.exact.bruteforce import brute_force
+from milp_topo.exact.milp import DEFAULT_FORMULATION, FORMULATIONS, build_model, model_tree, solve_model
+from milp_topo.solve import solve
+
+
+def solve_milp(inst, r, *, time_limit=None, **options):
+    """The ``milp`` method for root index ``r`` through the one entry point."""
+    return solve(inst, method="milp", root=inst.nodes[r], time_limit=time_limit, **options)
 
 
 def make(gen: str, n: int, h: int | None, seed: int):
@@ -104,16 +110,18 @@ def test_user_constraint_on_the_anchor_model():
 
 def test_unknown_formulation_and_start_are_rejected():
     inst = paper_instance(6, 0, 3)
-    with pytest.raises(InstanceError, match="unknown formulation 'nope'"):
+    with pytest.raises(OptionError, match="unknown formulation 'nope'"):
         build_model(inst, formulation="nope")
-    with pytest.raises(InstanceError, match="unknown start 'nope'"):
+    with pytest.raises(OptionError, match="expected one of anchor, ancestor"):
+        solve_milp(inst, inst.root_index(), formulation="nope")
+    with pytest.raises(OptionError, match="expected initial, heuristic or a tree, got 'nope'"):
         solve_milp(inst, inst.root_index(), start="nope", shortcut=False)
 
 
 def test_highs_time_limit_keeps_the_start_as_incumbent():
     inst = paper_instance(50, 0, 10)
     r = inst.root_index()
-    from milp_topo.local import best_start
+    from milp_topo.heuristics.local import best_start
 
     start, _, costs = best_start(inst, r)
     m = build_model(inst, r, start=start)
@@ -127,7 +135,7 @@ def test_highs_time_limit_keeps_the_start_as_incumbent():
 def test_time_limit_too_short_to_build_returns_the_heuristic_tree():
     inst = paper_instance(60, 0, 10)
     sol = solve_milp(inst, inst.root_index(), time_limit=0.5)
-    assert sol.status == Status.TIME_LIMIT and sol.evaluation.feasible
+    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE and sol.evaluation.feasible
     assert "model_not_built" in sol.info and sol.gap > 0
 
 

@@ -6,12 +6,12 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from milp_topo.bounds import gomory_hu, gusfield_cut_tree
-from milp_topo.bruteforce import brute_force
-from milp_topo.evaluate import traffic
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.instance import read_ocst
-from milp_topo.trees import root_tree
+from milp_topo.core.bounds import gomory_hu, gusfield_cut_tree
+from milp_topo.core.evaluate import traffic
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.instance import read_ocst
+from milp_topo.core.trees import root_tree
+from milp_topo.exact.bruteforce import brute_force
 
 from .conftest import OCST
 

@@ -10,7 +10,7 @@ import jsonschema
 import numpy as np
 import pytest
 
-from milp_topo.instance import SCHEMA_PATH, Instance, InstanceError, read_instance, read_ocst, read_tree
+from milp_topo.core.instance import SCHEMA_PATH, Instance, InstanceError, read_instance, read_ocst, read_tree
 
 from .conftest import INSTANCES, OCST
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from milp_topo import gomory_hu, read_instance, solve, traffic
-from milp_topo.solution import Status
+from milp_topo.core.result import Status, Termination
 
 ROOT = Path(__file__).resolve().parents[1]
 KNOWN = ROOT / "instances" / "known_optima"
@@ -83,5 +83,5 @@ def test_bnb_reaches_the_known_optimum(path):
     if sol.status == Status.OPTIMAL:
         assert sol.objective == pytest.approx(value, rel=RTOL)
     else:
-        assert sol.status == Status.TIME_LIMIT
+        assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
         assert sol.lower_bound <= value * (1 + RTOL) and sol.objective >= value * (1 - RTOL)

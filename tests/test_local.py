@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from milp_topo import read_instance, solve
-from milp_topo.bruteforce import brute_force
-from milp_topo.evaluate import evaluate, traffic
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.instance import InstanceError
-from milp_topo.local import _move_deltas, _State, best_start, local_search, repair
-from milp_topo.solution import Status
-from milp_topo.trees import prufer_to_edges, root_tree
+from milp_topo.core.evaluate import evaluate, traffic
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.solution import Status
+from milp_topo.core.trees import prufer_to_edges, root_tree
+from milp_topo.errors import OptionError
+from milp_topo.exact.bruteforce import brute_force
+from milp_topo.heuristics.local import _move_deltas, _State, best_start, local_search, repair
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -54,7 +54,7 @@ def test_method_local_is_registered_and_reports_a_heuristic_status(paper_example
 
 def test_local_rejects_unknown_options_and_infeasible_starts():
     inst = paper_instance(6, 0, 1)
-    with pytest.raises(InstanceError, match="method 'local' takes no option 'depth'"):
+    with pytest.raises(OptionError, match="method 'local' takes no option 'depth'"):
         solve(inst, method="local", depth=3)
     r = inst.root_index()
     for seq in np.ndindex(*(6,) * 4):

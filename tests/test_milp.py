@@ -7,10 +7,10 @@ import pyomo.environ as pyo
 import pytest
 
 from milp_topo import evaluate, read_instance, solve
-from milp_topo.bruteforce import brute_force
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.milp import build_model, model_tree, solve_model
-from milp_topo.solution import Status
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.result import Status, Termination
+from milp_topo.exact.bruteforce import brute_force
+from milp_topo.exact.milp import build_model, model_tree, solve_model
 
 SMALL = [
     (gen, n, h, seed)
@@ -95,12 +95,13 @@ def test_fact3_raising_a_budget_never_raises_the_optimum(seed):
 def test_time_limit_reports_incumbent_bound_and_gap():
     inst = paper_instance(60, 0, 10)
     sol = solve(inst, time_limit=1.0)
-    assert sol.status in (Status.TIME_LIMIT, Status.OPTIMAL)
-    assert sol.status == Status.TIME_LIMIT, "a 60-node h10 instance should not be proven in 1 s"
+    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE, (
+        "a 60-node h10 instance should not be proven in 1 s"
+    )
     assert sol.evaluation.feasible
     assert sol.unconstrained_optimum <= sol.lower_bound <= sol.objective <= sol.initial_objective
     assert sol.gap > 0
-    assert sol.to_dict()["status"] == "time_limit"
+    assert sol.to_dict()["status"] == "feasible" and sol.to_dict()["termination"] == "time_limit"
 
 
 def test_built_model_can_be_extended_and_solved_by_the_user(paper_example_path):

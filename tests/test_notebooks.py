@@ -48,7 +48,9 @@ def test_notebook_is_stripped(name):
 def test_notebook_runs(name, kernel_name):
     book = nbformat.read(NOTEBOOKS / name, as_version=4)
     client = nbclient.NotebookClient(
-        book, timeout=2 * LIMIT_SECONDS, kernel_name=kernel_name,
+        book,
+        timeout=2 * LIMIT_SECONDS,
+        kernel_name=kernel_name,
         resources={"metadata": {"path": str(NOTEBOOKS)}},
     )
     t0 = time.perf_counter()
@@ -62,7 +64,7 @@ def test_notebook_runs(name, kernel_name):
 
 
 def test_stored_results_for_notebook_2():
-    from milp_topo.experiment import read_results
+    from milp_topo.experiments.run import read_results
 
     frame = read_results(NOTEBOOKS / "data" / "paper_results.parquet")
     assert {"fig1", "fig2"} <= {"fig1" if r == "instance" else "fig2" for r in frame["root_rule"]}

@@ -1,6 +1,6 @@
 """The paper's algorithms (2-5): moving sets, greedy, branch-and-bound with both bounds.
 
-Ground truths are independent of ``milp_topo.paper``: Algorithm 2 from its
+Ground truths are independent of ``milp_topo.heuristics.paper.algorithms``: Algorithm 2 from its
 definition via networkx, the exact optimum by brute force, the optimum over
 Algorithm 3's own search space by enumerating parent functions, and the greedy
 against a naive re-implementation that recomputes the traffic from scratch.
@@ -14,11 +14,11 @@ import json
 import networkx as nx
 import pytest
 
-from milp_topo import Instance, InstanceError, evaluate, gomory_hu, solve, traffic
-from milp_topo.bruteforce import brute_force
-from milp_topo.cli import main
-from milp_topo.generate import paper_instance, random_instance
-from milp_topo.paper import greedy_tree, paper_branch_and_bound, select_moving_nodes
+from milp_topo import Instance, OptionError, evaluate, gomory_hu, solve, traffic
+from milp_topo.cli.main import main
+from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.exact.bruteforce import brute_force
+from milp_topo.heuristics.paper.algorithms import greedy_tree, paper_branch_and_bound, select_moving_nodes
 
 TOL = 1e-9
 
@@ -26,8 +26,12 @@ TOL = 1e-9
 def varied(seed: int, n: int) -> Instance:
     """Random instances with sparse flows, ties and unlimited budgets mixed in."""
     return random_instance(
-        n, seed, hmax=(1, 3, None)[seed % 3], density=(1.0, 0.5)[seed % 2],
-        integer_rates=seed % 4 == 0, unlimited_share=0.3,
+        n,
+        seed,
+        hmax=(1, 3, None)[seed % 3],
+        density=(1.0, 0.5)[seed % 2],
+        integer_rates=seed % 4 == 0,
+        unlimited_share=0.3,
     )
 
 
@@ -46,9 +50,9 @@ def test_moving_sets_follow_the_definition(seed):
     dist = inst.gi_distances
     active = [inst.sym_flows[v].sum() > 0 for v in range(inst.n)]
     expected_am = {
-        v for v in range(inst.n)
-        if v != r and active[v] and caps[v] >= 1
-        and all(caps[c] >= dist[v, c] for c in nx.descendants(g, v))
+        v
+        for v in range(inst.n)
+        if v != r and active[v] and caps[v] >= 1 and all(caps[c] >= dist[v, c] for c in nx.descendants(g, v))
     }
     expected_pm = {c for v in expected_am for c in nx.descendants(g, v) if not active[c]}
     sets = select_moving_nodes(inst, r)
@@ -76,8 +80,11 @@ def test_passive_descendants_join_pm_and_get_the_least_movement():
     # r - a - p - b: a, b active; p passive (a relay).  With a and b allowed to
     # move, p is in P_M; Algorithm 4 must keep p still when a stays put.
     inst = Instance.create(
-        ["r", "a", "p", "b"], [("r", "a"), ("a", "p"), ("p", "b")],
-        flows={("a", "r"): 1.0, ("b", "r"): 1.0}, budgets={"a": 3, "p": 3, "b": 3}, root="r",
+        ["r", "a", "p", "b"],
+        [("r", "a"), ("a", "p"), ("p", "b")],
+        flows={("a", "r"): 1.0, ("b", "r"): 1.0},
+        budgets={"a": 3, "p": 3, "b": 3},
+        root="r",
     )
     sets = select_moving_nodes(inst, 0)
     assert sets.active == (1, 3) and sets.passive == (2,)
@@ -182,8 +189,13 @@ def test_the_papers_bound_prunes_the_optimum_on_a_small_instance():
     # T_min = 4, and the paper's bound after placing c below r is
     # 1 + tf(b) + tf(a) = 1 + 2 + 1 = 4 (flow a-b counted twice): pruned.  The
     # corrected bound 1 + 2 + 1 - 1 = 3 lets the search through.
-    inst = Instance.create(["r", "a", "b", "c"], [("r", "a"), ("r", "b"), ("r", "c")],
-                           flows={("r", "c"): 1, ("a", "b"): 1, ("b", "c"): 1}, default_budget=None, root="r")
+    inst = Instance.create(
+        ["r", "a", "b", "c"],
+        [("r", "a"), ("r", "b"), ("r", "c")],
+        flows={("r", "c"): 1, ("a", "b"): 1, ("b", "c"): 1},
+        default_budget=None,
+        root="r",
+    )
     assert traffic(inst, inst.initial_parent(0)) == 5
     assert brute_force(inst, 0)[1] == pytest.approx(3.0)
     paper = solve(inst, method="paper-bnb")
@@ -201,16 +213,19 @@ def test_paper_bnb_honours_the_time_limit():
     sol = solve(inst, method="paper-bnb", time_limit=0.3)
     assert sol.info["paper_bnb"]["search_complete"] is False
     assert sol.solve_seconds < 5
-    assert str(sol.status) in {"time_limit", "optimal"}  # optimal only if Gomory-Hu meets it
+    assert str(sol.termination) == "time_limit"
+    assert str(sol.status) in {"feasible", "optimal"}  # optimal only if Gomory-Hu meets it
     assert sol.lower_bound == pytest.approx(min(gomory_hu(inst).cost, sol.objective))
     assert evaluate(inst, sol.evaluation.parent).feasible
 
 
 def test_method_options_are_validated():
     inst = paper_instance(5, 0, 3)
-    with pytest.raises(InstanceError, match=r"bound: expected one of paper, corrected, got 'tight'"):
+    with pytest.raises(
+        OptionError, match=r"bound' of method 'paper-bnb': expected one of paper, corrected, got 'tight'"
+    ):
         solve(inst, method="paper-bnb", bound="tight")
-    with pytest.raises(InstanceError, match=r"method 'greedy' takes no option 'bound'"):
+    with pytest.raises(OptionError, match=r"method 'greedy' takes no option 'bound'"):
         solve(inst, method="greedy", bound="paper")
 
 

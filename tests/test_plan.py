@@ -11,10 +11,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from milp_topo import InstanceError, evaluate, read_instance, read_tree
-from milp_topo.cli import main
-from milp_topo.evaluate import format_label
-from milp_topo.generate import random_instance
-from milp_topo.plan import (
+from milp_topo.cli.main import main
+from milp_topo.core.evaluate import format_label
+from milp_topo.core.generate import random_instance
+from milp_topo.core.trees import prufer_to_edges
+from milp_topo.plan.schedule import (
     Hop,
     ScheduleError,
     build_plan,
@@ -22,7 +23,6 @@ from milp_topo.plan import (
     rounds_from_json,
     simulate,
 )
-from milp_topo.trees import prufer_to_edges
 
 
 @pytest.fixture
@@ -76,13 +76,19 @@ def test_plan_takes_everything_from_the_evaluator(paper_plan):
     assert list(paper_plan.moving) == list(~ev.nonmoving)
     for m in paper_plan.messages:
         assert m.anchor == ev.anchor[m.node] and m.desired_label == ev.labels[m.node]
-    assert paper_plan.anchor_labels[ev.root] is None
+    assert paper_plan.anchor_labels[ev.root_index] is None
 
 
 def test_plan_json_keys(paper_plan):
     doc = paper_plan.to_dict()
-    assert doc["messages"][0] == {"node": "D", "anchor": "C", "anchor_label": "02", "desired_label": "022",
-                                  "initial_label": "011", "hops": 2}
+    assert doc["messages"][0] == {
+        "node": "D",
+        "anchor": "C",
+        "anchor_label": "02",
+        "desired_label": "022",
+        "initial_label": "011",
+        "hops": 2,
+    }
     assert doc["rounds"][0] == [{"node": "E", "from": "D", "to": "B"}]
     assert doc["hops"] == {"A": 0, "B": 0, "C": 0, "D": 2, "E": 4, "F": 0}
     assert doc["total_hops"] == 6 and doc["num_rounds"] == 4
@@ -107,8 +113,11 @@ def test_simulator_names_the_round_hop_and_rule(paper_plan):
     with pytest.raises(ScheduleError, match=r"round 1, hop 2 \(D: B -> A\): D is not a leaf"):
         simulate(ev, merged)
     # Each hop fine on its own at the round's start, but E's target D hops too.
-    with pytest.raises(ScheduleError, match=r"round 2, hop 2 \(E: B -> D\): relies on D, which hops in the same "
-                                            r"round \(hop 1\)") as err:
+    with pytest.raises(
+        ScheduleError,
+        match=r"round 2, hop 2 \(E: B -> D\): relies on D, which hops in the same "
+        r"round \(hop 1\)",
+    ) as err:
         simulate(ev, [[Hop(E, D, B)], [Hop(D, B, A), Hop(E, B, D)]])
     assert err.value.rule == "interference"
     with pytest.raises(ScheduleError, match=r"E already hops in this round"):
@@ -139,7 +148,7 @@ def sequential_schedule(ev):
         while ev.initial_parent[w] >= 0:
             w, depth[v] = int(ev.initial_parent[w]), depth[v] + 1
     ups = [h for v in sorted(paths, key=lambda v: -depth[v]) for h in paths[v][0][: paths[v][1]]]
-    downs = [h for v in ev.moving_order for h in paths[v][0][paths[v][1]:]]
+    downs = [h for v in ev.moving_order for h in paths[v][0][paths[v][1] :]]
     return [[h] for h in ups + downs]
 
 
@@ -259,7 +268,7 @@ def test_cli_plan_of_an_infeasible_tree_warns(capsys, tmp_path, paper_example_pa
     code, out, err = run(capsys, "plan", paper_example_path, tree, "--json")
     doc = json.loads(out)
     assert code == 0 and doc["feasible"] is False and doc["violations"]
-    assert err.startswith("milp-topo: warning: the final tree exceeds budgets")
+    assert err.startswith("milp-topo: warning: the final tree breaks limits")
 
 
 @pytest.mark.parametrize(
@@ -267,7 +276,7 @@ def test_cli_plan_of_an_infeasible_tree_warns(capsys, tmp_path, paper_example_pa
     [
         (["TREE", "--method", "greedy"], r"--method: applies when solving; a TREE file is given"),
         (["TREE", "--root", "best"], r"--root: 'best' needs solving"),
-        (["--method", "greedy", "--bound", "paper"], r"--bound: only applies to --method paper-bnb"),
+        (["--method", "greedy", "--bound", "paper"], r"--bound: applies to --method paper-bnb, not 'greedy'"),
         (["BADTREE"], r"edges\[0\]: unknown node 'Q'"),
         (["--animate", "OUT.png"], r"--animate: the animation is written as a GIF"),
         (["--draw", "/no/such/dir/x.png"], r"--draw: directory '/no/such/dir' does not exist"),

@@ -9,9 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from milp_topo.cli import main
-from milp_topo.experiment import COLUMNS, _normalise, available_methods, plan_tasks, run_experiment
-from milp_topo.report import (
+from milp_topo.cli.main import main
+from milp_topo.experiments.report import (
     best_of_k,
     cell_summary,
     gap_to_exact,
@@ -22,6 +21,7 @@ from milp_topo.report import (
     summary_markdown,
     write_report,
 )
+from milp_topo.experiments.run import COLUMNS, _normalise, available_methods, plan_tasks, run_experiment
 
 
 @pytest.fixture(scope="module")
@@ -29,22 +29,41 @@ def results(tmp_path_factory) -> tuple[pd.DataFrame, object]:
     """A small real experiment: Fig. 1 cells (with n = 7 for the paper table) and Fig. 2 cells."""
     methods = [m for m in ("initial", "greedy", "milp", "gomory-hu") if m in available_methods()]
     out = tmp_path_factory.mktemp("results") / "r.csv"
-    run_experiment(plan_tasks(sizes=[3, 4, 7], hmax=[1, 10], instances=3, methods=methods), out=out,
-                   workers=1, progress=False)
-    run_experiment(plan_tasks(sizes=[16], hmax=[1], instances=1, methods=methods), out=out, workers=1,
-                   progress=False)
-    frame = run_experiment(plan_tasks(sizes=[4], hmax=[1, 10], instances=3, methods=methods, roots=3), out=out,
-                           workers=1, progress=False)
+    run_experiment(
+        plan_tasks(sizes=[3, 4, 7], hmax=[1, 10], instances=3, methods=methods), out=out, workers=1, progress=False
+    )
+    run_experiment(plan_tasks(sizes=[16], hmax=[1], instances=1, methods=methods), out=out, workers=1, progress=False)
+    frame = run_experiment(
+        plan_tasks(sizes=[4], hmax=[1, 10], instances=3, methods=methods, roots=3), out=out, workers=1, progress=False
+    )
     return frame, out
 
 
 def _rows(**cols) -> pd.DataFrame:
     """A synthetic results frame (defaults for the columns not given)."""
     k = len(next(iter(cols.values())))
-    base = {"n": 5, "h_max": 1.0, "instance_seed": 0, "root": 0, "method": "milp", "status": "optimal",
-            "objective": 1.0, "initial_objective": 2.0, "lower_bound": 1.0, "gap": 0.0, "moved_nodes": 0,
-            "total_hops": 0, "seconds": 0.1, "root_rule": "all", "roots": 3, "draw": None, "budget_model": "uniform",
-            "tree_feasible": True, "time_limit": None}
+    base = {
+        "n": 5,
+        "h_max": 1.0,
+        "instance_seed": 0,
+        "root": 0,
+        "method": "milp",
+        "status": "optimal",
+        "objective": 1.0,
+        "initial_objective": 2.0,
+        "lower_bound": 1.0,
+        "gap": 0.0,
+        "moved_nodes": 0,
+        "total_hops": 0,
+        "seconds": 0.1,
+        "root_rule": "all",
+        "roots": 3,
+        "draw": None,
+        "budget_model": "uniform",
+        "tree_feasible": True,
+        "time_limit": None,
+        "termination": "proven",
+    }
     data = {c: cols.get(c, [base[c]] * k) for c in COLUMNS}
     return _normalise(pd.DataFrame(data))
 
@@ -76,8 +95,13 @@ def test_best_of_k_is_monotone(results):
 
 
 def test_gap_to_exact_by_hand():
-    frame = _rows(method=["milp", "greedy", "milp", "greedy"], instance_seed=[0, 0, 1, 1],
-                  objective=[1.0, 1.25, 2.0, 2.0], root_rule=["instance"] * 4, roots=[-1] * 4)
+    frame = _rows(
+        method=["milp", "greedy", "milp", "greedy"],
+        instance_seed=[0, 0, 1, 1],
+        objective=[1.0, 1.25, 2.0, 2.0],
+        root_rule=["instance"] * 4,
+        roots=[-1] * 4,
+    )
     gaps = gap_to_exact(frame).set_index("instance_seed")["gap"]
     assert gaps.to_dict() == {0: 0.25, 1: 0.0}
     # an unproven exact row is not an optimum to measure against
@@ -96,15 +120,17 @@ def test_summary_tables_carry_the_means(results):
     text = summary_markdown(frame)
     assert "## Mean aggregate traffic" in text and "## Best of k random roots" in text
     assert "## Gap to the exact optimum" in text and "## Solve time" in text
-    sub = frame[(frame["n"] == 7) & (frame["h_max"] == 10) & (frame["method"] == "milp")
-                & (frame["root_rule"] == "instance")]
+    sub = frame[
+        (frame["n"] == 7) & (frame["h_max"] == 10) & (frame["method"] == "milp") & (frame["root_rule"] == "instance")
+    ]
     m, lo, hi = mean_ci(sub["objective"])
     assert f"{m:.3f} [{lo:.3f}, {hi:.3f}]" in text
 
 
 def test_time_limited_cells_are_marked():
-    frame = _rows(status=["optimal", "time_limit"], objective=[1.0, 2.0], instance_seed=[0, 1],
-                  root_rule=["instance"] * 2)
+    frame = _rows(
+        status=["optimal", "time_limit"], objective=[1.0, 2.0], instance_seed=[0, 1], root_rule=["instance"] * 2
+    )
     assert "*1/2" in summary_markdown(frame)
 
 
@@ -123,8 +149,9 @@ def test_figures_have_one_panel_per_hmax(results):
     assert len(fig.axes) == 2
     ax = fig.axes[0]
     # the plotted exact means are the data's means
-    sub = frame[(frame["method"] == "milp") & (frame["root_rule"] == "instance") & (frame["h_max"] == 1)
-                & (frame["n"] <= 15)]
+    sub = frame[
+        (frame["method"] == "milp") & (frame["root_rule"] == "instance") & (frame["h_max"] == 1) & (frame["n"] <= 15)
+    ]
     means = sub.groupby("n")["objective"].mean()
     line = next(ln for ln in ax.get_lines() if ln.get_label() == "exact (MILP)")
     assert np.allclose(line.get_ydata(), means.to_numpy()) and list(line.get_xdata()) == list(means.index)
@@ -149,8 +176,23 @@ def test_cli_report(results, tmp_path, capsys):
     assert "fig1_traffic.png" in printed and "summary.md" in printed
     assert not (tmp_path / "rep" / "fig1_traffic.svg").exists()
     table = tmp_path / "elsewhere" / "paper.md"
-    assert main(["report", str(path), "--out", str(tmp_path / "rep2"), "--formats", "svg",
-                 "--paper-comparison", str(table), "--command", "milp-topo experiment fig1 --sizes 7"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                str(path),
+                "--out",
+                str(tmp_path / "rep2"),
+                "--formats",
+                "svg",
+                "--paper-comparison",
+                str(table),
+                "--command",
+                "milp-topo experiment fig1 --sizes 7",
+            ]
+        )
+        == 0
+    )
     assert "--sizes 7" in table.read_text() and not (tmp_path / "rep2" / "paper_comparison.md").exists()
     capsys.readouterr()
     assert main(["report", str(tmp_path / "none.csv"), "--out", str(tmp_path / "rep")]) == 2

@@ -1,0 +1,229 @@
+"""Options and output shared by the sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ...core.instance import Instance, InstanceError, read_instance, read_ocst, read_tree
+from ...core.solution import Solution
+from ...errors import OptionError
+from ...registry import METHODS, method_spec
+
+__all__ = [
+    "add_instance_options",
+    "load_instance",
+    "add_root_options",
+    "add_output_options",
+    "emit",
+    "format_solution",
+    "time_limit_type",
+]
+
+
+def time_limit_type(text: str) -> float:
+    """argparse type: a positive number of seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not value > 0 or value != value:
+        raise argparse.ArgumentTypeError(f"time limit must be positive, got {text!r}")
+    return value
+
+
+def _budget_type(text: str) -> int | None:
+    if text in ("unlimited", "inf", "none", "null"):
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer or 'unlimited', got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"budget must be non-negative, got {text!r}")
+    return value
+
+
+def add_instance_options(p: argparse.ArgumentParser) -> None:
+    """``FILE`` plus the options that complete an OCST benchmark file."""
+    p.add_argument("file", metavar="FILE", help="instance file (JSON, or an OCST benchmark .txt file)")
+    g = p.add_argument_group("OCST benchmark files (n, lengths, requirements)")
+    g.add_argument(
+        "--format",
+        choices=("auto", "json", "ocst"),
+        default="auto",
+        help="input format (default: by extension, .json is JSON, anything else OCST)",
+    )
+    g.add_argument("--tree", metavar="TREE", help="initial tree (JSON with 'edges'); default: random with --seed")
+    g.add_argument(
+        "--hmax", type=_budget_type, metavar="H", help="draw budgets U{0..H} with --seed (default: unlimited)"
+    )
+    g.add_argument("--budget", type=_budget_type, metavar="B", help="the same budget B for every node")
+
+
+def load_instance(args: argparse.Namespace) -> Instance:
+    """Read ``args.file`` in the format asked for (see :func:`add_instance_options`)."""
+    path = Path(args.file)
+    fmt = args.format
+    if fmt == "auto":
+        fmt = "json" if path.suffix.lower() == ".json" else "ocst"
+    seed = 0 if getattr(args, "seed", None) is None else args.seed
+    if fmt == "json":
+        for opt in ("tree", "hmax", "budget"):
+            if getattr(args, opt, None) is not None:
+                raise InstanceError(
+                    str(path), f"--{opt}", "only applies to OCST files; a JSON instance carries its own"
+                )
+        return read_instance(path)
+    if args.hmax is not None and args.budget is not None:
+        raise InstanceError(str(path), "--budget", "give --hmax or --budget, not both")
+    tree = None
+    if args.tree:
+        probe = read_ocst(path, seed=seed)  # to validate the tree's node ids
+        edges, _ = read_tree(args.tree, probe)
+        tree = [(int(u), int(v)) for u, v in edges]
+    return read_ocst(path, tree=tree, budgets=args.budget, hmax=args.hmax, seed=seed)
+
+
+def add_root_options(p: argparse.ArgumentParser) -> None:
+    """``--root`` and ``--seed``."""
+    p.add_argument(
+        "--root",
+        metavar="ID|random|best",
+        help="root node id, 'random' (seeded) or 'best' (try every root); default: the file's root",
+    )
+    p.add_argument("--seed", type=int, default=None, metavar="S", help="seed for random roots and generated parts")
+
+
+def add_output_options(p: argparse.ArgumentParser) -> None:
+    """``--json`` and ``-o``."""
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object to stdout")
+    p.add_argument("-o", "--output", metavar="OUT", help="also write the JSON result to OUT")
+
+
+def emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
+    """Print ``text`` (or the JSON payload with ``--json``) and write ``-o``."""
+    blob = json.dumps(payload, indent=1, allow_nan=False, default=str)
+    if getattr(args, "output", None):
+        try:
+            Path(args.output).write_text(blob + "\n")
+        except OSError as exc:
+            raise InstanceError(args.output, "-o", f"cannot write: {exc.strerror or exc}") from None
+    sys.stdout.write((blob if args.json else text) + "\n")
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f}%"
+
+
+def format_solution(sol: Solution, *, title: str = "") -> str:
+    """The short human report: a summary table and the moving nodes."""
+    inst = sol.instance
+    lines = []
+    if title:
+        lines.append(title)
+    if not sol.has_tree:
+        rows = [
+            ("instance", f"{inst.name} ({inst.n} nodes, root {sol.root})"),
+            ("method", sol.method),
+            ("status", f"{sol.status} ({sol.termination})"),
+            ("reason", sol.reason or ""),
+            ("time", f"{sol.solve_seconds:.3f} s"),
+        ]
+        width = max(len(k) for k, _ in rows)
+        return "\n".join(lines + [f"{k:<{width}}  {v}" for k, v in rows])
+    rows = [
+        ("instance", f"{inst.name} ({inst.n} nodes, root {sol.root})"),
+        ("method", sol.method),
+        ("status", f"{sol.status} ({sol.termination})"),
+        ("traffic", f"{sol.initial_objective:.6g} -> {sol.objective:.6g}  (reduction {_pct(sol.reduction)})"),
+        (
+            "bound",
+            f"{sol.lower_bound:.6g}  (gap {_pct(sol.gap)}; unconstrained optimum {sol.unconstrained_optimum:.6g})",
+        ),
+        ("time", f"{sol.solve_seconds:.3f} s"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    lines += [f"{k:<{width}}  {v}" for k, v in rows]
+    moves = sol.evaluation.moves()
+    lines.append("")
+    if not moves:
+        lines.append("no node moves")
+    else:
+        lines.append(f"moving nodes ({len(moves)}, {sol.evaluation.total_hops} hops):")
+        header = ("node", "anchor", "anchor label", "from label", "desired label", "hops", "budget")
+        body = [
+            (
+                str(m["node"]),
+                str(m["anchor"]),
+                m["anchor_label"],
+                m["initial_label"],
+                m["desired_label"],
+                str(m["hops"]),
+                _budget_text(inst.budgets[inst.resolve(m["node"])]),
+            )
+            for m in moves
+        ]
+        widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(header)]
+        lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)).rstrip())
+        lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in body]
+    if sol.evaluation.violations:
+        lines.append("")
+        lines.append("limit violations:")
+        for v in sol.evaluation.violations:
+            lines.append(f"  {v.describe()}")
+    return "\n".join(lines)
+
+
+def _budget_text(b: int | None) -> str:
+    return "unlimited" if b is None else str(b)
+
+
+# CLI flag -> (option name, value read from the parsed arguments, or None when not given).
+_METHOD_FLAGS = {
+    "--formulation": ("formulation", lambda a: a.formulation),
+    "--no-presolve": ("presolve", lambda a: False if a.no_presolve else None),
+    "--threads": ("threads", lambda a: a.threads),
+    "--bound": ("bound", lambda a: a.bound),
+}
+
+
+def add_method_options(p: argparse.ArgumentParser) -> None:
+    """The per-method flags; which method takes which is the registry's (``milp_topo.METHODS``)."""
+    p.add_argument("--formulation", default=None, metavar="F", help="milp: formulation, anchor (default) or ancestor")
+    p.add_argument("--no-presolve", action="store_true", help="milp: build without the budget reductions")
+    p.add_argument("--threads", type=_positive_int, default=None, metavar="N", help="milp: HiGHS threads (>= 1)")
+    p.add_argument(
+        "--bound",
+        choices=("paper", "corrected"),
+        default=None,
+        help="paper-bnb: the paper's bound as written (default) or the corrected valid one",
+    )
+
+
+def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
+    """The method options the flags set; a flag the method does not declare is an :class:`OptionError`."""
+    spec = method_spec(method)
+    options: dict[str, Any] = {}
+    for flag, (name, read) in _METHOD_FLAGS.items():
+        value = read(args) if hasattr(args, flag.lstrip("-").replace("-", "_")) else None
+        if value is None:
+            continue
+        if name not in spec.options:
+            takers = [m for m, s in METHODS.items() if name in s.options]
+            raise OptionError(flag, f"applies to --method {' or '.join(takers)}, not {method!r}")
+        options[name] = value
+    return options
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value

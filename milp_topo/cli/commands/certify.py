@@ -1,0 +1,76 @@
+"""Certify an optimum: solve with the MILP and with the native branch-and-bound, compare.
+
+Both trees are re-checked by the evaluator.  The verdict is `certified` (both
+proved optimal, objectives equal within 1e-9 relative), `disagree` (the results
+contradict each other: exit status 2, both trees are shown) or `unproven` (a
+time limit stopped a method; both bounds are shown).  --time-limit applies to
+each method.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ...core.solution import Solution
+from ...exact.certify import Certificate, Verdict, certify
+from ._common import (
+    add_instance_options,
+    add_output_options,
+    add_root_options,
+    emit,
+    format_solution,
+    load_instance,
+    time_limit_type,
+)
+
+NAME = "certify"
+HELP = "check the MILP's optimum against the independent branch-and-bound"
+ORDER = 15
+EXIT_DISAGREE = 2
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    add_instance_options(p)
+    add_root_options(p)
+    p.add_argument("--time-limit", type=time_limit_type, metavar="S", help="seconds for each of the two methods")
+    add_output_options(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    instance = load_instance(args)
+    cert = certify(instance, root=args.root, seed=args.seed, time_limit=args.time_limit)
+    emit(args, cert.to_dict(), format_certificate(cert))
+    return EXIT_DISAGREE if cert.verdict == Verdict.DISAGREE else 0
+
+
+def _tree_text(sol: Solution) -> str:
+    parent = sol.evaluation.parent_ids()
+    return ", ".join(f"{v}<-{p}" for v, p in parent.items() if p is not None)
+
+
+def format_certificate(cert: Certificate) -> str:
+    """The human report: the verdict, one row per method, and the trees when they disagree."""
+    lines = [f"verdict: {cert.verdict}", f"  {cert.reason}", ""]
+    header = ("method", "status", "objective", "lower bound", "gap", "time")
+    body = [
+        (
+            name,
+            str(sol.status),
+            f"{sol.objective:.12g}",
+            f"{sol.lower_bound:.12g}",
+            f"{100 * sol.gap:.4f}%",
+            f"{sol.solve_seconds:.3f} s",
+        )
+        for name, sol in cert.results.items()
+    ]
+    widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(header)]
+    lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)).rstrip())
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in body]
+    if cert.verdict == Verdict.DISAGREE:
+        for name, sol in cert.results.items():
+            lines += [
+                "",
+                format_solution(sol, title=f"--- {name}: objective {sol.objective!r}"),
+                f"tree (node<-parent): {_tree_text(sol)}",
+            ]
+    return "\n".join(lines)

@@ -1,0 +1,153 @@
+"""Run the paper's experiments (section VI): random instances, every method, one tidy row per solve.
+
+fig1: sizes 3..15, h_max 1, 3, 10, 50 instances, each instance's own random root.
+fig2: n = 5, every root solved; the first K seeded random root draws are marked
+(best of k = 1..K random roots, and the best root).  sweep: your own grid.
+
+Instances follow PROBLEM.md section 8 (instance i has seed SEED + i; the same tree,
+flows and root for every h_max).  Rows are appended to OUT (.csv or .parquet) as
+they finish; a rerun with the same OUT skips the rows already there.  Draw the
+figures with `milp-topo report OUT --out DIR`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ...errors import OptionError
+from ...experiments.run import KEY_COLUMNS, PRESETS, ExperimentError, available_methods, plan_tasks, run_experiment
+from ._common import time_limit_type
+
+NAME = "experiment"
+HELP = "run the paper's Fig. 1 / Fig. 2 experiments (or a sweep) over every method"
+ORDER = 40
+
+
+def _int_list(text: str) -> list[int]:
+    """``3..15``, ``3-15``, ``3..15:2`` (step) and comma lists of those."""
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            step = 1
+            if ":" in part:
+                part, step_text = part.split(":")
+                step = int(step_text)
+            sep = ".." if ".." in part else ("-" if "-" in part.lstrip("-") else None)
+            if sep:
+                lo, hi = (int(x) for x in part.split(sep))
+                if step < 1 or hi < lo:
+                    raise ValueError
+                out += list(range(lo, hi + 1, step))
+            else:
+                out.append(int(part))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected integers like 3..15, 3,5,7 or 16..30:2, got {text!r}") from None
+    return out
+
+
+def _hmax_list(text: str) -> list[int | None]:
+    out: list[int | None] = []
+    for part in text.split(","):
+        part = part.strip().lower()
+        if part in ("inf", "unlimited", "none"):
+            out.append(None)
+            continue
+        try:
+            value = int(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected integers or 'unlimited', got {text!r}") from None
+        if value < 0:
+            raise argparse.ArgumentTypeError(f"h_max must be non-negative, got {text!r}")
+        out.append(value)
+    return out
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.add_argument("kind", choices=sorted(PRESETS), help="fig1, fig2 or sweep")
+    p.add_argument("--out", required=True, metavar="FILE", help="results file, .csv or .parquet (appended to)")
+    p.add_argument("--sizes", type=_int_list, metavar="N", help="sizes n, e.g. 3..15 or 16..30:2 (sweep: required)")
+    p.add_argument("--hmax", type=_hmax_list, metavar="H", help="budget caps: 1,3,10 (default) or unlimited")
+    p.add_argument("--instances", type=_positive_int, metavar="K", help="instances per size (default 50)")
+    p.add_argument(
+        "--methods",
+        metavar="M,M",
+        help=(
+            "comma-separated methods; default: those of initial, greedy, paper-bnb, milp, gomory-hu that are installed"
+        ),
+    )
+    p.add_argument(
+        "--roots",
+        type=_positive_int,
+        metavar="K",
+        help="solve every root and mark the first K random root draws (fig2: default 5)",
+    )
+    p.add_argument("--time-limit", type=time_limit_type, metavar="S", help="seconds per solve (default 60)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the first instance (default 0)")
+    p.add_argument(
+        "--budget-model",
+        choices=("uniform", "max"),
+        default="uniform",
+        help="uniform: h(v) ~ U{0..h_max} as in the paper (default); max: every node gets h_max (what-if)",
+    )
+    p.add_argument("--workers", type=_positive_int, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask distributed scheduler (needs the 'dask' extra) instead of local processes",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
+    p.add_argument("--list-methods", action="store_true", help="print the installed methods and exit")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.list_methods:
+        print("\n".join(available_methods()))
+        return 0
+    preset = PRESETS[args.kind]
+    sizes = args.sizes if args.sizes is not None else preset["sizes"]
+    if sizes is None:
+        raise OptionError("--sizes", "sweep needs --sizes (e.g. --sizes 3..30)")
+    roots = args.roots if args.roots is not None else preset["roots"]
+    if args.kind == "fig1" and args.roots is not None:
+        raise OptionError("--roots", "fig1 uses each instance's own root; use fig2 or sweep for --roots")
+    methods = None if args.methods is None else [m.strip() for m in args.methods.split(",") if m.strip()]
+    tasks = plan_tasks(
+        sizes=sizes,
+        hmax=args.hmax if args.hmax is not None else preset["hmax"],
+        instances=args.instances if args.instances is not None else preset["instances"],
+        methods=methods,
+        roots=roots,
+        seed=args.seed,
+        time_limit=args.time_limit if args.time_limit is not None else preset["time_limit"],
+        budget_model=args.budget_model,
+    )
+    try:
+        frame = run_experiment(
+            tasks,
+            out=args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=False if args.no_progress else None,
+        )
+    except ExperimentError as exc:
+        print(f"milp-topo: error: {exc}", file=sys.stderr)
+        return 1
+    keys = {t.key() for t in tasks}
+    mine = frame[[k in keys for k in frame[KEY_COLUMNS].itertuples(index=False, name=None)]]
+    unfinished = int((mine["status"] == "time_limit").sum())
+    note = f"; {unfinished} stopped by the time limit" if unfinished else ""
+    print(f"{len(mine)} rows for {len(tasks)} solves in {args.out}{note}")
+    return 0

@@ -1,0 +1,52 @@
+"""Solve an instance: choose the final tree of least aggregate traffic within the budgets.
+
+Exact by default (the MILP with HiGHS, relative gap 0): "optimal" means proven.
+With --time-limit the best tree found so far is reported with status time_limit,
+its lower bound and gap.  Every tree is re-checked by the evaluator before it is
+printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ...solve import solve
+from ._common import (
+    add_instance_options,
+    add_method_options,
+    add_output_options,
+    add_root_options,
+    emit,
+    format_solution,
+    load_instance,
+    method_options,
+    time_limit_type,
+)
+
+NAME = "solve"
+HELP = "find the best feasible final tree (default: exact MILP)"
+ORDER = 10
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    add_instance_options(p)
+    p.add_argument(
+        "--method",
+        default="milp",
+        metavar="M",
+        help="solution method: milp (default), brute, and any other installed method",
+    )
+    add_root_options(p)
+    p.add_argument(
+        "--time-limit", type=time_limit_type, metavar="S", help="seconds (returns the incumbent and its gap)"
+    )
+    add_method_options(p)
+    add_output_options(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    instance = load_instance(args)
+    options = method_options(args, args.method)
+    sol = solve(instance, method=args.method, root=args.root, seed=args.seed, time_limit=args.time_limit, **options)
+    emit(args, sol.to_dict(), format_solution(sol))
+    return 0

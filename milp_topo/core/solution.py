@@ -1,0 +1,334 @@
+"""Solver results: why a method stopped, what it has, and the checked tree.
+
+Like Pyomo's newer results API, a :class:`Solution` keeps *why it stopped*
+(:class:`Termination`) apart from *what it has* (:class:`Status`), and carries the
+incumbent's :class:`~milp_topo.evaluate.Evaluation` (the one evaluator's verdict),
+the best proven lower bound and the gap.  Nothing is called optimal that was not
+proven.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import SolverBug
+from .bounds import gomory_hu
+from .evaluate import Evaluation, evaluate, format_label
+from .instance import Instance
+from .result import RawResult, Status, Termination
+
+__all__ = ["Status", "Termination", "Solution", "relative_gap", "finalize"]
+
+
+def relative_gap(objective: float, bound: float) -> float:
+    """``(objective - bound) / |objective|`` (0 when both are 0)."""
+    if objective == 0:
+        return 0.0 if bound >= 0 else math.inf
+    return max(0.0, (objective - bound) / abs(objective))
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """A checked final tree with its status, bound and timing.
+
+    Attributes
+    ----------
+    method : str
+        The method that produced the tree.
+    status : Status
+    termination : Termination
+    evaluation : Evaluation or None
+        The evaluator's verdict on the tree (cost, movements, labels, ...);
+        ``None`` when there is no tree (status ``infeasible``: see :attr:`reason`).
+    lower_bound : float
+        Best proven lower bound on the optimum for this root (never above the
+        objective, never below :attr:`unconstrained_optimum`; ``inf`` when
+        infeasibility is proven).
+    unconstrained_optimum : float
+        Gomory-Hu value (eq. 3): what the tree would cost without budgets.
+    solve_seconds : float
+        Wall time of the method (model build included).
+    info : dict
+        Method-specific extras (node counts, presolve figures, moving sets...).
+    problem : Instance, optional
+        The instance, for a result without a tree (else ``evaluation.instance``).
+    root_index : int, optional
+        The root's index, for a result without a tree.
+    reason : str, optional
+        Why there is no tree (which limits no tree meets, or what the method
+        could not find).
+    """
+
+    method: str
+    status: Status
+    termination: Termination
+    evaluation: Evaluation | None
+    lower_bound: float
+    unconstrained_optimum: float
+    solve_seconds: float
+    info: dict[str, Any] = field(default_factory=dict)
+    problem: Instance | None = None
+    root_index: int | None = None
+    reason: str | None = None
+
+    @property
+    def instance(self) -> Instance:
+        """The instance solved."""
+        return self.evaluation.instance if self.evaluation is not None else self.problem
+
+    @property
+    def has_tree(self) -> bool:
+        """True when the result carries a checked final tree."""
+        return self.evaluation is not None
+
+    @property
+    def objective(self) -> float:
+        """Aggregate traffic of the final tree (from the evaluator); ``inf`` without a tree."""
+        return self.evaluation.cost if self.evaluation is not None else math.inf
+
+    @property
+    def initial_objective(self) -> float:
+        """Aggregate traffic of the initial tree."""
+        if self.evaluation is not None:
+            return self.evaluation.initial_cost
+        from .evaluate import traffic
+
+        return traffic(self.instance, self.instance.initial_parent(self.root_index))
+
+    @property
+    def total_hops(self) -> int | None:
+        """The team's total movement ``sum m(v)`` (``None`` without a tree)."""
+        return self.evaluation.total_hops if self.evaluation is not None else None
+
+    @property
+    def gap(self) -> float:
+        """Relative gap between :attr:`objective` and :attr:`lower_bound` (``nan`` without a tree)."""
+        if self.evaluation is None:
+            return math.nan
+        return relative_gap(self.objective, self.lower_bound)
+
+    @property
+    def root(self):
+        """The root's node id."""
+        if self.evaluation is None:
+            return self.instance.nodes[self.root_index]
+        return self.evaluation.root
+
+    @property
+    def reduction(self) -> float:
+        """Fraction of the initial traffic removed (``nan`` without a tree)."""
+        if self.evaluation is None:
+            return math.nan
+        if self.initial_objective == 0:
+            return 0.0
+        return 1.0 - self.objective / self.initial_objective
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able summary; node ids are the user's (object keys as strings).
+
+        Without a tree, ``objective``, ``gap`` and the tree fields are ``null``
+        and ``reason`` says why.
+        """
+        ev = self.evaluation
+        if ev is None:
+            return self._no_tree_dict()
+        out: dict[str, Any] = {
+            "instance": self.instance.name,
+            "status": str(self.status),
+            "termination": str(self.termination),
+            "method": self.method,
+            "root": self.root,
+            "n": self.instance.n,
+            "objective": self.objective,
+            "initial_objective": self.initial_objective,
+            "lower_bound": self.lower_bound,
+            "gap": self.gap,
+            "unconstrained_optimum": self.unconstrained_optimum,
+            "reduction": self.reduction,
+            "feasible": ev.feasible,
+            "moved_nodes": len(ev.moving_order),
+            "total_hops": ev.total_hops,
+            "parent": ev.parent_ids(),
+            "labels": ev.label_ids(),
+            "moves": ev.moves(),
+            "solve_seconds": self.solve_seconds,
+        }
+        if ev.violations:
+            out["violations"] = [x.to_dict() for x in ev.violations]
+        out.update(_jsonable(self.info))
+        return out
+
+    def _no_tree_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "instance": self.instance.name,
+            "status": str(self.status),
+            "termination": str(self.termination),
+            "method": self.method,
+            "root": self.root,
+            "n": self.instance.n,
+            "objective": None,
+            "initial_objective": self.initial_objective,
+            "lower_bound": self.lower_bound if math.isfinite(self.lower_bound) else None,
+            "gap": None,
+            "unconstrained_optimum": self.unconstrained_optimum,
+            "reduction": None,
+            "feasible": False,
+            "moved_nodes": None,
+            "total_hops": None,
+            "parent": None,
+            "labels": None,
+            "moves": [],
+            "solve_seconds": self.solve_seconds,
+            "reason": self.reason,
+        }
+        out.update(_jsonable(self.info))
+        return out
+
+    def to_json(self, **kwargs: Any) -> str:
+        """:meth:`to_dict` as a JSON string."""
+        return json.dumps(self.to_dict(), **kwargs)
+
+    def moves_frame(self):
+        """The moving nodes as a ``pandas.DataFrame`` (one row per moving node)."""
+        import pandas as pd
+
+        cols = ["node", "anchor", "anchor_label", "initial_label", "desired_label", "hops"]
+        return pd.DataFrame(self.evaluation.moves(), columns=cols)
+
+    def nodes_frame(self):
+        """One row per node (a ``pandas.DataFrame``): labels, parent, moving flag, hops, budget."""
+        import pandas as pd
+
+        ev = self.evaluation
+        nodes = self.instance.nodes
+        rows = []
+        for v, node in enumerate(nodes):
+            p = int(ev.parent[v])
+            rows.append(
+                {
+                    "node": node,
+                    "initial_parent": None if ev.initial_parent[v] < 0 else nodes[int(ev.initial_parent[v])],
+                    "parent": None if p < 0 else nodes[p],
+                    "initial_label": format_label(ev.initial_labels[v]),
+                    "label": format_label(ev.labels[v]),
+                    "moving": not bool(ev.nonmoving[v]),
+                    "hops": int(ev.movement[v]),
+                    "budget": self.instance.budgets[v],
+                }
+            )
+        return pd.DataFrame(rows).set_index("node")
+
+    def to_networkx(self):
+        """The final tree as a ``networkx.DiGraph`` (see :meth:`Evaluation.to_networkx`)."""
+        return self.evaluation.to_networkx()
+
+    def plan(self):
+        """The reconfiguration plan (messages and checked hop schedule) for this tree."""
+        from ..plan.schedule import build_plan
+
+        return build_plan(self.evaluation)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    return value
+
+
+# A method's own objective must match the evaluator's to this relative tolerance.
+OBJECTIVE_RTOL = 1e-6
+# A bound within this relative distance of the cost proves the tree optimal.  Relative
+# to the cost, never absolute: flows may be given in any unit (the cost is at least
+# the total flow, so it is zero only when every flow is).
+BOUND_RTOL = 1e-9
+
+
+def finalize(
+    instance: Instance, raw: RawResult, *, method: str, seconds: float = 0.0, root: int | None = None
+) -> Solution:
+    """Check a method's raw result with the one evaluator and wrap it as a :class:`Solution`.
+
+    The reported bound is the larger of the method's own proven bound and the
+    Gomory-Hu value, clipped to the objective.  ``proven`` makes the bound the
+    objective (status ``optimal``); so does any result whose cost a valid bound
+    meets (``info["optimal_by"] = "bound"``), heuristics included.
+
+    A result without a tree (``raw.parent is None``, the root given by ``root``)
+    has status ``infeasible``: proven if the termination is ``proven``, else the
+    method found no tree; ``raw.reason`` must say why.
+
+    Raises
+    ------
+    SolverBug
+        If there is no tree and no reason, the tree is infeasible, or the
+        method's own objective disagrees with the evaluator's cost.
+    """
+    if raw.parent is None:
+        return _no_tree(instance, raw, method=method, root=root, seconds=seconds)
+    ev = evaluate(instance, np.asarray(raw.parent, dtype=np.int64))
+    if not ev.feasible:
+        bad = "; ".join(x.describe() for x in ev.violations)
+        raise SolverBug(f"method {method!r} returned an infeasible tree: {bad}")
+    if raw.objective is not None and not math.isclose(raw.objective, ev.cost, rel_tol=OBJECTIVE_RTOL, abs_tol=0.0):
+        if not (raw.objective == 0 and ev.cost == 0):
+            raise SolverBug(f"method {method!r} reports objective {raw.objective!r}, the evaluator finds {ev.cost!r}")
+    gh = gomory_hu(instance).cost
+    info = dict(raw.info)
+    if raw.termination == Termination.PROVEN:
+        lb = ev.cost
+        status = Status.OPTIMAL
+    else:
+        lb = max(gh, raw.bound if raw.bound is not None else -math.inf)
+        lb = min(lb, ev.cost)
+        status = Status.FEASIBLE
+        if lb >= ev.cost * (1.0 - BOUND_RTOL):
+            # A valid bound (the method's or Gomory-Hu's) meets the tree's cost: the
+            # tree is optimal whatever the method, heuristics included.
+            status = Status.OPTIMAL
+            info["optimal_by"] = "bound"
+    return Solution(
+        method=method,
+        status=status,
+        termination=raw.termination,
+        evaluation=ev,
+        lower_bound=float(lb),
+        unconstrained_optimum=float(gh),
+        solve_seconds=float(seconds),
+        info=info,
+    )
+
+
+def _no_tree(instance: Instance, raw: RawResult, *, method: str, root: int | None, seconds: float) -> Solution:
+    """A result without a tree: ``infeasible``, proven only by a finished exact search."""
+    if not raw.reason:
+        raise SolverBug(f"method {method!r} returned no tree and no reason")
+    if root is None:
+        raise SolverBug(f"method {method!r} returned no tree; the solution layer needs the root")
+    gh = gomory_hu(instance).cost
+    proven = raw.termination == Termination.PROVEN
+    return Solution(
+        method=method,
+        status=Status.INFEASIBLE,
+        termination=raw.termination,
+        evaluation=None,
+        lower_bound=math.inf if proven else float(max(gh, raw.bound if raw.bound is not None else -math.inf)),
+        unconstrained_optimum=float(gh),
+        solve_seconds=float(seconds),
+        info=dict(raw.info),
+        problem=instance,
+        root_index=int(root),
+        reason=raw.reason,
+    )

@@ -1,0 +1,351 @@
+"""The anchor formulation of the rooted problem: distances through anchors, not ancestors.
+
+For every node ``a`` let ``alpha(a)`` be ``a`` itself if it stays, else its anchor,
+and ``lev(a)`` its depth below ``alpha(a)`` in ``Gf``.  The non-moving set ``N`` is a
+subtree of ``Gi`` (it keeps the ``Gi`` edges and contains the root), so the ``Gf``
+path between two nodes runs up the moving forest of each, along ``Gi`` between the
+two anchors, and
+
+``d(a, b) = sum_e |G_e(a) - G_e(b)| + sum_w |M_w(a) - M_w(b)|``
+
+with ``G_e(a) = [alpha(a) lies below Gi edge e]`` (linear in the anchor and
+non-moving binaries: no linking rows) and ``M_w(a) = [w is a moving Gf
+ancestor-or-self of a]`` (linking rows only inside the moving forests).  The
+model is written out symbol by symbol in ``models/milp_formulations.md``.
+
+References
+----------
+.. [1] Navaravong et al., eq. 1 (traffic), eq. 5 (movement), eq. 6 (the problem).
+.. [2] ``PROBLEM.md`` section 3 (``N`` is closed under the ``Gf`` parent and keeps
+   ``Gi`` parents, so it is a ``Gi`` subtree) and section 4, fact 4.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+import pyomo.environ as pyo
+from pyomo.core.expr.numeric_expr import LinearExpression
+
+from ...core.bounds import gomory_hu
+from ...core.instance import Instance
+from ...core.trees import ancestor_matrix
+from .presolve import Reductions
+
+__all__ = ["build_anchor_model", "load_anchor_start"]
+
+# A linear form: (constant, {variable key: coefficient}), a key being
+# (component name, index).  Rows are assembled on keys in plain Python (Pyomo's
+# variables are not hashable) and turned into one Pyomo LinearExpression each,
+# several times faster than operator overloading for 10^4-10^5 rows.
+Key = tuple[str, Any]
+Lin = tuple[float, dict[Key, float]]
+
+
+def _expr(model: pyo.ConcreteModel, const: float, terms: dict[Key, float]) -> LinearExpression:
+    items = [(k, c) for k, c in terms.items() if c != 0]
+    comps = {}
+    for k, _ in items:
+        if k[0] not in comps:
+            comps[k[0]] = getattr(model, k[0])
+    return LinearExpression(
+        constant=float(const),
+        linear_coefs=[float(c) for _, c in items],
+        linear_vars=[comps[k[0]][k[1]] for k, _ in items],
+    )
+
+
+def _add(acc: dict[Any, float], terms: dict[Any, float], scale: float = 1.0) -> None:
+    for v, c in terms.items():
+        acc[v] = acc.get(v, 0.0) + scale * c
+
+
+class _Rows:
+    """Collects ``lo <= const + sum coef * var <= hi`` rows for one indexed Constraint."""
+
+    def __init__(self, model: pyo.ConcreteModel) -> None:
+        self.model = model
+        self.rows: list[tuple[float | None, LinearExpression, float | None]] = []
+
+    def le(self, const: float, terms: dict[Key, float], rhs: float = 0.0) -> None:
+        self.rows.append((None, _expr(self.model, const - rhs, terms), 0.0))
+
+    def ge(self, const: float, terms: dict[Key, float], rhs: float = 0.0) -> None:
+        self.rows.append((0.0, _expr(self.model, const - rhs, terms), None))
+
+    def eq(self, const: float, terms: dict[Key, float], rhs: float = 0.0) -> None:
+        self.rows.append((0.0, _expr(self.model, const - rhs, terms), 0.0))
+
+    def attach(self, model: pyo.ConcreteModel, name: str) -> None:
+        rows = self.rows
+        setattr(model, name, pyo.Constraint(range(len(rows)), rule=lambda _, i: rows[i]))
+
+
+class _Keys:
+    """``keys[i]`` is the key of ``model.<name>[i]`` (see :data:`Key`)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __getitem__(self, index: Any) -> Key:
+        return (self.name, index)
+
+
+def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: bool = True) -> pyo.ConcreteModel:
+    """Build the anchor formulation over the candidate sets ``red`` (never solves).
+
+    Components (named as in ``models/milp_formulations.md``): binaries
+    ``parent[u, v]``, ``nonmoving[v]``, ``anchor[v, w]``; continuous ``level[v]``,
+    ``anc[w, v]`` (``M_w(v)``: ``w`` a *moving* ancestor of ``v``, ``w != v``), ``dsep[e, a, b]``,
+    ``msep[w, a, b]``; the expression ``traffic`` and objective ``obj``.
+    """
+    n = instance.n
+    r = red.root
+    pi = red.initial_parent
+    zi = ancestor_matrix(pi)
+    S = instance.sym_flows
+    movable = red.movable
+    is_mov = ~red.forced
+    A = red.anchors
+    cap = red.level_cap
+    P = red.parents
+    MP = red.moving_parents
+    Q = red.moving_ancestors
+    lmax = {v: max(cap[v, w] for w in A[v]) for v in movable}
+
+    m = pyo.ConcreteModel(name=f"milp_topo[{instance.name}]")
+    m.instance = instance
+    m.reductions = red
+
+    m.parent = pyo.Var([(u, v) for v in movable for u in P[v]], domain=pyo.Binary)
+    m.nonmoving = pyo.Var(movable, domain=pyo.Binary)
+    m.anchor = pyo.Var([(v, w) for v in movable for w in A[v]], domain=pyo.Binary)
+    m.level = pyo.Var(movable, bounds=lambda _, v: (0, lmax[v]))
+    m.anc = pyo.Var([(w, v) for v in movable for w in sorted(Q[v])], bounds=(0, 1))
+    x = _Keys("parent")
+    nmv, y, lev, manc = _Keys("nonmoving"), _Keys("anchor"), _Keys("level"), _Keys("anc")
+
+    def nm(v: int) -> Lin:
+        return (0.0, {nmv[v]: 1.0}) if is_mov[v] else (1.0, {})
+
+    def mu(w: int, v: int) -> Lin:
+        """``M_w(v)``: ``w`` is a moving ancestor-or-self of ``v`` (0 if impossible)."""
+        if not is_mov[v] or not is_mov[w]:
+            return (0.0, {})
+        if w == v:
+            return (1.0, {nmv[v]: -1.0})
+        if w in Q[v]:
+            return (0.0, {manc[w, v]: 1.0})
+        return (0.0, {})
+
+    # --- the tree and the non-moving set N --------------------------------------
+    one_parent, nm_rows = _Rows(m), _Rows(m)
+    for v in movable:
+        one_parent.eq(0.0, {x[u, v]: 1.0 for u in P[v]}, 1.0)
+        p = int(pi[v])
+        nm_rows.le(0.0, {nmv[v]: 1.0, x[p, v]: -1.0})  # stays => keeps its Gi parent
+        if is_mov[p]:
+            nm_rows.le(0.0, {nmv[v]: 1.0, nmv[p]: -1.0})  # ... and that parent stays
+            nm_rows.ge(1.0, {nmv[v]: 1.0, x[p, v]: -1.0, nmv[p]: -1.0})
+        else:
+            nm_rows.ge(0.0, {nmv[v]: 1.0, x[p, v]: -1.0})
+    one_parent.attach(m, "one_parent")
+    nm_rows.attach(m, "nm_def")
+
+    # --- anchors ------------------------------------------------------------------
+    anchor_rows = _Rows(m)
+    for v in movable:
+        aset = set(A[v])
+        mp = set(MP[v])
+        anchor_rows.eq(0.0, {**{y[v, w]: 1.0 for w in A[v]}, nmv[v]: 1.0}, 1.0)  # one alpha(v)
+        for u in P[v]:
+            if u in aset:
+                # a moving v whose parent u stays is anchored at u
+                const, t = nm(u)
+                terms = {y[v, u]: 1.0, x[u, v]: -1.0, nmv[v]: 1.0}
+                _add(terms, t, -1.0)
+                anchor_rows.ge(1.0 - const, terms)
+                if is_mov[u] and u not in mp:
+                    # u cannot be v's parent while moving: only while it stays
+                    anchor_rows.le(0.0, {x[u, v]: 1.0, nmv[u]: -1.0})
+            else:
+                # not a candidate anchor (so movable, see presolve): v's parent only while moving
+                anchor_rows.le(0.0, {x[u, v]: 1.0, nmv[u]: 1.0}, 1.0)
+        for u in MP[v]:
+            # a moving parent passes its anchor down
+            outside = {y[u, w]: 1.0 for w in A[u] if w not in aset}
+            if outside:
+                anchor_rows.le(0.0, {**outside, x[u, v]: 1.0}, 1.0)
+            for w in A[u]:
+                if w in aset:
+                    anchor_rows.ge(1.0, {y[v, w]: 1.0, y[u, w]: -1.0, x[u, v]: -1.0})
+        for w in A[v]:
+            # alpha(v) = w needs w to stay and v to hang at w or below a moving node anchored at w
+            if is_mov[w]:
+                anchor_rows.le(0.0, {y[v, w]: 1.0, nmv[w]: -1.0})
+            terms = {y[v, w]: 1.0}
+            if w in P[v]:
+                terms[x[w, v]] = -1.0
+            for u in MP[v]:
+                if w in A[u]:
+                    terms[x[u, v]] = terms.get(x[u, v], 0.0) - 1.0
+            anchor_rows.le(0.0, terms)
+    anchor_rows.attach(m, "anchor_def")
+
+    # --- levels and budgets (eq. 5 with fact 4) ----------------------------------------
+    level_rows = _Rows(m)
+    for v in movable:
+        level_rows.ge(0.0, {lev[v]: 1.0, nmv[v]: 1.0}, 1.0)  # a moving node is at level >= 1
+        # budget: lev(v) <= L(v, alpha(v)); 0 if v stays (the anchors are one-hot)
+        level_rows.le(0.0, {lev[v]: 1.0, **{y[v, w]: -float(cap[v, w]) for w in A[v]}})
+        # lev(v) counts v's moving ancestors-or-self
+        terms = {lev[v]: 1.0, nmv[v]: 1.0}
+        for w in Q[v]:
+            terms[manc[w, v]] = -1.0
+        level_rows.eq(-1.0, terms)
+        for u in MP[v]:
+            # MTZ along moving chains (keeps them acyclic)
+            big = float(lmax[u] + 1)
+            terms = {lev[v]: 1.0, lev[u]: -1.0, x[u, v]: -big}
+            if u == pi[v]:
+                terms[nmv[v]] = 1.0
+            level_rows.ge(big - 1.0, terms)
+    level_rows.attach(m, "level_def")
+
+    # --- moving ancestors: M_w(v) = M_w(parent(v)), M_w(w) = 1 - nonmoving[w] ----------
+    anc_rows = _Rows(m)
+    for v in movable:
+        for w in sorted(Q[v]):
+            mv = manc[w, v]
+            anc_rows.le(0.0, {mv: 1.0, nmv[v]: 1.0}, 1.0)
+            anc_rows.le(0.0, {mv: 1.0, nmv[w]: 1.0}, 1.0)
+            via = {}
+            for u in MP[v]:
+                if u != w and w not in Q[u]:
+                    continue
+                via[x[u, v]] = -1.0
+                c_u, t_u = mu(w, u)
+                # mv <= mu(w,u) + 1 - x[u,v]   and   mv >= mu(w,u) + x[u,v] - 1
+                up = {mv: 1.0, x[u, v]: 1.0}
+                _add(up, t_u, -1.0)
+                anc_rows.le(-c_u, up, 1.0)
+                lo = {mv: 1.0, x[u, v]: -1.0}
+                _add(lo, t_u, -1.0)
+                anc_rows.ge(-c_u, lo, -1.0)
+            anc_rows.le(0.0, {mv: 1.0, **via})  # some parent of v has w above or is w
+            if v in Q[w] and w < v:
+                anc_rows.le(0.0, {mv: 1.0, manc[v, w]: 1.0}, 1.0)
+    anc_rows.attach(m, "anc_def")
+
+    # --- traffic -----------------------------------------------------------------
+    gi_edges = [c for c in range(n) if c != r]
+    alpha_cands = {v: ([v] + A[v]) if is_mov[v] else [v] for v in range(n)}
+
+    def g(c: int, v: int) -> Lin | int:
+        """``G_c(v) = [alpha(v) in the Gi subtree of c]``: an int when constant."""
+        inside = [p for p in alpha_cands[v] if zi[c, p]]
+        if not inside:
+            return 0
+        if len(inside) == len(alpha_cands[v]):
+            return 1
+        terms = {y[v, p]: 1.0 for p in inside if p != v}
+        if v in inside:
+            terms[nmv[v]] = 1.0
+        return (0.0, terms)
+
+    gcache: dict[int, dict[int, Lin | int]] = {v: {c: g(c, v) for c in gi_edges} for v in range(n)}
+    mcand = {v: (set(Q[v]) | {v}) if is_mov[v] else set() for v in range(n)}
+
+    const = 0.0
+    lin: dict[Any, float] = defaultdict(float)
+    dsep_index: list[tuple[int, int, int]] = []
+    dsep_pairs: list[tuple[Lin, Lin]] = []
+    msep_index: list[tuple[int, int, int]] = []
+    msep_pairs: list[tuple[Lin, Lin]] = []
+    iu, ju = np.nonzero(np.triu(S, k=1))
+    for a, b in zip(iu.tolist(), ju.tolist(), strict=True):
+        s_ab = float(S[a, b])
+        if not is_mov[a] and not is_mov[b]:
+            const += s_ab * float(instance.gi_distances[a, b])
+            continue
+        ga, gb = gcache[a], gcache[b]
+        for c in gi_edges:
+            ea, eb = ga[c], gb[c]
+            if isinstance(ea, int) and isinstance(eb, int):
+                const += s_ab * abs(ea - eb)
+            elif isinstance(ea, int) or isinstance(eb, int):
+                k, var = (ea, eb) if isinstance(ea, int) else (eb, ea)
+                sign = 1.0 if k == 0 else -1.0
+                const += s_ab * k
+                _add(lin, var[1], sign * s_ab)
+            else:
+                dsep_index.append((c, a, b))
+                dsep_pairs.append((ea, eb))
+        for w in mcand[a] | mcand[b]:
+            if w in mcand[a] and w in mcand[b]:
+                msep_index.append((w, a, b))
+                msep_pairs.append((mu(w, a), mu(w, b)))
+            else:
+                c0, t = mu(w, a) if w in mcand[a] else mu(w, b)
+                const += s_ab * c0
+                _add(lin, t, s_ab)
+
+    m.dsep = pyo.Var(dsep_index, bounds=(0, 1))
+    m.msep = pyo.Var(msep_index, bounds=(0, 1))
+    sep_rows = _Rows(m)
+    for sep, index, pairs in ((m.dsep, dsep_index, dsep_pairs), (m.msep, msep_index, msep_pairs)):
+        for key, (ea, eb) in zip(index, pairs, strict=True):
+            _, a, b = key
+            diff = dict(ea[1])
+            _add(diff, eb[1], -1.0)
+            dc = ea[0] - eb[0]
+            s_var = (sep.name, key)
+            # sep >= |e_a - e_b|
+            sep_rows.ge(-dc, {s_var: 1.0, **{v: -c for v, c in diff.items()}})
+            sep_rows.ge(dc, {s_var: 1.0, **diff})
+            lin[s_var] += float(S[a, b])
+    sep_rows.attach(m, "sep_def")
+
+    m.traffic = pyo.Expression(expr=_expr(m, const, dict(lin)))
+    m.obj = pyo.Objective(expr=m.traffic, sense=pyo.minimize)
+    if gomory_hu_cut:
+        m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu(instance).cost)
+    return m
+
+
+def load_anchor_start(model: pyo.ConcreteModel, ev: Any) -> None:
+    """Set every variable of an anchor model to the values of the evaluated tree ``ev``."""
+    red: Reductions = model.reductions
+    parent = ev.parent
+    z = ancestor_matrix(parent)
+    is_mov = ~red.forced
+    depth = _depths(parent)
+    level = {}
+    for v in red.movable:
+        model.nonmoving[v].set_value(1 if ev.nonmoving[v] else 0)
+        a = int(ev.anchor[v])
+        for w in red.anchors[v]:
+            model.anchor[v, w].set_value(1 if a == w else 0)
+        level[v] = 0 if ev.nonmoving[v] else int(depth[v] - depth[a])
+        model.level[v].set_value(level[v])
+
+    def moving_anc(w: int, v: int) -> int:
+        return int(bool(is_mov[w] and is_mov[v] and not ev.nonmoving[w] and z[w, v]))
+
+    for w, v in model.anc:
+        model.anc[w, v].set_value(moving_anc(w, v))
+    pi = red.initial_parent
+    zi = ancestor_matrix(pi)
+    alpha = [v if ev.nonmoving[v] else int(ev.anchor[v]) for v in range(len(parent))]
+    for c, a, b in model.dsep:
+        model.dsep[c, a, b].set_value(abs(int(zi[c, alpha[a]]) - int(zi[c, alpha[b]])))
+    for w, a, b in model.msep:
+        model.msep[w, a, b].set_value(abs(moving_anc(w, a) - moving_anc(w, b)))
+
+
+def _depths(parent: np.ndarray) -> np.ndarray:
+    from ...core.trees import depths
+
+    return depths(parent)

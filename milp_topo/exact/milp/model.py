@@ -1,0 +1,192 @@
+"""The exact MILP of the rooted constrained problem, built with Pyomo, solved by HiGHS.
+
+:func:`build_model` only builds (a user may add constraints and solve it with any
+Pyomo solver); :func:`solve_model` runs HiGHS through Pyomo's ``highspy``
+interface; :func:`solve_milp` does both and returns a checked
+:class:`~milp_topo.solution.Solution`.  The formulation is written out symbol by
+symbol in ``models/rooted_milp.md``.
+
+References
+----------
+.. [1] Navaravong et al., eq. 6 (the rooted problem), eq. 5 (movement).
+.. [2] ``PROBLEM.md`` section 4 (facts 2, 4 and 5 are used by the model).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pyomo.environ as pyo
+
+from ...core.instance import Instance
+from ...core.result import RawResult, Termination
+from ...core.trees import ancestor_matrix
+from ...errors import OptionError
+from .ancestor import build_ancestor_model
+from .anchor import build_anchor_model, load_anchor_start
+from .presolve import Reductions, reduce
+
+__all__ = ["build_model", "model_tree", "set_start", "solution_from_model", "FORMULATIONS", "DEFAULT_FORMULATION"]
+
+# name -> builder(instance, reductions, *, gomory_hu_cut) -> ConcreteModel.  Every
+# builder must expose ``parent[u, v]`` over the reductions' candidate arcs (see
+# :func:`model_tree`) and the expression ``traffic``; :func:`set_start` loads a
+# start tree into whichever of the named components the model has.
+FORMULATIONS: dict[str, Any] = {}
+DEFAULT_FORMULATION = "anchor"
+
+
+def build_model(
+    instance: Instance,
+    root: int | None = None,
+    *,
+    formulation: str | None = None,
+    presolve: bool = True,
+    gomory_hu_cut: bool = True,
+    start: np.ndarray | None = None,
+) -> pyo.ConcreteModel:
+    """Build the MILP for ``instance`` rooted at node index ``root``; never solves.
+
+    Parameters
+    ----------
+    instance : Instance
+    root : int, optional
+        Root index (default: the instance's root).
+    formulation : str, optional
+        A key of :data:`FORMULATIONS` (default :data:`DEFAULT_FORMULATION`; see
+        ``models/rooted_milp.md``).
+    presolve : bool
+        Apply the budget reductions of :mod:`milp_topo.presolve` before building.
+    gomory_hu_cut : bool
+        Add ``traffic >= GH`` (PROBLEM.md fact 2) as a constraint.
+    start : numpy.ndarray, optional
+        A feasible parent array to load as the variables' initial values
+        (default: the initial tree, which is always feasible).
+
+    Returns
+    -------
+    pyomo.environ.ConcreteModel
+        Components named as in the maths: ``parent[u, v]``, ``nonmoving[v]``,
+        ``anchor[v, w]``, ``level[v]``, ``anc[w, v]``, ``sep[w, a, b]``, the
+        expression ``traffic`` and the objective ``obj``.  ``model.reductions``
+        holds the candidate sets, ``model.instance`` the instance.
+
+    Examples
+    --------
+    >>> from milp_topo.instance import read_instance
+    >>> inst = read_instance("instances/paper_example.json")  # doctest: +SKIP
+    >>> m = build_model(inst)                                  # doctest: +SKIP
+    >>> m.obj.sense == pyo.minimize                            # doctest: +SKIP
+    True
+    """
+    formulation = DEFAULT_FORMULATION if formulation is None else formulation
+    if formulation not in FORMULATIONS:
+        raise OptionError("formulation", f"unknown formulation {formulation!r} (available: {', '.join(FORMULATIONS)})")
+    r = instance.root_index() if root is None else int(root)
+    red = reduce(instance, r, enabled=presolve)
+    m = FORMULATIONS[formulation](instance, red, gomory_hu_cut=gomory_hu_cut)
+    m.formulation = formulation
+    set_start(m, instance.initial_parent(r) if start is None else start)
+    return m
+
+
+FORMULATIONS["ancestor"] = build_ancestor_model
+FORMULATIONS["anchor"] = build_anchor_model
+
+
+def set_start(model: pyo.ConcreteModel, parent: np.ndarray) -> None:
+    """Load a feasible tree (parent array) as the model variables' values.
+
+    Raises
+    ------
+    ValueError
+        If the tree uses an arc the reductions removed (it cannot be feasible).
+    """
+    from ...core.evaluate import evaluate
+
+    instance: Instance = model.instance
+    red: Reductions = model.reductions
+    ev = evaluate(instance, np.asarray(parent, dtype=np.int64))
+    if ev.root_index != red.root:
+        raise ValueError("start tree has a different root than the model")
+    z = ancestor_matrix(ev.parent)
+    for v in red.movable:
+        p = int(ev.parent[v])
+        if (p, v) not in model.parent:
+            raise ValueError(f"start tree uses arc {p}->{v}, which the reductions exclude")
+        for u in red.parents[v]:
+            model.parent[u, v].set_value(1 if u == p else 0)
+    if model.formulation == "anchor":
+        load_anchor_start(model, ev)
+        return
+    for v in red.movable:
+        model.nonmoving[v].set_value(1 if ev.nonmoving[v] else 0)
+        for w in red.anchors[v]:
+            model.anchor[v, w].set_value(1 if ev.anchor[v] == w else 0)
+        a = int(ev.anchor[v])
+        lev = 0 if ev.nonmoving[v] else int(_depth(ev.parent, v) - _depth(ev.parent, a))
+        model.level[v].set_value(lev)
+        for w in red.ancestors[v]:
+            model.anc[w, v].set_value(1 if z[w, v] else 0)
+    for w, a, b in model.sep:
+        model.sep[w, a, b].set_value(abs(int(z[w, a]) - int(z[w, b])))
+
+
+def _depth(parent: np.ndarray, v: int) -> int:
+    d = 0
+    while parent[v] >= 0:
+        v = int(parent[v])
+        d += 1
+    return d
+
+
+def model_tree(model: pyo.ConcreteModel) -> np.ndarray:
+    """The parent array encoded by the model's current ``parent`` values."""
+    red: Reductions = model.reductions
+    parent = red.initial_parent.copy()
+    for v in red.movable:
+        best = max(red.parents[v], key=lambda u: pyo.value(model.parent[u, v]))
+        parent[v] = best
+    return parent
+
+
+def solution_from_model(model: pyo.ConcreteModel, results: Any = None, *, method: str = "user-model"):
+    """A checked :class:`~milp_topo.core.solution.Solution` from a model solved by any Pyomo solver.
+
+    The tree is read off the model's ``parent`` values and re-checked by the one
+    evaluator against the instance the model was built from, so a constraint the
+    user added can never produce an infeasible answer.  The result is never
+    called optimal on the solver's word: the user's model may be a restriction of
+    the problem and the solver's gap need not be 0.  It is ``optimal`` only when
+    the Gomory-Hu bound proves it; the solver's own claim is in ``info``.
+
+    Parameters
+    ----------
+    model : pyomo.environ.ConcreteModel
+        A model from :func:`build_model`, possibly extended, after a solve.
+    results : optional
+        What the Pyomo solver returned (its termination is recorded in ``info``).
+    method : str
+        The name reported as the solution's method.
+
+    Examples
+    --------
+    >>> import pyomo.environ as pyo
+    >>> from milp_topo import read_instance, build_model, solution_from_model
+    >>> inst = read_instance("instances/paper_example.json")
+    >>> m = build_model(inst)
+    >>> m.keep_d = pyo.Constraint(expr=m.parent[2, 3] == 0)   # a constraint of the user's own
+    >>> sol = solution_from_model(m)    # here: the start values (the initial tree), checked
+    >>> sol.status.value, round(sol.objective, 6)
+    ('feasible', 2.85)
+    """
+    from ...core.solution import finalize
+
+    info: dict[str, Any] = {"formulation": getattr(model, "formulation", None)}
+    if results is not None:
+        solver = getattr(results, "solver", None)
+        condition = getattr(solver, "termination_condition", None) or getattr(results, "termination_condition", None)
+        info["model_termination"] = str(condition)
+    raw = RawResult(model_tree(model), Termination.COMPLETED, info=info)
+    return finalize(model.instance, raw, method=method)

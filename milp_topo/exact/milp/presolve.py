@@ -1,0 +1,225 @@
+"""Reductions implied by the budgets, shared by the exact methods.
+
+Everything here is a *sound* consequence of ``PROBLEM.md`` sections 3-4: a node
+forced to stay, an anchor or parent that no feasible tree can use, an ancestor
+relation that cannot occur.  Removing them never removes a feasible tree, so the
+optimum is unchanged (the tests check this against enumeration).
+
+References
+----------
+.. [1] ``PROBLEM.md`` section 4, facts 4 and 5; Navaravong et al., eq. 5, eq. 7.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...core.instance import Instance
+from ...core.trees import ancestor_matrix, bfs_order, children_lists
+
+__all__ = ["Reductions", "reduce"]
+
+
+@dataclass(frozen=True, eq=False)
+class Reductions:
+    """Candidate sets for one instance and root.
+
+    Attributes
+    ----------
+    root : int
+    initial_parent : numpy.ndarray
+        ``Gi`` rooted at :attr:`root`.
+    forced : numpy.ndarray of bool
+        Nodes that are non-moving in every feasible tree (the root, budget-0
+        nodes, nodes with a descendant too weak to follow them, and the ``Gi``
+        ancestors of all of these).
+    anchors : dict int -> list of int
+        For each movable node ``v``: the nodes that can be its anchor (not in
+        ``v``'s ``Gi`` subtree, within ``h(v) + 1`` hops of ``v`` in ``Gi``).
+    level_cap : dict (int, int) -> int
+        ``L(v, w) = h(v) + 2 - d_Gi(v, w)``: the deepest ``v`` may sit below
+        anchor ``w`` (eq. 5).
+    parents : list of list of int
+        Candidate ``Gf`` parents of each non-root node.
+    ancestors : list of set of int
+        Candidate proper ``Gf`` ancestors of each node, root excluded.
+    stats : dict
+        How many nodes, anchors and arcs each reduction removed (see
+        :func:`reduce`).
+    moving_parents : list of list of int
+        For a movable ``v``: the movable candidate parents ``u`` that may be
+        ``v``'s parent *while moving themselves* (they share a candidate anchor
+        ``w`` with ``L(v, w) >= 2``).  Any other candidate parent is the parent
+        of ``v`` only while it stays.
+    moving_ancestors : list of set of int
+        For a movable ``v``: the nodes that may be a *moving* proper ancestor of
+        ``v`` (closure of :attr:`moving_parents`, kept only when they share a
+        candidate anchor with ``v`` deep enough for ``v`` to sit below them).
+    """
+
+    root: int
+    initial_parent: np.ndarray
+    forced: np.ndarray
+    anchors: dict[int, list[int]]
+    level_cap: dict[tuple[int, int], int]
+    parents: list[list[int]]
+    ancestors: list[set[int]]
+    stats: dict[str, int] = field(default_factory=dict)
+    moving_parents: list[list[int]] = field(default_factory=list)
+    moving_ancestors: list[set[int]] = field(default_factory=list)
+
+    @property
+    def movable(self) -> list[int]:
+        """Nodes that some feasible tree may move."""
+        return [v for v in range(len(self.forced)) if not self.forced[v]]
+
+
+def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions:
+    """Compute the candidate sets for ``instance`` rooted at index ``root``.
+
+    With ``enabled=False`` only the root is forced and every structurally
+    possible anchor and parent is kept (the unreduced model, for comparison).
+    """
+    n = instance.n
+    pi = instance.initial_parent(root)
+    h = instance.budget_caps()
+    dist = instance.gi_distances
+    children = children_lists(pi)
+    order = bfs_order(pi, children)
+    zi = ancestor_matrix(pi, order)  # zi[w, v]: w is a Gi ancestor-or-self of v
+
+    forced = np.zeros(n, dtype=bool)
+    forced[root] = True
+    if enabled:
+        forced |= h == 0
+        # Fact 5: if v moves, every Gi descendant c moves >= d_Gi(c, v) hops.
+        for v in range(n):
+            desc = np.flatnonzero(zi[v])
+            if np.any(h[desc] < dist[desc, v]):
+                forced[v] = True
+        for v in reversed(order):  # close under Gi ancestors
+            if forced[v] and pi[v] >= 0:
+                forced[pi[v]] = True
+
+    anchors: dict[int, list[int]] = {}
+    level_cap: dict[tuple[int, int], int] = {}
+    for v in range(n):
+        if forced[v]:
+            continue
+        outside = ~zi[v]
+        if enabled:
+            cand = np.flatnonzero(outside & (dist[v] <= h[v] + 1))
+        else:
+            cand = np.flatnonzero(outside)
+        anchors[v] = cand.tolist()
+        for w in anchors[v]:
+            level_cap[v, w] = int(h[v] + 2 - dist[v, w])
+
+    parents: list[list[int]] = [[] for _ in range(n)]
+    for v in range(n):
+        if v == root:
+            continue
+        if forced[v]:
+            parents[v] = [int(pi[v])]
+            continue
+        if not enabled:
+            parents[v] = [u for u in range(n) if u != v]
+            continue
+        # v hangs directly below an anchor, or below a moving u sharing an anchor
+        # w deep enough for two levels (u at level >= 1, v one below).
+        cand = set(anchors[v])
+        cand.add(int(pi[v]))
+        deep = {w for w in anchors[v] if level_cap[v, w] >= 2}
+        for u in anchors:
+            if u != v and deep.intersection(anchors[u]):
+                cand.add(u)
+        parents[v] = sorted(cand)
+
+    ancestors = _candidate_ancestors(n, root, parents)
+    arcs = sum(len(p) for p in parents)
+    n_forced = int(forced.sum()) - 1
+    n_movable = int((~forced).sum())
+    movable_arcs = sum(len(parents[v]) for v in range(n) if not forced[v])
+    # Variables each reduction removes, against the unreduced model (the root the
+    # only fixed node, every node outside v's Gi subtree a candidate anchor of v,
+    # every other node a candidate parent), each counted once, in this order.
+    outside = {v: int((~zi[v]).sum()) for v in range(n) if v != root}
+    anchor_pairs = sum(len(a) for a in anchors.values())
+    stats = {
+        "forced_nonmoving": n_forced,
+        "movable": n_movable,
+        "parent_arcs": arcs,
+        "parent_arcs_removed": (n - 1) * (n - 1) - arcs,
+        "anchor_pairs": anchor_pairs,
+        "removed_by_forcing": sum(n - 1 + outside[v] + 1 for v in outside if forced[v]),
+        "removed_anchors_by_reach": sum(outside[v] for v in outside if not forced[v]) - anchor_pairs,
+        "removed_parents_by_depth_reach": n_movable * (n - 1) - movable_arcs,
+        "moving_parent_arcs": 0,
+        "moving_ancestor_pairs": 0,
+    }
+    moving_parents, moving_ancestors = _moving_relations(n, forced, anchors, level_cap, parents)
+    stats["moving_parent_arcs"] = sum(len(p) for p in moving_parents)
+    stats["moving_ancestor_pairs"] = sum(len(a) for a in moving_ancestors)
+    return Reductions(root, pi, forced, anchors, level_cap, parents, ancestors, stats, moving_parents, moving_ancestors)
+
+
+def _moving_relations(
+    n: int,
+    forced: np.ndarray,
+    anchors: dict[int, list[int]],
+    level_cap: dict[tuple[int, int], int],
+    parents: list[list[int]],
+) -> tuple[list[list[int]], list[set[int]]]:
+    """Which movable nodes may be a moving parent / moving ancestor of each movable node.
+
+    A moving parent ``u`` of ``v`` shares ``v``'s anchor ``w`` and sits at level
+    ``>= 1`` below it, so ``v`` sits at level ``>= 2``: it needs a common
+    candidate anchor with ``L(v, w) >= 2``.  Moving ancestors are chains of
+    moving parents (one anchor for the whole chain), so the closure of that
+    relation, restricted to nodes sharing such an anchor with ``v``, contains
+    them all.
+    """
+    movable = np.flatnonzero(~forced)
+    cand = np.zeros((n, n), dtype=bool)  # cand[v, w]: w is a candidate anchor of v
+    deep = np.zeros((n, n), dtype=bool)  # deep[v, w]: ... with L(v, w) >= 2
+    for v in movable.tolist():
+        for w in anchors[v]:
+            cand[v, w] = True
+            deep[v, w] = level_cap[v, w] >= 2
+    share = (deep.astype(np.int64) @ cand.T.astype(np.int64)) > 0  # share[v, u]
+    np.fill_diagonal(share, False)
+    share[:, forced] = False
+    share[forced, :] = False
+    moving_parents = [[] for _ in range(n)]
+    step = np.zeros((n, n), dtype=bool)
+    for v in movable.tolist():
+        moving_parents[v] = [u for u in parents[v] if share[v, u]]
+        step[v, moving_parents[v]] = True
+    reach = step.copy()
+    while True:  # transitive closure by repeated squaring
+        nxt = reach | ((reach.astype(np.int64) @ reach.astype(np.int64)) > 0)
+        if (nxt == reach).all():
+            break
+        reach = nxt
+    reach &= share
+    moving_ancestors = [set(np.flatnonzero(reach[v]).tolist()) - {v} for v in range(n)]
+    return moving_parents, moving_ancestors
+
+
+def _candidate_ancestors(n: int, root: int, parents: list[list[int]]) -> list[set[int]]:
+    """Transitive closure of the candidate-parent relation (root and self excluded)."""
+    out: list[set[int]] = []
+    for v in range(n):
+        seen: set[int] = set()
+        stack = list(parents[v])
+        while stack:
+            u = stack.pop()
+            if u in seen or u == root:
+                continue
+            seen.add(u)
+            stack.extend(parents[u])
+        seen.discard(v)
+        out.append(seen)
+    return out

@@ -1,0 +1,684 @@
+"""The paper's experiments (section VI), exact and at larger sizes, as tidy tables.
+
+An experiment is a list of :class:`Task` s, one per (instance, root, method); each
+task builds its instance with :func:`milp_topo.generate.paper_instance`
+(``PROBLEM.md`` section 8), solves it through :func:`milp_topo.solve.solve` (so every
+row is checked by the one evaluator) and returns one row of :data:`COLUMNS`.
+:func:`run_experiment` runs the tasks in local processes or on a Dask cluster,
+appends each row to the results file as it finishes, and skips the rows the file
+already holds, so an interrupted run loses nothing.
+
+Two pseudo-methods need no solver: ``initial`` (the initial tree, evaluated) and
+``gomory-hu`` (the unconstrained optimum of eq. 3, a lower bound for every root and
+budget; its row is not a feasible tree).  Every other method is whatever
+:data:`milp_topo.solve.METHODS` holds in this installation.
+
+The choices the paper leaves open (seeds, root draws, statuses) are written down
+in ``models/experiments.md``.
+
+References
+----------
+.. [1] Navaravong et al., section VI, Figs. 1 and 2.
+.. [2] ``PROBLEM.md`` section 8.
+
+Examples
+--------
+>>> tasks = plan_tasks(sizes=[4], hmax=[1], instances=2, methods=["initial", "milp"])
+>>> frame = run_experiment(tasks, workers=1, progress=False)
+>>> sorted(frame["method"].unique()), len(frame)
+(['initial', 'milp'], 4)
+>>> bool((frame["objective"] <= frame["initial_objective"] + 1e-12).all())
+True
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import csv
+import math
+import multiprocessing
+import os
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..core.instance import Instance, InstanceError
+from ..errors import OptionError
+
+__all__ = [
+    "COLUMNS",
+    "KEY_COLUMNS",
+    "PSEUDO_METHODS",
+    "DEFAULT_METHODS",
+    "PRESETS",
+    "Task",
+    "ExperimentError",
+    "available_methods",
+    "check_methods",
+    "experiment_instance",
+    "root_draws",
+    "plan_tasks",
+    "run_task",
+    "run_experiment",
+    "read_results",
+]
+
+PSEUDO_METHODS = ("initial", "gomory-hu")
+# Fig. 1's columns; the ones not installed are left out unless asked for by name.
+DEFAULT_METHODS = ("initial", "greedy", "paper-bnb", "milp", "gomory-hu")
+BUDGET_MODELS = ("uniform", "max")
+
+COLUMNS = [
+    "n",
+    "h_max",
+    "instance_seed",
+    "root",
+    "method",
+    "status",
+    "objective",
+    "initial_objective",
+    "lower_bound",
+    "gap",
+    "moved_nodes",
+    "total_hops",
+    "seconds",
+    # Extras: how the row was made, so one file can hold several experiments.
+    "root_rule",
+    "roots",
+    "draw",
+    "budget_model",
+    "tree_feasible",
+    "time_limit",
+    "termination",
+]
+# Columns a results file written before they existed may lack (filled in on reading).
+_LATER_COLUMNS = ("termination",)
+# One row per key: a rerun skips the keys already in the file.
+KEY_COLUMNS = ["n", "h_max", "budget_model", "instance_seed", "root_rule", "roots", "root", "method"]
+
+# The paper's two experiments (PROBLEM.md section 8); ``sweep`` takes everything
+# from the command line.
+# The CLI's default time limit (60 s per solve) keeps the paper's factorial B&B from
+# running for hours at n >= 10; a stopped solve is a ``time_limit`` row with its gap.
+PRESETS: dict[str, dict[str, Any]] = {
+    "fig1": {"sizes": list(range(3, 16)), "hmax": [1, 3, 10], "instances": 50, "roots": None, "time_limit": 60.0},
+    "fig2": {"sizes": [5], "hmax": [1, 3, 10], "instances": 50, "roots": 5, "time_limit": 60.0},
+    "sweep": {"sizes": None, "hmax": [1, 3, 10], "instances": 50, "roots": None, "time_limit": 60.0},
+}
+
+# Per-method options: one HiGHS thread, because the experiment is parallel over
+# processes and a single thread keeps HiGHS's path (and so ties) reproducible.
+METHOD_OPTIONS: dict[str, dict[str, Any]] = {"milp": {"threads": 1}}
+
+_ROOT_STREAM = 0x726F6F74  # "root": the root draws' own random stream
+DASK_CONNECT_TIMEOUT = "20s"
+
+
+class ExperimentError(RuntimeError):
+    """Some tasks failed; the rows of the others were written."""
+
+
+@dataclass(frozen=True, order=True)
+class Task:
+    """One solve: instance ``(n, h_max, instance_seed)`` rooted at ``root``, by ``method``.
+
+    ``root_rule`` is ``instance`` (the generator's own uniform root, Fig. 1) or
+    ``all`` (every root is solved, Fig. 2); ``roots`` is then the number ``K``
+    of random root draws and ``draw`` the first position (1-based) at which this
+    root appears among them, or ``None`` if it is not drawn.
+    """
+
+    n: int
+    h_max: int | None
+    instance_seed: int
+    root_rule: str
+    root: int
+    method: str
+    draw: int | None = None
+    roots: int | None = None
+    budget_model: str = "uniform"
+    time_limit: float | None = None
+
+    def key(self) -> tuple:
+        """The row's identity in a results file (see :data:`KEY_COLUMNS`)."""
+        return (
+            self.n,
+            _hmax_value(self.h_max),
+            self.budget_model,
+            self.instance_seed,
+            self.root_rule,
+            -1 if self.roots is None else self.roots,
+            self.root,
+            self.method,
+        )
+
+
+def _hmax_value(h: int | None) -> float:
+    """``h_max`` as stored: a number, ``inf`` for unlimited budgets."""
+    return math.inf if h is None else float(h)
+
+
+def available_methods() -> list[str]:
+    """Every method name this installation can run: the pseudo-methods and :data:`METHODS`."""
+    from ..registry import METHODS
+
+    return list(PSEUDO_METHODS) + sorted(METHODS)
+
+
+def check_methods(methods: Iterable[str] | None) -> list[str]:
+    """The methods to run, validated; ``None`` gives the installed :data:`DEFAULT_METHODS`.
+
+    Raises
+    ------
+    InstanceError
+        On an unknown method name, or an empty list.
+    """
+    known = available_methods()
+    if methods is None:
+        return [m for m in DEFAULT_METHODS if m in known]
+    chosen: list[str] = []
+    for m in methods:
+        if m not in known:
+            raise OptionError("--methods", f"unknown method {m!r} (available: {', '.join(known)})")
+        if m not in chosen:
+            chosen.append(m)
+    if not chosen:
+        raise OptionError("--methods", "no method given")
+    return chosen
+
+
+def experiment_instance(n: int, seed: int, hmax: int | None, *, budget_model: str = "uniform") -> Instance:
+    """The instance of one experiment cell.
+
+    ``budget_model="uniform"`` is the paper's set-up (``h(v) ~ U{0..h_max}``, via
+    :func:`~milp_topo.generate.paper_instance`); ``"max"`` gives every node the
+    budget ``h_max`` (a what-if, used to explain the paper's values; the tree,
+    flows and root are the same).
+    """
+    from ..core.generate import paper_instance
+
+    inst = paper_instance(n, seed, hmax)
+    if budget_model == "uniform":
+        return inst
+    if budget_model == "max":
+        return inst.with_budgets([hmax] * n)
+    raise _bad_budget_model(budget_model)
+
+
+def _bad_budget_model(name: str) -> InstanceError:
+    choices = " or ".join(BUDGET_MODELS)
+    return OptionError("--budget-model", f"unknown budget model {name!r} (use {choices})")
+
+
+def root_draws(n: int, instance_seed: int, k: int) -> list[int]:
+    """The first ``k`` random roots of an instance: i.i.d. uniform, with replacement.
+
+    The stream depends on ``(n, instance_seed)`` only, so every ``h_max`` and every
+    method sees the same roots.
+
+    Examples
+    --------
+    >>> root_draws(5, 0, 5) == root_draws(5, 0, 7)[:5]
+    True
+    """
+    rng = np.random.default_rng([n, instance_seed, _ROOT_STREAM])
+    return [int(r) for r in rng.integers(0, n, size=k)]
+
+
+def plan_tasks(
+    *,
+    sizes: Iterable[int],
+    hmax: Iterable[int | None],
+    instances: int,
+    methods: Iterable[str] | None = None,
+    roots: int | None = None,
+    seed: int = 0,
+    time_limit: float | None = None,
+    budget_model: str = "uniform",
+) -> list[Task]:
+    """The tasks of an experiment, in a fixed order.
+
+    Parameters
+    ----------
+    sizes, hmax : iterables
+        Network sizes ``n`` and budget caps (``None`` = unlimited budgets).
+    instances : int
+        Instances per size; instance ``i`` has seed ``seed + i``.
+    methods : iterable of str, optional
+        See :func:`check_methods`.
+    roots : int, optional
+        ``None``: each instance's own root (Fig. 1).  ``K``: every root of each
+        instance is solved and the first ``K`` seeded random draws are marked
+        (Fig. 2: best of ``k`` random roots for ``k = 1..K``, and the best root).
+    seed : int
+        First instance seed.
+    time_limit : float, optional
+        Seconds per solve.
+    budget_model : {"uniform", "max"}
+        See :func:`experiment_instance`.
+
+    Raises
+    ------
+    InstanceError
+        On a bad size, count, budget cap or method.
+    """
+    sizes = sorted(set(int(n) for n in sizes))
+    caps = sorted(set(hmax), key=_hmax_value)
+    if not sizes or sizes[0] < 2:
+        raise OptionError("--sizes", f"sizes must be integers >= 2, got {sizes!r}")
+    if not caps or any(h is not None and (int(h) != h or h < 0) for h in caps):
+        raise OptionError("--hmax", f"budget caps must be integers >= 0 or unlimited, got {caps!r}")
+    if instances < 1:
+        raise OptionError("--instances", f"need at least one instance, got {instances}")
+    if roots is not None and roots < 1:
+        raise OptionError("--roots", f"need at least one root draw, got {roots}")
+    if time_limit is not None and not time_limit > 0:
+        raise OptionError("--time-limit", f"must be positive, got {time_limit}")
+    if budget_model not in BUDGET_MODELS:
+        raise _bad_budget_model(budget_model)
+    chosen = check_methods(methods)
+    tasks: list[Task] = []
+    for n in sizes:
+        for i in range(instances):
+            s = seed + i
+            if roots is None:
+                from ..core.generate import paper_instance
+
+                cells = [("instance", paper_instance(n, s, None).root_index(), None)]
+            else:
+                draws = root_draws(n, s, roots)
+                first = {r: draws.index(r) + 1 for r in set(draws)}
+                cells = [("all", r, first.get(r)) for r in range(n)]
+            for h in caps:
+                for rule, r, draw in cells:
+                    for m in chosen:
+                        tasks.append(Task(n, h, s, rule, r, m, draw, roots, budget_model, time_limit))
+    return tasks
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Solve one task and return its row (a dict over :data:`COLUMNS`)."""
+    from ..core.bounds import gomory_hu
+    from ..core.evaluate import evaluate
+    from ..core.result import RawResult, Termination
+    from ..core.solution import finalize
+    from ..core.trees import root_tree
+    from ..solve import solve
+
+    inst = experiment_instance(task.n, task.instance_seed, task.h_max, budget_model=task.budget_model)
+    t0 = time.perf_counter()
+    if task.method == "initial":
+        sol = finalize(inst, RawResult(inst.initial_parent(task.root), Termination.COMPLETED), method="initial")
+        row = _solution_row(sol)
+    elif task.method == "gomory-hu":
+        gh = gomory_hu(inst)
+        ev = evaluate(inst, root_tree(inst.n, gh.edges, task.root))
+        row = {
+            "status": "bound",
+            "termination": "completed",
+            "objective": gh.cost,
+            "initial_objective": ev.initial_cost,
+            "lower_bound": gh.cost,
+            "gap": 0.0,
+            "moved_nodes": len(ev.moving_order),
+            "total_hops": ev.total_hops,
+            "tree_feasible": ev.feasible,
+        }
+    else:
+        sol = solve(
+            inst,
+            method=task.method,
+            root=inst.nodes[task.root],
+            seed=task.instance_seed,
+            time_limit=task.time_limit,
+            **METHOD_OPTIONS.get(task.method, {}),
+        )
+        row = _solution_row(sol)
+    seconds = time.perf_counter() - t0
+    if task.method not in PSEUDO_METHODS:
+        seconds = float(row.pop("solve_seconds"))
+    row.pop("solve_seconds", None)
+    row.update(
+        n=task.n,
+        h_max=_hmax_value(task.h_max),
+        instance_seed=task.instance_seed,
+        root=task.root,
+        method=task.method,
+        seconds=seconds,
+        root_rule=task.root_rule,
+        roots=-1 if task.roots is None else task.roots,
+        draw=task.draw,
+        budget_model=task.budget_model,
+        time_limit=task.time_limit,
+    )
+    return {c: row.get(c) for c in COLUMNS}
+
+
+def _solution_row(sol) -> dict[str, Any]:
+    ev = sol.evaluation
+    return {
+        "status": str(sol.status),
+        "termination": str(sol.termination),
+        "objective": sol.objective,
+        "initial_objective": sol.initial_objective,
+        "lower_bound": sol.lower_bound,
+        "gap": sol.gap,
+        "moved_nodes": len(ev.moving_order),
+        "total_hops": ev.total_hops,
+        "tree_feasible": ev.feasible,
+        "solve_seconds": sol.solve_seconds,
+    }
+
+
+# ----------------------------------------------------------------- results files
+def _format(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return "csv"
+    if suffix in (".parquet", ".pq"):
+        return "parquet"
+    raise InstanceError(str(path), "--out", "results file must end in .csv or .parquet")
+
+
+def read_results(path: str | Path | Iterable[str | Path]) -> pd.DataFrame:
+    """Read one or several results files (CSV or Parquet) into one tidy frame.
+
+    Raises
+    ------
+    InstanceError
+        If a file is missing, has another extension, or lacks a column of
+        :data:`COLUMNS`.
+    """
+    paths = [path] if isinstance(path, str | Path) else list(path)
+    frames = []
+    for p in map(Path, paths):
+        if not p.exists():
+            raise InstanceError(str(p), "RESULTS", "no such file")
+        frame = pd.read_csv(p) if _format(p) == "csv" else pd.read_parquet(p)
+        missing = [c for c in COLUMNS if c not in frame.columns and c not in _LATER_COLUMNS]
+        if missing:
+            raise InstanceError(
+                str(p), "columns", f"not a results file of `milp-topo experiment` (missing {', '.join(missing)})"
+            )
+        frames.append(frame)
+    return _normalise(pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS))
+
+
+def _normalise(frame: pd.DataFrame) -> pd.DataFrame:
+    """One dtype per column, whatever file format or worker produced the rows.
+
+    Rows written before ``status`` and ``termination`` were split (status
+    ``time_limit``) are read as status ``feasible``, termination ``time_limit``.
+    """
+    frame = frame.reindex(columns=COLUMNS).copy()
+    frame["termination"] = frame["termination"].astype(object).where(frame["termination"].notna(), "")
+    old = frame["status"].astype(str) == "time_limit"
+    frame.loc[old, "termination"] = "time_limit"
+    frame.loc[old, "status"] = "feasible"
+    frame["termination"] = frame["termination"].astype(str)
+    for c in ("n", "instance_seed", "root", "moved_nodes", "total_hops"):
+        frame[c] = frame[c].astype("int64")
+    for c in ("h_max", "objective", "initial_objective", "lower_bound", "gap", "seconds", "time_limit"):
+        frame[c] = pd.to_numeric(frame[c], errors="coerce").astype("float64")
+    frame["draw"] = pd.to_numeric(frame["draw"], errors="coerce").astype("Int64")
+    # -1: no root draws (each instance's own root); an integer key column, unlike NaN.
+    frame["roots"] = pd.to_numeric(frame["roots"], errors="coerce").fillna(-1).astype("int64")
+    for c in ("method", "status", "root_rule", "budget_model"):
+        frame[c] = frame[c].astype(str)
+    frame["tree_feasible"] = (
+        frame["tree_feasible"]
+        .map(lambda x: x if isinstance(x, bool | np.bool_) else str(x).strip().lower() == "true")
+        .astype(bool)
+    )
+    return frame
+
+
+def _keys(frame: pd.DataFrame) -> set[tuple]:
+    return set(frame[KEY_COLUMNS].itertuples(index=False, name=None))
+
+
+class _Sink:
+    """Appends rows to a results file as they arrive.
+
+    CSV rows are appended and flushed one by one.  Parquet cannot be appended
+    to, so the file is rewritten (to a temporary name, then renamed) at most
+    every few seconds and on close; an interrupt loses at most those seconds.
+    """
+
+    def __init__(self, path: Path | None, existing: pd.DataFrame):
+        self.path = path
+        self.kind = None if path is None else _format(path)
+        self.rows: list[dict[str, Any]] = []
+        self.existing = existing
+        self._last_flush = time.monotonic()
+        self._fh = None
+        if self.kind == "csv":
+            assert path is not None
+            path.parent.mkdir(parents=True, exist_ok=True)
+            new = not path.exists() or path.stat().st_size == 0
+            self._fh = path.open("a", newline="")
+            self._writer = csv.DictWriter(self._fh, fieldnames=COLUMNS)
+            if new:
+                self._writer.writeheader()
+                self._fh.flush()
+
+    def add(self, row: dict[str, Any]) -> None:
+        self.rows.append(row)
+        if self.kind == "csv":
+            self._writer.writerow({c: _csv_value(row[c]) for c in COLUMNS})
+            self._fh.flush()
+        elif self.kind == "parquet" and time.monotonic() - self._last_flush > 5.0:
+            self._write_parquet()
+
+    def _write_parquet(self) -> None:
+        assert self.path is not None
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        self.frame().to_parquet(tmp, index=False)
+        os.replace(tmp, self.path)
+        self._last_flush = time.monotonic()
+
+    def frame(self) -> pd.DataFrame:
+        new = _normalise(pd.DataFrame(self.rows, columns=COLUMNS)) if self.rows else None
+        if new is None:
+            return self.existing
+        return new if self.existing.empty else pd.concat([self.existing, new], ignore_index=True)
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        elif self.kind == "parquet" and self.rows:
+            self._write_parquet()
+
+
+def _drop_torn_line(path: Path) -> None:
+    """Cut a last line that a killed run left half-written, so the rerun appends cleanly."""
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    with path.open("rb+") as fh:
+        fh.seek(-1, os.SEEK_END)
+        if fh.read(1) == b"\n":
+            return
+        data = path.read_bytes()
+        fh.truncate(data.rfind(b"\n") + 1)
+
+
+def _csv_value(x: Any) -> Any:
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        return repr(x)  # round-trips exactly; 'inf' for unlimited budgets
+    return x
+
+
+# ------------------------------------------------------------------- execution
+def run_experiment(
+    tasks: Sequence[Task],
+    *,
+    out: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: str | Any | None = None,
+    progress: bool | None = None,
+) -> pd.DataFrame:
+    """Run the tasks not yet in ``out`` and return every row (old and new).
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        From :func:`plan_tasks`.
+    out : path, optional
+        Results file (``.csv`` or ``.parquet``): rows already there are skipped,
+        new rows are appended as they finish.
+    workers : int, optional
+        Local worker processes (default: every core this process may use;
+        ``1`` runs in this process).
+    scheduler : str or distributed.Client, optional
+        Address of a running Dask distributed scheduler (or a client): run the
+        tasks there instead of in local processes.
+    progress : bool, optional
+        Show a progress bar (default: only when stderr is a terminal).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COLUMNS`: the file's earlier rows, then the new rows in
+        the order they finished.
+
+    Raises
+    ------
+    ExperimentError
+        After the other rows are written, if some task raised (those rows are
+        not written, so a rerun tries them again).
+    InstanceError
+        If ``out`` is not a results file, or the Dask extra is missing.
+    """
+    path = None if out is None else Path(out)
+    if path is not None and _format(path) == "csv":
+        _drop_torn_line(path)
+    existing = (
+        read_results(path)
+        if path is not None and path.exists() and path.stat().st_size > 0
+        else _normalise(pd.DataFrame(columns=COLUMNS))
+    )
+    done = _keys(existing)
+    todo = [t for t in tasks if t.key() not in done]
+    sink = _Sink(path, existing)
+    failures: list[tuple[Task, str]] = []
+    workers = workers or _cores()
+    with contextlib.ExitStack() as stack:
+        stack.callback(sink.close)
+        if not todo:
+            results: Iterable[tuple[Task, dict | None, str | None]] = ()
+        elif scheduler is not None:
+            results = _run_dask(todo, scheduler, stack)
+        elif workers <= 1 or len(todo) == 1:
+            results = map(_guarded, todo)
+        else:
+            results = _run_processes(todo, workers, stack)
+        # The bar (and its monitor thread) starts after the worker processes exist.
+        bar = stack.enter_context(_progress_bar(len(todo), progress, skipped=len(tasks) - len(todo)))
+        for task, row, error in results:
+            if error is None:
+                sink.add(row)
+            else:
+                failures.append((task, error))
+            bar.update(1)
+    if failures:
+        task, error = failures[0]
+        raise ExperimentError(
+            f"{len(failures)} of {len(todo)} solves failed (not written; a rerun retries them); first: {task}:\n{error}"
+        )
+    return sink.frame()
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover  (not Linux)
+        return os.cpu_count() or 1
+
+
+def _guarded(task: Task) -> tuple[Task, dict[str, Any] | None, str | None]:
+    try:
+        return task, run_task(task), None
+    except Exception:  # reported at the end, after every other row is written
+        return task, None, traceback.format_exc()
+
+
+def _run_processes(
+    todo: Sequence[Task], workers: int, stack: contextlib.ExitStack
+) -> Iterator[tuple[Task, dict | None, str | None]]:
+    """Submit every task to a process pool now; yield the results as they finish."""
+    # fork is fast (Pyomo is imported once) and needs no ``__main__`` guard in a
+    # user's script, but is unsafe once the parent runs other threads (a Dask
+    # client, for one): then spawn.
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1 else "spawn"
+    pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=multiprocessing.get_context(method))
+    stack.callback(_stop_pool, pool)
+    futures = [pool.submit(_guarded, t) for t in todo]
+    return (fut.result() for fut in cf.as_completed(futures))
+
+
+def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Shut the pool down without waiting for running solves (an interrupt must not hang)."""
+    # The pool forgets its processes on shutdown; a solve may run for its whole
+    # time limit, so end the workers rather than wait for them.
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
+
+
+def _run_dask(
+    todo: Sequence[Task], scheduler: str | Any, stack: contextlib.ExitStack
+) -> Iterator[tuple[Task, dict | None, str | None]]:
+    """Submit every task to a Dask cluster; yield the results as they finish."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise OptionError("--scheduler", "needs Dask distributed: pip install 'milp_topo[dask]'") from None
+    if isinstance(scheduler, Client):
+        client = scheduler
+    else:
+        try:
+            client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise OptionError("--scheduler", f"cannot reach {scheduler!r}: {exc}") from None
+        stack.callback(client.close)
+    futures = client.map(_guarded, list(todo), pure=False)
+    stack.callback(client.cancel, futures)
+    return (fut.result() for fut in as_completed(futures))
+
+
+class _NoBar:
+    def __enter__(self) -> _NoBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def update(self, k: int) -> None:
+        pass
+
+
+def _progress_bar(total: int, progress: bool | None, *, skipped: int):
+    show = sys.stderr.isatty() if progress is None else progress
+    if not show or total == 0:
+        return _NoBar()
+    from tqdm import tqdm
+
+    desc = f"solves ({skipped} done earlier)" if skipped else "solves"
+    return tqdm(total=total, desc=desc, unit="solve", smoothing=0.05, dynamic_ncols=True, file=sys.stderr)

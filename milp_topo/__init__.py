@@ -12,15 +12,35 @@ model solved by any Pyomo solver).  The layers are described in
 ``models/architecture.md``.
 """
 
-from .core.bounds import gomory_hu
-from .core.evaluate import Evaluation, evaluate, format_label, label_distance, traffic
-from .core.instance import Instance, read_instance, read_ocst, read_tree
-from .core.result import RawResult, Status, Termination
-from .core.solution import Solution
 from .errors import InstanceError, MilpTopoError, OptionError, SolverBug
-from .plan.schedule import Plan, build_plan, simulate
 from .registry import METHODS
-from .solve import solve
+
+# The rest of the public API is loaded on first use (PEP 562), so that
+# ``import milp_topo`` and ``milp-topo --version`` stay fast: numpy, networkx and
+# scipy are imported only when a name that needs them is used, Pyomo only for the
+# MILP builder.
+_LAZY = {
+    "gomory_hu": "core.bounds",
+    "Evaluation": "core.evaluate",
+    "evaluate": "core.evaluate",
+    "format_label": "core.evaluate",
+    "label_distance": "core.evaluate",
+    "traffic": "core.evaluate",
+    "Instance": "core.instance",
+    "read_instance": "core.instance",
+    "read_ocst": "core.instance",
+    "read_tree": "core.instance",
+    "RawResult": "core.result",
+    "Status": "core.result",
+    "Termination": "core.result",
+    "Solution": "core.solution",
+    "Plan": "plan.schedule",
+    "build_plan": "plan.schedule",
+    "simulate": "plan.schedule",
+    "solve": "solve",
+    "build_model": "exact.milp.model",
+    "solution_from_model": "exact.milp.model",
+}
 
 __version__ = "0.1.0"
 
@@ -55,9 +75,14 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    # Pyomo takes ~1 s to import; load the MILP builder only when asked for.
-    if name in ("build_model", "solution_from_model"):
-        from .exact.milp import model
+    if name in _LAZY:
+        import importlib
 
-        return getattr(model, name)
+        value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'milp_topo' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

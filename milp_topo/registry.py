@@ -21,11 +21,10 @@ from __future__ import annotations
 
 import importlib
 import math
+import numbers
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
-
-import numpy as np
 
 from .errors import OptionError
 
@@ -52,17 +51,17 @@ class Option:
         """The value, normalised, or :class:`OptionError` naming the option."""
         where = f"option {name!r} of method {method!r}"
         if self.kind == "bool":
-            if isinstance(value, bool | np.bool_):
+            if isinstance(value, bool) or getattr(getattr(value, "dtype", None), "kind", "") == "b":
                 return bool(value)
             raise OptionError(where, f"expected true or false, got {value!r}")
         if self.kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral):
                 raise OptionError(where, f"expected an integer, got {value!r}")
             if self.minimum is not None and value < self.minimum:
                 raise OptionError(where, f"must be at least {self.minimum}, got {value!r}")
             return int(value)
         if self.kind == "float":
-            ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+            ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
             if not ok or not math.isfinite(float(value)) or float(value) <= 0:
                 raise OptionError(where, f"expected a positive finite number, got {value!r}")
             return float(value)

@@ -2,6 +2,13 @@
 
 Every bad input ends in one ``milp-topo: error: ...`` line on stderr and exit
 status 2, never a traceback.
+
+Only the chosen command's module is imported (``--help`` and ``--version`` import
+none), so that start-up stays fast: each module names itself with ``NAME``,
+``HELP`` and ``ORDER`` and builds its own parser in ``configure``.  A new
+command is a new module in :mod:`milp_topo.cli.commands` plus one line in
+:data:`COMMANDS` (a module missing from the table is still found, at the price
+of importing every command for the top-level help).
 """
 
 from __future__ import annotations
@@ -16,20 +23,41 @@ from .. import __version__
 from ..errors import MilpTopoError, SolverBug
 from . import commands
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "COMMANDS"]
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER_BUG = 3
 
+# name -> (module under milp_topo.cli.commands, one-line help), in the order of --help.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "solve": ("solve", "find the best feasible final tree (default: exact MILP)"),
+    "evaluate": ("evaluate", "check a given final tree: traffic, moves, limit violations"),
+    "certify": ("certify", "check the MILP's optimum against the independent branch-and-bound"),
+    "plan": ("plan", "the reconfiguration plan: messages and the checked hop schedule"),
+    "pareto": ("pareto", "the exact trade-off of aggregate traffic against the team's total hops"),
+    "generate": ("generate", "write a seeded instance file with a chosen traffic pattern"),
+    "experiment": ("experiment", "run the paper's experiments (or a sweep) into a results file"),
+    "report": ("report", "figures and a Markdown summary from results files"),
+}
 
-def _command_modules():
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
-        if not info.name.startswith("_"):
-            yield importlib.import_module(f"{commands.__name__}.{info.name}")
+
+def _available() -> dict[str, tuple[str, str]]:
+    """The table, less modules this installation lacks, plus command modules it does not list."""
+    present = {info.name for info in pkgutil.iter_modules(commands.__path__) if not info.name.startswith("_")}
+    table = {name: entry for name, entry in COMMANDS.items() if entry[0] in present}
+    listed = {module for module, _ in table.values()}
+    for module_name in sorted(present - listed):
+        module = _load(module_name)
+        table[module.NAME] = (module_name, module.HELP)
+    return table
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every installed sub-command."""
+def _load(module_name: str):
+    return importlib.import_module(f"{commands.__name__}.{module_name}")
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; with ``command``, that sub-command's options are configured (else every one's)."""
     parser = argparse.ArgumentParser(
         prog="milp-topo",
         description=(
@@ -39,9 +67,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    modules = sorted(_command_modules(), key=lambda m: getattr(m, "ORDER", 50))
-    for module in modules:
-        p = sub.add_parser(module.NAME, help=module.HELP, description=module.__doc__)
+    for name, (module_name, help_text) in _available().items():
+        if command is not None and name != command:
+            sub.add_parser(name, help=help_text, add_help=False)
+            continue
+        module = _load(module_name)
+        p = sub.add_parser(
+            name, help=help_text, description=module.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        )
         module.configure(p)
         p.set_defaults(_run=module.run)
     return parser
@@ -49,7 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``milp-topo`` and ``python -m milp_topo``."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    table = _available()
+    parser = build_parser(chosen if chosen in table else "")
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()

@@ -12,13 +12,12 @@ The vocabulary is split as Pyomo's newer results API splits it:
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
-
-import numpy as np
 
 __all__ = ["Status", "Termination", "RawResult", "Deadline", "TimeUp"]
 
@@ -70,7 +69,7 @@ class RawResult:
         Why there is no tree (for example the limits no tree meets).
     """
 
-    parent: np.ndarray | None
+    parent: Any
     termination: Termination
     bound: float | None = None
     objective: float | None = None
@@ -147,7 +146,7 @@ class Deadline:
 def is_positive_seconds(value: Any) -> bool:
     """A time limit must be a real, finite, positive number of seconds."""
     return (
-        isinstance(value, int | float | np.integer | np.floating)
+        isinstance(value, numbers.Real)
         and not isinstance(value, bool)
         and math.isfinite(float(value))
         and float(value) > 0

@@ -17,6 +17,7 @@ import argparse
 import importlib
 import pkgutil
 import sys
+import time
 from collections.abc import Sequence
 
 from .. import __version__
@@ -82,11 +83,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``milp-topo`` and ``python -m milp_topo``."""
+    started = time.perf_counter()
     argv = list(sys.argv[1:] if argv is None else argv)
     chosen = next((a for a in argv if not a.startswith("-")), None)
     table = _available()
     parser = build_parser(chosen if chosen in table else "")
     args = parser.parse_args(argv)
+    args.started = started  # --time-limit and total_seconds count from here
     if not getattr(args, "_run", None):
         parser.print_help()
         return EXIT_BAD_INPUT

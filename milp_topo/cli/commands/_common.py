@@ -4,16 +4,26 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
+import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
-from ...core.instance import Instance, InstanceError, read_instance, read_ocst, read_tree
+from ...core.instance import Instance, read_instance, read_ocst, read_tree
 from ...core.solution import Solution
 from ...errors import OptionError
 from ...registry import METHODS, method_spec
 
 __all__ = [
+    "check_output",
+    "write_atomically",
+    "time_left",
+    "seed_type",
+    "add_method_options",
+    "method_options",
     "add_instance_options",
     "load_instance",
     "add_root_options",
@@ -74,12 +84,10 @@ def load_instance(args: argparse.Namespace) -> Instance:
     if fmt == "json":
         for opt in ("tree", "hmax", "budget"):
             if getattr(args, opt, None) is not None:
-                raise InstanceError(
-                    str(path), f"--{opt}", "only applies to OCST files; a JSON instance carries its own"
-                )
+                raise OptionError(f"--{opt}", "only applies to OCST files; a JSON instance carries its own")
         return read_instance(path)
     if args.hmax is not None and args.budget is not None:
-        raise InstanceError(str(path), "--budget", "give --hmax or --budget, not both")
+        raise OptionError("--budget", "give --hmax or --budget, not both")
     tree = None
     if args.tree:
         probe = read_ocst(path, seed=seed)  # to validate the tree's node ids
@@ -95,23 +103,93 @@ def add_root_options(p: argparse.ArgumentParser) -> None:
         metavar="ID|random|best",
         help="root node id, 'random' (seeded) or 'best' (try every root); default: the file's root",
     )
-    p.add_argument("--seed", type=int, default=None, metavar="S", help="seed for random roots and generated parts")
+    p.add_argument("--seed", type=seed_type, default=None, metavar="S", help="seed (an integer >= 0) for random roots")
+
+
+def seed_type(text: str) -> int:
+    """argparse type: a non-negative integer seed."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
 
 
 def add_output_options(p: argparse.ArgumentParser) -> None:
     """``--json`` and ``-o``."""
     p.add_argument("--json", action="store_true", help="print exactly one JSON object to stdout")
-    p.add_argument("-o", "--output", metavar="OUT", help="also write the JSON result to OUT")
+    p.add_argument("-o", "--output", metavar="OUT", help="also write the JSON result to OUT (never an input file)")
+
+
+def check_output(args: argparse.Namespace, *inputs: str | None) -> None:
+    """Refuse, before any work, an ``-o`` that names an input file or cannot be written."""
+    out = getattr(args, "output", None)
+    if not out:
+        return
+    target = Path(out)
+    for given in inputs:
+        if given and Path(given).exists() and target.exists() and os.path.samefile(given, target):
+            raise OptionError("-o", f"{out!r} is an input file; refusing to overwrite it")
+    if target.is_dir():
+        raise OptionError("-o", f"{out!r} is a directory")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise OptionError("-o", f"directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise OptionError("-o", f"cannot write {out!r}: permission denied")
+
+
+def write_atomically(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same directory and a rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def time_left(args: argparse.Namespace) -> float | None:
+    """What is left of ``--time-limit`` after reading and checking the input (it bounds the whole command)."""
+    limit = getattr(args, "time_limit", None)
+    if limit is None:
+        return None
+    spent = time.perf_counter() - getattr(args, "started", time.perf_counter())
+    return max(limit - spent, min(limit, 0.05))
+
+
+def _finite(value: Any) -> Any:
+    """JSON has no inf or NaN: they are written as null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
-    """Print ``text`` (or the JSON payload with ``--json``) and write ``-o``."""
-    blob = json.dumps(payload, indent=1, allow_nan=False, default=str)
+    """Print ``text`` (or the JSON payload with ``--json``) and write ``-o`` atomically.
+
+    A payload with ``solve_seconds`` gets ``total_seconds``: the wall time of the
+    whole command so far (reading, checks and solving).
+    """
+    if "solve_seconds" in payload and hasattr(args, "started"):
+        payload = {**payload, "total_seconds": time.perf_counter() - args.started}
+    blob = json.dumps(_finite(payload), indent=1, allow_nan=False, default=str)
     if getattr(args, "output", None):
         try:
-            Path(args.output).write_text(blob + "\n")
+            write_atomically(args.output, blob + "\n")
         except OSError as exc:
-            raise InstanceError(args.output, "-o", f"cannot write: {exc.strerror or exc}") from None
+            raise OptionError("-o", f"cannot write {args.output!r}: {exc.strerror or exc}") from None
     sys.stdout.write((blob if args.json else text) + "\n")
 
 

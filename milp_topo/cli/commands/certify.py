@@ -3,8 +3,8 @@
 Both trees are re-checked by the evaluator.  The verdict is `certified` (both
 proved optimal, objectives equal within 1e-9 relative), `disagree` (the results
 contradict each other: exit status 2, both trees are shown) or `unproven` (a
-time limit stopped a method; both bounds are shown).  --time-limit applies to
-each method.
+time limit stopped a method; both bounds are shown).  --time-limit bounds the
+whole command; each method gets half of what is left after reading the input.
 """
 
 from __future__ import annotations
@@ -17,9 +17,11 @@ from ._common import (
     add_instance_options,
     add_output_options,
     add_root_options,
+    check_output,
     emit,
     format_solution,
     load_instance,
+    time_left,
     time_limit_type,
 )
 
@@ -32,13 +34,17 @@ EXIT_DISAGREE = 2
 def configure(p: argparse.ArgumentParser) -> None:
     add_instance_options(p)
     add_root_options(p)
-    p.add_argument("--time-limit", type=time_limit_type, metavar="S", help="seconds for each of the two methods")
+    p.add_argument(
+        "--time-limit", type=time_limit_type, metavar="S", help="seconds for the whole command (half for each method)"
+    )
     add_output_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output(args, args.file, getattr(args, "tree", None))
     instance = load_instance(args)
-    cert = certify(instance, root=args.root, seed=args.seed, time_limit=args.time_limit)
+    left = time_left(args)  # the limit bounds the whole command: half of what is left for each method
+    cert = certify(instance, root=args.root, seed=args.seed, time_limit=None if left is None else left / 2)
     emit(args, cert.to_dict(), format_certificate(cert))
     return EXIT_DISAGREE if cert.verdict == Verdict.DISAGREE else 0
 

@@ -13,7 +13,7 @@ from ...core.bounds import gomory_hu
 from ...core.evaluate import evaluate
 from ...core.instance import InstanceError, read_tree
 from ...core.solution import Solution, Status, Termination
-from ._common import add_instance_options, add_output_options, emit, format_solution, load_instance
+from ._common import add_instance_options, add_output_options, check_output, emit, format_solution, load_instance
 
 NAME = "evaluate"
 HELP = "check a given final tree: traffic, moves, budget violations"
@@ -29,6 +29,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output(args, args.file, args.tree_file, getattr(args, "tree", None))
     instance = load_instance(args)
     edges, tree_root = read_tree(args.tree_file, instance)
     root = args.root if args.root is not None else (instance.root if instance.root is not None else tree_root)

@@ -22,7 +22,16 @@ from ...core.instance import InstanceError, read_tree
 from ...errors import OptionError, SolverBug
 from ...plan.schedule import Plan, ScheduleError, build_plan, format_plan, simulate
 from ...solve import resolve_root, solve
-from ._common import add_instance_options, add_output_options, emit, load_instance, method_options, time_limit_type
+from ._common import (
+    add_instance_options,
+    add_output_options,
+    check_output,
+    emit,
+    load_instance,
+    method_options,
+    time_left,
+    time_limit_type,
+)
 
 NAME = "plan"
 HELP = "messages and hop schedule that turn the initial tree into a final tree"
@@ -61,6 +70,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _check_picture_paths(args)  # before solving, which may take long
+    check_output(args, args.file, args.tree_file, getattr(args, "tree", None))
     instance = load_instance(args)
     header: list[tuple[str, str]] = []
     extra: dict[str, object] = {}
@@ -86,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         method = args.method or "milp"
         options = method_options(args, method)
-        sol = solve(instance, method=method, root=args.root, seed=args.seed, time_limit=args.time_limit, **options)
+        sol = solve(instance, method=method, root=args.root, seed=args.seed, time_limit=time_left(args), **options)
         ev = sol.evaluation
         header.append(("final tree", f"method {method}, status {sol.status}"))
         extra["source"] = {"method": method, "status": str(sol.status), "lower_bound": sol.lower_bound, "gap": sol.gap}

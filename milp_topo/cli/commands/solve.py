@@ -16,10 +16,12 @@ from ._common import (
     add_method_options,
     add_output_options,
     add_root_options,
+    check_output,
     emit,
     format_solution,
     load_instance,
     method_options,
+    time_left,
     time_limit_type,
 )
 
@@ -45,8 +47,9 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output(args, args.file, getattr(args, "tree", None))
     instance = load_instance(args)
     options = method_options(args, args.method)
-    sol = solve(instance, method=args.method, root=args.root, seed=args.seed, time_limit=args.time_limit, **options)
+    sol = solve(instance, method=args.method, root=args.root, seed=args.seed, time_limit=time_left(args), **options)
     emit(args, sol.to_dict(), format_solution(sol))
     return 0

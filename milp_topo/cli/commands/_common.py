@@ -14,7 +14,7 @@ from typing import Any
 
 from ...core.instance import Instance, read_instance, read_ocst, read_tree
 from ...core.solution import Solution
-from ...errors import OptionError
+from ...errors import InstanceError, OptionError
 from ...registry import METHODS, method_spec
 
 __all__ = [
@@ -305,3 +305,70 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
     return value
+
+
+def _limit_type(text: str) -> int | None:
+    if text in ("none", "null", "unlimited"):
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer or 'none', got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer or 'none', got {text!r}")
+    return value
+
+
+def add_limit_options(p: argparse.ArgumentParser) -> None:
+    """``--max-total-hops`` and ``--max-degree``: override the instance's section-9 limits."""
+    g = p.add_argument_group("team and radio limits (override the file's; PROBLEM.md section 9)")
+    g.add_argument(
+        "--max-total-hops",
+        type=_limit_type,
+        default=argparse.SUPPRESS,
+        metavar="H",
+        help="team movement budget: the robots' hops add up to at most H ('none': no team budget)",
+    )
+    g.add_argument(
+        "--max-degree",
+        default=None,
+        metavar="D|ID=D,...",
+        help="degree limit D for every robot, and/or ID=D for single robots ('none' lifts a limit)",
+    )
+
+
+def apply_limits(instance: Instance, args: argparse.Namespace) -> Instance:
+    """The instance with the limits the flags give (flags not given keep the file's)."""
+    changes: dict[str, Any] = {}
+    if hasattr(args, "max_total_hops"):
+        changes["max_total_hops"] = args.max_total_hops
+    text = getattr(args, "max_degree", None)
+    if text is not None:
+        per_node: dict[str, int | None] = {}
+        for item in (x.strip() for x in text.split(",")):
+            if not item:
+                continue
+            node, sep, value = item.rpartition("=")
+            try:
+                limit = _limit_type(value)
+            except argparse.ArgumentTypeError as exc:
+                raise OptionError("--max-degree", f"{item!r}: {exc}") from None
+            if sep:
+                per_node[node] = limit
+            else:
+                changes["default_max_degree"] = limit
+        if per_node:
+            changes["max_degree"] = per_node
+    if not changes:
+        return instance
+    try:
+        return instance.with_limits(**changes)
+    except InstanceError as exc:
+        raise OptionError("--max-degree" if "degree" in exc.field else "--max-total-hops", exc.problem) from None
+
+
+def emit_text_and_json(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
+    """Print ``text``, or the payload as one JSON object with ``--json`` (``-o`` is the caller's)."""
+    payload = {**payload, "total_seconds": time.perf_counter() - getattr(args, "started", time.perf_counter())}
+    blob = json.dumps(_finite(payload), indent=1, allow_nan=False, default=str)
+    sys.stdout.write((blob if args.json else text) + "\n")

@@ -13,9 +13,11 @@ import argparse
 from ...solve import solve
 from ._common import (
     add_instance_options,
+    add_limit_options,
     add_method_options,
     add_output_options,
     add_root_options,
+    apply_limits,
     check_output,
     emit,
     format_solution,
@@ -43,12 +45,13 @@ def configure(p: argparse.ArgumentParser) -> None:
         "--time-limit", type=time_limit_type, metavar="S", help="seconds (returns the incumbent and its gap)"
     )
     add_method_options(p)
+    add_limit_options(p)
     add_output_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
     check_output(args, args.file, getattr(args, "tree", None))
-    instance = load_instance(args)
+    instance = apply_limits(load_instance(args), args)
     options = method_options(args, args.method)
     sol = solve(instance, method=args.method, root=args.root, seed=args.seed, time_limit=time_left(args), **options)
     emit(args, sol.to_dict(), format_solution(sol))

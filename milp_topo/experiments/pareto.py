@@ -1,0 +1,171 @@
+"""The traffic/movement trade-off: the exact Pareto frontier over the team movement budget.
+
+``T*(H)``, the optimum under ``max_total_hops = H`` (``PROBLEM.md`` section 9), is
+a non-increasing step function of ``H``; its steps are the Pareto-optimal pairs
+(total hops, aggregate traffic).  :func:`pareto_frontier` finds them by the
+epsilon-constraint method: solve without a team budget, then repeatedly with
+the budget one below the total hops of the last tree, until the budget is 0.
+Each solve moves strictly down in hops, so there are at most ``H_max + 1``
+solves, and with an exact method every point is a proven optimum.
+
+References
+----------
+.. [1] Navaravong et al., eq. 5 (movement), eq. 6; ``PROBLEM.md`` section 9.
+.. [2] V. Chankong, Y. Y. Haimes, *Multiobjective Decision Making*, 1983
+   (the epsilon-constraint method).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..core.instance import Instance
+from ..core.result import Deadline, Status
+from ..core.solution import Solution
+from ..errors import OptionError
+from ..solve import check_time_limit, solve
+
+__all__ = ["ParetoPoint", "Frontier", "pareto_frontier"]
+
+
+@dataclass(frozen=True)
+class ParetoPoint:
+    """One step of the frontier: the least traffic with at most ``total_hops`` hops in all."""
+
+    total_hops: int
+    objective: float
+    status: str
+    budget: int | None  # the max_total_hops it was solved with (None: no team budget)
+    solution: Solution = field(repr=False, compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "total_hops": self.total_hops,
+            "objective": self.objective,
+            "status": self.status,
+            "team_budget": self.budget,
+            "parent": self.solution.evaluation.parent_ids(),
+        }
+
+
+@dataclass(frozen=True)
+class Frontier:
+    """The Pareto-optimal points, in increasing total hops (so decreasing traffic)."""
+
+    method: str
+    points: tuple[ParetoPoint, ...]
+    solves: int
+    seconds: float
+    complete: bool  # False if the time limit stopped the sweep before budget 0
+    proven: bool  # True if every point is a proven optimum
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "points": [p.to_dict() for p in self.points],
+            "solves": self.solves,
+            "seconds": self.seconds,
+            "complete": self.complete,
+            "proven": self.proven,
+        }
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One flat row per point (for a CSV or a DataFrame)."""
+        return [
+            {
+                "method": self.method,
+                "total_hops": p.total_hops,
+                "objective": p.objective,
+                "status": p.status,
+                "team_budget": p.budget,
+            }
+            for p in self.points
+        ]
+
+
+def pareto_frontier(
+    instance: Instance,
+    *,
+    method: str = "milp",
+    root: Any = None,
+    time_limit: float | None = None,
+    **options: Any,
+) -> Frontier:
+    """The frontier of aggregate traffic against the team's total hops.
+
+    Parameters
+    ----------
+    instance : Instance
+        Its per-node budgets and degree limits apply throughout; its own
+        ``max_total_hops``, if any, caps the sweep.
+    method : str
+        Any method of :data:`milp_topo.METHODS`; with an exact one (``milp``,
+        ``bnb``) every point is proven.
+    root : node id, optional
+        A root (``random`` and ``best`` are not supported here).
+    time_limit : float, optional
+        Seconds for the whole sweep; a sweep it stops is reported with
+        ``complete=False``, and a solve it stopped has status ``feasible``.
+
+    Returns
+    -------
+    Frontier
+
+    Examples
+    --------
+    >>> from milp_topo import read_instance
+    >>> f = pareto_frontier(read_instance("instances/paper_example.json"))
+    >>> [(p.total_hops, round(p.objective, 6), p.status) for p in f.points]
+    [(0, 2.85, 'optimal'), (2, 2.25, 'optimal'), (6, 1.85, 'optimal')]
+    """
+    if not isinstance(instance, Instance):
+        raise TypeError(f"pareto_frontier() needs an Instance, got {type(instance).__name__}")
+    if isinstance(root, str) and root in ("random", "best") and root not in instance.index:
+        raise OptionError("root", "the frontier is computed for one root; give a node id")
+    deadline = Deadline.after(check_time_limit(time_limit))
+    t0 = time.perf_counter()
+    found: list[ParetoPoint] = []
+    budget = instance.max_total_hops
+    solves = 0
+    complete = True
+    while True:
+        if deadline.expired():
+            complete = False
+            break
+        sol = solve(
+            instance.with_limits(max_total_hops=budget),
+            method=method,
+            root=root,
+            time_limit=deadline.remaining(),
+            **options,
+        )
+        solves += 1
+        if not sol.has_tree:
+            break  # no tree within this team budget (nor, then, any smaller one)
+        hops = int(sol.total_hops)
+        found.append(ParetoPoint(hops, sol.objective, str(sol.status), budget, sol))
+        if hops == 0:
+            break
+        budget = hops - 1
+    points = _pareto_optimal(found)
+    return Frontier(
+        method=method,
+        points=tuple(points),
+        solves=solves,
+        seconds=time.perf_counter() - t0,
+        complete=complete,
+        proven=complete and all(p.status == Status.OPTIMAL for p in found),
+    )
+
+
+def _pareto_optimal(points: Sequence[ParetoPoint]) -> list[ParetoPoint]:
+    """Keep the points no other point dominates: by increasing hops, each strictly cheaper than the last."""
+    out: list[ParetoPoint] = []
+    for p in sorted(points, key=lambda p: (p.total_hops, p.objective)):
+        # Relative: an equal objective (up to rounding) at more hops is dominated.
+        if not out or p.objective < out[-1].objective * (1 - 1e-12):
+            out.append(p)
+    return out

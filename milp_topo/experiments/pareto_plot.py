@@ -1,0 +1,38 @@
+"""The picture of a traffic/movement frontier (matplotlib, imported only here)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .pareto import Frontier
+
+__all__ = ["plot_frontier"]
+
+
+def plot_frontier(
+    exact: Frontier, greedy: Frontier | None = None, *, path: str | Path | None = None, title: str = ""
+) -> Figure:
+    """Step plot of aggregate traffic against total hops; the greedy's points beside the exact ones."""
+    fig = Figure(figsize=(5.2, 3.6))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for frontier, style in ((exact, {"color": "C0", "marker": "o"}), (greedy, {"color": "C1", "marker": "s"})):
+        if frontier is None or not frontier.points:
+            continue
+        xs = [p.total_hops for p in frontier.points]
+        ys = [p.objective for p in frontier.points]
+        proven = " (proven)" if frontier.proven else ""
+        ax.step(xs, ys, where="post", color=style["color"], alpha=0.6)
+        ax.plot(xs, ys, linestyle="none", label=f"{frontier.method}{proven}", **style)
+    ax.set_xlabel("team's total hops (at most)")
+    ax.set_ylabel("aggregate traffic")
+    ax.set_title(title or "traffic / movement trade-off")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig

@@ -238,3 +238,30 @@ def test_public_results_name_nodes_by_id():
     tight = inst.with_budgets({"E": 3})
     bad = milp_topo.evaluate(tight, ev.parent)
     assert [(v.node, v.hops, v.budget) for v in bad.violations] == [("E", 4, 3)]
+
+
+def test_the_worked_example_runs(tmp_path, monkeypatch):
+    """models/architecture.md's method example, run as written: its code and its registry entry."""
+    import re
+    import types
+
+    from milp_topo import registry
+    from milp_topo.registry import MethodSpec, Option
+
+    text = (PACKAGE.parent / "models" / "architecture.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    module_code, entry_code = blocks[0], blocks[1]
+    assert len(module_code.strip().splitlines()) <= 45
+    module = types.ModuleType("milp_topo.heuristics.sample")
+    module.__package__ = "milp_topo.heuristics"
+    exec(compile(module_code, "architecture.md", "exec"), module.__dict__)
+    monkeypatch.setitem(sys.modules, "milp_topo.heuristics.sample", module)
+    spec = eval(entry_code.strip().rstrip(","), {"MethodSpec": MethodSpec, "Option": Option})
+    monkeypatch.setitem(registry.METHODS._specs, "sample", spec)
+    inst = paper_instance(7, 3, 3)
+    sol = milp_topo.solve(inst, method="sample", seed=1, tries=50)
+    assert sol.evaluation.feasible and sol.objective <= sol.initial_objective
+    with pytest.raises(OptionError, match="tries' of method 'sample': must be at least 1"):
+        milp_topo.solve(inst, method="sample", tries=0)
+    with pytest.raises(OptionError, match="method 'sample' takes no option 'depth'"):
+        milp_topo.solve(inst, method="sample", depth=3)

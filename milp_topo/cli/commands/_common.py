@@ -14,6 +14,7 @@ from typing import Any
 
 from ...core.instance import Instance, read_instance, read_ocst, read_tree
 from ...core.solution import Solution
+from ...core.tables import text_table
 from ...errors import InstanceError, OptionError
 from ...registry import METHODS, method_spec
 
@@ -245,9 +246,7 @@ def format_solution(sol: Solution, *, title: str = "") -> str:
             )
             for m in moves
         ]
-        widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(header)]
-        lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)).rstrip())
-        lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in body]
+        lines += text_table(header, body)
     if sol.evaluation.violations:
         lines.append("")
         lines.append("limit violations:")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 
 from ...core.solution import Solution
+from ...core.tables import text_table
 from ...exact.certify import Certificate, Verdict, certify
 from ._common import (
     add_instance_options,
@@ -69,9 +70,7 @@ def format_certificate(cert: Certificate) -> str:
         )
         for name, sol in cert.results.items()
     ]
-    widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(header)]
-    lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)).rstrip())
-    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in body]
+    lines += text_table(header, body)
     if cert.verdict == Verdict.DISAGREE:
         for name, sol in cert.results.items():
             lines += [

@@ -95,6 +95,66 @@ def specs() -> Iterator[dict[str, Any]]:
         ("Raidl_10.txt", 10, 7),
     ):
         yield {"kind": "ocst", "file": file, "seed": seed, "hmax": hmax}
+    # PROBLEM.md section 9: a team movement budget (max_total_hops), degree limits, both.
+    for n, seed, hmax, team in (
+        (5, 21, 3, 1),
+        (6, 22, 10, 2),
+        (7, 23, 10, 3),
+        (8, 24, 3, 2),
+        (9, 25, 10, 4),
+        (10, 26, 10, 5),
+        (11, 27, 3, 3),
+        (12, 28, 10, 6),
+        (7, 29, None, 0),
+        (9, 30, None, 5),
+    ):
+        yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"max_total_hops": team}}
+    for n, seed, hmax, degree in (
+        (5, 31, 10, 2),
+        (6, 32, 10, 2),
+        (7, 33, 3, 3),
+        (8, 34, 10, 3),
+        (9, 35, 10, 3),
+        (10, 36, 3, 3),
+        (11, 37, 10, 4),
+        (12, 38, 10, 3),
+        (8, 39, None, 2),
+        (10, 40, None, 3),
+    ):
+        yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"default_max_degree": degree}}
+    for n, seed, hmax, team, degree in (
+        (5, 41, 10, 2, 2),
+        (6, 42, 10, 3, 3),
+        (7, 43, 10, 2, 3),
+        (8, 44, 3, 3, 3),
+        (9, 45, 10, 4, 3),
+        (10, 46, 10, 6, 4),
+        (11, 47, 3, 3, 3),
+        (12, 48, 10, 5, 3),
+        (9, 49, None, 8, 2),
+        (12, 50, None, 10, 3),
+    ):
+        yield {
+            "kind": "paper",
+            "n": n,
+            "seed": seed,
+            "hmax": hmax,
+            "limits": {"max_total_hops": team, "default_max_degree": degree},
+        }
+    # Integer rates with ties under both limits, and a degree limit on the root alone.
+    for n, seed, hmax, team, degree in ((7, 51, 3, 3, 3), (9, 52, 10, 4, 3), (10, 53, None, 6, 3)):
+        yield {
+            "kind": "random",
+            "n": n,
+            "seed": seed,
+            "hmax": hmax,
+            "density": 0.6,
+            "integer_rates": True,
+            "unlimited_share": 0.0,
+            "limits": {"max_total_hops": team, "default_max_degree": degree},
+        }
+    for n, seed, hmax in ((8, 54, 10), (10, 55, None)):
+        yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"max_degree": {"root": 2}}}
 
 
 def file_name(spec: dict[str, Any]) -> str:
@@ -107,6 +167,13 @@ def file_name(spec: dict[str, Any]) -> str:
         stem += f"_d{spec['density']:g}" + ("_int" if spec["integer_rates"] else "")
     if "root" in spec:
         stem += f"_r{spec['root']}"
+    limits = spec.get("limits", {})
+    if "max_total_hops" in limits:
+        stem += f"_T{limits['max_total_hops']}"
+    if "default_max_degree" in limits:
+        stem += f"_D{limits['default_max_degree']}"
+    if "max_degree" in limits:
+        stem += "_Droot" + "".join(str(v) for v in limits["max_degree"].values())
     return stem + ".json"
 
 
@@ -133,6 +200,11 @@ def build(spec: dict[str, Any]):
         raise ValueError(f"unknown generator kind {kind!r}")
     if "root" in spec:
         inst = inst.with_root(spec["root"])
+    limits = dict(spec.get("limits", {}))
+    if "max_degree" in limits:  # {"root": d}: a limit on the instance's root alone
+        limits["max_degree"] = {inst.root: limits["max_degree"]["root"]}
+    if limits:
+        inst = inst.with_limits(**limits)
     name = Path(file_name(spec)).stem
     return dataclasses.replace(inst, name=name, meta={"generator": dict(spec)})
 
@@ -157,6 +229,17 @@ def main(argv: list[str] | None = None) -> int:
         if cert.verdict != Verdict.CERTIFIED:
             failures += 1
             print(f"{name}: {cert.verdict}: {cert.reason} -- not written", file=sys.stderr)
+            continue
+        if not cert.bnb.has_tree:  # both proved that no tree meets the limits
+            known = {"status": "infeasible", "objective": None, "certified_by": ["milp", "bnb"]}
+            if args.check:
+                old = json.loads((OUT / name).read_text())["known_optimum"] if (OUT / name).exists() else {}
+                ok = old.get("status") == "infeasible"
+                failures += not ok
+                print(f"{name}: {'ok' if ok else 'CHANGED'} infeasible  {secs:.2f} s")
+            else:
+                dataclasses.replace(inst, meta={**inst.meta, "known_optimum": known}).to_json(OUT / name)
+                print(f"{name}: n={inst.n} proven infeasible  {secs:.2f} s")
             continue
         objective = cert.bnb.objective
         path = OUT / name

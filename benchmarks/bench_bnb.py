@@ -39,8 +39,8 @@ BARS = {8: 1.0, 10: 10.0}
 
 def run_cell(method: str, n: int, hmax: int, seeds: list[int], limit: float) -> list[dict]:
     """Solve each seed's instance with ``method``; stop once the median must exceed ``limit``."""
+    from milp_topo import solve
     from milp_topo.core.generate import paper_instance
-    from milp_topo.solve import solve
 
     rows: list[dict] = []
     over = 0
@@ -182,8 +182,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _warm_up(args: argparse.Namespace) -> None:
     """Import and first-call costs (Pyomo, HiGHS, networkx) are not part of any timing."""
+    from milp_topo import solve
     from milp_topo.core.generate import paper_instance
-    from milp_topo.solve import solve
 
     inst = paper_instance(6, 12345, 3)
     for method in ("bnb", "brute") + (() if args.no_milp else ("milp",)):

@@ -37,7 +37,7 @@ _LAZY = {
     "Plan": "plan.schedule",
     "build_plan": "plan.schedule",
     "simulate": "plan.schedule",
-    "solve": "solve",
+    "solve": "dispatch",
     "build_model": "exact.milp.model",
     "solution_from_model": "exact.milp.model",
 }

@@ -3,7 +3,7 @@
 Each entry names the function that implements a method (``module:function``) and
 the options it declares.  Nothing is imported until a method is used, so
 ``import milp_topo`` lists every method without loading Pyomo or HiGHS, and a
-method module never imports the dispatcher (:mod:`milp_topo.solve`).
+method module never imports the dispatcher (:mod:`milp_topo.dispatch`).
 
 A method is a function::
 

@@ -32,13 +32,13 @@ ALLOWED = {
     "exact": {"errors", "core", "exact", "heuristics"},
     "plan": {"errors", "core", "plan"},
     "matheuristics": {"errors", "core", "heuristics", "exact", "matheuristics"},
-    "solve": {"errors", "core", "registry"},
-    "experiments": {"errors", "core", "registry", "solve", "experiments"},
+    "dispatch": {"errors", "core", "registry"},
+    "experiments": {"errors", "core", "registry", "dispatch", "experiments"},
     "cli": {
         "errors",
         "core",
         "registry",
-        "solve",
+        "dispatch",
         "exact",
         "heuristics",
         "matheuristics",
@@ -47,7 +47,7 @@ ALLOWED = {
         "cli",
         "__init__",
     },
-    "__init__": {"errors", "registry", "core", "plan", "solve", "exact"},
+    "__init__": {"errors", "registry", "core", "plan", "dispatch", "exact"},
     "__main__": {"cli"},
 }
 # Deliberate exceptions, each a lazy import inside one function.
@@ -55,7 +55,7 @@ EXCEPTIONS = {
     # Solution.plan(): the reconfiguration plan of a solution, a convenience of the result object.
     ("milp_topo.core.solution", "milp_topo.plan.schedule"),
     # certify is not a method but the cross-check of two: it runs both through the dispatcher.
-    ("milp_topo.exact.certify", "milp_topo.solve"),
+    ("milp_topo.exact.certify", "milp_topo.dispatch"),
 }
 
 
@@ -213,7 +213,7 @@ def test_every_registry_entry_matches_its_function(method):
 def test_method_modules_never_import_the_dispatcher():
     for method, spec in METHODS.items():
         module = spec.target.partition(":")[0]
-        assert "milp_topo.solve" not in _closure(module), method
+        assert "milp_topo.dispatch" not in _closure(module), method
 
 
 @pytest.mark.parametrize(

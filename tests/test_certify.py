@@ -6,14 +6,13 @@ import json
 
 import pytest
 
-from milp_topo import read_instance
+from milp_topo import read_instance, solve
 from milp_topo.cli.main import main
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.result import RawResult, Termination
 from milp_topo.core.solution import finalize
 from milp_topo.exact.certify import Certificate, Verdict, certify, compare
 from milp_topo.registry import METHODS, MethodSpec
-from milp_topo.solve import solve
 
 
 def fake_bnb(instance, root, *, deadline, seed=None, **options):

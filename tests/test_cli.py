@@ -16,7 +16,10 @@ from .conftest import OCST
 
 
 def run(capsys, *args):
-    code = main([str(a) for a in args])
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -160,3 +163,80 @@ def test_python_dash_m_and_console_script(paper_example_path):
 def test_no_command_prints_help(capsys):
     code, out, _ = run(capsys)
     assert code == 2 and "usage: milp-topo" in out
+
+
+def test_output_never_overwrites_an_input(capsys, tmp_path, paper_example_path):
+    inst = tmp_path / "x.json"
+    inst.write_text(Path(paper_example_path).read_text())
+    before = inst.read_text()
+    code, out, err = run(capsys, "solve", inst, "-o", inst)
+    assert code == 2 and out == "" and "-o: " in err and "is an input file" in err
+    assert inst.read_text() == before  # untouched, and it still solves
+    code, _, _ = run(capsys, "solve", inst)
+    assert code == 0
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["-o", "/no/such/dir/out.json"], "-o: directory '/no/such/dir' does not exist"),
+        (["-o", "{tmp}"], "is a directory"),
+        (["--seed", "-1", "--root", "random"], "argument --seed: expected a non-negative integer, got '-1'"),
+        (["--threads", "0"], "argument --threads: expected a positive integer, got '0'"),
+        (["--threads", "-3"], "argument --threads: expected a positive integer, got '-3'"),
+        (["--time-limit", "0"], "time limit must be positive"),
+        (["--max-total-hops", "-1"], "argument --max-total-hops: expected a non-negative integer"),
+        (["--max-degree", "Q=2"], "--max-degree: unknown node 'Q'"),
+        (["--max-degree", "2,C=x"], "--max-degree: 'C=x': expected a non-negative integer"),
+    ],
+)
+def test_misuse_is_one_line_and_exit_2(capsys, tmp_path, paper_example_path, extra, message):
+    extra = [a.replace("{tmp}", str(tmp_path)) for a in extra]
+    code, out, err = run(capsys, "solve", paper_example_path, *extra)
+    assert code == 2 and out == ""
+    assert message in err and "Traceback" not in err
+    assert err.count("\n") == 1 and err.startswith("milp-topo"), err
+
+
+def test_unwritable_output_is_refused_before_solving(capsys, tmp_path, paper_example_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        if os.access(locked, os.W_OK):
+            pytest.skip("running as a user who may write anywhere")
+        code, out, err = run(capsys, "solve", paper_example_path, "-o", locked / "out.json")
+        assert code == 2 and "permission denied" in err
+    finally:
+        locked.chmod(0o700)
+
+
+def test_json_reports_solve_and_total_seconds(capsys, paper_example_path):
+    code, out, _ = run(capsys, "solve", paper_example_path, "--json")
+    doc = json.loads(out)
+    assert code == 0 and 0 <= doc["solve_seconds"] <= doc["total_seconds"]
+    assert doc["termination"] == "proven" and doc["status"] == "optimal"
+
+
+def test_output_is_written_atomically(capsys, tmp_path, paper_example_path, monkeypatch):
+    out_file = tmp_path / "sol.json"
+    out_file.write_text("previous result\n")
+
+    def broken_replace(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", broken_replace)
+    code, _, err = run(capsys, "solve", paper_example_path, "-o", out_file)
+    assert code == 2 and "No space left on device" in err
+    assert out_file.read_text() == "previous result\n"  # the old file is intact
+    assert [p.name for p in tmp_path.iterdir()] == ["sol.json"]  # no temporary file left behind
+
+
+def test_help_and_version_import_no_solver_stack():
+    code = (
+        "import sys, runpy; sys.argv = ['milp-topo', '--help']\n"
+        "try:\n    runpy.run_module('milp_topo', run_name='__main__')\nexcept SystemExit:\n    pass\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numpy', 'pyomo', 'pandas', 'scipy', 'networkx')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"

@@ -6,6 +6,7 @@ import numpy as np
 import pyomo.environ as pyo
 import pytest
 
+from milp_topo import solve
 from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.result import Status, Termination
@@ -13,7 +14,6 @@ from milp_topo.core.trees import prufer_to_edges, root_tree
 from milp_topo.errors import OptionError
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.exact.milp import DEFAULT_FORMULATION, FORMULATIONS, build_model, model_tree, solve_model
-from milp_topo.solve import solve
 
 
 def solve_milp(inst, r, *, time_limit=None, **options):

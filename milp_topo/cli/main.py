@@ -57,9 +57,16 @@ def _load(module_name: str):
     return importlib.import_module(f"{commands.__name__}.{module_name}")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``milp-topo solve: error: ... (see --help)``, exit status 2."""
+
+    def error(self, message: str):  # noqa: D102 - argparse's hook
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The argument parser; with ``command``, that sub-command's options are configured (else every one's)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="milp-topo",
         description=(
             "Plan the communication tree of a robot team: minimise aggregate traffic when each "
@@ -67,7 +74,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, (module_name, help_text) in _available().items():
         if command is not None and name != command:
             sub.add_parser(name, help=help_text, add_help=False)

@@ -31,7 +31,7 @@ from typing import Any
 from ..core.evaluate import evaluate
 from ..core.instance import Instance, NodeId
 from ..core.solution import Solution, Status
-from ..solve import resolve_root, solve
+from ..dispatch import resolve_root, solve
 
 __all__ = ["Verdict", "Certificate", "certify", "compare", "CERTIFY_RTOL", "METHODS_CERTIFIED"]
 

@@ -25,8 +25,8 @@ from typing import Any
 from ..core.instance import Instance
 from ..core.result import Deadline, Status
 from ..core.solution import Solution
+from ..dispatch import check_time_limit, solve
 from ..errors import OptionError
-from ..solve import check_time_limit, solve
 
 __all__ = ["ParetoPoint", "Frontier", "pareto_frontier"]
 

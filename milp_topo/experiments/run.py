@@ -2,7 +2,7 @@
 
 An experiment is a list of :class:`Task` s, one per (instance, root, method); each
 task builds its instance with :func:`milp_topo.generate.paper_instance`
-(``PROBLEM.md`` section 8), solves it through :func:`milp_topo.solve.solve` (so every
+(``PROBLEM.md`` section 8), solves it through :func:`milp_topo.solve` (so every
 row is checked by the one evaluator) and returns one row of :data:`COLUMNS`.
 :func:`run_experiment` runs the tasks in local processes or on a Dask cluster,
 appends each row to the results file as it finishes, and skips the rows the file
@@ -11,7 +11,7 @@ already holds, so an interrupted run loses nothing.
 Two pseudo-methods need no solver: ``initial`` (the initial tree, evaluated) and
 ``gomory-hu`` (the unconstrained optimum of eq. 3, a lower bound for every root and
 budget; its row is not a feasible tree).  Every other method is whatever
-:data:`milp_topo.solve.METHODS` holds in this installation.
+:data:`milp_topo.METHODS` holds in this installation.
 
 The choices the paper leaves open (seeds, root draws, statuses) are written down
 in ``models/experiments.md``.
@@ -312,7 +312,7 @@ def run_task(task: Task) -> dict[str, Any]:
     from ..core.result import RawResult, Termination
     from ..core.solution import finalize
     from ..core.trees import root_tree
-    from ..solve import solve
+    from ..dispatch import solve
 
     inst = experiment_instance(task.n, task.instance_seed, task.h_max, budget_model=task.budget_model)
     t0 = time.perf_counter()

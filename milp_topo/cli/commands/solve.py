@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from ...solve import solve
+from ...dispatch import solve
 from ._common import (
     add_instance_options,
     add_limit_options,

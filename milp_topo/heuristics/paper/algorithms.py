@@ -19,7 +19,7 @@ below it, a smaller space than the problem of ``PROBLEM.md`` section 4, so neith
 claims optimality: methods ``greedy`` and ``paper-bnb`` report status ``feasible``
 (or ``time_limit``).  During the searches a node's anchor is its nearest ``G'``
 ancestor (``PROBLEM.md`` section 7); every final tree is re-evaluated by the one
-evaluator (:func:`milp_topo.solve.finalize`), which can only lower movements.
+evaluator (:func:`milp_topo.core.solution.finalize`), which can only lower movements.
 
 References
 ----------

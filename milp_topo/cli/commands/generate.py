@@ -1,0 +1,142 @@
+"""Write a seeded random instance with a traffic pattern robot teams produce.
+
+Nodes are 0..N-1 and the flows total 1.  The same arguments give the same file
+on every machine (milp_topo.core.traffic.make_instance; the patterns'
+parameters are in models/experiments.md, "Traffic patterns"):
+
+  uniform       the paper's: f(u,v) ~ U(0,1) for every ordered pair
+  convergecast  every robot streams to the base station (the root) at its own
+                rate ~ LogNormal(0, 0.5), plus a 5% downlink
+  hotspot       max(1, N/10) heavy pairs, each 20-50 times a robot's whole
+                background, over a light U(0,1)/(N-1) background
+  teams         2..4 teams (at most N/2), 90% of the traffic inside them
+  gravity       robots at random positions on the unit square, flows
+                m_u m_v / (d^2 + 1/N): near robots talk more
+  mixed         a random (seeded) mixture of the five above
+
+Trees: uniform (uniform Pruefer sequence, the paper's), recursive (each robot
+links to a random earlier one), geometric (Euclidean minimum spanning tree of
+the positions).  The root is drawn at random (seeded), as in the paper.
+
+The file is written atomically (a temporary file in the same directory, then a
+rename) and an existing FILE is kept unless --force is given.
+
+Example:  milp-topo generate --traffic teams --nodes 40 --hmax 10 --seed 3 -o teams40.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from ...core.traffic import BUDGET_MODELS, TRAFFIC_KINDS, TREE_KINDS, default_tree, make_instance
+from ...errors import OptionError
+
+NAME = "generate"
+HELP = "write a seeded random instance file with a traffic pattern (uniform, teams, gravity, ...)"
+ORDER = 5
+
+# make_instance's argument -> the flag that sets it, so its errors name the flag.
+_FLAGS = {"traffic": "--traffic", "n": "--nodes", "seed": "--seed", "hmax": "--hmax", "tree": "--tree"}
+_FLAGS["budget_model"] = "--budget-model"
+_PRETTY_BELOW = 200  # nodes: smaller files are indented for people; larger ones compact
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.add_argument("--traffic", metavar="KIND", required=True, help=f"traffic pattern: {', '.join(TRAFFIC_KINDS)}")
+    p.add_argument("--nodes", metavar="N", required=True, help="number of robots (>= 1)")
+    p.add_argument(
+        "--hmax",
+        metavar="H|unlimited",
+        default="unlimited",
+        help="movement budget cap: budgets h(v) ~ U{0..H} (see --budget-model); default: unlimited",
+    )
+    p.add_argument(
+        "--tree",
+        metavar="KIND",
+        default=None,
+        help=f"initial tree: {', '.join(TREE_KINDS)} (default: geometric for gravity, uniform otherwise)",
+    )
+    p.add_argument("--seed", metavar="S", default="0", help="instance number, an integer >= 0 (default 0)")
+    p.add_argument(
+        "--budget-model",
+        metavar="M",
+        default="uniform",
+        help=f"{' or '.join(BUDGET_MODELS)}: h(v) ~ U{{0..H}} (default, the paper's) or every h(v) = H",
+    )
+    p.add_argument("-o", "--output", metavar="FILE", required=True, help="instance file to write (JSON)")
+    p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+
+
+def run(args: argparse.Namespace) -> int:
+    n = _integer(args.nodes, "--nodes")
+    seed = _integer(args.seed, "--seed")
+    hmax = None if args.hmax.lower() in ("unlimited", "inf", "none", "null") else _integer(args.hmax, "--hmax")
+    tree = args.tree if args.tree is not None else default_tree(args.traffic)
+    path = Path(args.output)
+    if path.is_dir():
+        raise OptionError("-o", f"{path} is a directory")
+    if path.exists() and not args.force:
+        raise OptionError("-o", f"{path} exists; pass --force to overwrite it")
+    try:
+        inst = make_instance(args.traffic, n, seed=seed, hmax=hmax, tree=tree, budget_model=args.budget_model)
+    except OptionError as exc:
+        raise OptionError(_FLAGS.get(exc.option, exc.option), exc.problem) from None
+    indent = 1 if n < _PRETTY_BELOW else None
+    text = json.dumps(inst.to_dict(), indent=indent, allow_nan=False) + "\n"
+    _write_atomic(path, text, force=args.force)
+    budgets = "unlimited budgets" if hmax is None else f"hmax {hmax} ({args.budget_model} budgets)"
+    print(f"wrote {path}: {args.traffic} traffic, {n} nodes, {tree} tree, root {inst.root}, {budgets}, seed {seed}")
+    return 0
+
+
+def _integer(text: str, flag: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise OptionError(flag, f"expected an integer, got {text!r}") from None
+
+
+def _write_atomic(path: Path, text: str, *, force: bool) -> None:
+    """Write ``text`` to a temporary file beside ``path``, then move it into place.
+
+    Without ``force`` the move is a hard link, which fails if ``path`` appeared
+    in the meantime, so a file is never overwritten by accident.
+    """
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise OptionError("-o", f"cannot write {path}: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        if force:
+            os.replace(tmp, path)
+        else:
+            try:
+                os.link(tmp, path)
+            except FileExistsError:
+                raise OptionError("-o", f"{path} exists; pass --force to overwrite it") from None
+            except OSError:  # no hard links on this file system: check, then rename
+                if path.exists():
+                    raise OptionError("-o", f"{path} exists; pass --force to overwrite it") from None
+                os.replace(tmp, path)
+    except OSError as exc:
+        raise OptionError("-o", f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

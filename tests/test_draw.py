@@ -109,3 +109,26 @@ def test_cli_plan_writes_the_pictures(capsys, tmp_path, paper_example_path, pape
         assert p.stat().st_size > 1_000
     with Image.open(paths["--animate"]) as gif:
         assert gif.n_frames == 5
+
+
+def test_a_solution_without_a_tree_is_a_clear_error():
+    from milp_topo import Instance
+    from milp_topo.core.result import RawResult, Termination
+    from milp_topo.core.solution import finalize
+    from milp_topo.plan import NoTreeError
+
+    inst = Instance.create([0, 1, 2], [(0, 1), (1, 2)], root=0).with_limits(default_max_degree=1)
+    sol = finalize(
+        inst, RawResult(None, Termination.PROVEN, reason="no tree meets the degree limits"), method="m", root=0
+    )
+    for draw in (draw_trees, draw_frames):
+        with pytest.raises(NoTreeError, match="no final tree to plan: m returned status infeasible"):
+            draw(sol)
+    with pytest.raises(TypeError, match="expected a Plan, an Evaluation or a Solution, got int"):
+        draw_trees(3)
+
+
+def test_frames_are_captioned_with_node_ids(paper_plan):
+    fig = draw_frames(paper_plan)
+    captions = [t.get_text() for ax in fig.axes for t in ax.texts if "\u2192" in t.get_text()]
+    assert captions[0] == "E: D\u2192B"

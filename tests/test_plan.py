@@ -10,13 +10,17 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from milp_topo import InstanceError, evaluate, read_instance, read_tree
+from milp_topo import Instance, InstanceError, evaluate, read_instance, read_tree
 from milp_topo.cli.main import main
 from milp_topo.core.evaluate import format_label
 from milp_topo.core.generate import random_instance
+from milp_topo.core.result import RawResult, Termination
+from milp_topo.core.solution import finalize
 from milp_topo.core.trees import prufer_to_edges
+from milp_topo.errors import MilpTopoError
 from milp_topo.plan.schedule import (
     Hop,
+    NoTreeError,
     ScheduleError,
     build_plan,
     hop_paths,
@@ -33,15 +37,15 @@ def paper_plan(paper_example_path, paper_final_path):
 
 
 def named(plan, hops):
-    ids = plan.instance.nodes
-    return [(ids[h.node], ids[h.from_], ids[h.to]) for h in hops]
+    return [tuple(h) for h in hops]
 
 
 # ------------------------------------------------------------ the paper's example
 def test_paper_example_messages(paper_plan):
-    msgs = {paper_plan.instance.nodes[m.node]: m for m in paper_plan.messages}
+    msgs = {m.node: m for m in paper_plan.messages}
     assert set(msgs) == {"D", "E"}
-    assert [paper_plan.instance.nodes[m.node] for m in paper_plan.messages] == ["D", "E"]  # BFS of Gf
+    assert [m.node for m in paper_plan.messages] == ["D", "E"]  # BFS of Gf
+    assert msgs["D"].anchor == "C" and msgs["E"].anchor == "C"
     assert format_label(msgs["D"].anchor_label) == "02" and format_label(msgs["D"].desired_label) == "022"
     assert format_label(msgs["E"].anchor_label) == "02" and format_label(msgs["E"].desired_label) == "0221"
     assert format_label(msgs["D"].initial_label) == "011" and format_label(msgs["E"].initial_label) == "0111"
@@ -63,20 +67,31 @@ def test_paper_example_reproduces_the_narrative_of_section_3(paper_plan):
     # E follows through the root to C and finally attaches to D (now 022) as 0221.
     assert [h for _, h in e_hops] == [("E", "D", "B"), ("E", "B", "A"), ("E", "A", "C"), ("E", "C", "D")]
     assert e_hops[-1][0] > d_hops[-1][0]
-    assert paper_plan.labels_at(d_hops[-1][0] + 1)[paper_plan.instance.resolve("D")] == (0, 2, 2)
-    assert paper_plan.labels_at(paper_plan.num_rounds)[paper_plan.instance.resolve("E")] == (0, 2, 2, 1)
+    assert paper_plan.labels_at(d_hops[-1][0] + 1)["D"] == (0, 2, 2)
+    assert paper_plan.labels_at(paper_plan.num_rounds)["E"] == (0, 2, 2, 1)
+    assert paper_plan.labels_at(0) == {
+        "A": (0,),
+        "B": (0, 1),
+        "C": (0, 2),
+        "D": (0, 1, 1),
+        "E": (0, 1, 1, 1),
+        "F": (0, 2, 1),
+    }
     # As early as the rules allow: D and E travel together, 4 rounds for 6 hops.
     assert paper_plan.num_rounds == 4 and paper_plan.total_hops == 6
 
 
 def test_plan_takes_everything_from_the_evaluator(paper_plan):
     ev = paper_plan.evaluation
-    assert (paper_plan.hops == ev.movement).all()
+    ids = paper_plan.instance.nodes
+    assert paper_plan.hops == dict(zip(ids, ev.movement.tolist(), strict=True))
     assert paper_plan.total_hops == ev.total_hops
-    assert list(paper_plan.moving) == list(~ev.nonmoving)
+    assert paper_plan.moving == ev.moving == ["D", "E"]
     for m in paper_plan.messages:
-        assert m.anchor == ev.anchor[m.node] and m.desired_label == ev.labels[m.node]
-    assert paper_plan.anchor_labels[ev.root_index] is None
+        assert ids[m.node_index] == m.node and ids[m.anchor_index] == m.anchor
+        assert m.anchor_index == ev.anchor[m.node_index] and m.desired_label == ev.labels[m.node_index]
+    assert paper_plan.anchor_labels == {"A": None, "B": None, "C": None, "D": (0, 2), "E": (0, 2), "F": None}
+    assert paper_plan.desired_labels["E"] == (0, 2, 2, 1) and paper_plan.desired_labels["A"] == (0,)
 
 
 def test_plan_json_keys(paper_plan):
@@ -98,7 +113,7 @@ def test_plan_json_keys(paper_plan):
 # --------------------------------------------------------------------- simulator
 def test_simulator_names_the_round_hop_and_rule(paper_plan):
     ev = paper_plan.evaluation
-    A, B, C, D, E, F = (paper_plan.instance.resolve(x) for x in "ABCDEF")
+    A, B, C, D, E, F = "ABCDEF"
     with pytest.raises(ScheduleError, match=r"round 1, hop 1 \(D: B -> A\): D is not a leaf \(linked to B, E\)") as err:
         simulate(ev, [[Hop(D, B, A)]])
     assert (err.value.round, err.value.hop, err.value.rule) == (1, 1, "leaf")
@@ -133,30 +148,40 @@ def test_simulator_returns_every_state(paper_plan):
     assert len(states) == paper_plan.num_rounds + 1
     ev = paper_plan.evaluation
     key = lambda p, v: (min(p, v), max(p, v))  # noqa: E731
-    assert states[0] == {key(int(p), v) for v, p in enumerate(ev.initial_parent) if p >= 0}
-    assert states[-1] == {key(int(p), v) for v, p in enumerate(ev.parent) if p >= 0}
-    assert (paper_plan.states()[-1] == ev.parent).all()
+    ids = paper_plan.instance.nodes
+    assert states[0] == {tuple(ids[u] for u in key(int(p), v)) for v, p in enumerate(ev.initial_parent) if p >= 0}
+    assert states[-1] == {tuple(ids[u] for u in key(int(p), v)) for v, p in enumerate(ev.parent) if p >= 0}
+    assert states[-1] == {("A", "B"), ("A", "C"), ("C", "F"), ("C", "D"), ("D", "E")}
+    trees = paper_plan.states()
+    assert len(trees) == len(states)
+    assert trees[0] == {"A": None, "B": "A", "C": "A", "D": "B", "E": "D", "F": "C"}
+    assert trees[-1] == ev.parent_ids() == {"A": None, "B": "A", "C": "A", "D": "C", "E": "D", "F": "C"}
 
 
 def sequential_schedule(ev):
     """PROBLEM.md section 5 literally: one hop per round, all "up" parts (deepest
     ``Gi`` node first), then all "down" parts in breadth-first order of ``Gf``."""
-    paths = hop_paths(ev)
-    depth = {v: 0 for v in range(ev.instance.n)}
+    paths = hop_paths(ev)  # node id -> (hops, number of "up" hops)
+    inst = ev.instance
+    depth = {}
     for v in paths:
-        w = v
+        w, depth[v] = inst.resolve(v), 0
         while ev.initial_parent[w] >= 0:
             w, depth[v] = int(ev.initial_parent[w]), depth[v] + 1
     ups = [h for v in sorted(paths, key=lambda v: -depth[v]) for h in paths[v][0][: paths[v][1]]]
-    downs = [h for v in ev.moving_order for h in paths[v][0][paths[v][1] :]]
+    downs = [h for v in ev.moving for h in paths[v][0][paths[v][1] :]]
     return [[h] for h in ups + downs]
 
 
 def random_case(n: int, seed: int, tree_seq: list[int]):
-    inst = random_instance(n, seed, hmax=(1, 3, None)[seed % 3], density=0.6)
+    """A random instance whose ids are a shuffle of 0..n-1: an index mistaken for an id names another node."""
+    base = random_instance(n, seed, hmax=(1, 3, None)[seed % 3], density=0.6)
+    ids = [int(x) for x in np.random.default_rng(seed).permutation(n)]
+    inst = Instance.create(
+        ids, [(ids[u], ids[v]) for u, v in base.edges], flows=np.array(base.flows), budgets=list(base.budgets)
+    )
     edges = prufer_to_edges([x % n for x in tree_seq][: max(n - 2, 0)], n) if n > 2 else [(0, 1)][: n - 1]
-    root = inst.nodes[seed % n]
-    return evaluate(inst, edges, root=root)
+    return evaluate(inst, [(ids[u], ids[v]) for u, v in edges], root=ids[seed % n])
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -167,8 +192,20 @@ def random_case(n: int, seed: int, tree_seq: list[int]):
 )
 def test_simulator_accepts_every_plan_and_rejects_broken_ones(n, seed, tree_seq):
     ev = random_case(n, seed, tree_seq)  # feasible or not: the plan needs only Gf
+    inst = ev.instance
+    ids = inst.nodes
     plan = build_plan(ev)  # runs the simulator
-    assert (plan.hops == ev.movement).all()
+    # Every public field in node ids.
+    assert plan.hops == {ids[v]: int(ev.movement[v]) for v in range(n)}
+    assert plan.moving == ev.moving == [m.node for m in plan.messages]
+    for m in plan.messages:
+        v = inst.resolve(m.node)
+        assert v == m.node_index and m.hops == ev.movement[v]
+        assert m.anchor == ids[int(ev.anchor[v])] and m.anchor_index == ev.anchor[v]
+    for r in plan.rounds:
+        for h in r:
+            assert {h.node, h.from_, h.to} <= set(ids) and h.node in plan.moving
+    assert {str(k): p for k, p in plan.states()[-1].items()} == ev.parent_ids()
     rounds = [list(r) for r in plan.rounds]
     simulate(ev, rounds)
     # The literal section-5 schedule is accepted too, and is never shorter.
@@ -185,9 +222,9 @@ def test_simulator_accepts_every_plan_and_rejects_broken_ones(n, seed, tree_seq)
         simulate(ev, dropped)
     # A hop to a node that is not a neighbour of `from`.
     first = rounds[0][0]
-    gi_edges = [(int(p), v) for v, p in enumerate(ev.initial_parent) if p >= 0]
+    gi_edges = [(ids[int(p)], ids[v]) for v, p in enumerate(ev.initial_parent) if p >= 0]
     around = {u for e in gi_edges if first.from_ in e for u in e}  # round 1 starts from Gi
-    far = [z for z in range(n) if z not in around and z != first.node]
+    far = [z for z in ids if z not in around and z != first.node]
     if far:
         bad = [r[:] for r in rounds]
         bad[0][0] = Hop(first.node, first.from_, far[0])
@@ -195,14 +232,14 @@ def test_simulator_accepts_every_plan_and_rejects_broken_ones(n, seed, tree_seq)
             simulate(ev, bad)
         assert err.value.rule == "neighbour" and err.value.round == 1
     # A non-leaf moves: a moving node with children in Gi hops first.
-    degree = np.bincount(np.array(gi_edges).ravel(), minlength=n)
+    degree = np.bincount(np.array([(inst.resolve(u), inst.resolve(v)) for u, v in gi_edges]).ravel(), minlength=n)
     inner = [v for v in range(n) if degree[v] >= 2 and ev.movement[v] >= 1]
     if inner:
         v = inner[0]
         x = int(ev.initial_parent[v])
         y = next((u for u in range(n) if u != v and (ev.initial_parent[u] == x or ev.initial_parent[x] == u)), x)
         with pytest.raises(ScheduleError, match="is not a leaf") as err:
-            simulate(ev, [[Hop(v, x, y)], *rounds])
+            simulate(ev, [[Hop(ids[v], ids[x], ids[y])], *rounds])
         assert err.value.rule == "leaf"
 
 
@@ -214,6 +251,49 @@ def test_rounds_round_trip_through_json(paper_plan):
         rounds_from_json(paper_plan.instance, [[{"node": "Z", "from": "D", "to": "B"}]])
     with pytest.raises(InstanceError, match=r"rounds\[0\]\[0\]: expected \{node, from, to\}"):
         rounds_from_json(paper_plan.instance, [[{"node": "E", "to": "B"}]])
+
+
+def test_simulator_names_an_unknown_node(paper_plan):
+    ev = paper_plan.evaluation
+    with pytest.raises(ScheduleError, match=r"^round 1, hop 1: to: unknown node 'Z'$") as err:
+        simulate(ev, [[Hop("E", "D", "Z")]])
+    assert err.value.rule == "node"
+    with pytest.raises(ScheduleError, match=r"^round 2, hop 1: expected a hop \(node, from, to\), got 'EDB'$"):
+        simulate(ev, [[Hop("E", "D", "B")], ["EDB"]])
+    # indices are not ids: the paper example's ids are letters
+    with pytest.raises(ScheduleError, match=r"^round 1, hop 1: node: unknown node 4$"):
+        simulate(ev, [[Hop(4, 3, 1)]])
+
+
+def test_rounds_from_json_gives_the_instances_ids():
+    inst = Instance.create([10, 20, 30], [(10, 20), (20, 30)], budgets=[0, 0, 1], root=10)
+    ev = evaluate(inst, [(10, 20), (10, 30)])
+    plan = build_plan(ev)
+    assert plan.rounds == ((Hop(30, 20, 10),),)
+    doc = json.loads(json.dumps(plan.to_dict()))
+    assert doc["hops"] == {"10": 0, "20": 0, "30": 1} and doc["moving"] == [30]
+    assert rounds_from_json(inst, [[{"node": "30", "from": 20, "to": "10"}]]) == [[Hop(30, 20, 10)]]
+    assert simulate(ev, plan.rounds)[-1] == {(10, 20), (10, 30)}
+    assert plan.hops == {10: 0, 20: 0, 30: 1} and plan.moving == [30]
+
+
+def test_no_tree_no_plan():
+    # No tree on 3 nodes has every degree <= 1: the solution layer's "proven infeasible" result.
+    inst = Instance.create([0, 1, 2], [(0, 1), (1, 2)], budgets=[3, 3, 3], root=0).with_limits(default_max_degree=1)
+    raw = RawResult(None, Termination.PROVEN, reason="no tree meets the degree limits")
+    sol = finalize(inst, raw, method="exact", root=0)
+    assert not sol.has_tree and sol.status == "infeasible"
+    with pytest.raises(
+        NoTreeError, match=r"^no final tree to plan: exact returned status infeasible: no tree meets the degree limits$"
+    ) as err:
+        build_plan(sol)
+    assert isinstance(err.value, MilpTopoError)
+    with pytest.raises(NoTreeError, match=r"^no final tree to plan"):
+        sol.plan()
+    with pytest.raises(NoTreeError, match=r"^no final tree to plan \(got None"):
+        build_plan(None)
+    with pytest.raises(TypeError, match=r"expected an Evaluation or a Solution, got str"):
+        build_plan("tree")
 
 
 def test_no_move_plan_is_empty(paper_example_path):

@@ -33,7 +33,7 @@ from matplotlib.patches import Patch
 from ..core.evaluate import Evaluation, edge_traffic, format_label
 from ..core.instance import node_sort_key
 from ..core.trees import bfs_order, children_lists
-from .schedule import Plan, build_plan
+from .schedule import Plan, _evaluation_of, build_plan
 
 __all__ = ["tree_layout", "draw_trees", "draw_frames", "animate_plan"]
 
@@ -140,11 +140,10 @@ def _width_scale(inst, parents: list[np.ndarray]) -> float:
 def _as_evaluation(obj: Plan | Evaluation | Any) -> Evaluation:
     if isinstance(obj, Plan):
         return obj.evaluation
-    if isinstance(obj, Evaluation):
-        return obj
-    if hasattr(obj, "evaluation"):  # a Solution
-        return obj.evaluation
-    raise TypeError(f"expected a Plan, an Evaluation or a Solution, got {type(obj).__name__}")
+    try:
+        return _evaluation_of(obj)  # NoTreeError for a solution without a tree
+    except TypeError:
+        raise TypeError(f"expected a Plan, an Evaluation or a Solution, got {type(obj).__name__}") from None
 
 
 def _legend(fig: Figure, *, hop: bool) -> None:
@@ -209,12 +208,11 @@ def draw_trees(obj: Plan | Evaluation | Any, path: str | Path | None = None) -> 
 
 def _frames(plan: Plan) -> list[tuple[np.ndarray, list[tuple[int, ...]], set[int], str, str]]:
     """(tree, labels, hopping nodes, title, caption) before the first round and after each."""
-    ids = plan.instance.nodes
-    states = plan.states()
-    frames = [(states[0], plan.labels_at(0), set(), "start: Gi", "")]
-    for k, r in enumerate(plan.rounds, start=1):
-        caption = "; ".join(f"{ids[h.node]}: {ids[h.from_]}\u2192{ids[h.to]}" for h in r)
-        frames.append((states[k], plan.labels_at(k), {h.node for h in r}, f"after round {k}", caption))
+    states = plan._parents()
+    frames = [(states[0], plan._labels_at(0), set(), "start: Gi", "")]
+    for k, (r, moves) in enumerate(zip(plan.rounds, plan._moves, strict=True), start=1):
+        caption = "; ".join(f"{h.node}: {h.from_}\u2192{h.to}" for h in r)
+        frames.append((states[k], plan._labels_at(k), {h.node for h in moves}, f"after round {k}", caption))
     return frames
 
 

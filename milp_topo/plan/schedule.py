@@ -31,15 +31,16 @@ References
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..core.evaluate import Evaluation, format_label
-from ..core.instance import Instance, InstanceError
+from ..core.instance import Instance, InstanceError, NodeId
 from ..core.trees import depths, root_tree
+from ..errors import MilpTopoError
 
 __all__ = [
     "ROUND_RULE",
@@ -47,6 +48,7 @@ __all__ = [
     "Message",
     "Plan",
     "ScheduleError",
+    "NoTreeError",
     "build_plan",
     "hop_paths",
     "schedule_rounds",
@@ -64,7 +66,7 @@ ROUND_RULE = (
 )
 
 
-class ScheduleError(ValueError):
+class ScheduleError(MilpTopoError):
     """A schedule breaks a rule of the hop model: names the round, the hop and the rule.
 
     Attributes
@@ -84,8 +86,20 @@ class ScheduleError(ValueError):
         super().__init__(message)
 
 
+class NoTreeError(MilpTopoError):
+    """There is no final tree to plan for (a solution with status ``infeasible``)."""
+
+
 class Hop(NamedTuple):
-    """One hop: leaf ``node`` changes its link from ``from_`` to ``to`` (indices)."""
+    """One hop: leaf ``node`` changes its link from ``from_`` to ``to`` (node ids)."""
+
+    node: NodeId
+    from_: NodeId
+    to: NodeId
+
+
+class _Move(NamedTuple):
+    """A hop on node indices: the schedule's internal form of :class:`Hop`."""
 
     node: int
     from_: int
@@ -94,14 +108,20 @@ class Hop(NamedTuple):
 
 @dataclass(frozen=True)
 class Message:
-    """The ``M.Dest`` message the root sends to one moving node (Algorithm 1)."""
+    """The ``M.Dest`` message the root sends to one moving node (Algorithm 1).
 
-    node: int
-    anchor: int
+    ``node`` and ``anchor`` are node ids; ``node_index`` and ``anchor_index``
+    their positions in :attr:`Instance.nodes`.
+    """
+
+    node: NodeId
+    anchor: NodeId
     anchor_label: Label
     desired_label: Label
     initial_label: Label
     hops: int
+    node_index: int = field(repr=False, default=-1)
+    anchor_index: int = field(repr=False, default=-1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,20 +148,23 @@ class Plan:
         return self.evaluation.instance
 
     @property
-    def moving(self) -> np.ndarray:
-        """Algorithm 1's moving flag of every node."""
-        return ~self.evaluation.nonmoving
+    def moving(self) -> list[NodeId]:
+        """Ids of the moving nodes, in breadth-first order of ``Gf`` (the order of :attr:`messages`)."""
+        return [m.node for m in self.messages]
 
     @property
-    def anchor_labels(self) -> list[Label | None]:
-        """Anchor label of every node (``None`` for non-moving nodes)."""
+    def anchor_labels(self) -> dict[NodeId, Label | None]:
+        """Node id -> its anchor's label (``None`` for non-moving nodes)."""
         ev = self.evaluation
-        return [None if ev.nonmoving[v] else ev.labels[int(ev.anchor[v])] for v in range(self.instance.n)]
+        return {
+            node: None if ev.nonmoving[v] else ev.labels[int(ev.anchor[v])]
+            for v, node in enumerate(self.instance.nodes)
+        }
 
     @property
-    def desired_labels(self) -> list[Label]:
-        """Label of every node in ``Gf`` (a non-moving node keeps its initial label)."""
-        return list(self.evaluation.labels)
+    def desired_labels(self) -> dict[NodeId, Label]:
+        """Node id -> its label in ``Gf`` (a non-moving node keeps its initial label)."""
+        return dict(zip(self.instance.nodes, self.evaluation.labels, strict=True))
 
     @property
     def num_rounds(self) -> int:
@@ -154,27 +177,45 @@ class Plan:
         return sum(len(r) for r in self.rounds)
 
     @cached_property
-    def hops(self) -> np.ndarray:
-        """Hops made by every node (equals the evaluator's ``movement``)."""
+    def hops(self) -> dict[NodeId, int]:
+        """Node id -> hops it makes, for every node (equals the evaluator's ``movement``)."""
+        return dict(zip(self.instance.nodes, self._hop_counts.tolist(), strict=True))
+
+    @cached_property
+    def _moves(self) -> tuple[tuple[_Move, ...], ...]:
+        """:attr:`rounds` on node indices."""
+        return tuple(tuple(_resolve_hop(self.instance, h) for h in r) for r in self.rounds)
+
+    @cached_property
+    def _hop_counts(self) -> np.ndarray:
         count = np.zeros(self.instance.n, dtype=np.int64)
-        for r in self.rounds:
+        for r in self._moves:
             for h in r:
                 count[h.node] += 1
         return count
 
-    def states(self) -> list[np.ndarray]:
-        """The tree before the first round and after each round, as parent arrays."""
+    def states(self) -> list[dict[NodeId, NodeId | None]]:
+        """The tree before the first round and after each round, as node id -> parent id (root -> ``None``)."""
+        ids = self.instance.nodes
+        return [{ids[v]: None if p < 0 else ids[int(p)] for v, p in enumerate(parent)} for parent in self._parents()]
+
+    def _parents(self) -> list[np.ndarray]:
+        """:meth:`states` as parent arrays over node indices."""
         return [
             root_tree(self.instance.n, edges, self.evaluation.root_index)
-            for edges in simulate(self.evaluation, self.rounds)
+            for edges in _replay(self.evaluation, self._moves)
         ]
 
-    def labels_at(self, round_index: int) -> list[Label]:
-        """Every node's label after ``round_index`` rounds (0: before the first).
+    def labels_at(self, round_index: int) -> dict[NodeId, Label]:
+        """Node id -> its label after ``round_index`` rounds (0: before the first).
 
         A moving node keeps its initial label until its last hop, when it takes
         its desired label (the paper's relabelling on arrival).
         """
+        return dict(zip(self.instance.nodes, self._labels_at(round_index), strict=True))
+
+    def _labels_at(self, round_index: int) -> list[Label]:
+        """:meth:`labels_at` by node index."""
         ev = self.evaluation
         labels = list(ev.initial_labels)
         done = self._finish_round()
@@ -184,9 +225,9 @@ class Plan:
         return labels
 
     def _finish_round(self) -> list[int | None]:
-        """1-based round of each moving node's last hop (``None`` if it never moves)."""
+        """1-based round of each moving node's last hop, by node index (``None`` if it never moves)."""
         last: list[int | None] = [None] * self.instance.n
-        for k, r in enumerate(self.rounds, start=1):
+        for k, r in enumerate(self._moves, start=1):
             for h in r:
                 last[h.node] = k
         return last
@@ -208,11 +249,11 @@ class Plan:
             "objective": ev.cost,
             "initial_objective": ev.initial_cost,
             "feasible": ev.feasible,
-            "moving": [ids[m.node] for m in self.messages],
+            "moving": self.moving,
             "messages": [
                 {
-                    "node": ids[m.node],
-                    "anchor": ids[m.anchor],
+                    "node": m.node,
+                    "anchor": m.anchor,
                     "anchor_label": format_label(m.anchor_label),
                     "desired_label": format_label(m.desired_label),
                     "initial_label": format_label(m.initial_label),
@@ -220,8 +261,8 @@ class Plan:
                 }
                 for m in self.messages
             ],
-            "rounds": [[{"node": ids[h.node], "from": ids[h.from_], "to": ids[h.to]} for h in r] for r in self.rounds],
-            "hops": {str(ids[v]): int(c) for v, c in enumerate(self.hops)},
+            "rounds": [[{"node": h.node, "from": h.from_, "to": h.to} for h in r] for r in self.rounds],
+            "hops": {str(ids[v]): int(c) for v, c in enumerate(self._hop_counts)},
             "total_hops": self.total_hops,
             "num_rounds": self.num_rounds,
             "round_rule": ROUND_RULE,
@@ -232,16 +273,16 @@ class Plan:
         return out
 
 
-def build_plan(evaluation: Evaluation, *, check: bool = True) -> Plan:
+def build_plan(evaluation: Evaluation | Any, *, check: bool = True) -> Plan:
     """Algorithm 1's messages and the shortest-as-possible hop schedule for ``Gf``.
 
     The plan needs only ``Gf``: an infeasible tree gets a plan too (its
-    :attr:`Evaluation.violations` say which budgets it breaks).
+    :attr:`Evaluation.violations` say which limits it breaks).
 
     Parameters
     ----------
-    evaluation : Evaluation
-        The evaluator's result for the final tree.
+    evaluation : Evaluation or Solution
+        The evaluator's result for the final tree, or a solution carrying one.
     check : bool
         Replay the schedule with :func:`simulate` (default).
 
@@ -251,6 +292,8 @@ def build_plan(evaluation: Evaluation, *, check: bool = True) -> Plan:
 
     Raises
     ------
+    NoTreeError
+        If there is no final tree (a solution with status ``infeasible``, or ``None``).
     ScheduleError
         If ``check`` and the schedule fails the simulator (a bug).
 
@@ -264,41 +307,66 @@ def build_plan(evaluation: Evaluation, *, check: bool = True) -> Plan:
     >>> inst = read_instance("instances/paper_example.json")
     >>> edges, _ = read_tree("instances/paper_example_final.json", inst)
     >>> plan = build_plan(evaluate(inst, edges))
-    >>> [(inst.nodes[m.node], format_label(m.anchor_label), format_label(m.desired_label))
-    ...  for m in plan.messages]
+    >>> [(m.node, format_label(m.anchor_label), format_label(m.desired_label)) for m in plan.messages]
     [('D', '02', '022'), ('E', '02', '0221')]
-    >>> plan.num_rounds, plan.total_hops
-    (4, 6)
+    >>> plan.num_rounds, plan.total_hops, plan.rounds[0]
+    (4, 6, (Hop(node='E', from_='D', to='B'),))
     """
-    ev = evaluation
+    ev = _evaluation_of(evaluation)
+    ids = ev.instance.nodes
     messages = tuple(
         Message(
-            node=v,
-            anchor=int(ev.anchor[v]),
+            node=ids[v],
+            anchor=ids[int(ev.anchor[v])],
             anchor_label=ev.labels[int(ev.anchor[v])],
             desired_label=ev.labels[v],
             initial_label=ev.initial_labels[v],
             hops=int(ev.movement[v]),
+            node_index=v,
+            anchor_index=int(ev.anchor[v]),
         )
         for v in ev.moving_order
     )
-    plan = Plan(evaluation=ev, messages=messages, rounds=schedule_rounds(ev))
+    moves = _schedule_moves(ev)
+    plan = Plan(evaluation=ev, messages=messages, rounds=tuple(tuple(_named_hop(ids, h) for h in r) for r in moves))
+    plan.__dict__["_moves"] = moves  # the index form it was made from (Plan._moves would recompute it)
     if check:
-        simulate(ev, plan.rounds)
+        _replay(ev, moves)
     return plan
 
 
-def hop_paths(evaluation: Evaluation) -> dict[int, tuple[list[Hop], int]]:
-    """Each moving node's hops in order, and how many of them are the "up" part.
+def _evaluation_of(obj: Any) -> Evaluation:
+    """The final tree's evaluation of an :class:`Evaluation` or a solution; :class:`NoTreeError` if none."""
+    if isinstance(obj, Evaluation):
+        return obj
+    if obj is None:
+        raise NoTreeError("no final tree to plan (got None: a result without a tree has nothing to reconfigure)")
+    if hasattr(obj, "has_tree") and hasattr(obj, "evaluation"):  # a Solution (imported lazily elsewhere)
+        if not obj.has_tree:
+            why = f": {obj.reason}" if getattr(obj, "reason", None) else ""
+            raise NoTreeError(f"no final tree to plan: {obj.method} returned status {obj.status}{why}")
+        return obj.evaluation
+    raise TypeError(f"expected an Evaluation or a Solution, got {type(obj).__name__}")
+
+
+def hop_paths(evaluation: Evaluation) -> dict[NodeId, tuple[list[Hop], int]]:
+    """Each moving node's hops in order (node ids), and how many of them are the "up" part.
 
     Up: along the ``Gi`` path from the node's ``Gi`` parent to its anchor ``a``
     (``d_Gi(v, a) - 1`` hops).  Down: along the ``Gf`` path from ``a`` to its
     ``Gf`` parent (``d_Gf(v, a) - 1`` hops).  The total is ``m(v)`` (eq. 5).
+    Keys are the moving nodes' ids in breadth-first order of ``Gf``.
     """
+    ids = evaluation.instance.nodes
+    return {ids[v]: ([_named_hop(ids, h) for h in hops], up) for v, (hops, up) in _move_paths(evaluation).items()}
+
+
+def _move_paths(evaluation: Evaluation) -> dict[int, tuple[list[_Move], int]]:
+    """:func:`hop_paths` on node indices."""
     ev = evaluation
     gi_parent, gf_parent = ev.initial_parent, ev.parent
     gi_depth = depths(gi_parent)
-    paths: dict[int, tuple[list[Hop], int]] = {}
+    paths: dict[int, tuple[list[_Move], int]] = {}
     for v in ev.moving_order:
         a = int(ev.anchor[v])
         # Gi path v -> a: climb both ends to their lowest common ancestor.
@@ -321,13 +389,13 @@ def hop_paths(evaluation: Evaluation) -> dict[int, tuple[list[Hop], int]]:
             below.append(w)
             w = int(gf_parent[w])
         walk = gi_path[1:] + below[::-1]
-        hops = [Hop(v, walk[i], walk[i + 1]) for i in range(len(walk) - 1)]
+        hops = [_Move(v, walk[i], walk[i + 1]) for i in range(len(walk) - 1)]
         paths[v] = (hops, len(gi_path) - 2)
     return paths
 
 
 def schedule_rounds(evaluation: Evaluation) -> tuple[tuple[Hop, ...], ...]:
-    """The hop schedule in rounds, each hop as early as the rules allow.
+    """The hop schedule in rounds (node ids), each hop as early as the rules allow.
 
     Every node follows its :func:`hop_paths`.  In each round, every moving node
     whose next hop is valid at the round's start joins it (in breadth-first order
@@ -341,9 +409,15 @@ def schedule_rounds(evaluation: Evaluation) -> tuple[tuple[Hop, ...], ...]:
     a non-moving node); afterwards the first unfinished node in breadth-first
     order of ``Gf`` is a leaf whose path lies over finished nodes.
     """
+    ids = evaluation.instance.nodes
+    return tuple(tuple(_named_hop(ids, h) for h in r) for r in _schedule_moves(evaluation))
+
+
+def _schedule_moves(evaluation: Evaluation) -> tuple[tuple[_Move, ...], ...]:
+    """:func:`schedule_rounds` on node indices."""
     ev = evaluation
     n = ev.instance.n
-    paths = hop_paths(ev)
+    paths = _move_paths(ev)
     adj = _adjacency(n, _edges_of(ev.initial_parent))
     nonmoving = ev.nonmoving
     done = np.zeros(n, dtype=bool)
@@ -352,10 +426,10 @@ def schedule_rounds(evaluation: Evaluation) -> tuple[tuple[Hop, ...], ...]:
     for v, (hops, _) in paths.items():
         if not hops:  # cannot happen: a moving node moves at least one hop
             done[v] = True
-    rounds: list[tuple[Hop, ...]] = []
+    rounds: list[tuple[_Move, ...]] = []
     order = [v for v in ev.moving_order if not done[v]]
     while order:
-        chosen: list[Hop] = []
+        chosen: list[_Move] = []
         hopping: set[int] = set()
         relied: set[int] = set()
         for v in order:
@@ -386,7 +460,7 @@ def schedule_rounds(evaluation: Evaluation) -> tuple[tuple[Hop, ...], ...]:
     return tuple(rounds)
 
 
-def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Hop]]) -> list[frozenset[tuple[int, int]]]:
+def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Any]]) -> list[frozenset[tuple[NodeId, NodeId]]]:
     """Replay a schedule on ``Gi`` and check every rule of the hop model.
 
     Checked, for every hop, against the state at the start of its round (see
@@ -401,12 +475,14 @@ def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Hop]]) -> list[fr
     evaluation : Evaluation
         Gives ``Gi``, ``Gf`` and ``m(v)``.
     rounds : iterable of sequences of Hop
-        Any schedule (node indices).
+        Any schedule: hops ``(node, from, to)`` in node ids (:class:`Hop`, or
+        any triple).
 
     Returns
     -------
     list of frozenset
-        The undirected edges ``(min, max)`` before the first round and after each.
+        The undirected edges before the first round and after each, as id
+        pairs ``(u, v)`` with ``u`` before ``v`` in :attr:`Instance.nodes`.
 
     Raises
     ------
@@ -418,12 +494,34 @@ def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Hop]]) -> list[fr
     >>> from milp_topo import read_instance, read_tree, evaluate
     >>> inst = read_instance("instances/paper_example.json")
     >>> ev = evaluate(inst, read_tree("instances/paper_example_final.json", inst)[0])
-    >>> D, E, B = (inst.resolve(x) for x in "DEB")
-    >>> simulate(ev, [[Hop(D, B, 0)]])
+    >>> simulate(ev, [[Hop("D", "B", "A")]])
     Traceback (most recent call last):
     ...
-    milp_topo.plan.ScheduleError: round 1, hop 1 (D: B -> A): D is not a leaf (linked to B, E)
+    milp_topo.plan.schedule.ScheduleError: round 1, hop 1 (D: B -> A): D is not a leaf (linked to B, E)
     """
+    inst = evaluation.instance
+    moves: list[list[_Move]] = []
+    for r, hops in enumerate(rounds, start=1):
+        row = []
+        for k, h in enumerate(hops, start=1):
+            where = f"round {r}, hop {k}"
+            if isinstance(h, str | bytes) or not isinstance(h, Sequence) or len(h) != 3:
+                raise ScheduleError(
+                    f"{where}: expected a hop (node, from, to), got {h!r}", round_number=r, hop_number=k, rule="node"
+                )
+            try:
+                row.append(_resolve_hop(inst, h))
+            except InstanceError as exc:
+                raise ScheduleError(
+                    f"{where}: {exc.field}: {exc.problem}", round_number=r, hop_number=k, rule="node"
+                ) from None
+        moves.append(row)
+    ids = inst.nodes
+    return [frozenset((ids[u], ids[v]) for u, v in state) for state in _replay(evaluation, moves)]
+
+
+def _replay(evaluation: Evaluation, rounds: Iterable[Sequence[_Move]]) -> list[frozenset[tuple[int, int]]]:
+    """:func:`simulate` on node indices; the states as index pairs ``(min, max)``."""
     inst = evaluation.instance
     n, ids = inst.n, inst.nodes
     movement = evaluation.movement
@@ -440,14 +538,8 @@ def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Hop]]) -> list[fr
         hops = list(hops)
         hopping: dict[int, int] = {}
         for k, h in enumerate(hops, start=1):
-            where = f"round {r}, hop {k}"
-            for field_name, x in zip(("node", "from", "to"), h, strict=True):
-                if not isinstance(x, int | np.integer) or not 0 <= x < n:
-                    raise ScheduleError(
-                        f"{where}: {field_name} {x!r} is not a node index", round_number=r, hop_number=k, rule="node"
-                    )
-            v, x, y = (int(c) for c in h)
-            where = f"{where} ({name(v)}: {name(x)} -> {name(y)})"
+            v, x, y = h
+            where = f"round {r}, hop {k} ({name(v)}: {name(x)} -> {name(y)})"
             broken = _hop_problem(v, x, y, adj, hopping, int(count[v]), int(movement[v]), name)
             if broken:
                 problem, rule = broken
@@ -455,7 +547,7 @@ def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Hop]]) -> list[fr
             hopping[v] = k
             count[v] += 1
         for k, h in enumerate(hops, start=1):
-            v, x, y = (int(c) for c in h)
+            v, x, y = h
             for other in (x, y):
                 if other in hopping:
                     raise ScheduleError(
@@ -466,7 +558,7 @@ def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Hop]]) -> list[fr
                         rule="interference",
                     )
         for k, h in enumerate(hops, start=1):
-            v, x, y = (int(c) for c in h)
+            v, x, y = h
             edges.discard(_key(v, x))
             edges.add(_key(v, y))
             adj[v].discard(x)
@@ -503,6 +595,8 @@ def simulate(evaluation: Evaluation, rounds: Iterable[Sequence[Hop]]) -> list[fr
 def rounds_from_json(instance: Instance, rounds: Any, *, source: str = "<rounds>") -> list[list[Hop]]:
     """Rounds given in the user's node ids (``plan --json``'s ``rounds``) as :class:`Hop` lists.
 
+    Ids given in their string form (JSON object keys) become the instance's ids.
+
     Raises
     ------
     InstanceError
@@ -510,6 +604,7 @@ def rounds_from_json(instance: Instance, rounds: Any, *, source: str = "<rounds>
     """
     if not isinstance(rounds, list):
         raise InstanceError(source, "rounds", f"expected a list of rounds, got {rounds!r}")
+    ids = instance.nodes
     out: list[list[Hop]] = []
     for r, hops in enumerate(rounds):
         if not isinstance(hops, list):
@@ -520,7 +615,7 @@ def rounds_from_json(instance: Instance, rounds: Any, *, source: str = "<rounds>
             if not isinstance(h, Mapping) or set(h) != {"node", "from", "to"}:
                 raise InstanceError(source, where, f"expected {{node, from, to}}, got {h!r}")
             try:
-                row.append(Hop(*(instance.resolve(h[f], where=f"{where}.{f}") for f in ("node", "from", "to"))))
+                row.append(Hop(*(ids[instance.resolve(h[f], where=f"{where}.{f}")] for f in ("node", "from", "to"))))
             except InstanceError as exc:
                 raise InstanceError(source, exc.field, exc.problem) from None
         out.append(row)
@@ -540,13 +635,13 @@ def format_plan(plan: Plan) -> str:
     header = ("node", "label", "anchor", "anchor label", "desired label", "hops", "budget")
     body = [
         (
-            str(ids[m.node]),
+            str(m.node),
             format_label(m.initial_label),
-            str(ids[m.anchor]),
+            str(m.anchor),
             format_label(m.anchor_label),
             format_label(m.desired_label),
             str(m.hops),
-            "unlimited" if inst.budgets[m.node] is None else str(inst.budgets[m.node]),
+            "unlimited" if inst.budgets[m.node_index] is None else str(inst.budgets[m.node_index]),
         )
         for m in plan.messages
     ]
@@ -557,8 +652,8 @@ def format_plan(plan: Plan) -> str:
         "(a leaf changes its link from a node to one of that node's neighbours):"
     )
     finish = plan._finish_round()
-    for k, r in enumerate(plan.rounds, start=1):
-        before = plan.labels_at(k - 1)
+    for k, r in enumerate(plan._moves, start=1):
+        before = plan._labels_at(k - 1)
         parts = []
         for h in r:
             text = (
@@ -573,6 +668,15 @@ def format_plan(plan: Plan) -> str:
 
 
 # ---------------------------------------------------------------------- helpers
+def _named_hop(ids: Sequence[NodeId], h: _Move) -> Hop:
+    return Hop(ids[h.node], ids[h.from_], ids[h.to])
+
+
+def _resolve_hop(instance: Instance, h: Sequence[Any]) -> _Move:
+    """A hop in node ids on node indices; :class:`InstanceError` naming an unknown node."""
+    return _Move(*(instance.resolve(x, where=f) for f, x in zip(("node", "from", "to"), h, strict=True)))
+
+
 def _hop_problem(
     v: int, x: int, y: int, adj: list[set[int]], hopping: Mapping[int, int], done: int, allowed: int, name: Any
 ) -> tuple[str, str] | None:

@@ -44,12 +44,15 @@ ORDER = 5
 _FLAGS = {"traffic": "--traffic", "n": "--nodes", "seed": "--seed", "hmax": "--hmax", "tree": "--tree"}
 _FLAGS["budget_model"] = "--budget-model"
 _PRETTY_BELOW = 200  # nodes: smaller files are indented for people; larger ones compact
+# The file lists every positive flow as an object: n(n-1) of them.  At 2000 nodes that is
+# 257 MB, 84 s and 1.6 GB of memory on the shared 2-core machine; more is refused.
+MAX_NODES = 2000
 
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("--traffic", metavar="KIND", required=True, help=f"traffic pattern: {', '.join(TRAFFIC_KINDS)}")
-    p.add_argument("--nodes", metavar="N", required=True, help="number of robots (>= 1)")
+    p.add_argument("--nodes", metavar="N", required=True, help=f"number of robots (1..{MAX_NODES})")
     p.add_argument(
         "--hmax",
         metavar="H|unlimited",
@@ -75,6 +78,10 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     n = _integer(args.nodes, "--nodes")
+    if n > MAX_NODES:
+        raise OptionError(
+            "--nodes", f"at most {MAX_NODES}, got {n} (the file lists all n(n-1) flows; {MAX_NODES} nodes is 257 MB)"
+        )
     seed = _integer(args.seed, "--seed")
     hmax = None if args.hmax.lower() in ("unlimited", "inf", "none", "null") else _integer(args.hmax, "--hmax")
     tree = args.tree if args.tree is not None else default_tree(args.traffic)

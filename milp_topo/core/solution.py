@@ -231,7 +231,7 @@ class Solution:
         """The reconfiguration plan (messages and checked hop schedule) for this tree."""
         from ..plan.schedule import build_plan
 
-        return build_plan(self.evaluation)
+        return build_plan(self)
 
 
 def _jsonable(value: Any) -> Any:

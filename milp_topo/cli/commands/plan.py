@@ -27,6 +27,7 @@ from ._common import (
     add_output_options,
     check_output,
     emit,
+    format_solution,
     load_instance,
     method_options,
     time_left,
@@ -97,6 +98,9 @@ def run(args: argparse.Namespace) -> int:
         method = args.method or "milp"
         options = method_options(args, method)
         sol = solve(instance, method=method, root=args.root, seed=args.seed, time_limit=time_left(args), **options)
+        if not sol.has_tree:  # no tree meets the limits: nothing to plan, and not an error
+            emit(args, sol.to_dict(), format_solution(sol))
+            return 0
         ev = sol.evaluation
         header.append(("final tree", f"method {method}, status {sol.status}"))
         extra["source"] = {"method": method, "status": str(sol.status), "lower_bound": sol.lower_bound, "gap": sol.gap}

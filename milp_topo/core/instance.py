@@ -16,7 +16,11 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
+import reprlib
+import sys
+import warnings
+import weakref
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -34,12 +38,28 @@ __all__ = [
     "read_instance",
     "read_ocst",
     "read_tree",
+    "load_json",
     "node_sort_key",
     "SCHEMA_PATH",
+    "SMALLEST_RATE",
+    "MAX_RATE_RATIO",
+    "MAX_LIMIT",
 ]
 
 NodeId = str | int
 SCHEMA_PATH = Path(__file__).parent.parent / "schema" / "instance.schema.json"
+
+#: The smallest positive rate accepted: the smallest normal double (``2.2e-308``).
+#: Subnormal rates have fewer significant bits than any other rate, so scaling
+#: them (see :attr:`Instance.normalized`) would change their value.
+SMALLEST_RATE = sys.float_info.min
+#: Largest ratio of the largest requirement ``max S`` to the smallest positive
+#: rate: ``1 / SMALLEST_RATE`` (``4.5e307``), so that every rate divided by
+#: ``max S`` is still a normal double.
+MAX_RATE_RATIO = 1.0 / SMALLEST_RATE
+#: Largest integer budget or limit: ``2**53``, the last integer every solver's
+#: double holds exactly (use ``null`` for "no limit").
+MAX_LIMIT = 2**53
 
 _TOP_LEVEL_KEYS = {
     "$schema",
@@ -49,6 +69,7 @@ _TOP_LEVEL_KEYS = {
     "edges",
     "root",
     "flows",
+    "flow_matrix",
     "budgets",
     "default_budget",
     "generator",
@@ -59,6 +80,20 @@ _TOP_LEVEL_KEYS = {
 }
 _REQUIRED_KEYS = ("nodes", "edges")
 _FLOW_KEYS = {"source", "target", "rate"}
+_MATRIX_FILES = (".npy", ".csv")
+
+_repr = reprlib.Repr()
+_repr.maxlevel = 3
+_repr.maxstring = 60
+_repr.maxlong = 40
+_repr.maxother = 60
+
+
+def _show(value: Any) -> str:
+    """A short, bounded ``repr`` for messages (never deep recursion, never a huge line)."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    return _repr.repr(value)
 
 
 def node_sort_key(node: NodeId) -> tuple[int, int | str]:
@@ -70,29 +105,28 @@ def _is_node_id(value: Any) -> bool:
     return isinstance(value, str | int) and not isinstance(value, bool)
 
 
+def _is_integral(value: Any) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
 def _check_budget(value: Any, source: str, where: str) -> int | None:
     """A budget is a non-negative integer (``2`` or ``2.0``) or ``None`` (unlimited)."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer):
-        raise InstanceError(source, where, f"budget must be a non-negative integer or null, got {value!r}")
-    if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
-        raise InstanceError(source, where, f"budget must be a non-negative integer or null, got {value!r}")
-    if value < 0:
-        raise InstanceError(source, where, f"budget must be non-negative, got {value!r}")
-    return int(value)
+    return _check_limit(value, source, where, "budget")
 
 
 def _check_limit(value: Any, source: str, where: str, what: str) -> int | None:
-    """A limit (team hops, degree) is a non-negative integer (``3`` or ``3.0``) or ``None`` (no limit)."""
+    """A limit (budget, team hops, degree): a non-negative integer (``3`` or ``3.0``) up to
+    :data:`MAX_LIMIT`, or ``None`` (no limit)."""
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer):
-        raise InstanceError(source, where, f"{what} must be a non-negative integer or null, got {value!r}")
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer):
+        raise InstanceError(source, where, f"{what} must be a non-negative integer or null, got {_show(value)}")
     if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
-        raise InstanceError(source, where, f"{what} must be a non-negative integer or null, got {value!r}")
+        raise InstanceError(source, where, f"{what} must be a non-negative integer or null, got {_show(value)}")
     if value < 0:
-        raise InstanceError(source, where, f"{what} must be non-negative, got {value!r}")
+        raise InstanceError(source, where, f"{what} must be non-negative, got {_show(value)}")
+    if value > MAX_LIMIT:
+        raise InstanceError(source, where, f"{what} must be at most 2**53 (null for no limit), got {_show(value)}")
     return int(value)
 
 
@@ -100,13 +134,23 @@ _UNCHANGED: Any = object()
 
 
 def _check_rate(value: Any, source: str, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise InstanceError(source, where, f"rate must be a number, got {value!r}")
-    rate = float(value)
+    """One rate: a real, finite, non-negative number that is 0 or a normal double."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InstanceError(source, where, f"rate must be a number, got {_show(value)}")
+    try:
+        rate = float(value)
+    except OverflowError:  # an integer past 1.8e308
+        raise InstanceError(source, where, f"rate must be finite, got {_show(value)}") from None
     if not math.isfinite(rate):
-        raise InstanceError(source, where, f"rate must be finite, got {value!r}")
+        raise InstanceError(source, where, f"rate must be finite, got {_show(value)}")
     if rate < 0:
-        raise InstanceError(source, where, f"rate must be non-negative, got {value!r}")
+        raise InstanceError(source, where, f"rate must be non-negative, got {_show(value)}")
+    if 0 < rate < SMALLEST_RATE:
+        raise InstanceError(
+            source,
+            where,
+            f"rate {_show(rate)} is below the smallest normal float {SMALLEST_RATE!r} (give 0 or scale up)",
+        )
     return rate
 
 
@@ -157,13 +201,76 @@ class Instance:
     max_degree: tuple[int | None, ...] = ()
 
     def __post_init__(self) -> None:
-        if not self.max_degree:  # built without degree limits
-            object.__setattr__(self, "max_degree", (None,) * len(self.nodes))
+        """Check every invariant, however the instance was built (``dataclasses.replace`` too).
+
+        Costs ``O(n^2)`` numpy work for the flows (skipped when they are an array
+        this module already checked) and ``O(n)`` Python work for the rest.
+        """
+        source = self.source
+        if not isinstance(source, str):
+            raise InstanceError("<instance>", "source", f"expected a string, got {_show(source)}")
+        nodes = self.nodes
+        if isinstance(nodes, str | bytes) or not isinstance(nodes, Sequence) or not nodes:
+            raise InstanceError(source, "nodes", f"expected a non-empty sequence of node ids, got {_show(nodes)}")
+        keys: set[str] = set()
+        for i, node in enumerate(nodes):
+            if not _is_node_id(node):
+                raise InstanceError(source, f"nodes[{i}]", f"node id must be a string or an integer, got {_show(node)}")
+            if str(node) in keys:
+                raise InstanceError(source, f"nodes[{i}]", f"duplicate node {_show(node)}")
+            keys.add(str(node))
+        nodes = tuple(nodes)
+        n = len(nodes)
+        edges: list[tuple[int, int]] = []
+        for i, edge in enumerate(self.edges):
+            if not isinstance(edge, Sequence) or len(edge) != 2 or not all(_is_integral(x) for x in edge):
+                raise InstanceError(source, f"edges[{i}]", f"expected a pair of node indices, got {_show(edge)}")
+            u, v = int(edge[0]), int(edge[1])
+            if not (0 <= u < n and 0 <= v < n):
+                raise InstanceError(source, f"edges[{i}]", f"node index out of range 0..{n - 1}: {_show(edge)}")
+            edges.append((u, v))
+        problem = spanning_tree_problem(n, edges)
+        if problem is not None:
+            raise InstanceError(source, "edges", f"not a spanning tree of the nodes: {_named(problem, edges, nodes)}")
+        flows = _checked_flows(self.flows, n, source, "flows")
+        budgets = self.budgets
+        if isinstance(budgets, str | bytes) or not isinstance(budgets, Sequence) or len(budgets) != n:
+            raise InstanceError(source, "budgets", f"expected {n} budgets in node order, got {_show(budgets)}")
+        budgets = tuple(_check_budget(b, source, f"budgets.{nodes[i]}") for i, b in enumerate(budgets))
+        if self.root is not None and not (_is_node_id(self.root) and self.root in set(nodes)):
+            raise InstanceError(source, "root", f"unknown node {_show(self.root)}")
+        for name in ("name", "description"):
+            if not isinstance(getattr(self, name), str):
+                raise InstanceError(source, name, f"expected a string, got {_show(getattr(self, name))}")
+        if not isinstance(self.meta, Mapping):
+            raise InstanceError(source, "meta", f"expected a mapping, got {_show(self.meta)}")
+        hops = _check_limit(self.max_total_hops, source, "max_total_hops", "team movement budget")
+        degrees = self.max_degree
+        if isinstance(degrees, Sequence) and not isinstance(degrees, str | bytes) and not degrees:
+            degrees = (None,) * n  # built without degree limits
+        if isinstance(degrees, str | bytes) or not isinstance(degrees, Sequence) or len(degrees) != n:
+            raise InstanceError(source, "max_degree", f"expected {n} degree limits in node order, got {_show(degrees)}")
+        degrees = tuple(
+            _check_limit(d, source, f"max_degree.{nodes[i]}", "degree limit") for i, d in enumerate(degrees)
+        )
+        for name, value in (
+            ("nodes", nodes),
+            ("edges", tuple(edges)),
+            ("flows", flows),
+            ("budgets", budgets),
+            ("max_total_hops", hops),
+            ("max_degree", degrees),
+        ):
+            object.__setattr__(self, name, value)
 
     # ------------------------------------------------------------------ build
     @classmethod
-    def from_dict(cls, data: Any, *, source: str = "<dict>") -> Instance:
+    def from_dict(cls, data: Any, *, source: str = "<dict>", base_dir: str | Path | None = None) -> Instance:
         """Validate a decoded instance document (the JSON schema's shape).
+
+        ``base_dir`` is where a ``flow_matrix`` side file (``"rates.npy"``) is
+        looked up; default: the directory of ``source`` when it is a path, else
+        the current directory.
 
         Raises
         ------
@@ -177,7 +284,7 @@ class Instance:
             raise InstanceError(
                 source,
                 unknown[0],
-                f"unknown top-level key {unknown[0]!r} (allowed: {', '.join(sorted(_TOP_LEVEL_KEYS))})",
+                f"unknown top-level key {_show(unknown[0])} (allowed: {', '.join(sorted(_TOP_LEVEL_KEYS))})",
             )
         for key in _REQUIRED_KEYS:
             if key not in data:
@@ -185,14 +292,14 @@ class Instance:
 
         raw_nodes = data["nodes"]
         if not isinstance(raw_nodes, list) or not raw_nodes:
-            raise InstanceError(source, "nodes", f"expected a non-empty list of node ids, got {raw_nodes!r}")
+            raise InstanceError(source, "nodes", f"expected a non-empty list of node ids, got {_show(raw_nodes)}")
         index: dict[NodeId, int] = {}
         keys: dict[str, int] = {}
         for i, node in enumerate(raw_nodes):
             if not _is_node_id(node):
-                raise InstanceError(source, f"nodes[{i}]", f"node id must be a string or an integer, got {node!r}")
+                raise InstanceError(source, f"nodes[{i}]", f"node id must be a string or an integer, got {_show(node)}")
             if node in index or str(node) in keys:
-                raise InstanceError(source, f"nodes[{i}]", f"duplicate node {node!r}")
+                raise InstanceError(source, f"nodes[{i}]", f"duplicate node {_show(node)}")
             index[node] = i
             keys[str(node)] = i
         nodes = tuple(raw_nodes)
@@ -201,54 +308,41 @@ class Instance:
         def lookup(value: Any, where: str) -> int:
             if _is_node_id(value) and value in index:
                 return index[value]
-            raise InstanceError(source, where, f"unknown node {value!r}")
+            raise InstanceError(source, where, f"unknown node {_show(value)}")
 
         raw_edges = data["edges"]
         if not isinstance(raw_edges, list):
-            raise InstanceError(source, "edges", f"expected a list of [u, v] pairs, got {raw_edges!r}")
+            raise InstanceError(source, "edges", f"expected a list of [u, v] pairs, got {_show(raw_edges)}")
         edges: list[tuple[int, int]] = []
         for i, edge in enumerate(raw_edges):
             if not isinstance(edge, list | tuple) or len(edge) != 2:
-                raise InstanceError(source, f"edges[{i}]", f"expected a pair [u, v], got {edge!r}")
+                raise InstanceError(source, f"edges[{i}]", f"expected a pair [u, v], got {_show(edge)}")
             u = lookup(edge[0], f"edges[{i}]")
             v = lookup(edge[1], f"edges[{i}]")
             if u == v:
-                raise InstanceError(source, f"edges[{i}]", f"self-loop {list(edge)!r}")
+                raise InstanceError(source, f"edges[{i}]", f"self-loop {_show(list(edge))}")
             edges.append((u, v))
         problem = spanning_tree_problem(n, edges)
         if problem is not None:
             raise InstanceError(source, "edges", f"not a spanning tree of the nodes: {_named(problem, edges, nodes)}")
 
-        flows = np.zeros((n, n), dtype=float)
-        raw_flows = data.get("flows", [])
-        if not isinstance(raw_flows, list):
-            raise InstanceError(source, "flows", f"expected a list of {{source, target, rate}}, got {raw_flows!r}")
-        for i, item in enumerate(raw_flows):
-            where = f"flows[{i}]"
-            if not isinstance(item, Mapping):
-                raise InstanceError(source, where, f"expected {{source, target, rate}}, got {item!r}")
-            extra = sorted(set(item) - _FLOW_KEYS)
-            if extra:
-                raise InstanceError(source, f"{where}.{extra[0]}", f"unknown key {extra[0]!r}")
-            for key in ("source", "target", "rate"):
-                if key not in item:
-                    raise InstanceError(source, f"{where}.{key}", "missing required field")
-            s = lookup(item["source"], f"{where}.source")
-            t = lookup(item["target"], f"{where}.target")
-            if s == t:
-                raise InstanceError(source, where, f"flow from node {item['source']!r} to itself")
-            if flows[s, t] != 0:
-                raise InstanceError(source, where, f"duplicate flow {item['source']!r} -> {item['target']!r}")
-            flows[s, t] = _check_rate(item["rate"], source, f"{where}.rate")
+        if "flows" in data and "flow_matrix" in data:
+            raise InstanceError(source, "flow_matrix", "give either flows or flow_matrix, not both")
+        if "flow_matrix" in data:
+            if base_dir is None:
+                base_dir = Path(source).parent if not source.startswith("<") else Path()
+            flows = _flow_matrix_field(data["flow_matrix"], n, source, Path(base_dir))
+        else:
+            flows = _flow_list_field(data.get("flows", []), n, source, lookup)
 
         default = _check_budget(data.get("default_budget", 0), source, "default_budget")
         budgets: list[int | None] = [default] * n
         raw_budgets = data.get("budgets", {})
         if not isinstance(raw_budgets, Mapping):
-            raise InstanceError(source, "budgets", f"expected an object node -> hops, got {raw_budgets!r}")
+            raise InstanceError(source, "budgets", f"expected an object node -> hops, got {_show(raw_budgets)}")
         for key, value in raw_budgets.items():
             if str(key) not in keys:
-                raise InstanceError(source, f"budgets.{key}", f"unknown node {key!r}")
+                raise InstanceError(source, f"budgets.{key}", f"unknown node {_show(key)}")
             budgets[keys[str(key)]] = _check_budget(value, source, f"budgets.{key}")
 
         root = data.get("root")
@@ -262,25 +356,29 @@ class Instance:
         if raw_degrees is None:
             raw_degrees = {}
         if not isinstance(raw_degrees, Mapping):
-            raise InstanceError(source, "max_degree", f"expected an object node -> degree limit, got {raw_degrees!r}")
+            raise InstanceError(
+                source, "max_degree", f"expected an object node -> degree limit, got {_show(raw_degrees)}"
+            )
         for key, value in raw_degrees.items():
             if str(key) not in keys:
-                raise InstanceError(source, f"max_degree.{key}", f"unknown node {key!r}")
+                raise InstanceError(source, f"max_degree.{key}", f"unknown node {_show(key)}")
             degrees[keys[str(key)]] = _check_limit(value, source, f"max_degree.{key}", "degree limit")
 
         name = data.get("name", "")
         if not isinstance(name, str):
-            raise InstanceError(source, "name", f"expected a string, got {name!r}")
+            raise InstanceError(source, "name", f"expected a string, got {_show(name)}")
         description = data.get("description", "")
         if isinstance(description, list):
             description = "\n".join(map(str, description))
         if not isinstance(description, str):
-            raise InstanceError(source, "description", f"expected a string or list of strings, got {description!r}")
+            raise InstanceError(
+                source, "description", f"expected a string or list of strings, got {_show(description)}"
+            )
         meta = {k: data[k] for k in ("generator", "known_optimum") if k in data}
         return cls(
             nodes=nodes,
             edges=tuple(edges),
-            flows=_frozen(flows),
+            flows=flows,
             budgets=tuple(budgets),
             root=root,
             name=name or Path(source).stem,
@@ -310,46 +408,81 @@ class Instance:
     ) -> Instance:
         """Build and validate an instance from Python objects.
 
-        ``flows`` is a mapping ``(source, target) -> rate`` or an ``n x n`` matrix
-        in node order; ``budgets`` a mapping node -> hops or a sequence in node
-        order; ``max_degree`` likewise (``PROBLEM.md`` section 9).  Node ids are
-        kept as given.
+        ``flows`` is a mapping ``(source, target) -> rate`` (keys are pairs) or an
+        ``n x n`` matrix in node order (a numpy array or a list of rows; its
+        diagonal is ignored, as it carries no cost); ``budgets`` a mapping node ->
+        hops or a sequence in node order; ``max_degree`` likewise (``PROBLEM.md``
+        section 9).  Node ids are kept as given (numpy integers become ``int``).
+
+        Raises
+        ------
+        InstanceError
+            For any bad argument: a string as ``nodes`` or as an edge, a flow key
+            that is not a pair, a bool, complex, NaN, infinite, negative or
+            subnormal rate, rates whose sum could overflow, a wrong shape.
         """
-        nodes = list(nodes)
+        if isinstance(nodes, str | bytes) or not isinstance(nodes, Iterable):
+            raise InstanceError(source, "nodes", f"expected a sequence of node ids, got {_show(nodes)}")
+        nodes = [_plain(v) for v in nodes]
         doc: dict[str, Any] = {
             "name": name,
             "nodes": nodes,
-            "edges": [list(e) for e in edges],
+            "edges": [[_plain(x) for x in e] if isinstance(e, list | tuple | np.ndarray) else e for e in edges],
             "default_budget": default_budget,
         }
         matrix = None
-        if isinstance(flows, np.ndarray):
-            matrix = flows
-        elif flows is not None:
-            doc["flows"] = [{"source": s, "target": t, "rate": r} for (s, t), r in flows.items()]
+        if flows is None:
+            pass
+        elif isinstance(flows, Mapping):
+            items = []
+            for key, rate in flows.items():
+                if not isinstance(key, tuple | list) or len(key) != 2:
+                    raise InstanceError(
+                        source, f"flows[{_show(key)}]", f"expected a (source, target) pair as key, got {_show(key)}"
+                    )
+                _check_rate(rate, source, f"flows[{_show(key)}]")
+                items.append({"source": _plain(key[0]), "target": _plain(key[1]), "rate": rate})
+            doc["flows"] = items
+        elif isinstance(flows, np.ndarray) or (isinstance(flows, Sequence) and not isinstance(flows, str | bytes)):
+            a = _array_from_any(flows, len(nodes), source, "flows")
+            np.fill_diagonal(a, 0.0)
+            matrix = _check_flow_values(a, source, _matrix_namer("flows"))
+        else:
+            raise InstanceError(
+                source, "flows", f"expected a mapping (source, target) -> rate or an n x n matrix, got {_show(flows)}"
+            )
         if budgets is not None:
-            if isinstance(budgets, Mapping):
-                doc["budgets"] = {str(k): v for k, v in budgets.items()}
-            else:
-                if len(budgets) != len(nodes):
-                    raise InstanceError(source, "budgets", f"expected {len(nodes)} budgets, got {len(budgets)}")
-                doc["budgets"] = {str(k): v for k, v in zip(nodes, budgets, strict=True)}
+            doc["budgets"] = _per_node(budgets, nodes, source, "budgets")
         if root is not None:
-            doc["root"] = root
+            doc["root"] = _plain(root)
         doc["max_total_hops"] = max_total_hops
         doc["default_max_degree"] = default_max_degree
         if max_degree is not None:
             doc["max_degree"] = _per_node(max_degree, nodes, source, "max_degree")
+        if meta is not None and not isinstance(meta, Mapping):
+            raise InstanceError(source, "meta", f"expected a mapping, got {_show(meta)}")
         inst = cls.from_dict(doc, source=source)
-        if matrix is not None:
-            inst = replace(inst, flows=_check_matrix(matrix, len(nodes), source, "flows"))
-        if meta:
-            inst = replace(inst, meta=dict(meta))
+        if matrix is not None or meta:
+            inst = replace(
+                inst,
+                flows=inst.flows if matrix is None else matrix,
+                meta=dict(meta) if meta else inst.meta,
+            )
         return inst
 
     # ----------------------------------------------------------- conversions
-    def to_dict(self) -> dict[str, Any]:
-        """The instance as a JSON-able document that :meth:`from_dict` reads back."""
+    def to_dict(self, *, flows_as: str = "list") -> dict[str, Any]:
+        """The instance as a JSON-able document that :meth:`from_dict` reads back.
+
+        ``flows_as="list"`` writes ``flows`` (one ``{source, target, rate}`` per
+        positive rate); ``"matrix"`` writes ``flow_matrix`` (``n`` rows of ``n``
+        rates, node order), smaller for dense flows.
+        """
+        if flows_as not in ("list", "matrix"):
+            raise ValueError(f"flows_as must be 'list' or 'matrix', got {flows_as!r}")
+        return self._document(flows_as)
+
+    def _document(self, flows_as: str, side_file: str = "") -> dict[str, Any]:
         nodes = list(self.nodes)
         doc: dict[str, Any] = {"name": self.name}
         if self.description:
@@ -358,11 +491,16 @@ class Instance:
         doc["edges"] = [[nodes[u], nodes[v]] for u, v in self.edges]
         if self.root is not None:
             doc["root"] = self.root
-        src, dst = np.nonzero(self.flows)
-        doc["flows"] = [
-            {"source": nodes[s], "target": nodes[t], "rate": float(self.flows[s, t])}
-            for s, t in zip(src.tolist(), dst.tolist(), strict=True)
-        ]
+        if side_file:
+            doc["flow_matrix"] = side_file
+        elif flows_as == "matrix":
+            doc["flow_matrix"] = self.flows.tolist()
+        else:
+            src, dst = np.nonzero(self.flows)
+            doc["flows"] = [
+                {"source": nodes[s], "target": nodes[t], "rate": float(self.flows[s, t])}
+                for s, t in zip(src.tolist(), dst.tolist(), strict=True)
+            ]
         doc["budgets"] = {str(nodes[i]): b for i, b in enumerate(self.budgets)}
         doc["default_budget"] = 0
         if self.max_total_hops is not None:
@@ -372,9 +510,21 @@ class Instance:
         doc.update(self.meta)
         return doc
 
-    def to_json(self, path: str | Path) -> None:
-        """Write :meth:`to_dict` to ``path``."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+    def to_json(self, path: str | Path, *, flows_as: str = "list") -> None:
+        """Write :meth:`to_dict` to ``path``.
+
+        ``flows_as="npy"`` writes the flows to a side file ``<stem>.flows.npy``
+        beside ``path`` and names it in ``flow_matrix``; ``"list"`` and
+        ``"matrix"`` are as in :meth:`to_dict`.
+        """
+        path = Path(path)
+        if flows_as == "npy":
+            side = path.with_name(f"{path.stem}.flows.npy")
+            np.save(side, np.asarray(self.flows), allow_pickle=False)
+            doc = self._document("npy", side_file=side.name)
+        else:
+            doc = self.to_dict(flows_as=flows_as)
+        path.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
     def with_root(self, root: NodeId) -> Instance:
         """The same instance with root ``root`` (validated)."""
@@ -429,7 +579,7 @@ class Instance:
             else:
                 if isinstance(max_degree, str | bytes) or len(max_degree) != self.n:
                     raise InstanceError(
-                        self.source, "max_degree", f"expected {self.n} degree limits, got {max_degree!r}"
+                        self.source, "max_degree", f"expected {self.n} degree limits, got {_show(max_degree)}"
                     )
                 degrees = [
                     _check_limit(v, self.source, f"max_degree[{i}]", "degree limit") for i, v in enumerate(max_degree)
@@ -484,7 +634,7 @@ class Instance:
             return self.index[node]
         by_key = self._key_index.get(str(node)) if _is_node_id(node) else None
         if by_key is None:
-            raise InstanceError(self.source, where, f"unknown node {node!r}")
+            raise InstanceError(self.source, where, f"unknown node {_show(node)}")
         return by_key
 
     @cached_property
@@ -531,9 +681,14 @@ class Instance:
 def _named(problem: str, edges: list[tuple[int, int]], nodes: tuple[NodeId, ...]) -> str:
     """Replace index pairs in a tree diagnostic with the user's ids."""
     for u, v in edges:
-        problem = problem.replace(f"({u}, {v})", f"[{nodes[u]!r}, {nodes[v]!r}]")
-        problem = problem.replace(f"({min(u, v)}, {max(u, v)})", f"[{nodes[u]!r}, {nodes[v]!r}]")
-    return re.sub(r"node index (\d+)", lambda m: f"node {nodes[int(m.group(1))]!r}", problem)
+        problem = problem.replace(f"({u}, {v})", f"[{_show(nodes[u])}, {_show(nodes[v])}]")
+        problem = problem.replace(f"({min(u, v)}, {max(u, v)})", f"[{_show(nodes[u])}, {_show(nodes[v])}]")
+    return re.sub(r"node index (\d+)", lambda m: f"node {_show(nodes[int(m.group(1))])}", problem)
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars as Python ones (``np.int64(3)`` -> ``3``), so they are valid node ids."""
+    return value.item() if isinstance(value, np.integer | np.str_) else value
 
 
 def _per_node(values: Any, nodes: list[NodeId], source: str, where: str) -> dict[str, Any]:
@@ -541,7 +696,9 @@ def _per_node(values: Any, nodes: list[NodeId], source: str, where: str) -> dict
     if isinstance(values, Mapping):
         return {str(k): v for k, v in values.items()}
     if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) != len(nodes):
-        raise InstanceError(source, where, f"expected a mapping or {len(nodes)} values in node order, got {values!r}")
+        raise InstanceError(
+            source, where, f"expected a mapping or {len(nodes)} values in node order, got {_show(values)}"
+        )
     return {str(k): v for k, v in zip(nodes, values, strict=True)}
 
 
@@ -551,46 +708,305 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _check_matrix(matrix: Any, n: int, source: str, where: str) -> np.ndarray:
-    a = np.asarray(matrix, dtype=float)
+# ---------------------------------------------------------------- flow matrices
+# Flow arrays this module has checked, by id (ndarrays are not hashable, so no
+# WeakSet); `replace(inst, root=...)` then costs no O(n^2) re-check.
+_CHECKED: dict[int, weakref.ref] = {}
+
+
+def _mark_checked(a: np.ndarray) -> np.ndarray:
+    key = id(a)
+    _CHECKED[key] = weakref.ref(a, lambda _ref, key=key: _CHECKED.pop(key, None))
+    return a
+
+
+def _was_checked(a: Any) -> bool:
+    ref = _CHECKED.get(id(a))
+    return ref is not None and ref() is a and not a.flags.writeable
+
+
+Namer = Callable[[int, int], str]
+
+
+def _matrix_namer(where: str) -> Namer:
+    return lambda i, j: f"{where}[{i}][{j}]"
+
+
+def _checked_flows(flows: Any, n: int, source: str, where: str) -> np.ndarray:
+    """The invariant of :attr:`Instance.flows`: a read-only float ``n x n`` array of valid rates, zero diagonal."""
+    if _was_checked(flows) and flows.shape == (n, n):
+        return flows
+    a = _array_from_any(flows, n, source, where)
+    diagonal = np.flatnonzero(np.diagonal(a))
+    if len(diagonal):
+        i = int(diagonal[0])
+        raise InstanceError(source, f"{where}[{i}][{i}]", f"flow from a node to itself must be 0, got {_show(a[i, i])}")
+    return _check_flow_values(a, source, _matrix_namer(where))
+
+
+def _array_from_any(matrix: Any, n: int, source: str, where: str) -> np.ndarray:
+    """A fresh float64 ``n x n`` array from an ndarray or from rows of numbers (bools, complex, text refused)."""
+    if isinstance(matrix, np.ndarray):
+        return _array_from_ndarray(matrix, n, source, where)
+    if isinstance(matrix, str | bytes) or not isinstance(matrix, Sequence):
+        raise InstanceError(source, where, f"expected a {n} x {n} matrix (rows in node order), got {_show(matrix)}")
+    return _array_from_rows(matrix, n, source, where)
+
+
+def _array_from_ndarray(a: np.ndarray, n: int, source: str, where: str) -> np.ndarray:
     if a.shape != (n, n):
         raise InstanceError(source, where, f"expected a {n} x {n} matrix, got shape {a.shape}")
-    bad = np.argwhere(~np.isfinite(a))
+    bad = np.argwhere(a.imag != 0) if a.dtype.kind == "c" else ()
     if len(bad):
         i, j = bad[0]
-        raise InstanceError(source, f"{where}[{i}][{j}]", f"rate must be finite, got {a[i, j]!r}")
-    bad = np.argwhere(a < 0)
-    if len(bad):
-        i, j = bad[0]
-        raise InstanceError(source, f"{where}[{i}][{j}]", f"rate must be non-negative, got {a[i, j]!r}")
-    a = a.copy()
-    np.fill_diagonal(a, 0.0)
-    return _frozen(a)
+        raise InstanceError(source, f"{where}[{i}][{j}]", f"rate must be a real number, got {_show(a[i, j])}")
+    if a.dtype.kind not in "fiu":
+        raise InstanceError(source, where, f"rates must be real numbers, got an array of {a.dtype}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.array(a, dtype=np.float64, copy=True)
 
 
-def _load_json(path: str | Path, what: str) -> Any:
-    source = str(path)
+def _array_from_rows(rows: Sequence[Any], n: int, source: str, where: str) -> np.ndarray:
+    """Rows of Python numbers (a JSON ``flow_matrix`` or a list of lists) as a float64 array.
+
+    The element types are checked row by row with ``map(type, row)`` (C speed):
+    numpy would read ``True`` as ``1.0`` and a string of digits as a number.
+    """
+    if len(rows) != n:
+        raise InstanceError(source, where, f"expected {n} rows (one per node), got {len(rows)}")
+    numeric = (int, float)
+    for i, row in enumerate(rows):
+        if isinstance(row, str | bytes) or not isinstance(row, Sequence):
+            raise InstanceError(source, f"{where}[{i}]", f"expected a row of {n} rates, got {_show(row)}")
+        if len(row) != n:
+            raise InstanceError(source, f"{where}[{i}]", f"expected {n} rates, got {len(row)}")
+        if not all(t in numeric for t in set(map(type, row))):
+            for j, value in enumerate(row):
+                _check_rate(value, source, f"{where}[{i}][{j}]")
     try:
-        text = Path(path).read_text()
+        return np.array(rows, dtype=np.float64)
+    except OverflowError:  # an integer past 1.8e308
+        for i, row in enumerate(rows):
+            for j, value in enumerate(row):
+                _check_rate(value, source, f"{where}[{i}][{j}]")
+        raise  # pragma: no cover - _check_rate names the entry
+
+
+def _check_flow_values(a: np.ndarray, source: str, name: Namer) -> np.ndarray:
+    """Check the rates of a float64 flow matrix and return it read-only (marked as checked).
+
+    The rules, all relative to a double's range:
+
+    - every rate is finite and non-negative, and 0 or a normal double
+      (``>= SMALLEST_RATE``);
+    - ``n * sum(S)``, with ``S = f + f^T``, is at most the largest double.  A
+      tree's cost is ``sum_{u<v} S[u,v] d(u,v)`` with ``d <= n - 1``, so this keeps
+      every tree's cost, twice it, and every partial sum on the way, finite;
+    - ``max(S) / min(positive f) <= MAX_RATE_RATIO``: every rate divided by
+      ``max(S)`` (:attr:`Instance.normalized`) is still a normal double.
+    """
+    n = a.shape[0]
+    with np.errstate(invalid="ignore"):
+        good = (a == 0) | ((a >= SMALLEST_RATE) & (a <= sys.float_info.max))  # False for NaN
+    if not good.all():
+        i, j = np.argwhere(~good)[0]
+        _check_rate(float(a[i, j]), source, name(i, j))  # raises with the rule that failed
+        raise InstanceError(source, name(i, j), f"invalid rate {_show(a[i, j])}")  # pragma: no cover
+    del good
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = float(a.sum())
+        within = total <= sys.float_info.max / (2 * n)
+    if not within:
+        i, j = np.unravel_index(int(np.argmax(a)), a.shape)
+        raise InstanceError(
+            source,
+            name(i, j),
+            f"rates too large: n * sum of requirements f + f^T exceeds the largest float {sys.float_info.max:.4g}, "
+            f"so a tree's cost could overflow (largest rate {_show(a[i, j])}); scale the rates down",
+        )
+    if total > 0:
+        rows = max(1, 2**22 // n)  # blocks of S = f + f^T: bounded temporary memory
+        top = max(float((a[k : k + rows] + a[:, k : k + rows].T).max()) for k in range(0, n, rows))
+        low = float(np.min(a, where=a > 0, initial=np.inf))
+        if low / top < SMALLEST_RATE:
+            i, j = np.argwhere(a == low)[0]
+            raise InstanceError(
+                source,
+                name(i, j),
+                f"rate {_show(a[i, j])} is more than {MAX_RATE_RATIO:.3g} times smaller than the largest requirement "
+                f"{top!r}: divided by it (normalisation) it falls below the smallest normal float; "
+                "give 0 or narrow the range",
+            )
+    a.setflags(write=False)
+    return _mark_checked(a)
+
+
+def _flow_list_field(raw_flows: Any, n: int, source: str, lookup: Callable[[Any, str], int]) -> np.ndarray:
+    """The document's ``flows``: a list of ``{source, target, rate}``."""
+    if not isinstance(raw_flows, list):
+        raise InstanceError(source, "flows", f"expected a list of {{source, target, rate}}, got {_show(raw_flows)}")
+    flows = np.zeros((n, n), dtype=np.float64)
+    item_of: dict[tuple[int, int], int] = {}
+    for i, item in enumerate(raw_flows):
+        where = f"flows[{i}]"
+        if not isinstance(item, Mapping):
+            raise InstanceError(source, where, f"expected {{source, target, rate}}, got {_show(item)}")
+        extra = sorted(map(str, set(item) - _FLOW_KEYS))
+        if extra:
+            raise InstanceError(source, f"{where}.{extra[0]}", f"unknown key {_show(extra[0])}")
+        for key in ("source", "target", "rate"):
+            if key not in item:
+                raise InstanceError(source, f"{where}.{key}", "missing required field")
+        s = lookup(item["source"], f"{where}.source")
+        t = lookup(item["target"], f"{where}.target")
+        if s == t:
+            raise InstanceError(source, where, f"flow from node {_show(item['source'])} to itself")
+        if (s, t) in item_of:
+            raise InstanceError(
+                source,
+                where,
+                f"duplicate flow {_show(item['source'])} -> {_show(item['target'])} (first at flows[{item_of[s, t]}])",
+            )
+        item_of[s, t] = i
+        flows[s, t] = _check_rate(item["rate"], source, f"{where}.rate")
+
+    def name(s: int, t: int) -> str:
+        k = item_of.get((int(s), int(t)))
+        return "flows" if k is None else f"flows[{k}].rate"
+
+    return _check_flow_values(flows, source, name)
+
+
+def _flow_matrix_field(raw: Any, n: int, source: str, base_dir: Path) -> np.ndarray:
+    """The document's ``flow_matrix``: rows in node order, or the name of a ``.npy``/``.csv`` side file."""
+    where = "flow_matrix"
+    if isinstance(raw, str):
+        a, note = _read_matrix_file(base_dir / raw, n, source), f" (in {raw})"
+    elif isinstance(raw, list):
+        a, note = _array_from_rows(raw, n, source, where), ""
+    else:
+        raise InstanceError(
+            source, where, f"expected {n} rows of {n} rates, or a .npy/.csv file name, got {_show(raw)}"
+        )
+
+    def name(i: int, j: int) -> str:
+        return f"{where}[{i}][{j}]{note}"
+
+    diagonal = np.flatnonzero(np.diagonal(a))
+    if len(diagonal):
+        i = int(diagonal[0])
+        raise InstanceError(source, name(i, i), f"flow from a node to itself must be 0, got {_show(a[i, i])}")
+    return _check_flow_values(a, source, name)
+
+
+def _read_matrix_file(path: Path, n: int, source: str) -> np.ndarray:
+    """A side file's ``n x n`` matrix; ``.npy`` without pickles, ``.csv`` of plain numbers, no header.
+
+    The ``.npy`` header is read first (memory-mapped), so a file whose shape or
+    dtype is wrong is refused before any data is loaded.
+    """
+    where = "flow_matrix"
+    suffix = path.suffix.lower()
+    if suffix not in _MATRIX_FILES:
+        raise InstanceError(source, where, f"side file must end in .npy or .csv, got {_show(str(path))}")
+    _check_regular_file(path, source, where, "flow matrix file")
+    try:
+        if suffix == ".npy":
+            with open(path, "rb") as fh:
+                if fh.read(6) != b"\x93NUMPY":
+                    raise ValueError("not a .npy file (no numpy header)")
+            mapped = np.load(path, mmap_mode="r", allow_pickle=False)
+            if not isinstance(mapped, np.ndarray):
+                raise ValueError("not a single array")
+            try:
+                return _array_from_ndarray(mapped, n, source, f"{where} (in {path.name})")
+            finally:
+                del mapped
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": reported below
+            a = np.loadtxt(path, delimiter=",", dtype=np.float64, ndmin=2, max_rows=n + 1, encoding="utf-8")
+    except InstanceError:
+        raise
+    except (OSError, ValueError, UnicodeDecodeError, EOFError) as exc:
+        problem = getattr(exc, "strerror", None) or (str(exc).splitlines() or [type(exc).__name__])[0]
+        problem = problem.split("; use `usecols`")[0]
+        raise InstanceError(source, where, f"cannot read {path.name}: {problem}") from None
+    if a.size == 0:
+        raise InstanceError(source, where, f"expected a {n} x {n} matrix in {path.name}, got an empty file")
+    if a.shape != (n, n):
+        raise InstanceError(
+            source,
+            where,
+            f"expected a {n} x {n} matrix in {path.name}, got {a.shape[0]}"
+            f"{'+' if a.shape[0] > n else ''} rows of {a.shape[1]}",
+        )
+    return a
+
+
+# ---------------------------------------------------------------------- files
+def _check_regular_file(path: Path, source: str, where: str, what: str) -> None:
+    try:
+        if not path.exists():
+            raise InstanceError(source, where, f"cannot read {what} {_show(str(path))}: no such file")
+        if path.is_dir():
+            raise InstanceError(source, where, f"cannot read {what}: {_show(str(path))} is a directory")
+        if not path.is_file():
+            raise InstanceError(source, where, f"cannot read {what}: {_show(str(path))} is not a regular file")
+    except OSError as exc:
+        raise InstanceError(source, where, f"cannot read {what}: {exc.strerror or exc}") from None
+
+
+def _read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of a regular file (a leading BOM is dropped), or an InstanceError."""
+    source = str(path)
+    _check_regular_file(Path(path), source, "<file>", what)
+    try:
+        data = Path(path).read_bytes()
     except OSError as exc:
         raise InstanceError(source, "<file>", f"cannot read {what}: {exc.strerror or exc}") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InstanceError(
+            source, "<file>", f"not UTF-8 text: byte 0x{data[exc.start]:02x} at offset {exc.start}"
+        ) from None
+
+
+def load_json(path: str | Path, what: str = "JSON file") -> Any:
+    """Decode a JSON file, turning every way it can fail into one :class:`InstanceError`.
+
+    Covers missing, unreadable, non-regular, empty, non-UTF-8, invalid and
+    too deeply nested files, and integers too long to convert.
+    """
+    source = str(path)
+    text = _read_text(path, what)
+    if not text.strip():
+        raise InstanceError(source, "<file>", f"empty file (expected a JSON {what})")
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InstanceError(
             source, "<file>", f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
         ) from None
+    except RecursionError:
+        raise InstanceError(
+            source, "<file>", "not valid JSON here: nested too deeply (deeper than Python's recursion limit)"
+        ) from None
+    except ValueError as exc:  # e.g. an integer literal past Python's digit limit
+        raise InstanceError(source, "<file>", f"not valid JSON: {str(exc).split(';')[0]}") from None
 
 
 def read_instance(path: str | Path) -> Instance:
     """Read and validate a JSON instance file.
+
+    A ``flow_matrix`` side file is looked up relative to the instance file.
 
     Raises
     ------
     InstanceError
         If the file cannot be read, is not JSON, or breaks a rule of the schema.
     """
-    return Instance.from_dict(_load_json(path, "instance"), source=str(path))
+    return Instance.from_dict(load_json(path, "instance"), source=str(path), base_dir=Path(path).parent)
 
 
 def read_ocst(
@@ -614,19 +1030,18 @@ def read_ocst(
     Raises
     ------
     InstanceError
-        If the file is not ``n`` followed by two ``n x n`` matrices of numbers.
+        If the file cannot be read as UTF-8 text, is not ``n`` followed by two
+        ``n x n`` matrices of numbers, or a requirement breaks a rate rule
+        (finite, non-negative, normal, no overflow: see :class:`Instance`).
     """
     source = str(path)
-    try:
-        tokens = Path(path).read_text().split()
-    except OSError as exc:
-        raise InstanceError(source, "<file>", f"cannot read OCST file: {exc.strerror or exc}") from None
+    tokens = _read_text(path, "OCST file").split()
     if not tokens:
         raise InstanceError(source, "n", "empty file")
     try:
         n = int(tokens[0])
     except ValueError:
-        raise InstanceError(source, "n", f"expected the node count, got {tokens[0]!r}") from None
+        raise InstanceError(source, "n", f"expected the node count, got {_show(tokens[0])}") from None
     if n < 1:
         raise InstanceError(source, "n", f"node count must be positive, got {n}")
     if len(tokens) != 1 + 2 * n * n:
@@ -637,8 +1052,9 @@ def read_ocst(
         values = np.array([float(t) for t in tokens[1:]], dtype=float)
     except ValueError as exc:
         raise InstanceError(source, "<file>", f"non-numeric entry: {exc}") from None
-    req = values[n * n :].reshape(n, n)
-    flows = _check_matrix(req, n, source, "requirements")
+    req = values[n * n :].reshape(n, n).copy()
+    np.fill_diagonal(req, 0.0)  # no cost, whatever the file says
+    flows = _check_flow_values(req, source, _matrix_namer("requirements"))
     rng = np.random.default_rng(seed)
     edges = list(tree) if tree is not None else random_tree_edges(n, rng)
     if root == "random":
@@ -679,7 +1095,7 @@ def read_tree(path: str | Path, instance: Instance) -> tuple[list[tuple[NodeId, 
         If the file is not a spanning tree of the instance's nodes.
     """
     source = str(path)
-    doc = _load_json(path, "tree")
+    doc = load_json(path, "tree")
     return tree_from_document(doc, instance, source=source)
 
 
@@ -701,12 +1117,12 @@ def tree_from_document(
     if "parent" in doc:
         parent = doc["parent"]
         if not isinstance(parent, Mapping):
-            raise InstanceError(source, "parent", f"expected an object node -> parent, got {parent!r}")
+            raise InstanceError(source, "parent", f"expected an object node -> parent, got {_show(parent)}")
         seen: set[int] = set()
         for key, value in parent.items():
             v = lookup(key, f"parent.{key}")
             if v in seen:
-                raise InstanceError(source, f"parent.{key}", f"duplicate node {key!r}")
+                raise InstanceError(source, f"parent.{key}", f"duplicate node {_show(key)}")
             seen.add(v)
             if value is None:
                 if root is not None:
@@ -715,21 +1131,21 @@ def tree_from_document(
             else:
                 u = lookup(value, f"parent.{key}")
                 if u == v:
-                    raise InstanceError(source, f"parent.{key}", f"self-loop: {key!r} is its own parent")
+                    raise InstanceError(source, f"parent.{key}", f"self-loop: {_show(key)} is its own parent")
                 edges.append((u, v))
         missing = [instance.nodes[i] for i in range(instance.n) if i not in seen]
         if missing:
-            raise InstanceError(source, "parent", f"missing node {missing[0]!r}")
+            raise InstanceError(source, "parent", f"missing node {_show(missing[0])}")
     else:
         raw = doc["edges"]
         if not isinstance(raw, list):
-            raise InstanceError(source, "edges", f"expected a list of [u, v] pairs, got {raw!r}")
+            raise InstanceError(source, "edges", f"expected a list of [u, v] pairs, got {_show(raw)}")
         for i, edge in enumerate(raw):
             if not isinstance(edge, list | tuple) or len(edge) != 2:
-                raise InstanceError(source, f"edges[{i}]", f"expected a pair [u, v], got {edge!r}")
+                raise InstanceError(source, f"edges[{i}]", f"expected a pair [u, v], got {_show(edge)}")
             u, v = lookup(edge[0], f"edges[{i}]"), lookup(edge[1], f"edges[{i}]")
             if u == v:
-                raise InstanceError(source, f"edges[{i}]", f"self-loop {list(edge)!r}")
+                raise InstanceError(source, f"edges[{i}]", f"self-loop {_show(list(edge))}")
             edges.append((u, v))
     problem = spanning_tree_problem(instance.n, edges)
     if problem is not None:
@@ -741,7 +1157,7 @@ def tree_from_document(
     if "root" in doc and doc["root"] is not None:
         named = lookup(doc["root"], "root")
         if root is not None and named != root:
-            raise InstanceError(source, "root", f"root {doc['root']!r} differs from the parent map's root")
+            raise InstanceError(source, "root", f"root {_show(doc['root'])} differs from the parent map's root")
         root = named
     nodes = instance.nodes
     return [(nodes[u], nodes[v]) for u, v in edges], (None if root is None else nodes[root])

@@ -205,3 +205,191 @@ def test_read_tree_rejects(tmp_path, paper_example_path, doc, message):
     inst = read_instance(paper_example_path)
     with pytest.raises(InstanceError, match=message):
         read_tree(write(tmp_path, doc), inst)
+
+
+# ------------------------------------------------- team and degree limits (issue 12)
+LIMITED = {
+    **GOOD,
+    "max_total_hops": 3,
+    "default_max_degree": 2,
+    "max_degree": {"B": 3, "D": None},
+}
+
+
+def test_limits_match_the_schema_and_round_trip(tmp_path):
+    schema = json.loads(SCHEMA_PATH.read_text())
+    jsonschema.validate(LIMITED, schema)
+    inst = read_instance(write(tmp_path, LIMITED))
+    assert inst.max_total_hops == 3 and inst.max_degree == (2, 3, 2, None)
+    doc = inst.to_dict()
+    jsonschema.validate(json.loads(json.dumps(doc)), schema)
+    again = Instance.from_dict(doc)
+    assert again.max_total_hops == 3 and again.max_degree == inst.max_degree
+    plain = Instance.from_dict(Instance.from_dict(GOOD).to_dict())
+    assert plain.max_total_hops is None and plain.max_degree == (None,) * 4 and not plain.has_limits
+
+
+@pytest.mark.parametrize(
+    ("changes", "field", "message"),
+    [
+        ({"max_total_hops": -1}, "max_total_hops", "team movement budget must be non-negative, got -1"),
+        (
+            {"max_total_hops": 2.5},
+            "max_total_hops",
+            "team movement budget must be a non-negative integer or null, got 2.5",
+        ),
+        ({"max_total_hops": "3"}, "max_total_hops", "must be a non-negative integer or null, got '3'"),
+        ({"max_total_hops": True}, "max_total_hops", "must be a non-negative integer or null, got True"),
+        ({"max_total_hops": [3]}, "max_total_hops", r"must be a non-negative integer or null, got \[3\]"),
+        ({"max_total_hops": 2**53 + 1}, "max_total_hops", r"must be at most 2\*\*53 \(null for no limit\)"),
+        ({"default_max_degree": -2}, "default_max_degree", "degree limit must be non-negative, got -2"),
+        (
+            {"default_max_degree": 1.5},
+            "default_max_degree",
+            "degree limit must be a non-negative integer or null, got 1.5",
+        ),
+        ({"default_max_degree": False}, "default_max_degree", "non-negative integer or null, got False"),
+        ({"max_degree": {"B": -1}}, "max_degree.B", "degree limit must be non-negative, got -1"),
+        ({"max_degree": {"B": 2.5}}, "max_degree.B", "degree limit must be a non-negative integer or null, got 2.5"),
+        ({"max_degree": {"B": "2"}}, "max_degree.B", "non-negative integer or null, got '2'"),
+        ({"max_degree": {"Z": 2}}, "max_degree.Z", "unknown node 'Z'"),
+        ({"max_degree": [1, 2, 3, 4]}, "max_degree", r"expected an object node -> degree limit, got \[1, 2, 3, 4\]"),
+        ({"max_degree": 3}, "max_degree", "expected an object node -> degree limit, got 3"),
+    ],
+)
+def test_bad_limits_name_file_field_and_value(tmp_path, changes, field, message):
+    path = write(tmp_path, {**GOOD, **changes})
+    with pytest.raises(InstanceError, match=rf"^{path}: {field}: .*{message}"):
+        read_instance(path)
+    assert not list(jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text())).iter_errors(GOOD))
+    if field != "max_degree.Z":  # unknown nodes are beyond the schema
+        errors = jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text())).iter_errors({**GOOD, **changes})
+        assert list(errors), f"the schema accepts {changes}"
+
+
+def test_with_limits_messages():
+    inst = Instance.from_dict(GOOD, source="g.json")
+    with pytest.raises(InstanceError, match=r"^g\.json: max_degree\.Q: unknown node 'Q'"):
+        inst.with_limits(max_degree={"Q": 1})
+    with pytest.raises(InstanceError, match=r"^g\.json: max_degree: expected 4 degree limits, got \[1, 2\]"):
+        inst.with_limits(max_degree=[1, 2])
+    with pytest.raises(InstanceError, match=r"^g\.json: max_total_hops: team movement budget must be non-negative"):
+        inst.with_limits(max_total_hops=-3)
+    assert inst.with_limits(max_degree=[1, None, 2, 3]).max_degree == (1, None, 2, 3)
+
+
+# --------------------------------------------------------- dense flows (issue 11)
+DENSE = [[0, 1, 2, 0], [3, 0, 0, 4], [0, 0, 0, 0.5], [1e-3, 0, 0, 0]]
+
+
+def _dense_doc(matrix):
+    doc = {k: v for k, v in GOOD.items() if k != "flows"}
+    return {**doc, "flow_matrix": matrix}
+
+
+@pytest.mark.parametrize("form", ["inline", "npy", "csv"])
+def test_flow_matrix_forms_agree(tmp_path, form):
+    if form == "inline":
+        ref = DENSE
+    elif form == "npy":
+        np.save(tmp_path / "rates.npy", np.array(DENSE))
+        ref = "rates.npy"
+    else:
+        (tmp_path / "rates.csv").write_text("\n".join(",".join(map(repr, map(float, r))) for r in DENSE) + "\n")
+        ref = "rates.csv"
+    doc = _dense_doc(ref)
+    jsonschema.validate(doc, json.loads(SCHEMA_PATH.read_text()))
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    path = write(tmp_path, doc)
+    inst = read_instance(path)  # the side file is found relative to the instance, whatever the cwd
+    assert inst.flows.tolist() == [[float(x) for x in r] for r in DENSE]
+    listed = Instance.from_dict(inst.to_dict())
+    assert np.array_equal(listed.flows, inst.flows)
+    assert np.array_equal(Instance.from_dict(inst.to_dict(flows_as="matrix")).flows, inst.flows)
+
+
+def test_to_json_writes_an_npy_side_file(tmp_path):
+    inst = read_instance(write(tmp_path, _dense_doc(DENSE)))
+    out = tmp_path / "out" / "dense.json"
+    out.parent.mkdir()
+    inst.to_json(out, flows_as="npy")
+    assert json.loads(out.read_text())["flow_matrix"] == "dense.flows.npy"
+    back = read_instance(out)
+    assert np.array_equal(back.flows, inst.flows) and back.budgets == inst.budgets
+
+
+def _raw(tmp_path, name, data: bytes):
+    (tmp_path / name).write_bytes(data)
+    return name
+
+
+def _npy(tmp_path, array, name="rates.npy"):
+    np.save(tmp_path / name, array, allow_pickle=True)
+    return name
+
+
+@pytest.mark.parametrize(
+    ("make", "field", "message"),
+    [
+        (lambda d: [[0, 1, 2, 0], [3, 0, 0, -4], [0] * 4, [0] * 4], r"flow_matrix\[1\]\[3\]", "non-negative, got -4"),
+        (
+            lambda d: [[0, 1, 2, 0], [3, 0, 0, 4], [0, 0, 0, "x"], [0] * 4],
+            r"flow_matrix\[2\]\[3\]",
+            "a number, got 'x'",
+        ),
+        (lambda d: [[0, True, 0, 0]] + [[0] * 4] * 3, r"flow_matrix\[0\]\[1\]", "rate must be a number, got True"),
+        (lambda d: [[0, None, 0, 0]] + [[0] * 4] * 3, r"flow_matrix\[0\]\[1\]", "rate must be a number, got None"),
+        (lambda d: [[0] * 4, [0, 2, 0, 0], [0] * 4, [0] * 4], r"flow_matrix\[1\]\[1\]", "to itself must be 0, got 2"),
+        (lambda d: [[0] * 4] * 3, "flow_matrix", r"expected 4 rows \(one per node\), got 3"),
+        (lambda d: [[0] * 4, [0] * 3, [0] * 4, [0] * 4], r"flow_matrix\[1\]", "expected 4 rates, got 3"),
+        (lambda d: [[0] * 4, 7, [0] * 4, [0] * 4], r"flow_matrix\[1\]", "expected a row of 4 rates, got 7"),
+        (lambda d: {"a": 1}, "flow_matrix", "expected 4 rows of 4 rates, or a .npy/.csv file name"),
+        (lambda d: "rates.txt", "flow_matrix", "side file must end in .npy or .csv"),
+        (lambda d: "nope.npy", "flow_matrix", "cannot read flow matrix file .*nope.npy': no such file"),
+        (lambda d: _npy(d, np.eye(4)), r"flow_matrix\[0\]\[0\] \(in rates.npy\)", "itself must be 0, got 1.0"),
+        (lambda d: _npy(d, -np.ones((4, 4))), r"flow_matrix\[0\]\[0\] \(in rates.npy\)", "itself must be 0"),
+        (lambda d: _npy(d, np.zeros((3, 3))), r"flow_matrix \(in rates.npy\)", r"4 x 4 matrix, got shape \(3, 3\)"),
+        (
+            lambda d: _npy(d, np.zeros((4, 4), bool)),
+            r"flow_matrix \(in rates.npy\)",
+            "real numbers, got an array of bool",
+        ),
+        (lambda d: _npy(d, np.zeros((4, 4), object)), "flow_matrix", "cannot read rates.npy: .*Python objects"),
+        (
+            lambda d: _npy(d, np.full((4, 4), 1e308) - np.diag([1e308] * 4)),
+            r"flow_matrix\[0\]\[1\] \(in rates.npy\)",
+            "rates too large",
+        ),
+        (lambda d: _raw(d, "rates.npy", b"\x00" * 80), "flow_matrix", "cannot read rates.npy: not a .npy file"),
+        (lambda d: write(d, "0,1\n2,0\n", "rates.csv").name, "flow_matrix", "expected a 4 x 4 matrix in rates.csv"),
+        (lambda d: write(d, "0,1,0,0\n" * 5, "rates.csv").name, "flow_matrix", r"in rates.csv, got 5\+ rows of 4"),
+        (lambda d: write(d, "a,b,c,d\n" + "0,0,0,0\n" * 4, "rates.csv").name, "flow_matrix", "could not convert"),
+        (lambda d: write(d, "", "rates.csv").name, "flow_matrix", "in rates.csv, got an empty file"),
+        (
+            lambda d: write(d, "0,nan,0,0\n" + "0,0,0,0\n" * 3, "rates.csv").name,
+            r"flow_matrix\[0\]\[1\] \(in rates.csv\)",
+            "finite, got nan",
+        ),
+        (lambda d: _raw(d, "rates.csv", b"0,\xe9,0,0\n"), "flow_matrix", "cannot read rates.csv: .*utf-8"),
+    ],
+)
+def test_bad_flow_matrix_names_row_and_column(tmp_path, make, field, message):
+    path = write(tmp_path, _dense_doc(make(tmp_path)))
+    with pytest.raises(InstanceError, match=rf"^{path}: {field}: .*{message}"):
+        read_instance(path)
+
+
+def test_flow_matrix_directory_is_refused(tmp_path):
+    (tmp_path / "rates.npy").mkdir()
+    path = write(tmp_path, _dense_doc("rates.npy"))
+    with pytest.raises(InstanceError, match=rf"^{path}: flow_matrix: cannot read flow matrix file: .* is a directory"):
+        read_instance(path)
+
+
+def test_flows_and_flow_matrix_together_is_an_error(tmp_path):
+    path = write(tmp_path, {**GOOD, "flow_matrix": DENSE})
+    with pytest.raises(InstanceError, match=rf"^{path}: flow_matrix: give either flows or flow_matrix, not both"):
+        read_instance(path)
+    with pytest.raises(jsonschema.ValidationError):  # the schema says so too
+        jsonschema.validate({**GOOD, "flow_matrix": DENSE}, json.loads(SCHEMA_PATH.read_text()))

@@ -393,3 +393,25 @@ def test_flows_and_flow_matrix_together_is_an_error(tmp_path):
         read_instance(path)
     with pytest.raises(jsonschema.ValidationError):  # the schema says so too
         jsonschema.validate({**GOOD, "flow_matrix": DENSE}, json.loads(SCHEMA_PATH.read_text()))
+
+
+def test_a_duplicate_flow_is_found_even_after_a_zero_rate(tmp_path):
+    doc = variant(flows=[{"source": "C", "target": "D", "rate": 0}, {"source": "C", "target": "D", "rate": 2}])
+    path = write(tmp_path, doc)
+    with pytest.raises(InstanceError, match=rf"^{path}: flows\[1\]: duplicate flow 'C' -> 'D' \(first at flows\[0\]\)"):
+        read_instance(path)
+
+
+def test_flow_list_fast_path_agrees_with_the_matrix(tmp_path):
+    rng = np.random.default_rng(3)
+    rates = np.where(rng.random((30, 30)) < 0.3, rng.random((30, 30)), 0.0)
+    np.fill_diagonal(rates, 0.0)
+    rates[0, 1], rates[2, 0] = 7, 0.0  # an integer rate; (2, 0) is added below
+    inst = Instance.create(list(range(30)), [(i, i + 1) for i in range(29)], flows=rates)
+    doc = inst.to_dict()
+    doc["flows"][0]["rate"] = int(doc["flows"][0]["rate"])
+    doc["flows"].append({"rate": 0.25, "target": 0, "source": 2})  # keys in another order
+    back = Instance.from_dict(doc)
+    expect = rates.copy()
+    expect[2, 0] = 0.25
+    assert np.array_equal(back.flows, expect)

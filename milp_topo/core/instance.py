@@ -3,8 +3,14 @@
 An :class:`Instance` is immutable and keeps the user's node ids; every solver works
 on node *indices* ``0..n-1`` (positions in :attr:`Instance.nodes`) and every output
 maps them back.  All input paths (JSON instance files, OCST benchmark files, Python
-calls) go through one validator, so every bad input gets one
-:class:`InstanceError` naming the source, the field and the offending value.
+calls, ``dataclasses.replace``) go through one validator, so every bad input gets
+one :class:`InstanceError` naming the source, the field and the offending value,
+never a traceback: bad bytes, empty files, directories, deep nesting and extreme
+numbers included.
+
+Dense flows can be given as ``flow_matrix``: ``n`` rows in node order inline, or
+a ``.npy``/``.csv`` side file next to the instance file, read without one Python
+object per rate.
 
 References
 ----------
@@ -180,6 +186,17 @@ class Instance:
         Degree limit ``deg_max(v)`` per node index (neighbours in ``Gf``);
         ``None``: no limit.
 
+    Notes
+    -----
+    Every way of building one, :func:`dataclasses.replace` included, checks all
+    invariants in ``__post_init__`` (``O(n^2)`` numpy for the flows).  Rates must
+    fit a double with room to spare: each is finite, non-negative, and 0 or at
+    least :data:`SMALLEST_RATE` (no subnormals); ``n * sum(f + f^T)`` is at most
+    the largest double, so no tree's cost (at most ``(n - 1) * sum_{u<v} S``)
+    can overflow; and no positive rate is more than :data:`MAX_RATE_RATIO`
+    times smaller than the largest requirement, so :attr:`normalized` keeps
+    every rate a normal double.  Budgets and limits are at most :data:`MAX_LIMIT`.
+
     Examples
     --------
     >>> inst = Instance.create(["a", "b", "c"], [("a", "b"), ("b", "c")],
@@ -223,7 +240,7 @@ class Instance:
         n = len(nodes)
         edges: list[tuple[int, int]] = []
         for i, edge in enumerate(self.edges):
-            if not isinstance(edge, Sequence) or len(edge) != 2 or not all(_is_integral(x) for x in edge):
+            if not isinstance(edge, tuple | list) or len(edge) != 2 or not all(_is_integral(x) for x in edge):
                 raise InstanceError(source, f"edges[{i}]", f"expected a pair of node indices, got {_show(edge)}")
             u, v = int(edge[0]), int(edge[1])
             if not (0 <= u < n and 0 <= v < n):
@@ -333,7 +350,7 @@ class Instance:
                 base_dir = Path(source).parent if not source.startswith("<") else Path()
             flows = _flow_matrix_field(data["flow_matrix"], n, source, Path(base_dir))
         else:
-            flows = _flow_list_field(data.get("flows", []), n, source, lookup)
+            flows = _flow_list_field(data.get("flows", []), n, source, index, lookup)
 
         default = _check_budget(data.get("default_budget", 0), source, "default_budget")
         budgets: list[int | None] = [default] * n
@@ -825,7 +842,7 @@ def _check_flow_values(a: np.ndarray, source: str, name: Namer) -> np.ndarray:
             f"so a tree's cost could overflow (largest rate {_show(a[i, j])}); scale the rates down",
         )
     if total > 0:
-        rows = max(1, 2**22 // n)  # blocks of S = f + f^T: bounded temporary memory
+        rows = max(1, 2**20 // n)  # blocks of S = f + f^T: bounded temporary memory
         top = max(float((a[k : k + rows] + a[:, k : k + rows].T).max()) for k in range(0, n, rows))
         low = float(np.min(a, where=a > 0, initial=np.inf))
         if low / top < SMALLEST_RATE:
@@ -841,38 +858,76 @@ def _check_flow_values(a: np.ndarray, source: str, name: Namer) -> np.ndarray:
     return _mark_checked(a)
 
 
-def _flow_list_field(raw_flows: Any, n: int, source: str, lookup: Callable[[Any, str], int]) -> np.ndarray:
-    """The document's ``flows``: a list of ``{source, target, rate}``."""
+def _flow_item(item: Any, where: str, source: str, lookup: Callable[[Any, str], int]) -> tuple[int, int, float]:
+    """One ``{source, target, rate}`` entry, fully checked (the slow path of :func:`_flow_list_field`)."""
+    if not isinstance(item, Mapping):
+        raise InstanceError(source, where, f"expected {{source, target, rate}}, got {_show(item)}")
+    extra = sorted(map(str, set(item) - _FLOW_KEYS))
+    if extra:
+        raise InstanceError(source, f"{where}.{extra[0]}", f"unknown key {_show(extra[0])}")
+    for key in ("source", "target", "rate"):
+        if key not in item:
+            raise InstanceError(source, f"{where}.{key}", "missing required field")
+    s = lookup(item["source"], f"{where}.source")
+    t = lookup(item["target"], f"{where}.target")
+    return s, t, _check_rate(item["rate"], source, f"{where}.rate")
+
+
+def _flow_list_field(
+    raw_flows: Any, n: int, source: str, index: Mapping[Any, int], lookup: Callable[[Any, str], int]
+) -> np.ndarray:
+    """The document's ``flows``: a list of ``{source, target, rate}``.
+
+    Plain entries (a dict of exactly the three keys, ``str``/``int`` ids, a
+    ``float``/``int`` rate) take a fast path and are checked together with numpy
+    afterwards; anything else gets the full per-entry check.  A million entries
+    thus cost a few seconds, not a minute.
+    """
     if not isinstance(raw_flows, list):
         raise InstanceError(source, "flows", f"expected a list of {{source, target, rate}}, got {_show(raw_flows)}")
+    m = len(raw_flows)
+    src = np.empty(m, dtype=np.int64)
+    dst = np.empty(m, dtype=np.int64)
+    rate = np.empty(m, dtype=np.float64)
+    ids, numbers = (str, int), (float, int)
+    for k, item in enumerate(raw_flows):
+        try:
+            if type(item) is not dict or len(item) != 3:
+                raise KeyError
+            a, b, r = item["source"], item["target"], item["rate"]
+            if type(a) not in ids or type(b) not in ids or type(r) not in numbers:
+                raise KeyError
+            src[k], dst[k], rate[k] = index[a], index[b], r
+        except (KeyError, OverflowError, TypeError):
+            src[k], dst[k], rate[k] = _flow_item(item, f"flows[{k}]", source, lookup)
+
+    def item_name(k: int) -> tuple[str, Any, Any]:
+        item = raw_flows[k]
+        return f"flows[{k}]", item["source"], item["target"]
+
+    loops = np.flatnonzero(src == dst)
+    if len(loops):
+        where, a, _ = item_name(int(loops[0]))
+        raise InstanceError(source, where, f"flow from node {_show(a)} to itself")
+    keys = src * n + dst
+    order = np.argsort(keys, kind="stable")
+    repeated = order[1:][keys[order[1:]] == keys[order[:-1]]]
+    if len(repeated):
+        k = int(repeated.min())
+        first = int(np.flatnonzero(keys == keys[k])[0])
+        where, a, b = item_name(k)
+        raise InstanceError(source, where, f"duplicate flow {_show(a)} -> {_show(b)} (first at flows[{first}])")
+    with np.errstate(invalid="ignore"):
+        good = (rate == 0) | ((rate >= SMALLEST_RATE) & (rate <= sys.float_info.max))
+    if not good.all():
+        k = int(np.flatnonzero(~good)[0])
+        _check_rate(raw_flows[k]["rate"], source, f"flows[{k}].rate")  # raises
     flows = np.zeros((n, n), dtype=np.float64)
-    item_of: dict[tuple[int, int], int] = {}
-    for i, item in enumerate(raw_flows):
-        where = f"flows[{i}]"
-        if not isinstance(item, Mapping):
-            raise InstanceError(source, where, f"expected {{source, target, rate}}, got {_show(item)}")
-        extra = sorted(map(str, set(item) - _FLOW_KEYS))
-        if extra:
-            raise InstanceError(source, f"{where}.{extra[0]}", f"unknown key {_show(extra[0])}")
-        for key in ("source", "target", "rate"):
-            if key not in item:
-                raise InstanceError(source, f"{where}.{key}", "missing required field")
-        s = lookup(item["source"], f"{where}.source")
-        t = lookup(item["target"], f"{where}.target")
-        if s == t:
-            raise InstanceError(source, where, f"flow from node {_show(item['source'])} to itself")
-        if (s, t) in item_of:
-            raise InstanceError(
-                source,
-                where,
-                f"duplicate flow {_show(item['source'])} -> {_show(item['target'])} (first at flows[{item_of[s, t]}])",
-            )
-        item_of[s, t] = i
-        flows[s, t] = _check_rate(item["rate"], source, f"{where}.rate")
+    flows[src, dst] = rate
 
     def name(s: int, t: int) -> str:
-        k = item_of.get((int(s), int(t)))
-        return "flows" if k is None else f"flows[{k}].rate"
+        hits = np.flatnonzero(keys == s * n + t)
+        return "flows" if not len(hits) else f"flows[{int(hits[0])}].rate"
 
     return _check_flow_values(flows, source, name)
 

@@ -373,3 +373,13 @@ def test_writable_input_array_is_copied():
     assert inst.flows[0, 1] == 1.0
     replaced = dataclasses.replace(inst, flows=rates * -1)
     assert replaced.flows[0, 1] == 5.0
+
+
+def test_a_team_too_large_is_refused_before_any_matrix_is_built(tmp_path):
+    from milp_topo.core.instance import MAX_NODES
+
+    n = MAX_NODES + 1
+    path = tmp_path / "huge.json"
+    path.write_text(json.dumps({"nodes": list(range(n)), "edges": [[i, i + 1] for i in range(n - 1)]}))
+    with pytest.raises(InstanceError, match=rf"huge.json: nodes: {n} nodes: at most {MAX_NODES} are supported"):
+        read_instance(path)

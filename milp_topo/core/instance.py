@@ -50,6 +50,7 @@ __all__ = [
     "SMALLEST_RATE",
     "MAX_RATE_RATIO",
     "MAX_LIMIT",
+    "MAX_NODES",
 ]
 
 NodeId = str | int
@@ -66,6 +67,10 @@ MAX_RATE_RATIO = 1.0 / SMALLEST_RATE
 #: Largest integer budget or limit: ``2**53``, the last integer every solver's
 #: double holds exactly (use ``null`` for "no limit").
 MAX_LIMIT = 2**53
+#: Largest team accepted: every method holds a few ``n x n`` matrices (flows, the
+#: symmetric requirement, Gi's distances, ancestor matrices), 200 MB each at
+#: ``n = 5000``; past that the 24 GB machines this is built for would not hold them.
+MAX_NODES = 5000
 
 _TOP_LEVEL_KEYS = {
     "$schema",
@@ -238,6 +243,13 @@ class Instance:
             keys.add(str(node))
         nodes = tuple(nodes)
         n = len(nodes)
+        if n > MAX_NODES:
+            raise InstanceError(
+                source,
+                "nodes",
+                f"{n} nodes: at most {MAX_NODES} are supported (each n x n matrix would take "
+                f"{8 * n * n / 2**30:.1f} GiB)",
+            )
         edges: list[tuple[int, int]] = []
         for i, edge in enumerate(self.edges):
             if not isinstance(edge, tuple | list) or len(edge) != 2 or not all(_is_integral(x) for x in edge):
@@ -310,6 +322,8 @@ class Instance:
         raw_nodes = data["nodes"]
         if not isinstance(raw_nodes, list) or not raw_nodes:
             raise InstanceError(source, "nodes", f"expected a non-empty list of node ids, got {_show(raw_nodes)}")
+        if len(raw_nodes) > MAX_NODES:
+            raise InstanceError(source, "nodes", f"{len(raw_nodes)} nodes: at most {MAX_NODES} are supported")
         index: dict[NodeId, int] = {}
         keys: dict[str, int] = {}
         for i, node in enumerate(raw_nodes):

@@ -76,7 +76,7 @@ def test_refuses_to_overwrite_unless_forced(tmp_path, capsys):
         (["--traffic", "bursty", "--nodes", "5"], "--traffic: unknown traffic pattern 'bursty' (choose from uniform,"),
         (["--traffic", "teams", "--nodes", "five"], "--nodes: expected an integer, got 'five'"),
         (["--traffic", "teams", "--nodes", "0"], "--nodes: must be at least 1, got 0"),
-        (["--traffic", "teams", "--nodes", "2001"], "--nodes: at most 2000, got 2001 (the file lists all n(n-1) flows"),
+        (["--traffic", "teams", "--nodes", "5001"], "--nodes: at most 5000, got 5001"),
         (["--traffic", "teams", "--nodes", "5", "--seed", "-1"], "--seed: must be at least 0, got -1"),
         (["--traffic", "teams", "--nodes", "5", "--seed", "x"], "--seed: expected an integer, got 'x'"),
         (["--traffic", "teams", "--nodes", "5", "--hmax", "-2"], "--hmax: must be at least 0, got -2"),

@@ -43,10 +43,9 @@ ORDER = 5
 # make_instance's argument -> the flag that sets it, so its errors name the flag.
 _FLAGS = {"traffic": "--traffic", "n": "--nodes", "seed": "--seed", "hmax": "--hmax", "tree": "--tree"}
 _FLAGS["budget_model"] = "--budget-model"
-_PRETTY_BELOW = 200  # nodes: smaller files are indented for people; larger ones compact
-# The file lists every positive flow as an object: n(n-1) of them.  At 2000 nodes that is
-# 257 MB, 84 s and 1.6 GB of memory on the shared 2-core machine; more is refused.
-MAX_NODES = 2000
+_PRETTY_BELOW = 200  # nodes: smaller files are indented for people and list their flows; larger ones
+# are compact and carry the dense ``flow_matrix`` (n rows), far smaller and faster than n(n-1) objects.
+MAX_NODES = 5000  # the instance reader's own limit (milp_topo.core.instance.MAX_NODES)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -79,9 +78,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     n = _integer(args.nodes, "--nodes")
     if n > MAX_NODES:
-        raise OptionError(
-            "--nodes", f"at most {MAX_NODES}, got {n} (the file lists all n(n-1) flows; {MAX_NODES} nodes is 257 MB)"
-        )
+        raise OptionError("--nodes", f"at most {MAX_NODES}, got {n} (the largest team the instance reader accepts)")
     seed = _integer(args.seed, "--seed")
     hmax = None if args.hmax.lower() in ("unlimited", "inf", "none", "null") else _integer(args.hmax, "--hmax")
     tree = args.tree if args.tree is not None else default_tree(args.traffic)
@@ -94,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
         inst = make_instance(args.traffic, n, seed=seed, hmax=hmax, tree=tree, budget_model=args.budget_model)
     except OptionError as exc:
         raise OptionError(_FLAGS.get(exc.option, exc.option), exc.problem) from None
-    indent = 1 if n < _PRETTY_BELOW else None
-    text = json.dumps(inst.to_dict(), indent=indent, allow_nan=False) + "\n"
+    small = n < _PRETTY_BELOW
+    doc = inst.to_dict(flows_as="list" if small else "matrix")
+    text = json.dumps(doc, indent=1 if small else None, allow_nan=False) + "\n"
     _write_atomic(path, text, force=args.force)
     budgets = "unlimited budgets" if hmax is None else f"hmax {hmax} ({args.budget_model} budgets)"
     print(f"wrote {path}: {args.traffic} traffic, {n} nodes, {tree} tree, root {inst.root}, {budgets}, seed {seed}")

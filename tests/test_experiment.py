@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -12,6 +21,7 @@ from milp_topo import InstanceError, OptionError, evaluate
 from milp_topo.cli.commands.experiment import _int_list
 from milp_topo.cli.main import main
 from milp_topo.core.generate import paper_instance
+from milp_topo.experiments.results import ResultsLocked, ResultsWarning, lock_results
 from milp_topo.experiments.run import (
     COLUMNS,
     KEY_COLUMNS,
@@ -193,7 +203,8 @@ def test_interrupted_csv_loses_nothing(tmp_path, small):
     half = lines[len(lines) // 2]
     # the first half of the rows survived, and the next one was cut mid-write
     out.write_text("".join(lines[: len(lines) // 2]) + half[: len(half) // 2])
-    run_experiment(tasks, out=out, workers=1, progress=False)
+    with pytest.warns(ResultsWarning, match=rf"line {len(lines) // 2 + 1} was torn"):
+        run_experiment(tasks, out=out, workers=1, progress=False)
     pd.testing.assert_frame_equal(_sorted(read_results(out)), _sorted(small))
 
 
@@ -298,3 +309,280 @@ def test_size_lists():
 
     with pytest.raises(argparse.ArgumentTypeError, match="expected integers like"):
         _int_list("3..x")
+
+
+# ------------------------------------------------- one writer, whole rows (issue 10)
+def _methods_small() -> list[str]:
+    return [m for m in ("initial", "greedy", "gomory-hu") if m in available_methods()]
+
+
+def _one_line_error(err: str, text: str) -> None:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("milp-topo: error: ") and text in lines[0], err
+
+
+def test_second_writer_is_refused_at_once(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    argv = ["experiment", "sweep", "--sizes", "3", "--hmax", "1", "--instances", "2", "--methods", "initial"]
+    with lock_results(out):  # another run holds the file
+        assert main([*argv, "--workers", "1", "--out", str(out)]) == 2
+        _one_line_error(capsys.readouterr().err, f"{out} is being written by another `milp-topo experiment`")
+        with pytest.raises(ResultsLocked, match=rf"pid {os.getpid()}"):
+            run_experiment(plan_tasks(sizes=[3], hmax=[1], instances=1, methods=["initial"]), out=out)
+    assert not out.exists() or read_results(out).empty  # nothing was solved while refused
+    assert not (tmp_path / "r.csv.lock").exists()  # the lock file goes with its holder
+    assert main([*argv, "--workers", "1", "--out", str(out)]) == 0
+
+
+def test_two_writers_with_wait_do_not_duplicate(tmp_path):
+    """Two runs on one file at once (the issue's 1797 duplicates): with wait, the second skips the first's rows."""
+    out = tmp_path / "r.csv"
+    tasks = plan_tasks(sizes=[3, 4], hmax=[1, 3], instances=3, methods=_methods_small())
+    errors: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            run_experiment(tasks, out=out, workers=1, progress=False, wait=True)
+        except BaseException as exc:  # pragma: no cover  (reported below)
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert not errors
+    lines = out.read_text().splitlines()
+    assert len(lines) == 1 + len(tasks)  # the header, then each row once
+    assert not read_results(out).duplicated(KEY_COLUMNS).any()
+
+
+def test_rows_are_single_appends(tmp_path, monkeypatch):
+    """Each CSV row reaches the file in one write on an O_APPEND descriptor."""
+    import milp_topo.experiments.results as results
+
+    writes: list[bytes] = []
+    real = os.write
+
+    def spy(fd, data):
+        writes.append(bytes(data))
+        return real(fd, data)
+
+    monkeypatch.setattr(results.os, "write", spy)
+    out = tmp_path / "r.csv"
+    tasks = plan_tasks(sizes=[3], hmax=[1], instances=2, methods=["initial", "gomory-hu"])
+    run_experiment(tasks, out=out, workers=1, progress=False)
+    assert len(writes) == 1 + len(tasks) and all(w.endswith(b"\r\n") and w.count(b"\n") == 1 for w in writes)
+    assert b"".join(writes) == out.read_bytes()
+
+
+def _damage(path, changes: dict[int, str]) -> None:
+    """Replace lines (1-based numbers) of a file."""
+    lines = path.read_text().splitlines(keepends=True)
+    for number, text in changes.items():
+        lines[number - 1] = text
+    path.write_text("".join(lines))
+
+
+def test_damaged_lines_are_reported_and_skipped(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    tasks = plan_tasks(sizes=[3, 4], hmax=[1], instances=3, methods=["initial", "gomory-hu"])
+    clean = run_experiment(tasks, out=out, workers=1, progress=False)
+    lines = out.read_text().splitlines(keepends=True)
+    # garbage; a number that is not one; a stray quote; two rows run together (a torn row, then another)
+    _damage(
+        out,
+        {
+            3: "\x00\x00garbage\r\n",
+            5: "4x" + lines[4][1:],
+            7: '"' + lines[6],
+            9: lines[8][:20] + lines[9],
+        },
+    )
+    with pytest.warns(ResultsWarning, match=r"skipped 4 damaged line\(s\): line 3 \(.*\), 5 \(.*\), 7 \(.*\), 9 "):
+        frame = read_results(out)
+    assert len(frame) == len(tasks) - 4
+    # the report reads past them (a warning line on stderr), and so does a resumed run, which
+    # solves the four lost rows again
+    assert main(["report", str(out), "--out", str(tmp_path / "rep"), "--formats", "png"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith(f"milp-topo: warning: {out}: skipped 4 damaged line(s): line 3") and "Traceback" not in err
+    argv = ["experiment", "sweep", "--sizes", "3,4", "--hmax", "1", "--instances", "3", "--workers", "1"]
+    assert main([*argv, "--methods", "initial,gomory-hu", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "milp-topo: warning:" in captured.err and f"{len(tasks)} rows for {len(tasks)} solves" in captured.out
+    with pytest.warns(ResultsWarning, match="skipped 4 damaged"):
+        again = read_results(out)
+    same = ["seconds", "time_limit"]  # the command line's default limit: 60 s
+    pd.testing.assert_frame_equal(_sorted(again.drop(columns=same[1:])), _sorted(clean.drop(columns=same[1:])))
+
+
+def test_torn_last_line_is_named_and_cut(tmp_path):
+    out = tmp_path / "r.csv"
+    tasks = plan_tasks(sizes=[3], hmax=[1], instances=3, methods=["initial"])
+    clean = run_experiment(tasks, out=out, workers=1, progress=False)
+    data = out.read_bytes()
+    out.write_bytes(data[:-10])  # the last row lost its end
+    with pytest.warns(ResultsWarning, match=r"line 4 \(torn\)"):
+        assert len(read_results(out)) == 2  # the report's view: skipped, file untouched
+    assert out.read_bytes() == data[:-10]
+    with pytest.warns(ResultsWarning, match="line 4 was torn"):
+        run_experiment(tasks, out=out, workers=1, progress=False)
+    assert out.read_bytes()[: data.rfind(b"\n", 0, -2)] == data[: data.rfind(b"\n", 0, -2)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResultsWarning)  # mended: nothing left to report
+        pd.testing.assert_frame_equal(_sorted(read_results(out)), _sorted(clean))
+
+
+def test_whole_last_row_without_end_of_line_is_kept(tmp_path):
+    out = tmp_path / "r.csv"
+    tasks = plan_tasks(sizes=[3], hmax=[1], instances=2, methods=["initial"])
+    run_experiment(tasks, out=out, workers=1, progress=False)
+    data = out.read_bytes()
+    out.write_bytes(data.rstrip(b"\r\n"))  # an editor dropped the final end of line
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResultsWarning)
+        assert len(run_experiment(tasks, out=out, workers=1, progress=False)) == 2
+    assert out.read_bytes() == data
+
+
+def test_parquet_without_pyarrow_is_refused_before_any_solve(tmp_path, monkeypatch, capsys):
+    _CALLS.clear()
+    monkeypatch.setitem(METHODS._specs, "count", MethodSpec("count", f"{__name__}:count", "counts", exact=False))
+    for engine in ("pyarrow", "fastparquet"):
+        monkeypatch.setitem(sys.modules, engine, None)  # import fails as if not installed
+    out = tmp_path / "r.parquet"
+    tasks = plan_tasks(sizes=[3], hmax=[1], instances=2, methods=["count"])
+    with pytest.raises(OptionError, match=r"--out: .*r\.parquet: Parquet needs pyarrow"):
+        run_experiment(tasks, out=out, workers=1, progress=False)
+    argv = ["experiment", "sweep", "--sizes", "3", "--instances", "2", "--methods", "count", "--workers", "1"]
+    assert main([*argv, "--out", str(out)]) == 2
+    _one_line_error(capsys.readouterr().err, "Parquet needs pyarrow (pip install pyarrow)")
+    assert _CALLS == [] and not out.exists()
+
+
+_CALLS: list[int] = []
+
+
+def count(instance, root, **kwargs):
+    from milp_topo.core.result import RawResult, Termination
+
+    _CALLS.append(root)
+    return RawResult(instance.initial_parent(root), Termination.COMPLETED)
+
+
+@pytest.mark.parametrize("where", ["file/r.csv", "dir"])
+def test_unwritable_out_is_one_line(tmp_path, capsys, where):
+    (tmp_path / "file").write_text("a regular file, not a folder")
+    (tmp_path / "dir").mkdir()
+    argv = ["experiment", "sweep", "--sizes", "3", "--instances", "1", "--methods", "initial", "--workers", "1"]
+    assert main([*argv, "--out", str(tmp_path / where)]) == 2
+    _one_line_error(capsys.readouterr().err, "--out:")
+
+
+def test_duplicate_keys_are_dropped_with_a_warning(tmp_path, capsys):
+    """A file that two old runs wrote at once: report counts each instance once, and says so."""
+    out = tmp_path / "r.csv"
+    methods = ["initial", "gomory-hu"]
+    tasks = plan_tasks(sizes=[3, 4], hmax=[1], instances=3, methods=methods)
+    run_experiment(tasks, out=out, workers=1, progress=False)
+    body = out.read_text().splitlines(keepends=True)[1:]
+    with out.open("a") as fh:
+        fh.writelines(body)  # every row twice
+    with pytest.warns(ResultsWarning, match=rf"dropped {len(tasks)} row\(s\) repeating the key .*identical results"):
+        frame = read_results(out)
+    assert len(frame) == len(tasks)
+    assert main(["report", str(out), "--out", str(tmp_path / "rep"), "--formats", "png"]) == 0
+    assert "repeating the key" in capsys.readouterr().err
+    summary = (tmp_path / "rep" / "summary.md").read_text()
+    assert "| 3 | 3 |" in summary and "| 3 | 6 |" not in summary  # n = 3: 3 instances, not 6
+
+
+# ------------------------------------------------------- workers die with their parent
+_SLEEPY_RUN = """
+import os, sys, time
+from milp_topo.registry import METHODS, MethodSpec
+import milp_topo.experiments.run as run
+
+def sleepy(instance, root, **kwargs):
+    open(os.path.join({marks!r}, str(os.getpid())), "w").close()
+    time.sleep(120)
+
+METHODS._specs["sleepy"] = MethodSpec("sleepy", "__main__:sleepy", "sleeps", exact=False)
+run.USE_PDEATHSIG = {pdeathsig!r}
+tasks = run.plan_tasks(sizes=[3], hmax=[1], instances=2, methods=["sleepy"])
+run.run_experiment(tasks, out={out!r}, workers=2, progress=False)
+"""
+
+
+def _gone(pid: int) -> bool:
+    try:
+        import psutil
+    except ImportError:  # pragma: no cover
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                return fh.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+        except FileNotFoundError:
+            return True
+    try:
+        return psutil.Process(pid).status() in (psutil.STATUS_ZOMBIE, psutil.STATUS_DEAD)
+    except psutil.NoSuchProcess:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork and /proc")
+@pytest.mark.parametrize("pdeathsig", [True, False], ids=["pdeathsig", "watchdog"])
+def test_workers_exit_when_the_main_process_is_killed(tmp_path, capsys, pdeathsig):
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    out = tmp_path / "r.csv"
+    code = _SLEEPY_RUN.format(marks=str(marks), out=str(out), pdeathsig=pdeathsig)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(marks.iterdir())) < 2:  # both workers are in their solve
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "workers did not start"
+            time.sleep(0.1)
+        workers = [int(p.name) for p in marks.iterdir()]
+        # while it runs, the file is its own: a second writer is refused, naming it
+        assert main(["experiment", "sweep", "--sizes", "3", "--methods", "initial", "--out", str(out)]) == 2
+        _one_line_error(capsys.readouterr().err, f"(pid {proc.pid})")
+        proc.kill()
+        proc.wait(10)
+        deadline = time.monotonic() + 10
+        while not all(_gone(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        alive = [pid for pid in workers if not _gone(pid)]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in [int(p.name) for p in marks.iterdir()]:
+            with contextlib.suppress(ProcessLookupError):
+                if not _gone(pid):
+                    os.kill(pid, signal.SIGKILL)
+    assert alive == [], "worker processes outlived their killed parent"
+    # and nothing holds the file any more: the next run takes it
+    run_experiment(plan_tasks(sizes=[3], hmax=[1], instances=1, methods=["initial"]), out=out, workers=1)
+
+
+def test_worker_initializer_notices_a_dead_parent(monkeypatch):
+    import milp_topo.experiments.run as run
+
+    exits: list[int] = []
+    watched: list[int] = []
+    monkeypatch.setattr(run.os, "_exit", lambda code: exits.append(code))
+    monkeypatch.setattr(run, "PARENT_POLL_SECONDS", 0.01)
+    real_watch = run._watch_parent
+    monkeypatch.setattr(run, "_watch_parent", watched.append)
+    monkeypatch.setattr(run, "USE_PDEATHSIG", False)  # not on the test process itself
+    run._die_with_parent(os.getppid())  # the parent lives: a watchdog starts, nothing exits
+    time.sleep(0.2)
+    assert exits == [] and watched == [os.getppid()]
+    run._die_with_parent(os.getppid() + 1)  # "the parent" died before the worker started
+    assert exits[:1] == [1]
+    exits.clear()
+    real_watch(os.getppid() + 1)  # the watchdog ends the worker once its parent is gone
+    assert exits == [1]

@@ -63,6 +63,7 @@ def _rows(**cols) -> pd.DataFrame:
         "tree_feasible": True,
         "time_limit": None,
         "termination": "proven",
+        "traffic": "uniform",
     }
     data = {c: cols.get(c, [base[c]] * k) for c in COLUMNS}
     return _normalise(pd.DataFrame(data))
@@ -199,3 +200,22 @@ def test_cli_report(results, tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
     assert main(["report", str(path), "--out", str(tmp_path / "rep"), "--formats", "gif"]) == 2
     assert "--formats" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("where", ["file/rep", "file"])
+def test_report_into_an_unwritable_place_is_one_line(results, tmp_path, capsys, where):
+    _, path = results
+    (tmp_path / "file").write_text("a regular file, not a folder")
+    assert main(["report", str(path), "--out", str(tmp_path / where), "--formats", "png"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("milp-topo: error: --out: cannot write") and "Traceback" not in err
+
+
+def test_paper_comparison_into_an_unwritable_place_is_one_line(results, tmp_path, capsys):
+    _, path = results
+    (tmp_path / "file").write_text("a regular file, not a folder")
+    table = tmp_path / "file" / "paper.md"
+    argv = ["report", str(path), "--out", str(tmp_path / "rep"), "--formats", "png", "--paper-comparison", str(table)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"milp-topo: error: --paper-comparison: cannot write {table}")

@@ -24,8 +24,9 @@ References
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,9 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .run import PSEUDO_METHODS, read_results
+from ..errors import OptionError
+from .results import KEY_COLUMNS, read_results
+from .run import PSEUDO_METHODS
 
 __all__ = [
     "EXACT_METHODS",
@@ -44,11 +47,14 @@ __all__ = [
     "cell_summary",
     "best_of_k",
     "gap_to_exact",
+    "gap_to_bound",
     "plot_traffic",
+    "plot_gap_to_bound",
     "plot_roots",
     "plot_gaps",
     "plot_times",
     "summary_markdown",
+    "gap_to_bound_markdown",
     "paper_comparison",
     "write_report",
 ]
@@ -111,8 +117,12 @@ def mean_ci(values: Sequence[float] | np.ndarray, level: float = 0.95) -> tuple[
     return (mean, mean - half, mean + half)
 
 
-def _load(results: pd.DataFrame | str | Path | Iterable[str | Path]) -> pd.DataFrame:
-    return results if isinstance(results, pd.DataFrame) else read_results(results)
+def _load(
+    results: pd.DataFrame | str | Path | Iterable[str | Path], *, traffic: str | None = "uniform"
+) -> pd.DataFrame:
+    """The results as a frame; by default only the paper's traffic (the paper's figures are about it)."""
+    df = results if isinstance(results, pd.DataFrame) else read_results(results)
+    return df if traffic is None else df[df["traffic"] == traffic]
 
 
 def traffic_frame(results, *, budget_model: str = "uniform") -> pd.DataFrame:
@@ -212,6 +222,46 @@ def gap_to_exact(results, *, exact: str | None = None) -> pd.DataFrame:
     merged = others.merge(opt, on=keys, how="inner")
     merged["gap"] = (merged["objective"] - merged["optimum"]) / merged["optimum"]
     return merged[[*keys, "method", "objective", "optimum", "gap"]]
+
+
+def gap_to_bound(results) -> pd.DataFrame:
+    """Every tree's relative gap to the best proven bound of its instance, per row.
+
+    The best bound of an instance (one key of :data:`KEY_COLUMNS` but the
+    method: traffic, size, budgets, seed and root) is the largest
+    ``lower_bound`` of any row on it, every method and the ``gomory-hu`` row
+    included: each is a valid bound, so their maximum is too.  ``gap =
+    (objective - best_bound) / objective``, the definition of the rows' own
+    ``gap`` column; it is 0 for a proven optimum.  ``bound_by`` is the method
+    whose bound is the best and ``solved`` whether some tree meets it (the
+    instance is solved to proven optimality).  Rows without a tree, the
+    pseudo-methods and instances proven to have no tree are left out.  Every
+    traffic pattern is included.
+    """
+    df = _load(results, traffic=None)
+    cols = [*_INSTANCE_KEY, "method", "objective", "best_bound", "bound_by", "solved", "termination", "gap"]
+    if not len(df):
+        return pd.DataFrame(columns=cols)
+    bounds = df[np.isfinite(df["lower_bound"])].sort_values("lower_bound", ascending=False, kind="stable")
+    best = bounds.drop_duplicates(_INSTANCE_KEY)[[*_INSTANCE_KEY, "lower_bound", "method"]]
+    best = best.rename(columns={"lower_bound": "best_bound", "method": "bound_by"})
+    trees = df[~df["method"].isin(PSEUDO_METHODS) & np.isfinite(df["objective"])]
+    merged = trees.merge(best, on=_INSTANCE_KEY, how="inner")
+    top = merged.groupby(_INSTANCE_KEY, dropna=False)["objective"].transform("min")
+    merged["solved"] = top <= merged["best_bound"] * (1 + _SOLVED_RTOL)
+    objective = merged["objective"].to_numpy(dtype=float)
+    bound = merged["best_bound"].to_numpy(dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        gap = np.where(objective == 0, 0.0, (objective - bound) / np.abs(objective))
+    merged["gap"] = gap
+    return merged[cols].reset_index(drop=True)
+
+
+# The instance of a row: its key without the method.
+_INSTANCE_KEY = [c for c in KEY_COLUMNS if c != "method"]
+# A tree within this relative distance of the best bound counts as solving the instance
+# (the solution layer's own tolerance for "a bound meets the cost").
+_SOLVED_RTOL = 1e-9
 
 
 # ------------------------------------------------------------------- figures
@@ -398,6 +448,74 @@ def plot_times(results) -> Figure:
     return fig
 
 
+def _traffic_order(kinds: Iterable[str]) -> list[str]:
+    """Traffic patterns, the paper's first, then the generators' order."""
+    from .run import traffic_kinds
+
+    kinds = list(dict.fromkeys(kinds))
+    known = [k for k in traffic_kinds() if k in kinds]
+    return known + sorted(k for k in kinds if k not in known)
+
+
+def plot_gap_to_bound(results, *, methods: Iterable[str] | None = None) -> Figure:
+    """Each method's mean (solid) and worst (dotted) gap to the best proven bound vs ``n``.
+
+    One panel per traffic pattern (columns) and ``h_max`` (rows); see
+    :func:`gap_to_bound`.  A hollow marker means some solves of that cell
+    stopped at their time limit.
+    """
+    gaps = gap_to_bound(results)
+    if methods is not None:
+        gaps = gaps[gaps["method"].isin(list(methods))]
+    kinds = _traffic_order(gaps["traffic"].unique())
+    caps = sorted(gaps["h_max"].unique())
+    rows, cols = max(len(caps), 1), max(len(kinds), 1)
+    fig = Figure(figsize=(3.6 * cols, 2.9 * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey="row")
+    wide = len(gaps) and gaps["n"].max() > 20 * max(gaps["n"].min(), 1)
+    for i, h in enumerate(caps):
+        for j, kind in enumerate(kinds):
+            ax = axes[i][j]
+            sub = gaps[(gaps["h_max"] == h) & (gaps["traffic"] == kind)]
+            for m in _method_order(sub["method"]):
+                g = sub[sub["method"] == m]
+                cells = g.groupby("n").agg(
+                    mean=("gap", "mean"),
+                    worst=("gap", "max"),
+                    stopped=("termination", lambda t: (t == "time_limit").any()),
+                )
+                cells = cells.reset_index()
+                style = _style(m)
+                color = style.get("color")
+                (line,) = ax.plot(cells["n"], 100 * cells["mean"], color=color, label=style["label"], lw=1.5)
+                color = line.get_color()
+                ax.plot(cells["n"], 100 * cells["worst"], linestyle=":", color=color, lw=1)
+                marker = style.get("marker") or "o"
+                done, stopped = cells[~cells["stopped"]], cells[cells["stopped"]]
+                ax.plot(done["n"], 100 * done["mean"], linestyle="", marker=marker, color=color, ms=4)
+                ax.plot(
+                    stopped["n"],
+                    100 * stopped["mean"],
+                    linestyle="",
+                    marker=marker,
+                    ms=6,
+                    markerfacecolor="none",
+                    markeredgecolor=color,
+                )
+            ax.set_title(f"{kind}, $h_{{max}}$ = {_hmax_text(h)}", fontsize=9)
+            if wide:
+                ax.set_xscale("log")
+            ax.grid(alpha=0.3)
+            if i == rows - 1:
+                ax.set_xlabel("nodes $n$")
+            if j == 0:
+                ax.set_ylabel("gap to best bound (%)")
+    if len(gaps):
+        axes[0][-1].legend(fontsize=7, title="mean (solid), worst (dotted)", title_fontsize=7)
+    return fig
+
+
 # -------------------------------------------------------------------- tables
 def _fmt_cell(row: pd.Series, digits: int = 3) -> str:
     if math.isnan(row["mean"]):
@@ -418,11 +536,15 @@ def _markdown_table(header: Sequence[str], body: Iterable[Sequence[str]]) -> lis
 
 def summary_markdown(results) -> str:
     """The Markdown summary: traffic per cell with 95% intervals, Fig. 2, gaps, times."""
-    df = _load(results)
+    everything = _load(results, traffic=None)
+    df = everything[everything["traffic"] == "uniform"]
     out = ["# Experiment summary", ""]
-    methods = _method_order(df["method"].unique())
+    methods = _method_order(everything["method"].unique())
+    kinds = _traffic_order(everything["traffic"].unique())
     out.append(
-        f"{len(df)} rows; methods: {', '.join(methods)}. "
+        f"{len(everything)} rows; methods: {', '.join(methods)}; traffic: {', '.join(kinds)}. "
+        "The paper's tables (traffic, Fig. 2, gap to the exact optimum, time) use the paper's uniform "
+        "traffic; the gap to the best proven bound covers every pattern. "
         "Cells: mean [95% t-interval over instances]; `*k/N`: k of the N solves stopped at their time "
         "limit (the mean is over incumbents). Traffic is with the flows normalised to total 1, so it "
         "is the flow-weighted mean path length."
@@ -491,6 +613,46 @@ def summary_markdown(results) -> str:
                 row.append(cell + (f" *{limit}" if limit else ""))
             body.append(row)
         out += _markdown_table(["n", *order], body)
+    bound_table = gap_to_bound_markdown(everything)
+    if bound_table:
+        out += ["", bound_table.rstrip("\n")]
+    return "\n".join(out) + "\n"
+
+
+def gap_to_bound_markdown(results) -> str:
+    """The table of :func:`gap_to_bound`: mean / worst gap (%) per traffic, ``h_max``, ``n`` and method.
+
+    ``solved`` counts the instances some tree meets the best bound on (proven
+    optimal); ``*k``: k of the method's solves stopped at their time limit.
+    """
+    gaps = gap_to_bound(results)
+    if not len(gaps):
+        return ""
+    order = _method_order(gaps["method"].unique())
+    out = [
+        "## Gap to the best proven bound (mean / worst, %)",
+        "",
+        "Per instance the best bound is the largest lower bound any method (or Gomory-Hu) proved on it; "
+        "gap = (objective - best bound) / objective. `solved`: instances on which some tree meets that bound "
+        "(proven optimal). `*k`: k solves stopped at their time limit.",
+        "",
+    ]
+    body = []
+    kinds = _traffic_order(gaps["traffic"].unique())
+    for kind in kinds:
+        for (h, n), g in gaps[gaps["traffic"] == kind].groupby(["h_max", "n"]):
+            per_instance = g.drop_duplicates(_INSTANCE_KEY)
+            row = [kind, _hmax_text(h), str(n), str(len(per_instance)), f"{int(per_instance['solved'].sum())}"]
+            for m in order:
+                x = g[g["method"] == m]
+                if not len(x):
+                    row.append("")
+                    continue
+                limit = int((x["termination"] == "time_limit").sum())
+                cell = f"{100 * x['gap'].mean():.2f} / {100 * x['gap'].max():.2f}"
+                row.append(cell + (f" *{limit}" if limit else ""))
+            body.append(row)
+    out += _markdown_table(["traffic", "h_max", "n", "instances", "solved", *order], body)
     return "\n".join(out) + "\n"
 
 
@@ -641,6 +803,7 @@ FIGURES = {
     "fig2_roots": "Fig. 2 analogue: best of k random roots (n = 5) and the best root",
     "gap_to_exact": "each heuristic's mean and worst gap to the exact optimum vs n",
     "solve_time": "solve time vs n per method, log axis (median, 10-90% band)",
+    "gap_to_bound": "each method's mean and worst gap to the best proven bound, by traffic pattern, h_max and n",
 }
 
 
@@ -653,12 +816,22 @@ def write_report(
     command: str | None = None,
     comparison_path: str | Path | None = None,
 ) -> list[Path]:
-    """Write every figure that the results support, ``summary.md`` and, when exact
-    results at ``n = 7`` exist, the paper comparison (default
-    ``out_dir/paper_comparison.md``); returns the paths written."""
-    df = _load(results)
+    """Write every figure that the results support, ``summary.md``,
+    ``gap_to_bound.md`` and, when exact results at ``n = 7`` exist, the paper
+    comparison (default ``out_dir/paper_comparison.md``); returns the paths
+    written.
+
+    Raises
+    ------
+    OptionError
+        If ``out_dir`` or ``comparison_path`` cannot be created or written (one
+        line, naming the path and the reason).
+    """
+    everything = _load(results, traffic=None)
+    df = everything[everything["traffic"] == "uniform"]
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with _writing(out, "--out"):
+        out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     figures: dict[str, Figure] = {}
     tf = traffic_frame(df)
@@ -674,18 +847,36 @@ def write_report(
             figures["solve_time"] = plot_times(df)
     if len(best_of_k(df)):
         figures["fig2_roots"] = plot_roots(df)
+    bound_table = gap_to_bound_markdown(everything)
+    if bound_table:
+        figures["gap_to_bound"] = plot_gap_to_bound(everything)
     for name, fig in figures.items():
         for ext in formats:
             path = out / f"{name}.{ext}"
-            fig.savefig(path, dpi=150)
+            with _writing(path, "--out"):
+                fig.savefig(path, dpi=150)
             written.append(path)
-    summary = out / "summary.md"
-    summary.write_text(summary_markdown(df))
-    written.append(summary)
+    texts = [(out / "summary.md", summary_markdown(everything), "--out")]
+    if bound_table:
+        texts.append((out / "gap_to_bound.md", bound_table, "--out"))
     exact_at_7 = df[(df["n"] == PAPER_VALUES["n"]) & df["method"].isin(EXACT_METHODS) & (df["root_rule"] == "instance")]
     if len(exact_at_7):
         path = out / "paper_comparison.md" if comparison_path is None else Path(comparison_path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(paper_comparison(df, command=command))
+        option = "--out" if comparison_path is None else "--paper-comparison"
+        with _writing(path, option):
+            path.parent.mkdir(parents=True, exist_ok=True)
+        texts.append((path, paper_comparison(df, command=command), option))
+    for path, text, option in texts:
+        with _writing(path, option):
+            path.write_text(text)
         written.append(path)
     return written
+
+
+@contextlib.contextmanager
+def _writing(path: Path, option: str) -> Iterator[None]:
+    """Turn a failed write into a one-line :class:`OptionError` naming ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        raise OptionError(option, f"cannot write {path}: {exc.strerror or exc}") from None

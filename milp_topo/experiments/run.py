@@ -1,12 +1,14 @@
 """The paper's experiments (section VI), exact and at larger sizes, as tidy tables.
 
 An experiment is a list of :class:`Task` s, one per (instance, root, method); each
-task builds its instance with :func:`milp_topo.generate.paper_instance`
-(``PROBLEM.md`` section 8), solves it through :func:`milp_topo.solve.solve` (so every
-row is checked by the one evaluator) and returns one row of :data:`COLUMNS`.
-:func:`run_experiment` runs the tasks in local processes or on a Dask cluster,
-appends each row to the results file as it finishes, and skips the rows the file
-already holds, so an interrupted run loses nothing.
+task builds its instance (:func:`experiment_instance`: the paper's,
+``PROBLEM.md`` section 8, or another traffic pattern), solves it through
+:func:`milp_topo.solve.solve` (so every row is checked by the one evaluator) and
+returns one row of :data:`COLUMNS`.  :func:`run_experiment` runs the tasks in
+local processes or on a Dask cluster, appends each row to the results file as it
+finishes (:mod:`milp_topo.experiments.results`: one writer at a time, whole rows
+only), and skips the rows the file already holds, so an interrupted run loses
+nothing.
 
 Two pseudo-methods need no solver: ``initial`` (the initial tree, evaluated) and
 ``gomory-hu`` (the unconstrained optimum of eq. 3, a lower bound for every root and
@@ -35,10 +37,11 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import csv
+import ctypes
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 import time
@@ -53,6 +56,18 @@ import pandas as pd
 
 from ..core.instance import Instance, InstanceError
 from ..errors import OptionError
+from .results import (
+    COLUMNS,
+    KEY_COLUMNS,
+    ResultsLocked,
+    Sink,
+    _normalise,
+    check_output,
+    keys_of,
+    load_for_resume,
+    lock_results,
+    read_results,
+)
 
 __all__ = [
     "COLUMNS",
@@ -65,45 +80,20 @@ __all__ = [
     "available_methods",
     "check_methods",
     "experiment_instance",
+    "traffic_kinds",
+    "check_traffic",
     "root_draws",
     "plan_tasks",
     "run_task",
     "run_experiment",
     "read_results",
+    "ResultsLocked",
 ]
 
 PSEUDO_METHODS = ("initial", "gomory-hu")
 # Fig. 1's columns; the ones not installed are left out unless asked for by name.
 DEFAULT_METHODS = ("initial", "greedy", "paper-bnb", "milp", "gomory-hu")
 BUDGET_MODELS = ("uniform", "max")
-
-COLUMNS = [
-    "n",
-    "h_max",
-    "instance_seed",
-    "root",
-    "method",
-    "status",
-    "objective",
-    "initial_objective",
-    "lower_bound",
-    "gap",
-    "moved_nodes",
-    "total_hops",
-    "seconds",
-    # Extras: how the row was made, so one file can hold several experiments.
-    "root_rule",
-    "roots",
-    "draw",
-    "budget_model",
-    "tree_feasible",
-    "time_limit",
-    "termination",
-]
-# Columns a results file written before they existed may lack (filled in on reading).
-_LATER_COLUMNS = ("termination",)
-# One row per key: a rerun skips the keys already in the file.
-KEY_COLUMNS = ["n", "h_max", "budget_model", "instance_seed", "root_rule", "roots", "root", "method"]
 
 # The paper's two experiments (PROBLEM.md section 8); ``sweep`` takes everything
 # from the command line.
@@ -134,7 +124,8 @@ class Task:
     ``root_rule`` is ``instance`` (the generator's own uniform root, Fig. 1) or
     ``all`` (every root is solved, Fig. 2); ``roots`` is then the number ``K``
     of random root draws and ``draw`` the first position (1-based) at which this
-    root appears among them, or ``None`` if it is not drawn.
+    root appears among them, or ``None`` if it is not drawn.  ``traffic`` is the
+    flow pattern (:func:`experiment_instance`).
     """
 
     n: int
@@ -147,6 +138,7 @@ class Task:
     roots: int | None = None
     budget_model: str = "uniform"
     time_limit: float | None = None
+    traffic: str = "uniform"
 
     def key(self) -> tuple:
         """The row's identity in a results file (see :data:`KEY_COLUMNS`)."""
@@ -154,6 +146,7 @@ class Task:
             self.n,
             _hmax_value(self.h_max),
             self.budget_model,
+            self.traffic,
             self.instance_seed,
             self.root_rule,
             -1 if self.roots is None else self.roots,
@@ -196,22 +189,62 @@ def check_methods(methods: Iterable[str] | None) -> list[str]:
     return chosen
 
 
-def experiment_instance(n: int, seed: int, hmax: int | None, *, budget_model: str = "uniform") -> Instance:
+def traffic_kinds() -> tuple[str, ...]:
+    """The traffic patterns this installation can generate (``uniform`` is the paper's)."""
+    try:
+        from ..core.traffic import TRAFFIC_KINDS
+    except ImportError:
+        return ("uniform",)
+    return tuple(TRAFFIC_KINDS)
+
+
+def check_traffic(kinds: Iterable[str]) -> list[str]:
+    """The traffic patterns asked for, validated and without repeats.
+
+    Raises
+    ------
+    OptionError
+        On an unknown pattern, or an empty list.
+    """
+    known = traffic_kinds()
+    chosen: list[str] = []
+    for kind in kinds:
+        if kind not in known:
+            raise OptionError("--traffic", f"unknown traffic pattern {kind!r} (available: {', '.join(known)})")
+        if kind not in chosen:
+            chosen.append(kind)
+    if not chosen:
+        raise OptionError("--traffic", "no traffic pattern given")
+    return chosen
+
+
+def experiment_instance(
+    n: int, seed: int, hmax: int | None, *, budget_model: str = "uniform", traffic: str = "uniform"
+) -> Instance:
     """The instance of one experiment cell.
 
-    ``budget_model="uniform"`` is the paper's set-up (``h(v) ~ U{0..h_max}``, via
-    :func:`~milp_topo.generate.paper_instance`); ``"max"`` gives every node the
-    budget ``h_max`` (a what-if, used to explain the paper's values; the tree,
-    flows and root are the same).
+    ``traffic="uniform"`` is the paper's instance
+    (:func:`~milp_topo.core.generate.paper_instance`); any other pattern comes
+    from :func:`milp_topo.core.traffic.make_instance` with the paper's uniform
+    labelled tree.  ``budget_model="uniform"`` is the generator's budgets (the
+    paper's ``h(v) ~ U{0..h_max}``); ``"max"`` gives every node the budget
+    ``h_max`` (a what-if, used to explain the paper's values; the tree, flows
+    and root are the same).
     """
-    from ..core.generate import paper_instance
+    if budget_model not in BUDGET_MODELS:
+        raise _bad_budget_model(budget_model)
+    if traffic == "uniform":
+        from ..core.generate import paper_instance
 
-    inst = paper_instance(n, seed, hmax)
-    if budget_model == "uniform":
-        return inst
+        inst = paper_instance(n, seed, hmax)
+    else:
+        check_traffic([traffic])
+        from ..core.traffic import make_instance
+
+        inst = make_instance(traffic, n, seed=seed, hmax=hmax)
     if budget_model == "max":
         return inst.with_budgets([hmax] * n)
-    raise _bad_budget_model(budget_model)
+    return inst
 
 
 def _bad_budget_model(name: str) -> InstanceError:
@@ -244,6 +277,7 @@ def plan_tasks(
     seed: int = 0,
     time_limit: float | None = None,
     budget_model: str = "uniform",
+    traffic: Iterable[str] = ("uniform",),
 ) -> list[Task]:
     """The tasks of an experiment, in a fixed order.
 
@@ -265,6 +299,9 @@ def plan_tasks(
         Seconds per solve.
     budget_model : {"uniform", "max"}
         See :func:`experiment_instance`.
+    traffic : iterable of str
+        Traffic patterns (:func:`traffic_kinds`); every pattern gets the same
+        sizes, seeds, budget caps and methods.
 
     Raises
     ------
@@ -286,22 +323,24 @@ def plan_tasks(
     if budget_model not in BUDGET_MODELS:
         raise _bad_budget_model(budget_model)
     chosen = check_methods(methods)
+    patterns = check_traffic(traffic)
     tasks: list[Task] = []
-    for n in sizes:
-        for i in range(instances):
-            s = seed + i
-            if roots is None:
-                from ..core.generate import paper_instance
-
-                cells = [("instance", paper_instance(n, s, None).root_index(), None)]
-            else:
-                draws = root_draws(n, s, roots)
-                first = {r: draws.index(r) + 1 for r in set(draws)}
-                cells = [("all", r, first.get(r)) for r in range(n)]
-            for h in caps:
-                for rule, r, draw in cells:
-                    for m in chosen:
-                        tasks.append(Task(n, h, s, rule, r, m, draw, roots, budget_model, time_limit))
+    for kind in patterns:
+        for n in sizes:
+            for i in range(instances):
+                s = seed + i
+                for h in caps:
+                    if roots is None:
+                        # the generator's own root (for the paper's, the same for every h_max)
+                        own = experiment_instance(n, s, h, traffic=kind).root_index()
+                        cells = [("instance", own, None)]
+                    else:
+                        draws = root_draws(n, s, roots)
+                        first = {r: draws.index(r) + 1 for r in set(draws)}
+                        cells = [("all", r, first.get(r)) for r in range(n)]
+                    for rule, r, draw in cells:
+                        for m in chosen:
+                            tasks.append(Task(n, h, s, rule, r, m, draw, roots, budget_model, time_limit, kind))
     return tasks
 
 
@@ -314,7 +353,9 @@ def run_task(task: Task) -> dict[str, Any]:
     from ..core.trees import root_tree
     from ..solve import solve
 
-    inst = experiment_instance(task.n, task.instance_seed, task.h_max, budget_model=task.budget_model)
+    inst = experiment_instance(
+        task.n, task.instance_seed, task.h_max, budget_model=task.budget_model, traffic=task.traffic
+    )
     t0 = time.perf_counter()
     if task.method == "initial":
         sol = finalize(inst, RawResult(inst.initial_parent(task.root), Termination.COMPLETED), method="initial")
@@ -359,6 +400,7 @@ def run_task(task: Task) -> dict[str, Any]:
         draw=task.draw,
         budget_model=task.budget_model,
         time_limit=task.time_limit,
+        traffic=task.traffic,
     )
     return {c: row.get(c) for c in COLUMNS}
 
@@ -379,148 +421,6 @@ def _solution_row(sol) -> dict[str, Any]:
     }
 
 
-# ----------------------------------------------------------------- results files
-def _format(path: Path) -> str:
-    suffix = path.suffix.lower()
-    if suffix == ".csv":
-        return "csv"
-    if suffix in (".parquet", ".pq"):
-        return "parquet"
-    raise InstanceError(str(path), "--out", "results file must end in .csv or .parquet")
-
-
-def read_results(path: str | Path | Iterable[str | Path]) -> pd.DataFrame:
-    """Read one or several results files (CSV or Parquet) into one tidy frame.
-
-    Raises
-    ------
-    InstanceError
-        If a file is missing, has another extension, or lacks a column of
-        :data:`COLUMNS`.
-    """
-    paths = [path] if isinstance(path, str | Path) else list(path)
-    frames = []
-    for p in map(Path, paths):
-        if not p.exists():
-            raise InstanceError(str(p), "RESULTS", "no such file")
-        frame = pd.read_csv(p) if _format(p) == "csv" else pd.read_parquet(p)
-        missing = [c for c in COLUMNS if c not in frame.columns and c not in _LATER_COLUMNS]
-        if missing:
-            raise InstanceError(
-                str(p), "columns", f"not a results file of `milp-topo experiment` (missing {', '.join(missing)})"
-            )
-        frames.append(frame)
-    return _normalise(pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=COLUMNS))
-
-
-def _normalise(frame: pd.DataFrame) -> pd.DataFrame:
-    """One dtype per column, whatever file format or worker produced the rows.
-
-    Rows written before ``status`` and ``termination`` were split (status
-    ``time_limit``) are read as status ``feasible``, termination ``time_limit``.
-    """
-    frame = frame.reindex(columns=COLUMNS).copy()
-    frame["termination"] = frame["termination"].astype(object).where(frame["termination"].notna(), "")
-    old = frame["status"].astype(str) == "time_limit"
-    frame.loc[old, "termination"] = "time_limit"
-    frame.loc[old, "status"] = "feasible"
-    frame["termination"] = frame["termination"].astype(str)
-    for c in ("n", "instance_seed", "root", "moved_nodes", "total_hops"):
-        frame[c] = frame[c].astype("int64")
-    for c in ("h_max", "objective", "initial_objective", "lower_bound", "gap", "seconds", "time_limit"):
-        frame[c] = pd.to_numeric(frame[c], errors="coerce").astype("float64")
-    frame["draw"] = pd.to_numeric(frame["draw"], errors="coerce").astype("Int64")
-    # -1: no root draws (each instance's own root); an integer key column, unlike NaN.
-    frame["roots"] = pd.to_numeric(frame["roots"], errors="coerce").fillna(-1).astype("int64")
-    for c in ("method", "status", "root_rule", "budget_model"):
-        frame[c] = frame[c].astype(str)
-    frame["tree_feasible"] = (
-        frame["tree_feasible"]
-        .map(lambda x: x if isinstance(x, bool | np.bool_) else str(x).strip().lower() == "true")
-        .astype(bool)
-    )
-    return frame
-
-
-def _keys(frame: pd.DataFrame) -> set[tuple]:
-    return set(frame[KEY_COLUMNS].itertuples(index=False, name=None))
-
-
-class _Sink:
-    """Appends rows to a results file as they arrive.
-
-    CSV rows are appended and flushed one by one.  Parquet cannot be appended
-    to, so the file is rewritten (to a temporary name, then renamed) at most
-    every few seconds and on close; an interrupt loses at most those seconds.
-    """
-
-    def __init__(self, path: Path | None, existing: pd.DataFrame):
-        self.path = path
-        self.kind = None if path is None else _format(path)
-        self.rows: list[dict[str, Any]] = []
-        self.existing = existing
-        self._last_flush = time.monotonic()
-        self._fh = None
-        if self.kind == "csv":
-            assert path is not None
-            path.parent.mkdir(parents=True, exist_ok=True)
-            new = not path.exists() or path.stat().st_size == 0
-            self._fh = path.open("a", newline="")
-            self._writer = csv.DictWriter(self._fh, fieldnames=COLUMNS)
-            if new:
-                self._writer.writeheader()
-                self._fh.flush()
-
-    def add(self, row: dict[str, Any]) -> None:
-        self.rows.append(row)
-        if self.kind == "csv":
-            self._writer.writerow({c: _csv_value(row[c]) for c in COLUMNS})
-            self._fh.flush()
-        elif self.kind == "parquet" and time.monotonic() - self._last_flush > 5.0:
-            self._write_parquet()
-
-    def _write_parquet(self) -> None:
-        assert self.path is not None
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        self.frame().to_parquet(tmp, index=False)
-        os.replace(tmp, self.path)
-        self._last_flush = time.monotonic()
-
-    def frame(self) -> pd.DataFrame:
-        new = _normalise(pd.DataFrame(self.rows, columns=COLUMNS)) if self.rows else None
-        if new is None:
-            return self.existing
-        return new if self.existing.empty else pd.concat([self.existing, new], ignore_index=True)
-
-    def close(self) -> None:
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
-        elif self.kind == "parquet" and self.rows:
-            self._write_parquet()
-
-
-def _drop_torn_line(path: Path) -> None:
-    """Cut a last line that a killed run left half-written, so the rerun appends cleanly."""
-    if not path.exists() or path.stat().st_size == 0:
-        return
-    with path.open("rb+") as fh:
-        fh.seek(-1, os.SEEK_END)
-        if fh.read(1) == b"\n":
-            return
-        data = path.read_bytes()
-        fh.truncate(data.rfind(b"\n") + 1)
-
-
-def _csv_value(x: Any) -> Any:
-    if x is None:
-        return ""
-    if isinstance(x, float):
-        return repr(x)  # round-trips exactly; 'inf' for unlimited budgets
-    return x
-
-
 # ------------------------------------------------------------------- execution
 def run_experiment(
     tasks: Sequence[Task],
@@ -529,6 +429,7 @@ def run_experiment(
     workers: int | None = None,
     scheduler: str | Any | None = None,
     progress: bool | None = None,
+    wait: bool = False,
 ) -> pd.DataFrame:
     """Run the tasks not yet in ``out`` and return every row (old and new).
 
@@ -538,15 +439,19 @@ def run_experiment(
         From :func:`plan_tasks`.
     out : path, optional
         Results file (``.csv`` or ``.parquet``): rows already there are skipped,
-        new rows are appended as they finish.
+        new rows are appended as they finish.  The file is locked for the whole
+        run (see :func:`~milp_topo.experiments.results.lock_results`).
     workers : int, optional
         Local worker processes (default: every core this process may use;
-        ``1`` runs in this process).
+        ``1`` runs in this process).  They exit when this process dies.
     scheduler : str or distributed.Client, optional
         Address of a running Dask distributed scheduler (or a client): run the
         tasks there instead of in local processes.
     progress : bool, optional
         Show a progress bar (default: only when stderr is a terminal).
+    wait : bool
+        If another process is writing ``out``, wait for it to finish (then skip
+        the rows it wrote) instead of refusing.
 
     Returns
     -------
@@ -559,23 +464,25 @@ def run_experiment(
     ExperimentError
         After the other rows are written, if some task raised (those rows are
         not written, so a rerun tries them again).
-    InstanceError
-        If ``out`` is not a results file, or the Dask extra is missing.
+    ResultsLocked
+        If another process is writing ``out`` and ``wait`` is false.
+    InstanceError, OptionError
+        Before any solve: if ``out`` is not a results file or cannot be written
+        (Parquet without pyarrow, say), or the Dask extra is missing.
     """
     path = None if out is None else Path(out)
-    if path is not None and _format(path) == "csv":
-        _drop_torn_line(path)
-    existing = (
-        read_results(path)
-        if path is not None and path.exists() and path.stat().st_size > 0
-        else _normalise(pd.DataFrame(columns=COLUMNS))
-    )
-    done = _keys(existing)
-    todo = [t for t in tasks if t.key() not in done]
-    sink = _Sink(path, existing)
     failures: list[tuple[Task, str]] = []
     workers = workers or _cores()
     with contextlib.ExitStack() as stack:
+        if path is None:
+            existing = _normalise(pd.DataFrame(columns=COLUMNS))
+        else:
+            check_output(path)
+            stack.enter_context(lock_results(path, wait=wait))
+            existing = load_for_resume(path)
+        done = keys_of(existing)
+        todo = [t for t in tasks if t.key() not in done]
+        sink = Sink(path, existing)
         stack.callback(sink.close)
         if not todo:
             results: Iterable[tuple[Task, dict | None, str | None]] = ()
@@ -623,10 +530,45 @@ def _run_processes(
     # user's script, but is unsafe once the parent runs other threads (a Dask
     # client, for one): then spawn.
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1 else "spawn"
-    pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=multiprocessing.get_context(method))
+    pool = cf.ProcessPoolExecutor(
+        max_workers=min(workers, len(todo)),
+        mp_context=multiprocessing.get_context(method),
+        initializer=_die_with_parent,
+        initargs=(os.getpid(),),
+    )
     stack.callback(_stop_pool, pool)
     futures = [pool.submit(_guarded, t) for t in todo]
     return (fut.result() for fut in cf.as_completed(futures))
+
+
+# Linux's prctl(PR_SET_PDEATHSIG): the kernel signals a worker when its parent dies.
+_PR_SET_PDEATHSIG = 1
+USE_PDEATHSIG = True
+PARENT_POLL_SECONDS = 0.5
+
+
+def _die_with_parent(parent: int) -> None:
+    """Worker initializer: end this worker when the process that started it dies.
+
+    A killed parent (``SIGKILL``, out of memory) cannot stop its pool, and a
+    worker in a long solve would run on for its whole time limit.  On Linux the
+    kernel sends ``SIGTERM`` when the parent dies (``PR_SET_PDEATHSIG``); a
+    daemon thread polling :func:`os.getppid` is the portable fallback (it needs
+    the GIL, so it may wait for a solver's C code to yield).
+    """
+    if USE_PDEATHSIG and sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != parent:  # died before the request took effect
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent,), name="milp-topo-parent-watch", daemon=True).start()
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_SECONDS)
+    os._exit(1)
 
 
 def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:

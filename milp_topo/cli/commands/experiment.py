@@ -5,9 +5,12 @@ fig2: n = 5, every root solved; the first K seeded random root draws are marked
 (best of k = 1..K random roots, and the best root).  sweep: your own grid.
 
 Instances follow PROBLEM.md section 8 (instance i has seed SEED + i; the same tree,
-flows and root for every h_max).  Rows are appended to OUT (.csv or .parquet) as
-they finish; a rerun with the same OUT skips the rows already there.  Draw the
-figures with `milp-topo report OUT --out DIR`.
+flows and root for every h_max); --traffic adds other flow patterns (convergecast,
+hotspot, teams, gravity, mixed) with the same seeds.  Rows are appended to OUT
+(.csv or .parquet) as they finish; a rerun with the same OUT skips the rows
+already there.  One run writes OUT at a time: a second is refused (exit 2), or
+with --wait runs after the first and skips its rows.  Draw the figures with
+`milp-topo report OUT --out DIR`.
 """
 
 from __future__ import annotations
@@ -16,12 +19,16 @@ import argparse
 import sys
 
 from ...errors import OptionError
-from ...experiments.run import KEY_COLUMNS, PRESETS, ExperimentError, available_methods, plan_tasks, run_experiment
 from ._common import time_limit_type
 
 NAME = "experiment"
 HELP = "run the paper's Fig. 1 / Fig. 2 experiments (or a sweep) over every method"
 ORDER = 40
+
+# The presets of milp_topo.experiments.run.PRESETS (tested to agree), named here so
+# that building the parser does not import pandas.
+KINDS = ("fig1", "fig2", "sweep")
+TRAFFIC_HELP = "uniform (the paper's), convergecast, hotspot, teams, gravity, mixed"
 
 
 def _int_list(text: str) -> list[int]:
@@ -76,7 +83,7 @@ def _positive_int(text: str) -> int:
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("kind", choices=sorted(PRESETS), help="fig1, fig2 or sweep")
+    p.add_argument("kind", choices=KINDS, help="fig1, fig2 or sweep")
     p.add_argument("--out", required=True, metavar="FILE", help="results file, .csv or .parquet (appended to)")
     p.add_argument("--sizes", type=_int_list, metavar="N", help="sizes n, e.g. 3..15 or 16..30:2 (sweep: required)")
     p.add_argument("--hmax", type=_hmax_list, metavar="H", help="budget caps: 1,3,10 (default) or unlimited")
@@ -102,17 +109,31 @@ def configure(p: argparse.ArgumentParser) -> None:
         default="uniform",
         help="uniform: h(v) ~ U{0..h_max} as in the paper (default); max: every node gets h_max (what-if)",
     )
+    p.add_argument(
+        "--traffic",
+        default="uniform",
+        metavar="KIND,KIND",
+        help=f"traffic patterns, comma-separated: {TRAFFIC_HELP}; default uniform",
+    )
     p.add_argument("--workers", type=_positive_int, metavar="N", help="local worker processes (default: all cores)")
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="run on this Dask distributed scheduler (needs the 'dask' extra) instead of local processes",
     )
+    p.add_argument(
+        "--wait",
+        action="store_true",
+        help="if another run is writing OUT, wait for it to finish (then skip its rows) instead of refusing",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (it is shown only on a terminal anyway)")
     p.add_argument("--list-methods", action="store_true", help="print the installed methods and exit")
 
 
 def run(args: argparse.Namespace) -> int:
+    from ...experiments.results import warnings_to_stderr
+    from ...experiments.run import KEY_COLUMNS, PRESETS, ExperimentError, available_methods, plan_tasks, run_experiment
+
     if args.list_methods:
         print("\n".join(available_methods()))
         return 0
@@ -124,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
     if args.kind == "fig1" and args.roots is not None:
         raise OptionError("--roots", "fig1 uses each instance's own root; use fig2 or sweep for --roots")
     methods = None if args.methods is None else [m.strip() for m in args.methods.split(",") if m.strip()]
+    traffic = [k.strip() for k in args.traffic.split(",") if k.strip()]
     tasks = plan_tasks(
         sizes=sizes,
         hmax=args.hmax if args.hmax is not None else preset["hmax"],
@@ -133,21 +155,24 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         time_limit=args.time_limit if args.time_limit is not None else preset["time_limit"],
         budget_model=args.budget_model,
+        traffic=traffic,
     )
     try:
-        frame = run_experiment(
-            tasks,
-            out=args.out,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=False if args.no_progress else None,
-        )
+        with warnings_to_stderr():
+            frame = run_experiment(
+                tasks,
+                out=args.out,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=False if args.no_progress else None,
+                wait=args.wait,
+            )
     except ExperimentError as exc:
         print(f"milp-topo: error: {exc}", file=sys.stderr)
         return 1
     keys = {t.key() for t in tasks}
     mine = frame[[k in keys for k in frame[KEY_COLUMNS].itertuples(index=False, name=None)]]
-    unfinished = int((mine["status"] == "time_limit").sum())
+    unfinished = int((mine["termination"] == "time_limit").sum())
     note = f"; {unfinished} stopped by the time limit" if unfinished else ""
     print(f"{len(mine)} rows for {len(tasks)} solves in {args.out}{note}")
     return 0

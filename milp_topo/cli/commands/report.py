@@ -3,10 +3,13 @@
 Writes into DIR, for whatever the results support: fig1_traffic (Fig. 1
 analogue, n = 3..15), traffic_all_sizes (every size, e.g. the exact curve to
 n = 30), fig2_roots (Fig. 2 analogue), gap_to_exact (each heuristic's mean and
-worst gap to the exact optimum), solve_time (log axis), each as PNG and SVG;
-summary.md (mean [95% interval] per cell); and paper_comparison.md (the paper's
-values at 7 nodes beside ours) when exact results at n = 7 exist.  Several
-results files are read as one table.
+worst gap to the exact optimum), solve_time (log axis), gap_to_bound (each
+method's gap to the best proven bound, by traffic pattern, h_max and n), each as
+PNG and SVG; summary.md (mean [95% interval] per cell); gap_to_bound.md; and
+paper_comparison.md (the paper's values at 7 nodes beside ours) when exact
+results at n = 7 exist.  The paper's figures use the uniform (paper's) traffic.
+Several results files are read as one table; damaged lines are skipped and
+repeated keys dropped but the first, each with a warning.
 """
 
 from __future__ import annotations
@@ -14,7 +17,6 @@ from __future__ import annotations
 import argparse
 
 from ...errors import OptionError
-from ...experiments.report import write_report
 
 NAME = "report"
 HELP = "figures (PNG, SVG) and Markdown tables from experiment results"
@@ -37,13 +39,17 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ...experiments.report import write_report
+    from ...experiments.results import warnings_to_stderr
+
     formats = [f.strip().lower() for f in args.formats.split(",") if f.strip()]
     bad = [f for f in formats if f not in ("png", "svg", "pdf")]
     if bad or not formats:
         raise OptionError("--formats", f"expected png, svg or pdf, got {args.formats!r}")
-    paths = write_report(
-        args.results, args.out, formats=formats, command=args.command, comparison_path=args.paper_comparison
-    )
+    with warnings_to_stderr():
+        paths = write_report(
+            args.results, args.out, formats=formats, command=args.command, comparison_path=args.paper_comparison
+        )
     for path in paths:
         print(path)
     return 0

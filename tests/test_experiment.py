@@ -586,3 +586,103 @@ def test_worker_initializer_notices_a_dead_parent(monkeypatch):
     exits.clear()
     real_watch(os.getppid() + 1)  # the watchdog ends the worker once its parent is gone
     assert exits == [1]
+
+
+# -------------------------------------------------------------- traffic patterns (issue 11)
+def _fake_make_instance(traffic, n, *, seed, hmax, tree="uniform", budget_model="uniform"):
+    """A stand-in generator: the paper's instance, plus one heavy pair for ``hotspot``."""
+    from milp_topo import Instance
+
+    base = paper_instance(n, seed, hmax)
+    if traffic == "uniform":
+        return base
+    flows = base.flows.copy()
+    i, j = np.random.default_rng([n, seed, 99]).choice(n, 2, replace=False)
+    flows[i, j] += 5.0
+    return Instance.create(
+        list(range(n)), list(base.edges), flows=flows / flows.sum(), budgets=list(base.budgets), root=base.root
+    )
+
+
+@pytest.fixture
+def fake_traffic(monkeypatch):
+    """``milp_topo.core.traffic`` as its API is agreed, whether or not the real module is installed."""
+    import types
+
+    module = types.ModuleType("milp_topo.core.traffic")
+    module.TRAFFIC_KINDS = ("uniform", "hotspot")
+    module.make_instance = _fake_make_instance
+    monkeypatch.setitem(sys.modules, "milp_topo.core.traffic", module)
+    return module
+
+
+def _same_instance(a, b) -> bool:
+    return (
+        a.nodes == b.nodes
+        and a.edges == b.edges
+        and np.array_equal(a.flows, b.flows)
+        and a.budgets == b.budgets
+        and a.root == b.root
+        and a.max_total_hops == b.max_total_hops
+        and a.max_degree == b.max_degree
+    )
+
+
+def test_uniform_traffic_is_the_paper_instance():
+    for n, seed, h in [(3, 0, 1), (7, 4, 10), (12, 2, None), (30, 1, 3)]:
+        assert _same_instance(experiment_instance(n, seed, h, traffic="uniform"), paper_instance(n, seed, h))
+
+
+def test_the_generators_uniform_reproduces_the_paper_instances():
+    traffic = pytest.importorskip("milp_topo.core.traffic", reason="the traffic generators are not installed yet")
+    assert "uniform" in traffic.TRAFFIC_KINDS
+    for n, seed, h in [(3, 0, 1), (7, 4, 10), (12, 2, None), (30, 1, 3), (60, 9, 0)]:
+        made = traffic.make_instance("uniform", n, seed=seed, hmax=h)
+        assert _same_instance(made, experiment_instance(n, seed, h)), (n, seed, h)
+
+
+def test_traffic_is_part_of_the_key(tmp_path, fake_traffic):
+    base = plan_tasks(sizes=[4, 5], hmax=[1, 10], instances=2, methods=["initial", "milp"])
+    both = plan_tasks(
+        sizes=[4, 5], hmax=[1, 10], instances=2, methods=["initial", "milp"], traffic=["uniform", "hotspot"]
+    )
+    assert len(both) == 2 * len(base) and len({t.key() for t in both}) == len(both)
+    assert [t for t in both if t.traffic == "uniform"] == base  # the paper's tasks are unchanged
+    out = tmp_path / "r.csv"
+    frame = run_experiment(both, out=out, workers=1, progress=False)
+    assert sorted(frame["traffic"].unique()) == ["hotspot", "uniform"] and len(frame) == len(both)
+    piv = frame[frame["method"] == "initial"].pivot_table(
+        index=["n", "h_max", "instance_seed"], columns="traffic", values="objective"
+    )
+    assert (piv["hotspot"] != piv["uniform"]).all()  # other flows, the same trees
+    assert (frame.loc[frame["method"] == "milp", "status"] == "optimal").all()
+    # a rerun of either pattern alone has nothing to do
+    assert len(run_experiment(base, out=out, workers=1, progress=False)) == len(both)
+    assert len(read_results(out)) == len(both)
+
+
+def test_old_results_files_are_uniform_traffic(tmp_path):
+    out = tmp_path / "old.csv"
+    tasks = plan_tasks(sizes=[3], hmax=[1], instances=2, methods=["initial"])
+    run_experiment(tasks, out=out, workers=1, progress=False)
+    pd.read_csv(out).drop(columns=["traffic", "termination"]).to_csv(out, index=False)  # as written before
+    frame = read_results(out)
+    assert (frame["traffic"] == "uniform").all() and len(frame) == 2
+    assert len(run_experiment(tasks, out=out, workers=1, progress=False)) == 2  # the same keys: nothing re-run
+
+
+def test_cli_sweep_over_traffic(tmp_path, capsys, fake_traffic):
+    out = tmp_path / "t.csv"
+    argv = ["experiment", "sweep", "--sizes", "4", "--hmax", "1", "--instances", "2", "--methods", "initial,greedy"]
+    assert main([*argv, "--traffic", "uniform,hotspot", "--workers", "1", "--out", str(out)]) == 0
+    assert "8 rows for 8 solves" in capsys.readouterr().out
+    assert sorted(read_results(out)["traffic"].unique()) == ["hotspot", "uniform"]
+    assert main([*argv, "--traffic", "uniform,nope", "--out", str(out)]) == 2
+    _one_line_error(capsys.readouterr().err, "--traffic: unknown traffic pattern 'nope' (available: uniform, hotspot)")
+
+
+def test_cli_names_the_presets():
+    from milp_topo.cli.commands.experiment import KINDS
+    from milp_topo.experiments.run import PRESETS
+
+    assert KINDS == tuple(sorted(PRESETS))

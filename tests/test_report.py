@@ -13,9 +13,12 @@ from milp_topo.cli.main import main
 from milp_topo.experiments.report import (
     best_of_k,
     cell_summary,
+    gap_to_bound,
+    gap_to_bound_markdown,
     gap_to_exact,
     mean_ci,
     paper_comparison,
+    plot_gap_to_bound,
     plot_roots,
     plot_traffic,
     summary_markdown,
@@ -219,3 +222,69 @@ def test_paper_comparison_into_an_unwritable_place_is_one_line(results, tmp_path
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"milp-topo: error: --paper-comparison: cannot write {table}")
+
+
+# -------------------------------------------------- gap to the best proven bound (issue 11)
+def _bound_rows() -> pd.DataFrame:
+    """Two instances (uniform seed 0, and hotspot seed 0: another instance) by hand."""
+    return _rows(
+        traffic=["uniform"] * 3 + ["hotspot"] * 3,
+        method=["milp", "greedy", "gomory-hu"] * 2,
+        status=["feasible", "feasible", "bound", "optimal", "feasible", "bound"],
+        termination=["time_limit", "completed", "completed", "proven", "completed", "completed"],
+        objective=[1.0, 1.2, 0.95, 2.0, 2.5, 1.5],
+        lower_bound=[0.9, 0.8, 0.95, 2.0, 1.5, 1.5],
+        root_rule=["instance"] * 6,
+        roots=[-1] * 6,
+    )
+
+
+def test_gap_to_bound_by_hand():
+    gaps = gap_to_bound(_bound_rows()).set_index(["traffic", "method"])
+    assert set(gaps.index) == {("uniform", "milp"), ("uniform", "greedy"), ("hotspot", "milp"), ("hotspot", "greedy")}
+    # uniform: the best bound is Gomory-Hu's 0.95 (above milp's own 0.9); nothing meets it
+    assert (
+        gaps.loc[("uniform", "milp"), "best_bound"] == 0.95 and gaps.loc[("uniform", "milp"), "bound_by"] == "gomory-hu"
+    )
+    assert math.isclose(gaps.loc[("uniform", "milp"), "gap"], 0.05)
+    assert math.isclose(gaps.loc[("uniform", "greedy"), "gap"], (1.2 - 0.95) / 1.2)
+    assert not gaps.loc[("uniform", "greedy"), "solved"]
+    # hotspot: the milp proved 2.0, so greedy is 20% off and the instance is solved
+    assert gaps.loc[("hotspot", "milp"), "gap"] == 0 and gaps.loc[("hotspot", "greedy"), "gap"] == 0.2
+    assert gaps.loc[("hotspot", "greedy"), "solved"] and gaps.loc[("hotspot", "greedy"), "bound_by"] == "milp"
+    # a row without a tree, and an instance proven to have none, are left out
+    frame = _bound_rows()
+    frame.loc[1, "objective"] = math.inf
+    frame.loc[3:5, "lower_bound"] = math.inf
+    assert list(gap_to_bound(frame)["method"]) == ["milp"]
+
+
+def test_gap_to_bound_table_and_figure():
+    frame = _bound_rows()
+    text = gap_to_bound_markdown(frame)
+    assert "| traffic | h_max | n | instances | solved | greedy | milp |" in text
+    assert "| uniform | 1 | 5 | 1 | 0 | 20.83 / 20.83 | 5.00 / 5.00 *1 |" in text
+    assert "| hotspot | 1 | 5 | 1 | 1 | 20.00 / 20.00 | 0.00 / 0.00 |" in text
+    assert text.index("| uniform") < text.index("| hotspot")  # the paper's pattern first
+    fig = plot_gap_to_bound(frame)
+    assert len(fig.axes) == 2  # one h_max, two patterns
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles[0].startswith("uniform") and titles[1].startswith("hotspot")
+    line = next(ln for ln in fig.axes[1].get_lines() if ln.get_label() == "greedy (Alg. 5)")
+    assert np.allclose(line.get_ydata(), [20.0])
+
+
+def test_report_shows_every_pattern_but_the_paper_figures_only_uniform(results, tmp_path):
+    frame, _ = results
+    hot = frame.assign(traffic="hotspot", objective=frame["objective"] * 3, lower_bound=frame["lower_bound"] * 3)
+    both = pd.concat([frame, hot], ignore_index=True)
+    # the Fig. 1 means are those of the paper's traffic alone
+    fig = plot_traffic(both, sizes=range(3, 16))
+    line = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "exact (MILP)")
+    sub = frame[(frame["method"] == "milp") & (frame["root_rule"] == "instance") & (frame["h_max"] == 1)]
+    assert np.allclose(line.get_ydata(), sub[sub["n"] <= 15].groupby("n")["objective"].mean().to_numpy())
+    paths = {p.name for p in write_report(both, tmp_path, formats=["png"])}
+    assert {"gap_to_bound.png", "gap_to_bound.md", "fig1_traffic.png", "summary.md"} <= paths
+    table = (tmp_path / "gap_to_bound.md").read_text()
+    assert "| uniform |" in table and "| hotspot |" in table
+    assert "## Gap to the best proven bound" in (tmp_path / "summary.md").read_text()

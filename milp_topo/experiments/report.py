@@ -122,6 +122,8 @@ def _load(
 ) -> pd.DataFrame:
     """The results as a frame; by default only the paper's traffic (the paper's figures are about it)."""
     df = results if isinstance(results, pd.DataFrame) else read_results(results)
+    if "traffic" not in df.columns:  # a frame of rows made before traffic patterns existed
+        df = df.assign(traffic="uniform")
     return df if traffic is None else df[df["traffic"] == traffic]
 
 

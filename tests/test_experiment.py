@@ -668,7 +668,16 @@ def test_old_results_files_are_uniform_traffic(tmp_path):
     pd.read_csv(out).drop(columns=["traffic", "termination"]).to_csv(out, index=False)  # as written before
     frame = read_results(out)
     assert (frame["traffic"] == "uniform").all() and len(frame) == 2
-    assert len(run_experiment(tasks, out=out, workers=1, progress=False)) == 2  # the same keys: nothing re-run
+    # resuming appends under today's header: the file is rewritten first, its rows unchanged
+    more = plan_tasks(sizes=[3], hmax=[1], instances=3, methods=["initial"])
+    with pytest.warns(ResultsWarning, match=r"rewritten with the current columns \(added termination, traffic;"):
+        run_experiment(more, out=out, workers=1, progress=False)
+    assert out.read_text().splitlines()[0] == ",".join(COLUMNS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResultsWarning)
+        again = read_results(out)
+    assert len(again) == 3 and (again["traffic"] == "uniform").all()
+    pd.testing.assert_frame_equal(again.iloc[:2], frame)  # the old rows, exactly
 
 
 def test_cli_sweep_over_traffic(tmp_path, capsys, fake_traffic):

@@ -288,3 +288,16 @@ def test_report_shows_every_pattern_but_the_paper_figures_only_uniform(results, 
     table = (tmp_path / "gap_to_bound.md").read_text()
     assert "| uniform |" in table and "| hotspot |" in table
     assert "## Gap to the best proven bound" in (tmp_path / "summary.md").read_text()
+
+
+def test_parquet_results_without_pyarrow_is_one_line(results, tmp_path, monkeypatch, capsys):
+    import sys
+
+    frame, _ = results
+    path = tmp_path / "r.parquet"
+    frame.to_parquet(path, index=False)
+    for engine in ("pyarrow", "fastparquet"):
+        monkeypatch.setitem(sys.modules, engine, None)  # as if not installed
+    assert main(["report", str(path), "--out", str(tmp_path / "rep")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "RESULTS: " in err and "Parquet needs pyarrow" in err

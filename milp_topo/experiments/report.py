@@ -226,7 +226,7 @@ def gap_to_exact(results, *, exact: str | None = None) -> pd.DataFrame:
     return merged[[*keys, "method", "objective", "optimum", "gap"]]
 
 
-def gap_to_bound(results) -> pd.DataFrame:
+def gap_to_bound(results, *, root_rule: str = "instance", budget_model: str = "uniform") -> pd.DataFrame:
     """Every tree's relative gap to the best proven bound of its instance, per row.
 
     The best bound of an instance (one key of :data:`KEY_COLUMNS` but the
@@ -238,9 +238,11 @@ def gap_to_bound(results) -> pd.DataFrame:
     whose bound is the best and ``solved`` whether some tree meets it (the
     instance is solved to proven optimality).  Rows without a tree, the
     pseudo-methods and instances proven to have no tree are left out.  Every
-    traffic pattern is included.
+    traffic pattern is included; by default only each instance's own root
+    (Fig. 1's rows, not Fig. 2's every root) and the generators' budgets.
     """
     df = _load(results, traffic=None)
+    df = df[(df["root_rule"] == root_rule) & (df["budget_model"] == budget_model)]
     cols = [*_INSTANCE_KEY, "method", "objective", "best_bound", "bound_by", "solved", "termination", "gap"]
     if not len(df):
         return pd.DataFrame(columns=cols)

@@ -411,9 +411,33 @@ def load_for_resume(path: Path) -> pd.DataFrame:
     """
     if not path.exists() or path.stat().st_size == 0:
         return _normalise(pd.DataFrame(columns=COLUMNS))
-    if results_format(path) == "csv":
-        _mend_last_line(path)
-    return read_results(path)
+    if results_format(path) != "csv":
+        return read_results(path)
+    _mend_last_line(path)
+    frame = read_results(path)
+    header = _parse_line(path.read_bytes().split(b"\n", 1)[0]) or []
+    if header != COLUMNS:
+        _rewrite_csv(path, frame)
+        added = [c for c in COLUMNS if c not in header]
+        warnings.warn(
+            f"{path}: rewritten with the current columns (added {', '.join(added) or 'none'}; "
+            "the rows are unchanged) so that new rows can be appended",
+            ResultsWarning,
+            stacklevel=2,
+        )
+    return frame
+
+
+def _rewrite_csv(path: Path, frame: pd.DataFrame) -> None:
+    """Replace ``path`` by ``frame`` under today's header (temporary file, ``fsync``, rename)."""
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as fh:
+        fh.write(_csv_line(COLUMNS))
+        for row in frame[COLUMNS].itertuples(index=False, name=None):
+            fh.write(_csv_line([_csv_value(x) for x in row]))
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
 
 
 def _mend_last_line(path: Path) -> None:
@@ -513,7 +537,9 @@ def _csv_line(values: list[Any]) -> bytes:
 
 
 def _csv_value(x: Any) -> Any:
-    if x is None:
+    if isinstance(x, np.generic):  # numpy scalars: their repr is not a number
+        x = x.item()
+    if x is None or x is pd.NA:
         return ""
     if isinstance(x, float):
         return repr(x)  # round-trips exactly; 'inf' for unlimited budgets

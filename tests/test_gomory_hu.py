@@ -1,4 +1,4 @@
-"""The Gomory-Hu bound (PROBLEM.md fact 2): a true cut tree, unlike networkx's tree."""
+"""The Gomory-Hu bound (PROBLEM.md fact 2): our cut tree is optimal with unlimited budgets."""
 
 from __future__ import annotations
 
@@ -16,19 +16,15 @@ from milp_topo.exact.bruteforce import brute_force
 from .conftest import OCST
 
 
-def test_networkx_tree_is_not_always_optimal_but_ours_is():
+def test_our_tree_is_optimal_where_float_min_cuts_mislead():
+    # paper_instance(6, 6, None): a tree built from float min-cut sides costs 1.638377 here;
+    # the optimum (brute force) is the star at node 5, 1.635882.
     inst = paper_instance(6, 6, None)
-    g = nx.Graph()
-    s = inst.sym_flows
-    for a in range(6):
-        for b in range(a + 1, 6):
-            g.add_edge(a, b, capacity=float(s[a, b]))
-    nx_tree = nx.gomory_hu_tree(g)
-    nx_cost = traffic(inst, root_tree(6, list(nx_tree.edges), 0))
     _, best, _ = brute_force(inst, inst.root_index())
-    assert nx_cost > best + 1e-3  # networkx issue #3293: an equivalent-flow tree, not a cut tree
-    assert sum(d["weight"] for *_, d in nx_tree.edges(data=True)) == pytest.approx(best)
-    assert gomory_hu(inst).cost == pytest.approx(best, rel=1e-12)
+    gh = gomory_hu(inst)
+    assert gh.cost == pytest.approx(best, rel=1e-12)
+    assert gh.cut_sum == pytest.approx(best, rel=1e-12)
+    assert traffic(inst, root_tree(6, gh.edges, 0)) == pytest.approx(best, rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(8))

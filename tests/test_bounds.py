@@ -1,15 +1,26 @@
-"""The fast Gomory-Hu tree: scipy max-flows refined to exact, against the exact networkx routine."""
+"""Lower bounds: the fast Gomory-Hu tree against the exact routine, scale invariance, and the bounds that know
+the budgets against brute force."""
 
 from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
 
 import networkx as nx
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from milp_topo.core.bounds import certified_min_cut, gomory_hu, gusfield_cut_tree, gusfield_cut_tree_exact
-from milp_topo.core.evaluate import traffic
+from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
-from milp_topo.core.trees import root_tree
+from milp_topo.core.instance import Instance
+from milp_topo.core.lower_bounds import budget_aware_bound, max_spanning_tree_bound, reported_bound
+from milp_topo.core.result import Deadline, TimeUp
+from milp_topo.core.trees import prufer_to_edges, root_tree
+from milp_topo.exact.bruteforce import brute_force
 
 
 def _cost(inst, parent):
@@ -59,3 +70,158 @@ def test_no_flow_at_all_gives_a_zero_tree():
     inst = random_instance(5, 0, density=0.0)
     gh = gomory_hu(inst)
     assert gh.cost == 0.0 and len(gh.edges) == 4
+
+
+# --- scale invariance (issue 10) -------------------------------------------------------------
+
+
+def _scaled(inst, factor):
+    return dataclasses.replace(inst, flows=inst.flows * factor)
+
+
+@pytest.mark.parametrize("exponent", [-12, -6, -1, 0, 3, 7, 12])
+def test_gomory_hu_is_scale_invariant(exponent):
+    base = random_instance(12, exponent + 20, density=0.6)
+    ref = gomory_hu(base)
+    factor = 10.0**exponent
+    gh = gomory_hu(_scaled(base, factor))
+    assert sorted(map(sorted, gh.edges)) == sorted(map(sorted, ref.edges))
+    assert gh.cost == pytest.approx(ref.cost * factor, rel=1e-12)
+    assert gh.flow_bound <= gh.cost and gh.cost - gh.flow_bound <= 1e-12 * gh.cost
+
+
+@settings(max_examples=25, deadline=None)
+@given(exponent=st.floats(-12, 12), seed=st.integers(0, 50))
+def test_property_bounds_scale_exactly(exponent, seed):
+    base = random_instance(8, seed, hmax=2, density=0.7)
+    factor = 10.0**exponent
+    inst = _scaled(base, factor)
+    root = base.root_index()
+    assert gomory_hu(inst).cost == pytest.approx(gomory_hu(base).cost * factor, rel=1e-12)
+    assert budget_aware_bound(inst, root) == pytest.approx(budget_aware_bound(base, root) * factor, rel=1e-12)
+    assert max_spanning_tree_bound(inst) == pytest.approx(max_spanning_tree_bound(base) * factor, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "flows",
+    [
+        {(0, 2): 5e-324, (1, 3): 5e-324},  # the smallest subnormal
+        {(0, 2): 1e300, (1, 3): 1e-300, (0, 3): 1.0},  # 600 orders of magnitude apart
+        {(0, 2): 2.2250738585072014e-308, (1, 3): 3e-308, (2, 3): 1e-308},  # around the smallest normal
+        {(0, 1): 1e300, (1, 2): 1e300, (2, 3): 1e300, (0, 3): 1e300},
+    ],
+)
+def test_extreme_rates_never_overflow(flows):
+    inst = Instance.create([0, 1, 2, 3], [(0, 1), (1, 2), (2, 3)], flows=flows, default_budget=1, root=0)
+    gh = gomory_hu(inst)
+    _, best, _ = brute_force(inst.with_budgets([None] * 4), 0)
+    assert math.isfinite(gh.cost) and gh.cost == pytest.approx(best, rel=1e-12)
+    _, opt, _ = brute_force(inst, 0)
+    lb = reported_bound(inst, 0)
+    assert lb.value <= opt * (1 + 1e-12) and math.isfinite(lb.value)
+
+
+def test_an_expired_deadline_raises_time_up_and_caches_nothing():
+    inst = paper_instance(30, 1, None)
+    with pytest.raises(TimeUp):
+        gomory_hu(inst, deadline=Deadline(0.0))
+    assert "_gomory_hu_cache" not in inst.__dict__ and "_gomory_hu_cache" not in inst.normalized.__dict__
+    lb = reported_bound(inst, 0, deadline=Deadline(0.0))
+    assert lb.source == "max_spanning_tree" and lb.unconstrained is None
+    assert lb.value == max_spanning_tree_bound(inst)
+    assert gomory_hu(inst).cost >= lb.value  # computed afterwards, unhurried
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_igraph_and_scipy_back_ends_agree(seed):
+    pytest.importorskip("igraph")
+    S = paper_instance(30, seed, None).normalized.sym_flows
+    a = gusfield_cut_tree(S, certified=True, backend="scipy")
+    b = gusfield_cut_tree(S, certified=True, backend="igraph")
+    assert a[1][1:].sum() == pytest.approx(b[1][1:].sum(), rel=1e-13)
+    assert b[2].sum() <= b[1][1:].sum() * (1 + 1e-15)
+
+
+# --- lower bounds that know the budgets (issue 11) ------------------------------------------
+
+
+def _optimum_with_limits(inst, root):
+    """Brute force over every labelled tree (Pruefer), feasibility by the evaluator (limits included)."""
+    n = inst.n
+    best = math.inf
+    for seq in itertools.product(range(n), repeat=n - 2):
+        parent = root_tree(n, prufer_to_edges(list(seq), n), root)
+        ev = evaluate(inst, parent)
+        if ev.feasible:
+            best = min(best, ev.cost)
+    return best
+
+
+_SMALL = [(n, seed, hmax) for n in range(3, 8) for seed in range(6) for hmax in range(4)]
+
+
+@pytest.mark.parametrize(("n", "seed", "hmax"), _SMALL)
+def test_budget_aware_bound_never_exceeds_the_optimum(n, seed, hmax):
+    inst = random_instance(n, seed, hmax=hmax, density=(0.4, 1.0)[seed % 2], unlimited_share=0.2 * (seed % 3 == 2))
+    for root in {inst.root_index(), (seed * 5) % n}:
+        _, opt, _ = brute_force(inst, root)
+        aware = budget_aware_bound(inst, root)
+        assert aware <= opt * (1 + 1e-12) + 1e-300
+        lb = reported_bound(inst, root)
+        assert lb.value == max(aware, lb.unconstrained, max_spanning_tree_bound(inst))
+        assert lb.unconstrained == gomory_hu(inst).cost and lb.value <= opt * (1 + 1e-12) + 1e-300
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_budget_aware_bound_at_n8(seed):
+    inst = paper_instance(8, seed, 1 + seed % 3)
+    root = inst.root_index()
+    _, opt, _ = brute_force(inst, root)
+    assert budget_aware_bound(inst, root) <= opt * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_budget_aware_bound_with_team_and_degree_limits(seed):
+    inst = random_instance(6, seed, hmax=3, density=0.8)
+    root = inst.root_index()
+    for limits in ({"max_total_hops": 0}, {"max_total_hops": 1}, {"max_total_hops": 3}, {"default_max_degree": 2}):
+        limited = inst.with_limits(**limits)
+        opt = _optimum_with_limits(limited, root)
+        if math.isfinite(opt):
+            assert budget_aware_bound(limited, root) <= opt * (1 + 1e-12)
+    gi = traffic(inst, inst.initial_parent(root))
+    assert budget_aware_bound(inst.with_limits(max_total_hops=0), root) == pytest.approx(gi, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_budget_aware_bound_is_exact_at_the_extremes(seed):
+    inst = random_instance(9, seed, density=0.7)
+    root = inst.root_index()
+    frozen = inst.with_budgets([0] * inst.n)
+    assert budget_aware_bound(frozen, root) == pytest.approx(traffic(inst, inst.initial_parent(root)), rel=1e-12)
+    free = inst.with_budgets([None] * inst.n)
+    assert budget_aware_bound(free, root) == pytest.approx(gomory_hu(free).cost, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_max_spanning_tree_bound_is_valid(seed):
+    inst = random_instance(7, seed, hmax=None, density=(0.3, 1.0)[seed % 2])
+    _, opt, _ = brute_force(inst, inst.root_index())  # unlimited budgets: opt = the unconstrained optimum
+    assert max_spanning_tree_bound(inst) <= opt * (1 + 1e-12) + 1e-300
+    assert max_spanning_tree_bound(inst) <= gomory_hu(inst).cost * (1 + 1e-12) + 1e-300
+
+
+def test_budget_aware_bound_is_well_above_gomory_hu_where_budgets_bind():
+    inst = paper_instance(60, 0, 1)
+    root = inst.root_index()
+    lb = reported_bound(inst, root)
+    assert lb.source == "budget_aware" and lb.value > 3 * lb.unconstrained
+    assert lb.value <= traffic(inst, inst.initial_parent(root)) * (1 + 1e-12)  # Gi is feasible
+    assert reported_bound(inst, root) is lb  # cached per root
+
+
+@pytest.mark.slow
+def test_budget_aware_bound_at_n200_hmax1():
+    inst = paper_instance(200, 0, 1)
+    lb = reported_bound(inst, inst.root_index())
+    assert lb.source == "budget_aware" and lb.value > 5 * lb.unconstrained

@@ -21,6 +21,8 @@ import networkx as nx
 import numpy as np
 
 from .instance import Instance
+from .min_cut import FlowNetwork
+from .result import Deadline
 
 __all__ = ["GomoryHu", "gomory_hu", "gusfield_cut_tree", "gusfield_cut_tree_exact", "certified_min_cut"]
 
@@ -54,18 +56,32 @@ class GomoryHu:
     flow_bound: float = 0.0
 
 
-def gomory_hu(instance: Instance) -> GomoryHu:
+def gomory_hu(instance: Instance, *, deadline: Deadline | None = None, backend: str | None = None) -> GomoryHu:
     """Gomory-Hu cut tree of the instance's symmetric flows, cached on the instance.
 
-    Gusfield's cut-tree algorithm ([3]_, program MGH) with ``n - 1`` minimum cuts
-    from scipy's max-flow (:func:`certified_min_cut`); if the certified flows
-    do not match the tree's cost to 1e-12 relative, the exact-integer networkx
-    routine (:func:`gusfield_cut_tree_exact`) is used instead.
-    ``networkx.gomory_hu_tree`` is not used for the tree: it returns an
-    equivalent-flow tree that is not always a cut tree (networkx issue #3293),
-    and such a tree can cost more than the optimum although its weights sum to
-    the right value.  The cost is evaluated on the tree itself (edge form) and
-    equals the sum of its cut weights.
+    Gusfield's cut-tree algorithm ([3]_, program MGH) with ``n - 1`` certified
+    minimum cuts (:class:`~milp_topo.core.min_cut.FlowNetwork`, a C max-flow on
+    integer-rounded capacities); if the certified flows do not reach the tree's
+    cost to 1e-12 relative, the exact-integer networkx routine
+    (:func:`gusfield_cut_tree_exact`) is used instead.  Everything runs on
+    :attr:`Instance.normalized` (largest requirement 1), so no tolerance meets
+    the user's unit and nothing overflows; the values are scaled back by
+    :attr:`Instance.flow_scale`.  The cost is evaluated on the tree itself (edge
+    form) and equals the sum of its cut weights.
+
+    Parameters
+    ----------
+    instance : Instance
+    deadline : Deadline, optional
+        Checked between minimum cuts; nothing is cached when it passes.
+    backend : {"scipy", "igraph"}, optional
+        The max-flow back end (default: the faster one measured, scipy's).
+
+    Raises
+    ------
+    TimeUp
+        If ``deadline`` passes first (the caller falls back to a cheaper bound,
+        see :func:`milp_topo.core.lower_bounds.reported_bound`).
 
     Examples
     --------
@@ -81,50 +97,79 @@ def gomory_hu(instance: Instance) -> GomoryHu:
     cached = instance.__dict__.get(_CACHE_ATTR)
     if cached is not None:
         return cached
-    from .evaluate import traffic
-    from .trees import root_tree
-
-    n = instance.n
-    if n == 1:
-        result = GomoryHu([], 0.0, 0.0, 0.0)
-    else:
-        S = instance.sym_flows
-        parent, weight, flow = gusfield_cut_tree(S, certified=True)
-        edges = [(v, int(parent[v])) for v in range(1, n)]
-        cost = traffic(instance, root_tree(n, edges, 0))
-        if cost - float(flow.sum()) > _CERT_RTOL * max(1.0, cost):
-            # the certificate is too loose to call the tree optimal: exact arithmetic
-            parent, weight = gusfield_cut_tree_exact(S)
-            edges = [(v, int(parent[v])) for v in range(1, n)]
-            cost = traffic(instance, root_tree(n, edges, 0))
-            flow = weight
-        result = GomoryHu(edges, cost, float(sum(weight[1:])), float(min(flow.sum(), cost)))
-    instance.__dict__[_CACHE_ATTR] = result  # frozen dataclass: cache beside the fields
+    unit = instance.normalized
+    base = unit.__dict__.get(_CACHE_ATTR)
+    if base is None:
+        base = _normalised_gomory_hu(unit, deadline, backend or DEFAULT_BACKEND)
+        unit.__dict__[_CACHE_ATTR] = base  # frozen dataclass: cache beside the fields
+    scale = instance.flow_scale
+    result = base if unit is instance else _scaled(base, scale)
+    instance.__dict__[_CACHE_ATTR] = result
     return result
 
 
+def _scaled(gh: GomoryHu, scale: float) -> GomoryHu:
+    return GomoryHu(list(gh.edges), gh.cost * scale, gh.cut_sum * scale, gh.flow_bound * scale)
+
+
+def _normalised_gomory_hu(unit: Instance, deadline: Deadline | None, backend: str) -> GomoryHu:
+    """:func:`gomory_hu` on an instance whose largest requirement is 1 (or all are 0)."""
+    from .evaluate import traffic
+    from .trees import root_tree
+
+    n = unit.n
+    if n == 1:
+        return GomoryHu([], 0.0, 0.0, 0.0)
+    S = unit.sym_flows
+    parent, weight, flow = gusfield_cut_tree(S, certified=True, deadline=deadline, backend=backend)
+    edges = [(v, int(parent[v])) for v in range(1, n)]
+    cost = traffic(unit, root_tree(n, edges, 0))
+    if cost - float(flow.sum()) > _CERT_RTOL * cost:
+        # the certificate is too loose to call the tree optimal: exact arithmetic
+        parent, weight = gusfield_cut_tree_exact(S, deadline=deadline)
+        edges = [(v, int(parent[v])) for v in range(1, n)]
+        cost = traffic(unit, root_tree(n, edges, 0))
+        flow = weight
+    return GomoryHu(edges, cost, float(sum(weight[1:])), float(min(flow.sum(), cost)))
+
+
 _CERT_RTOL = 1e-12
+DEFAULT_BACKEND = "scipy"
 
 
-def gusfield_cut_tree(capacity: np.ndarray, *, certified: bool = False):
+def gusfield_cut_tree(
+    capacity: np.ndarray,
+    *,
+    certified: bool = False,
+    deadline: Deadline | None = None,
+    backend: str = DEFAULT_BACKEND,
+):
     """Gomory-Hu cut tree of a symmetric capacity matrix (Gusfield's program MGH).
 
     Returns ``parent`` (node ``0`` is the root) and ``weight[v]``, the value of
     the cut between ``v`` and ``parent[v]``; removing edge ``(v, parent[v])``
-    splits the nodes along that cut.  The ``n - 1`` minimum cuts come from
-    :func:`certified_min_cut` (scipy's max-flow on integer capacities, refined
-    until exact to the last bits of the floats); with ``certified=True`` the
-    certified flow values are returned as a third array.
+    splits the nodes along that cut.  The ``n - 1`` minimum cuts come from one
+    :class:`~milp_topo.core.min_cut.FlowNetwork` (a C max-flow on rounded-down
+    integer capacities, refined until exact to the last bits of the floats);
+    with ``certified=True`` the certified flow values are returned as a third
+    array.  Their sum is a lower bound on the optimum of eq. 3 whatever the
+    rounding: the pairs ``(s, parent[s])`` at the time of each cut form a
+    spanning tree, whose minimum-cut values sum to at most the maximum spanning
+    tree of minimum cuts, which is the Gomory-Hu value.  Capacities should be
+    normalised (largest about 1).  ``deadline`` is checked before each cut.
     """
     n = len(capacity)
     cap = np.asarray(capacity, dtype=float)
+    net = FlowNetwork(cap, backend=backend)
     parent = np.zeros(n, dtype=np.int64)
     weight = np.zeros(n, dtype=float)
     flows = np.zeros(n, dtype=float)
     for s in range(1, n):
+        if deadline is not None:
+            deadline.check()
         t = int(parent[s])
-        side, flow_value = certified_min_cut(cap, s, t)
-        value = float(cap[np.ix_(side, ~side)].sum())
+        side, flow_value = net.min_cut(s, t)
+        value = net.cut_value(side)
         weight[s] = value
         flows[s] = flow_value
         move = side & (parent == t)
@@ -143,13 +188,8 @@ def gusfield_cut_tree(capacity: np.ndarray, *, certified: bool = False):
 def certified_min_cut(capacity: np.ndarray, s: int, t: int, *, rounds: int = 4) -> tuple[np.ndarray, float]:
     """A minimum ``s``-``t`` cut of an undirected capacity matrix, with a certified flow.
 
-    scipy's ``maximum_flow`` works on 32-bit integers.  Each round scales the
-    residual capacities so the largest node total fits, rounds them *down* (so
-    the round's flow is feasible for the true capacities) and adds the round's
-    maximum flow; the next round works on what is left, ``2^31`` times finer.
-    The cut is the set reachable from ``s`` in the last round's residual
-    network: a minimum cut of the rounded-down capacities, whose true value
-    exceeds the certified flow only by the rounding of that last round.
+    One query on a fresh :class:`~milp_topo.core.min_cut.FlowNetwork` (build one
+    network for many queries).
 
     Returns
     -------
@@ -158,43 +198,12 @@ def certified_min_cut(capacity: np.ndarray, s: int, t: int, *, rounds: int = 4) 
     flow_value : float
         The total certified flow (a lower bound on the minimum cut value).
     """
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import breadth_first_order, maximum_flow
-
-    n = len(capacity)
-    net = np.zeros((n, n), dtype=float)  # antisymmetric net flow, |net| <= capacity
-    total = 0.0
-    side = np.zeros(n, dtype=bool)
-    side[s] = True
-    # No arc carries more than what is still missing to the best cut found, so
-    # capping the residual there loses nothing and lets each round be 2^30 finer.
-    missing = float(capacity[s].sum())
-    for _ in range(rounds):
-        # an absolute margin against the rounding of `capacity - net`
-        margin = 4.0 * np.spacing(np.maximum(capacity, np.abs(net)))
-        resid = np.minimum(np.maximum(capacity - net - margin, 0.0), missing)
-        peak = float(resid.sum(axis=1).max())
-        if peak <= 0.0:
-            break
-        scale = 2.0 ** (30 - math.frexp(peak)[1])  # node totals < 2^30
-        units = np.floor(resid * scale).astype(np.int32)
-        result = maximum_flow(sp.csr_array(units), s, t)
-        flow = result.flow.toarray()
-        net += flow / scale
-        total += float(result.flow_value) / scale
-        left = sp.csr_array((units.astype(np.int64) - flow > 0).astype(np.int8))
-        reach = breadth_first_order(left, s, directed=True, return_predecessors=False)
-        side = np.zeros(n, dtype=bool)
-        side[reach] = True
-        cut = float(capacity[np.ix_(side, ~side)].sum())
-        missing = cut - total
-        if missing <= 1e-15 * cut or result.flow_value == 0:
-            break
-        missing *= 1.0 + 1e-9  # the float sum `cut` may be a little low
-    return side, total
+    return FlowNetwork(capacity, rounds=rounds).min_cut(s, t)
 
 
-def gusfield_cut_tree_exact(capacity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def gusfield_cut_tree_exact(
+    capacity: np.ndarray, *, deadline: Deadline | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`gusfield_cut_tree` with networkx minimum cuts on exact integers (slow reference)."""
     n = len(capacity)
     exact = _exact_integers(capacity)
@@ -205,6 +214,8 @@ def gusfield_cut_tree_exact(capacity: np.ndarray) -> tuple[np.ndarray, np.ndarra
     parent = np.zeros(n, dtype=np.int64)
     weight = np.zeros(n, dtype=float)
     for s in range(1, n):
+        if deadline is not None:
+            deadline.check()
         t = int(parent[s])
         exact_value, (side_s, _) = nx.minimum_cut(g, s, t, capacity="capacity")
         value = float(capacity[np.ix_(sorted(side_s), [i for i in range(n) if i not in side_s])].sum())

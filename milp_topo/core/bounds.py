@@ -201,9 +201,7 @@ def certified_min_cut(capacity: np.ndarray, s: int, t: int, *, rounds: int = 4) 
     return FlowNetwork(capacity, rounds=rounds).min_cut(s, t)
 
 
-def gusfield_cut_tree_exact(
-    capacity: np.ndarray, *, deadline: Deadline | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+def gusfield_cut_tree_exact(capacity: np.ndarray, *, deadline: Deadline | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`gusfield_cut_tree` with networkx minimum cuts on exact integers (slow reference)."""
     n = len(capacity)
     exact = _exact_integers(capacity)

@@ -140,7 +140,6 @@ def forced_nonmoving(instance: Instance, root: int) -> np.ndarray:
     moves at least one hop, fact 5 for the rest); and the ``Gi`` ancestors of all
     of these (the non-moving set is closed under ``Gi`` parents).
     """
-    n = instance.n
     pi = instance.initial_parent(root)
     order = bfs_order(pi, children_lists(pi))
     zi = ancestor_matrix(pi, order)  # zi[w, v]: w is a Gi ancestor-or-self of v

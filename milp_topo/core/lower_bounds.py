@@ -68,11 +68,11 @@ class LowerBound:
 def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None = None) -> LowerBound:
     """The strongest lower bound that fits the deadline, for root index ``root``.
 
-    The cheap :func:`max_spanning_tree_bound` always; then the Gomory-Hu value;
-    then :func:`budget_aware_bound`.  A stage that meets the deadline
-    (:class:`~milp_topo.core.result.TimeUp`) leaves the best bound so far.  The
-    result is the largest bound computed (ties go to the cheaper source) and is
-    cached on the instance per root when every stage finished.
+    The cheap :func:`max_spanning_tree_bound` always; then
+    :func:`budget_aware_bound`; then the Gomory-Hu value.  A stage that meets the
+    deadline (:class:`~milp_topo.core.result.TimeUp`) leaves the best bound so
+    far.  The result is the largest bound computed (on a tie the earlier source
+    is named) and is cached on the instance per root when every stage finished.
 
     Examples
     --------
@@ -85,13 +85,16 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
         return cache[root]
     best = LowerBound(max_spanning_tree_bound(instance), "max_spanning_tree")
     try:
-        gh = gomory_hu(instance, deadline=deadline).cost
-        best = LowerBound(max(gh, best.value), "gomory_hu" if gh >= best.value else best.source, gh)
+        # the budget-aware bound first: where budgets bind it is both stronger and
+        # cheaper than Gomory-Hu (n = 1000, h_max = 1: seconds against minutes)
         aware = budget_aware_bound(instance, root, deadline=deadline)
+        if aware > best.value:
+            best = LowerBound(aware, "budget_aware")
+        gh = gomory_hu(instance, deadline=deadline).cost
     except TimeUp:
         return best
-    if aware > best.value:
-        best = LowerBound(aware, "budget_aware", best.unconstrained)
+    source = best.source if best.value >= gh else "gomory_hu"
+    best = LowerBound(max(best.value, gh), source, gh)
     cache[root] = best
     return best
 
@@ -227,6 +230,8 @@ def budget_aware_bound(
     dist = instance.gi_distances
     movable = np.flatnonzero(~forced)
     fixed = np.flatnonzero(forced & (pi >= 0))
+    if len(fixed) == 0:  # F = {r}: the contracted problem is the problem itself
+        return gomory_hu(instance, deadline=deadline, backend=backend).flow_bound
 
     total = 0.0
     if len(fixed):

@@ -123,7 +123,9 @@ def solve(
     opts = check_options(spec, options)
     limit = check_time_limit(time_limit)
     seed = check_seed(seed)
-    deadline = Deadline.after(limit)
+    # The methods stop at 97% of the limit; the final check (evaluation and the
+    # reported bound, which falls back to cheaper bounds) may run FINAL_GRACE past it.
+    deadline = Deadline.after(None if limit is None else 0.97 * limit)
     fn = spec.load()
     r = resolve_root(instance, root, seed)
     if r != "best":
@@ -136,9 +138,13 @@ def solve(
     return _best_of(results, t0)
 
 
+FINAL_GRACE = 2.0  # seconds the final check may take past the method's deadline
+
+
 def _run(fn, method: str, instance: Instance, root: int, deadline: Deadline, seed, opts, t0: float) -> Solution:
     raw = fn(instance, root, deadline=deadline, seed=seed, **opts)
-    return finalize(instance, raw, method=method, seconds=time.perf_counter() - t0, root=root)
+    check = Deadline(None if deadline.at is None else max(deadline.at, time.perf_counter()) + FINAL_GRACE)
+    return finalize(instance, raw, method=method, seconds=time.perf_counter() - t0, root=root, deadline=check)
 
 
 def _best_of(results: list[Solution], t0: float) -> Solution:

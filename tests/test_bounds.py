@@ -105,9 +105,11 @@ def test_property_bounds_scale_exactly(exponent, seed):
 @pytest.mark.parametrize(
     "flows",
     [
-        {(0, 2): 5e-324, (1, 3): 5e-324},  # the smallest subnormal
-        {(0, 2): 1e300, (1, 3): 1e-300, (0, 3): 1.0},  # 600 orders of magnitude apart
-        {(0, 2): 2.2250738585072014e-308, (1, 3): 3e-308, (2, 3): 1e-308},  # around the smallest normal
+        # The extremes the instance accepts (subnormal rates and ranges past 1/smallest-normal are
+        # refused there: tests/test_hostile_input.py).
+        {(0, 2): 2.2250738585072014e-308, (1, 3): 2.2250738585072014e-308},  # the smallest normal
+        {(0, 2): 1e300, (1, 3): 1e-7, (0, 3): 1.0},  # 307 orders of magnitude apart
+        {(0, 2): 4.4e-308, (1, 3): 3e-308, (2, 3): 2.3e-308},  # around the smallest normal
         {(0, 1): 1e300, (1, 2): 1e300, (2, 3): 1e300, (0, 3): 1e300},
     ],
 )

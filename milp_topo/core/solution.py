@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import SolverBug
-from .bounds import gomory_hu
 from .evaluate import Evaluation, evaluate, format_label
 from .instance import Instance
-from .result import RawResult, Status, Termination
+from .lower_bounds import LowerBound, reported_bound
+from .result import Deadline, RawResult, Status, Termination
 
 __all__ = ["Status", "Termination", "Solution", "relative_gap", "finalize"]
 
@@ -257,12 +257,21 @@ BOUND_RTOL = 1e-9
 
 
 def finalize(
-    instance: Instance, raw: RawResult, *, method: str, seconds: float = 0.0, root: int | None = None
+    instance: Instance,
+    raw: RawResult,
+    *,
+    method: str,
+    seconds: float = 0.0,
+    root: int | None = None,
+    deadline: Deadline | None = None,
 ) -> Solution:
     """Check a method's raw result with the one evaluator and wrap it as a :class:`Solution`.
 
     The reported bound is the larger of the method's own proven bound and the
-    Gomory-Hu value, clipped to the objective.  ``proven`` makes the bound the
+    strongest valid bound that fits ``deadline``
+    (:func:`~milp_topo.core.lower_bounds.reported_bound`: budget-aware,
+    Gomory-Hu, or the cheap spanning-tree bound; ``info["bound_source"]`` names
+    it), clipped to the objective.  ``proven`` makes the bound the
     objective (status ``optimal``); so does any result whose cost a valid bound
     meets (``info["optimal_by"] = "bound"``), heuristics included.
 
@@ -277,7 +286,7 @@ def finalize(
         method's own objective disagrees with the evaluator's cost.
     """
     if raw.parent is None:
-        return _no_tree(instance, raw, method=method, root=root, seconds=seconds)
+        return _no_tree(instance, raw, method=method, root=root, seconds=seconds, deadline=deadline)
     ev = evaluate(instance, np.asarray(raw.parent, dtype=np.int64))
     if not ev.feasible:
         bad = "; ".join(x.describe() for x in ev.violations)
@@ -285,13 +294,16 @@ def finalize(
     if raw.objective is not None and not math.isclose(raw.objective, ev.cost, rel_tol=OBJECTIVE_RTOL, abs_tol=0.0):
         if not (raw.objective == 0 and ev.cost == 0):
             raise SolverBug(f"method {method!r} reports objective {raw.objective!r}, the evaluator finds {ev.cost!r}")
-    gh = gomory_hu(instance).cost
+    valid = reported_bound(instance, ev.root_index, deadline=deadline)
     info = dict(raw.info)
     if raw.termination == Termination.PROVEN:
         lb = ev.cost
         status = Status.OPTIMAL
+        info["bound_source"] = "proof"
     else:
-        lb = max(gh, raw.bound if raw.bound is not None else -math.inf)
+        own = raw.bound if raw.bound is not None else -math.inf
+        lb = max(valid.value, own)
+        info["bound_source"] = valid.source if valid.value >= own else "method"
         lb = min(lb, ev.cost)
         status = Status.FEASIBLE
         if lb >= ev.cost * (1.0 - BOUND_RTOL):
@@ -305,27 +317,35 @@ def finalize(
         termination=raw.termination,
         evaluation=ev,
         lower_bound=float(lb),
-        unconstrained_optimum=float(gh),
+        unconstrained_optimum=_unconstrained(valid),
         solve_seconds=float(seconds),
         info=info,
     )
 
 
-def _no_tree(instance: Instance, raw: RawResult, *, method: str, root: int | None, seconds: float) -> Solution:
+def _unconstrained(bound: LowerBound) -> float:
+    """The Gomory-Hu value when it fitted the deadline, else ``nan`` (reported as null)."""
+    return math.nan if bound.unconstrained is None else float(bound.unconstrained)
+
+
+def _no_tree(
+    instance: Instance, raw: RawResult, *, method: str, root: int | None, seconds: float, deadline: Deadline | None
+) -> Solution:
     """A result without a tree: ``infeasible``, proven only by a finished exact search."""
     if not raw.reason:
         raise SolverBug(f"method {method!r} returned no tree and no reason")
     if root is None:
         raise SolverBug(f"method {method!r} returned no tree; the solution layer needs the root")
-    gh = gomory_hu(instance).cost
+    valid = reported_bound(instance, int(root), deadline=deadline)
     proven = raw.termination == Termination.PROVEN
+    own = raw.bound if raw.bound is not None else -math.inf
     return Solution(
         method=method,
         status=Status.INFEASIBLE,
         termination=raw.termination,
         evaluation=None,
-        lower_bound=math.inf if proven else float(max(gh, raw.bound if raw.bound is not None else -math.inf)),
-        unconstrained_optimum=float(gh),
+        lower_bound=math.inf if proven else float(max(valid.value, own)),
+        unconstrained_optimum=_unconstrained(valid),
         solve_seconds=float(seconds),
         info=dict(raw.info),
         problem=instance,

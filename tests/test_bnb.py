@@ -3,21 +3,30 @@
 from __future__ import annotations
 
 import ast
+import importlib
 import inspect
 import itertools
+import pkgutil
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import milp_topo.exact.bnb.search as bnb_module
+import milp_topo.exact.bnb as bnb_package
+import milp_topo.exact.bnb.bounds as bnb_bounds
+import milp_topo.exact.bruteforce as bruteforce_module
 from milp_topo import Instance, evaluate, read_instance, solve
 from milp_topo.core.bounds import gomory_hu
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.result import Status, Termination
 from milp_topo.core.trees import is_rooted_tree, prufer_to_edges
-from milp_topo.exact.bnb.search import branch_and_bound, forced_stay, stay_sets
+from milp_topo.exact.bnb import branch_and_bound, forced_stay, stay_sets
+from milp_topo.exact.bnb.maxflow import max_flow_value
+from milp_topo.exact.bnb.placement import Placement
+from milp_topo.exact.bnb.problem import Problem
+from milp_topo.exact.bnb.search import Search
+from milp_topo.exact.bnb.staysets import enumerate_stay_sets, forced_of
 from milp_topo.exact.bruteforce import brute_force
 
 SMALL = [
@@ -157,24 +166,68 @@ def test_every_feasible_trees_nonmoving_set_is_a_stay_set():
 
 
 # ------------------------------------------------------------ independence
-def test_bnb_imports_neither_the_milp_nor_an_lp_solver():
-    tree = ast.parse(inspect.getsource(bnb_module))
-    imported = set()
+def _imports_of(module) -> set[tuple[str, tuple[str, ...]]]:
+    """Every import of a module as (absolute module, names), relative imports resolved."""
+    tree = ast.parse(inspect.getsource(module))
+    package = module.__name__.rsplit(".", 1)[0] if not hasattr(module, "__path__") else module.__name__
+    out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            imported |= {a.name for a in node.names}
+            out |= {(a.name, ()) for a in node.names}
         elif isinstance(node, ast.ImportFrom):
-            imported.add(("." * node.level) + (node.module or ""))
-    banned = {
-        "pyomo",
-        "highspy",
-        ".milp",
-        ".presolve",
-        "milp_topo.exact.milp.model",
-        "milp_topo.exact.milp.presolve",
-        ".formulations",
-    }
-    assert not {m for m in imported if m.split(".")[0] in {"pyomo", "highspy"} or m in banned}
+            base = package.split(".")
+            if node.level:
+                base = base[: len(base) - node.level + 1]
+                name = ".".join(base + ([node.module] if node.module else []))
+            else:
+                name = node.module or ""
+            out.add((name, tuple(a.name for a in node.names)))
+    return out
+
+
+BNB_ALLOWED = {
+    "milp_topo.core.instance",
+    "milp_topo.core.trees",
+    "milp_topo.core.bounds",
+    "milp_topo.core.result",
+}
+
+
+def test_bnb_imports_only_the_core_it_may_certify_with():
+    """The bnb certifies the MILP: no MILP, no LP solver, no heuristics, not even the evaluator."""
+    modules = [bnb_package] + [
+        importlib.import_module(f"{bnb_package.__name__}.{m.name}") for m in pkgutil.iter_modules(bnb_package.__path__)
+    ]
+    assert len(modules) >= 8
+    for module in modules:
+        for name, _ in _imports_of(module):
+            if name.startswith("milp_topo."):
+                inside = name.startswith("milp_topo.exact.bnb")
+                assert inside or name in BNB_ALLOWED, f"{module.__name__} imports {name}"
+            else:
+                assert name.split(".")[0] in {
+                    "__future__",
+                    "dataclasses",
+                    "typing",
+                    "numpy",
+                    "sys",
+                    "time",
+                    "os",
+                    "resource",
+                    "heapq",
+                    "math",
+                    "collections",
+                }, (module.__name__, name)
+
+
+def test_brute_force_imports_only_the_core_and_the_evaluators_traffic():
+    for name, names in _imports_of(bruteforce_module):
+        if name == "milp_topo.core.evaluate":
+            assert names == ("traffic",)
+        elif name.startswith("milp_topo."):
+            assert name in BNB_ALLOWED | {"milp_topo.errors"}, name
+        else:
+            assert name.split(".")[0] in {"__future__", "itertools", "numpy", "math"}, name
 
 
 # -------------------------------------------------------- property tests
@@ -262,18 +315,18 @@ def test_max_flow_value_equals_the_least_cut():
             for bits in itertools.product([False, True], repeat=len(free))
             for x in [src | np.isin(np.arange(n), free[np.array(bits, dtype=bool)])]
         )
-        assert bnb_module._max_flow_value(S, src, snk) == pytest.approx(least, rel=1e-12, abs=1e-12)
+        assert max_flow_value(S, src, snk) == pytest.approx(least, rel=1e-12, abs=1e-12)
 
 
 def test_cut_bound_by_enumeration_and_by_flows_agree(monkeypatch):
     for seed in range(6):
         inst = paper_instance(9, seed, (1, 3, 10)[seed % 3])
-        prob = bnb_module._Problem(inst, inst.root_index())
-        for stay in bnb_module._stay_sets(prob, bnb_module._forced_stay(prob))[:30]:
-            pl = bnb_module._Placement(prob, stay, bnb_module._Search(prob, prob.pi, np.inf, None))
+        prob = Problem(inst, inst.root_index())
+        for stay in enumerate_stay_sets(prob, forced_of(prob))[:30]:
+            pl = Placement(prob, stay, Search(prob, prob.pi, np.inf, None))
             if pl.n_placed == prob.n or pl.qi >= len(pl.queue):
                 continue
-            monkeypatch.setattr(bnb_module, "_CUT_MAX_UNPLACED", 14)
+            monkeypatch.setattr(bnb_bounds, "CUT_MAX_UNPLACED", 14)
             by_subsets = pl.bound()
-            monkeypatch.setattr(bnb_module, "_CUT_MAX_UNPLACED", 0)
+            monkeypatch.setattr(bnb_bounds, "CUT_MAX_UNPLACED", 0)
             assert pl.bound() == pytest.approx(by_subsets, rel=1e-12)

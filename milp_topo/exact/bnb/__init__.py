@@ -1,5 +1,14 @@
-"""The native branch-and-bound that certifies the MILP (independent of it by design)."""
+"""The native branch-and-bound that certifies the MILP (independent of it by design).
 
-from .search import BnbResult, branch_and_bound, forced_stay, stay_sets
+Modules, one idea each: :mod:`.problem` (the instance facts and the search's own
+eq. 5 and cost), :mod:`.staysets` (the non-moving sets), :mod:`.placement` (the
+depth-first placement below one stay set), :mod:`.bounds` (its two lower
+bounds), :mod:`.maxflow` (the max-flows behind the edge-form bound),
+:mod:`.polish` (the incumbent heuristic), :mod:`.search` (the driver) and
+:mod:`.method` (the method contract).
+"""
+
+from .search import BnbResult, branch_and_bound
+from .staysets import forced_stay, stay_sets
 
 __all__ = ["BnbResult", "branch_and_bound", "forced_stay", "stay_sets"]

@@ -1,0 +1,87 @@
+"""The instance facts the branch-and-bound reads for one root, and its own cost and eq. 5 check.
+
+Everything here is written again on purpose rather than taken from
+:mod:`milp_topo.core.evaluate`: the branch-and-bound certifies the MILP, so it
+shares no modelling code with the rest of the package (``models/bnb.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...core.instance import Instance
+from ...core.trees import bfs_order, children_lists
+
+__all__ = ["Problem", "tree_distance_matrix"]
+
+
+class Problem:
+    """The instance facts the search reads, for one root (all in node indices)."""
+
+    def __init__(self, instance: Instance, root: int):
+        n = instance.n
+        self.n = n
+        self.root = root
+        self.S = np.asarray(instance.sym_flows, dtype=float)
+        self.total = self.S.sum(axis=1)
+        self.pi = instance.initial_parent(root)
+        self.dgi = np.asarray(instance.gi_distances, dtype=np.int64)
+        # Unlimited budgets as a value no movement reaches (movements are <= 2n - 4).
+        self.h = np.array([4 * n + 4 if b is None else b for b in instance.budgets], dtype=np.int64)
+        self.gi_children = children_lists(self.pi)
+        self.gi_order = bfs_order(self.pi, self.gi_children)
+        depth = np.zeros(n, dtype=np.int64)
+        for v in self.gi_order[1:]:
+            depth[v] = depth[self.pi[v]] + 1
+        self.gi_depth = depth
+        # Gi descendants (or self) of every node, as a boolean matrix desc[v, c].
+        desc = np.zeros((n, n), dtype=bool)
+        for v in reversed(self.gi_order):
+            desc[v, v] = True
+            for c in self.gi_children[v]:
+                desc[v] |= desc[c]
+        self.gi_desc = desc
+
+    def cost(self, parent: np.ndarray) -> float:
+        """Aggregate traffic of a tree in pair form (eq. 1), from its own distances."""
+        dist = tree_distance_matrix(parent)
+        return float(0.5 * (self.S * dist).sum())
+
+    def feasible(self, parent: np.ndarray) -> bool:
+        """Eq. 5 for every node, computed here (not by the evaluator) for the heuristic."""
+        n = self.n
+        children = children_lists(parent)
+        order = bfs_order(parent, children)
+        if len(order) != n or order[0] != self.root:
+            return False
+        stays = np.zeros(n, dtype=bool)
+        stays[self.root] = True
+        anchor = np.full(n, -1, dtype=np.int64)
+        kdep = np.zeros(n, dtype=np.int64)
+        for v in order[1:]:
+            p = parent[v]
+            if stays[p] and self.pi[v] == p:
+                stays[v] = True
+                continue
+            a = p if stays[p] else anchor[p]
+            anchor[v] = a
+            kdep[v] = 1 if stays[p] else kdep[p] + 1
+            if self.dgi[v, a] + kdep[v] - 2 > self.h[v]:
+                return False
+        return True
+
+
+def tree_distance_matrix(parent: np.ndarray) -> np.ndarray:
+    """All-pairs hop distances of a rooted tree (breadth-first, row by row)."""
+    n = len(parent)
+    order = bfs_order(parent)
+    dist = np.zeros((n, n), dtype=np.int64)
+    seen = np.zeros(n, dtype=bool)
+    seen[order[0]] = True
+    for v in order[1:]:
+        p = parent[v]
+        # The new node is one hop further than its parent from every earlier node.
+        dist[v, seen] = dist[p, seen] + 1
+        dist[seen, v] = dist[v, seen]
+        seen[v] = True
+    return dist

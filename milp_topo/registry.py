@@ -126,6 +126,12 @@ _TABLE: tuple[MethodSpec, ...] = (
         options={
             "heuristic": Option("bool", True, "start from the local-search incumbent"),
             "shortcut": Option("bool", True, "return a feasible Gomory-Hu tree at once"),
+            "memory_limit": Option(
+                "int",
+                None,
+                "bytes the search may hold (default: a quarter of physical memory); past it: node_limit",
+                minimum=1,
+            ),
         },
     ),
     MethodSpec(

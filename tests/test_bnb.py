@@ -7,6 +7,7 @@ import importlib
 import inspect
 import itertools
 import pkgutil
+import time
 
 import numpy as np
 import pytest
@@ -19,14 +20,16 @@ import milp_topo.exact.bruteforce as bruteforce_module
 from milp_topo import Instance, evaluate, read_instance, solve
 from milp_topo.core.bounds import gomory_hu
 from milp_topo.core.generate import paper_instance, random_instance
-from milp_topo.core.result import Status, Termination
+from milp_topo.core.result import Deadline, Status, Termination, TimeUp
 from milp_topo.core.trees import is_rooted_tree, prufer_to_edges
+from milp_topo.errors import OptionError
 from milp_topo.exact.bnb import branch_and_bound, forced_stay, stay_sets
 from milp_topo.exact.bnb.maxflow import max_flow_value
 from milp_topo.exact.bnb.placement import Placement
 from milp_topo.exact.bnb.problem import Problem
 from milp_topo.exact.bnb.search import Search
-from milp_topo.exact.bnb.staysets import enumerate_stay_sets, forced_of
+from milp_topo.exact.bnb.staysets import count_stay_sets, enumerate_stay_sets, forced_of, iter_stay_sets
+from milp_topo.exact.bnb.store import RootStore, default_memory_limit, entry_bytes, working_bytes
 from milp_topo.exact.bruteforce import brute_force
 
 SMALL = [
@@ -117,7 +120,7 @@ def test_time_limited_bound_brackets_the_milp_optimum():
     for limit in (0.5, 3.0):
         part = branch_and_bound(inst, inst.root_index(), time_limit=limit)
         assert not part.proven
-        assert gomory_hu(inst).cost <= part.bound <= opt.objective * (1 + 1e-9)
+        assert gomory_hu(inst).cost * (1 - 1e-12) <= part.bound <= opt.objective * (1 + 1e-9)
         assert part.cost >= opt.objective * (1 - 1e-9)
 
 
@@ -323,10 +326,295 @@ def test_cut_bound_by_enumeration_and_by_flows_agree(monkeypatch):
         inst = paper_instance(9, seed, (1, 3, 10)[seed % 3])
         prob = Problem(inst, inst.root_index())
         for stay in enumerate_stay_sets(prob, forced_of(prob))[:30]:
-            pl = Placement(prob, stay, Search(prob, prob.pi, np.inf, None))
+            pl = Placement(prob, stay, Search(prob))
             if pl.n_placed == prob.n or pl.qi >= len(pl.queue):
                 continue
             monkeypatch.setattr(bnb_bounds, "CUT_MAX_UNPLACED", 14)
             by_subsets = pl.bound()
             monkeypatch.setattr(bnb_bounds, "CUT_MAX_UNPLACED", 0)
             assert pl.bound() == pytest.approx(by_subsets, rel=1e-12)
+
+
+# ------------------------------------------------- scale invariance (issue 10)
+def rescaled(inst: Instance, factor: float) -> Instance:
+    """The same instance with every rate multiplied by ``factor`` (limits kept)."""
+    edges = [(inst.nodes[u], inst.nodes[v]) for u, v in inst.edges]
+    out = Instance.create(
+        list(inst.nodes), edges, flows=inst.flows * factor, budgets=list(inst.budgets), root=inst.root
+    )
+    return out.with_limits(max_total_hops=inst.max_total_hops, max_degree=list(inst.max_degree))
+
+
+@st.composite
+def limited_instances(draw, max_n: int = 7):
+    """:func:`instances` with a team budget and degree limits, each drawn or left out."""
+    inst = draw(instances(max_n))
+    n = inst.n
+    hops = draw(st.one_of(st.none(), st.integers(0, 2 * n)))
+    degrees = draw(st.lists(st.one_of(st.none(), st.integers(1, 4)), min_size=n, max_size=n))
+    return inst.with_limits(max_total_hops=hops, max_degree=degrees)
+
+
+FACTORS = st.one_of(
+    st.sampled_from([1e-300, 1e-200, 1e-100, 1e100, 1e200, 1e300]),
+    st.floats(-12, 12).map(lambda e: 10.0**e),
+)
+
+
+@PROPERTY
+@given(limited_instances(), FACTORS)
+def test_property_bnb_and_brute_force_are_scale_invariant(inst, factor):
+    """Rates in any unit, 1e-300 to 1e300: the same status and the same cost ratio."""
+    scaled = rescaled(inst, factor)
+    r = inst.root_index()
+    a = branch_and_bound(inst, r, shortcut=False)
+    b = branch_and_bound(scaled, r, shortcut=False)
+    assert a.proven and b.proven
+    assert (a.parent is None) == (b.parent is None)
+    pa, ca, na = brute_force(inst, r)
+    pb, cb, nb = brute_force(scaled, r)
+    assert na == nb and (pa is None) == (pb is None) == (a.parent is None)
+    if a.parent is None:
+        return
+    assert b.cost / factor == pytest.approx(a.cost, rel=1e-9, abs=0)
+    assert cb / factor == pytest.approx(ca, rel=1e-9, abs=0)
+    assert b.cost == pytest.approx(cb, rel=1e-9, abs=0)
+    assert b.bound == b.cost
+    ev = evaluate(scaled, b.parent)
+    assert ev.feasible and ev.cost == pytest.approx(b.cost, rel=1e-9, abs=0)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(limited_instances(), st.floats(-12, 12).map(lambda e: 10.0**e))
+def test_property_solve_bnb_status_is_scale_invariant(inst, factor):
+    a = solve(inst, method="bnb")
+    b = solve(rescaled(inst, factor), method="bnb")
+    assert a.status == b.status and a.termination == b.termination == Termination.PROVEN
+    if a.status == Status.OPTIMAL:
+        assert b.objective / factor == pytest.approx(a.objective, rel=1e-9, abs=0)
+
+
+def test_paper_example_at_small_scale_is_the_true_optimum(paper_example_path):
+    # Issue 10: at scale 1e-7 the MILP called the initial tree (2.85e-7) optimal.
+    inst = read_instance(paper_example_path)
+    for factor in (1e-12, 1e-7, 1e7):
+        sol = solve(rescaled(inst, factor), method="bnb", shortcut=False)
+        assert sol.status == Status.OPTIMAL
+        assert sol.objective == pytest.approx(1.85 * factor, rel=1e-12)
+
+
+# ------------------------------------------- deadline in every stage (issue 10)
+def expired() -> Deadline:
+    return Deadline(time.perf_counter() - 1.0)
+
+
+def test_an_expired_deadline_stops_the_stay_set_enumeration():
+    inst = paper_instance(60, 0, 10)  # astronomically many stay sets
+    prob = Problem(inst, inst.root_index())
+    with pytest.raises(TimeUp):
+        next(iter_stay_sets(prob, forced_of(prob), expired()))
+    assert count_stay_sets(prob, forced_of(prob)) > 1e6
+
+
+def test_an_expired_deadline_stops_a_max_flow():
+    S = np.ones((6, 6)) - np.eye(6)
+    src = np.arange(6) == 0
+    snk = np.arange(6) == 5
+    with pytest.raises(TimeUp):
+        max_flow_value(S, src, snk, expired())
+    assert max_flow_value(S, src, snk, Deadline.never()) == pytest.approx(5.0)
+
+
+def test_an_expired_deadline_returns_at_once_with_the_initial_tree_and_the_floor():
+    inst = paper_instance(60, 0, 10)
+    res = branch_and_bound(inst, inst.root_index(), deadline=expired())
+    assert not res.proven and res.stopped == "time_limit"
+    assert np.array_equal(res.parent, inst.initial_parent(inst.root_index()))
+    assert res.bound == pytest.approx(gomory_hu(inst).cost, rel=1e-12)
+    assert res.bound <= res.cost
+
+
+def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():
+    inst = paper_instance(40, 1, 10)
+    sol = solve(inst, method="bnb", time_limit=0.5)
+    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
+    check_tree(inst, sol)
+    assert sol.objective <= sol.initial_objective
+    assert "bnb_stopped" in sol.info
+
+
+# ------------------------------------------------- bounded memory (issue 10)
+def test_root_store_keeps_the_smallest_bounds_and_remembers_the_least_dropped():
+    store = RootStore(4, capacity=3)
+    rng = np.random.default_rng(0)
+    bounds = rng.random(40)
+    for k, lb in enumerate(bounds):
+        store.push(float(lb), k, np.array([True, k % 2 == 0, k % 3 == 0, False]))
+    kept = store.ordered()
+    assert [lb for lb, _, _ in kept] == sorted(bounds)[:3]
+    assert store.dropped == sorted(bounds)[3]
+    assert store.dropped_count == 37 and store.peak == 3
+    lb, k, packed = kept[0]
+    assert store.unpack(packed).tolist() == [True, k % 2 == 0, k % 3 == 0, False]
+
+
+def test_memory_limit_below_the_working_memory_stops_with_node_limit():
+    inst = paper_instance(12, 0, 3)
+    sol = solve(inst, method="bnb", shortcut=False, memory_limit=1)
+    assert sol.termination == Termination.NODE_LIMIT
+    assert sol.status in (Status.FEASIBLE, Status.OPTIMAL)  # optimal only if a bound meets it
+    assert "memory_limit" in sol.info["bnb_stopped"]
+    check_tree(inst, sol)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_small_memory_limit_keeps_the_bound_valid(seed):
+    inst = paper_instance(12, seed, 10)
+    r = inst.root_index()
+    full = branch_and_bound(inst, r, shortcut=False)
+    assert full.proven
+    for roots in (0, 1, 3):
+        part = branch_and_bound(
+            inst, r, shortcut=False, memory_limit=working_bytes(inst.n) + roots * entry_bytes(inst.n)
+        )
+        assert part.memory["roots_stored_peak"] <= roots
+        assert part.counts["stay_sets_dropped"] >= full.counts["stay_sets"] - roots - 1  # one is Gi itself
+        assert part.bound <= full.cost * (1 + 1e-12)
+        assert part.cost >= full.cost * (1 - 1e-12)
+        if part.proven:
+            assert part.cost == pytest.approx(full.cost, rel=1e-12)
+        else:
+            assert part.stopped == "memory_limit" and "dropped" in part.reason
+
+
+def test_dropping_a_root_that_matters_stops_with_node_limit():
+    inst = paper_instance(12, 0, 10)  # deterministic: its best stay set is not the heuristic's
+    r = inst.root_index()
+    opt = solve(inst, method="bnb", shortcut=False)
+    sol = solve(inst, method="bnb", shortcut=False, memory_limit=working_bytes(inst.n) + entry_bytes(inst.n))
+    assert sol.termination == Termination.NODE_LIMIT and sol.status == Status.FEASIBLE
+    assert sol.lower_bound <= opt.objective * (1 + 1e-12) <= sol.objective * (1 + 1e-12)
+    assert "dropped" in sol.info["bnb_stopped"]
+    check_tree(inst, sol)
+    assert branch_and_bound(inst, r, shortcut=False).proven
+
+
+def test_memory_limit_option_is_checked_by_the_registry():
+    inst = paper_instance(5, 0, 3)
+    with pytest.raises(OptionError, match="memory_limit"):
+        solve(inst, method="bnb", memory_limit=0)
+    assert default_memory_limit() >= 1
+
+
+# -------------------------------------------- team budget and degree limits (issue 12)
+def limited_instance(seed: int) -> Instance:
+    """A random instance of 2..7 nodes with random degree limits and a random team budget."""
+    rng = np.random.default_rng([12, seed])
+    n = int(rng.integers(2, 8))
+    h = int(rng.choice([1, 3, 10]))
+    inst = random_instance(n, 1000 + seed, hmax=h, density=0.6, integer_rates=True, unlimited_share=0.3)
+    degrees = [None if rng.random() < 0.3 else int(rng.integers(1, 4)) for _ in range(n)]
+    hops = None if rng.random() < 0.25 else int(rng.integers(0, 2 * n))
+    return inst.with_limits(max_total_hops=hops, max_degree=degrees)
+
+
+LIMITED_SEEDS = range(50)
+
+
+@pytest.fixture(scope="module")
+def limited_truth() -> dict[int, tuple[np.ndarray | None, float]]:
+    out = {}
+    for seed in LIMITED_SEEDS:
+        inst = limited_instance(seed)
+        parent, cost, _ = brute_force(inst, inst.root_index())
+        out[seed] = (parent, cost)
+    return out
+
+
+@pytest.mark.parametrize("seed", LIMITED_SEEDS)
+def test_bnb_equals_enumeration_under_degree_limits_and_team_budgets(seed, limited_truth):
+    inst = limited_instance(seed)
+    parent, best = limited_truth[seed]
+    for shortcut in (True, False):
+        sol = solve(inst, method="bnb", shortcut=shortcut)
+        assert sol.termination == Termination.PROVEN
+        if parent is None:
+            assert sol.status == Status.INFEASIBLE and sol.reason
+            assert sol.lower_bound == np.inf
+        else:
+            assert sol.status == Status.OPTIMAL
+            assert sol.objective == pytest.approx(best, rel=1e-9, abs=0)
+            check_tree(inst, sol)
+
+
+def test_the_limited_sweep_has_infeasible_and_binding_cases(limited_truth):
+    infeasible = binding = 0
+    for seed in LIMITED_SEEDS:
+        inst = limited_instance(seed)
+        parent, cost = limited_truth[seed]
+        if parent is None:
+            infeasible += 1
+            continue
+        _, free, _ = brute_force(inst.with_limits(max_total_hops=None, max_degree=None), inst.root_index())
+        binding += cost > free * (1 + 1e-9)
+    assert infeasible >= 3 and binding >= 10, (infeasible, binding)
+
+
+def star(n: int, **limits) -> Instance:
+    flows = {(i, j): 1.0 for i in range(n) for j in range(n) if i != j}
+    return Instance.create(list(range(n)), [(0, i) for i in range(1, n)], flows=flows, root=0, **limits)
+
+
+@pytest.mark.parametrize("method", ["bnb", "brute"])
+def test_a_star_with_degree_limit_two_and_no_movement_is_proven_infeasible(method):
+    for inst in (
+        star(5, budgets=[0] * 5, default_max_degree=2),
+        star(5, default_budget=None, default_max_degree=2, max_total_hops=0),
+        star(5, default_budget=None, max_degree={0: 0}),
+    ):
+        sol = solve(inst, method=method)
+        assert sol.status == Status.INFEASIBLE and sol.termination == Termination.PROVEN
+        assert not sol.has_tree
+        assert "degree" in sol.reason
+    # Movement allowed: a path meets the limit.
+    free = star(5, default_budget=None, default_max_degree=2)
+    sol = solve(free, method=method)
+    assert sol.status == Status.OPTIMAL
+    check_tree(free, sol)
+
+
+def test_bnb_has_no_incumbent_until_the_search_finds_one():
+    inst = star(6, default_budget=None, default_max_degree=2)  # Gi itself breaks the limit
+    res = branch_and_bound(inst, 0, shortcut=False, heuristic=True)
+    assert res.proven and res.incumbent_source == "search"
+    assert evaluate(inst, res.parent).feasible
+    cut = branch_and_bound(inst, 0, shortcut=False, deadline=expired())
+    assert cut.parent is None and not cut.proven and "found no tree" in cut.reason
+
+
+@PROPERTY
+@given(limited_instances(), st.data())
+def test_property_loosening_a_limit_never_raises_the_optimum(inst, data):
+    v = data.draw(st.integers(0, inst.n - 1))
+    old = inst.max_degree[v]
+    hops = inst.max_total_hops
+    looser = inst.with_limits(
+        max_degree={inst.nodes[v]: None if old is None else old + data.draw(st.integers(0, 2))},
+        max_total_hops=None if hops is None else hops + data.draw(st.integers(0, 3)),
+    )
+    a = branch_and_bound(inst, inst.root_index(), shortcut=False)
+    b = branch_and_bound(looser, inst.root_index(), shortcut=False)
+    assert a.proven and b.proven
+    assert b.cost <= a.cost * (1 + 1e-12)  # inf when infeasible: infeasible may become feasible only
+    if b.parent is not None:
+        assert evaluate(looser, b.parent).feasible
+
+
+@PROPERTY
+@given(instances())
+def test_property_limits_that_cannot_bind_give_todays_results_exactly(inst):
+    loose = inst.with_limits(default_max_degree=max(inst.n - 1, 1), max_total_hops=None)
+    r = inst.root_index()
+    a = branch_and_bound(inst, r, shortcut=False)
+    b = branch_and_bound(loose, r, shortcut=False)
+    assert a.cost == b.cost and np.array_equal(a.parent, b.parent) and a.counts == b.counts

@@ -40,7 +40,10 @@ def _subset_bits(u: int) -> tuple[np.ndarray, np.ndarray]:
 def state_bound(pl: Placement) -> float:
     """A lower bound on every completion of the state (``inf`` if none is feasible).
 
-    See ``models/bnb.md`` section "Bounds" for the proof of validity.
+    See ``models/bnb.md`` section "Bounds" for the proof of validity.  The
+    section 9 limits enter as feasibility: a node at its degree limit takes no
+    more children, and no unplaced node may move more than the team budget has
+    left, nor may all of them together.
     """
     prob = pl.prob
     n = prob.n
@@ -55,8 +58,8 @@ def state_bound(pl: Placement) -> float:
     # Movement of an unplaced x hung at depth j below placed o: base[x, o] + j.
     anc = pl.anchor
     base = prob.dgi[:, anc] + pl.kdep[None, :] - 2
-    h = prob.h[:, None]
-    live = U[:, None] & opened[None, :]
+    h = np.minimum(prob.h, prob.hops - pl.moved)[:, None]
+    live = U[:, None] & (opened & (pl.deg < prob.cap))[None, :]
     j1_ok = live & ~pl.is_stay_parent
     j2_ok = live.copy()
     if cur >= 0:
@@ -71,6 +74,11 @@ def state_bound(pl: Placement) -> float:
     reach = np.isfinite(J)
     if not reach[U].any(axis=1).all():
         return _INF  # an unplaced node has nowhere left to hang
+    if prob.hops_limited:
+        # Movement grows with the depth below o, so base + J is each node's least movement.
+        least = np.where(reach, base + J, _INF)[U].min(axis=1)
+        if pl.moved + least.sum() > prob.hops:
+            return _INF
 
     D = pl.D
     Doff = np.where(pl.eye, _INF, D)
@@ -167,16 +175,17 @@ def cut_bound_by_flows(pl: Placement, reach: np.ndarray, share: np.ndarray, u_id
     prob = pl.prob
     n = prob.n
     U = ~pl.placed
+    deadline = pl.search.deadline
     total = 0.0
     may = share | pl.eye
     for x in u_idx:
         inside = pl.eye[x]
         outside = pl.placed | (U & ~may[x])
-        total += max_flow_value(prob.S, inside, outside)
+        total += max_flow_value(prob.S, inside, outside, deadline)
     r = reach.astype(float)
     for v in np.flatnonzero(pl.placed & (np.arange(n) != prob.root)):
         below = pl.Z[v]
         can = U & ((r @ below.astype(float)) > 0)
         must = U & ((r @ (~below).astype(float)) == 0)
-        total += max_flow_value(prob.S, below | must, (pl.placed & ~below) | (U & ~can))
+        total += max_flow_value(prob.S, below | must, (pl.placed & ~below) | (U & ~can), deadline)
     return total

@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...core.result import Deadline, TimeUp
+
 __all__ = ["max_flow_value"]
 
 
-def max_flow_value(S: np.ndarray, source: np.ndarray, sink: np.ndarray) -> float:
+def max_flow_value(S: np.ndarray, source: np.ndarray, sink: np.ndarray, deadline: Deadline | None = None) -> float:
     """Value of a maximum flow from the node set ``source`` to ``sink`` in the graph ``S``.
 
     Edmonds-Karp (shortest augmenting paths) on the graph with each side
     contracted to one node; the free nodes keep their edges.  Equal to the least
     cut ``S(X, V - X)`` over ``source <= X``, ``X`` disjoint from ``sink``.
+    Residual capacities below ``1e-15`` of the largest capacity count as zero
+    (relative, so the result scales with ``S``).  Raises
+    :class:`~milp_topo.core.result.TimeUp` between augmentations once
+    ``deadline`` has passed.
 
     Examples
     --------
@@ -29,10 +35,13 @@ def max_flow_value(S: np.ndarray, source: np.ndarray, sink: np.ndarray) -> float
     direct = float(S[source][:, sink].sum())
     if k == 2:
         return direct
-    eps = 1e-15 * max(1.0, float(cap.max()))
+    eps = 1e-15 * float(cap.max())
     flow = 0.0
     t = k - 1
+    check = deadline is not None and deadline.limited
     while True:
+        if check and deadline.expired():
+            raise TimeUp
         pred = np.full(k, -1, dtype=np.int64)
         pred[0] = 0
         frontier = np.array([0])

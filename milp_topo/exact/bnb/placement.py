@@ -11,7 +11,6 @@ children of a state, the one with the lower bound is searched first.
 
 from __future__ import annotations
 
-import time
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,16 +25,17 @@ if TYPE_CHECKING:
 __all__ = ["Placement"]
 
 _INF = np.inf
-_TIME_CHECK_EVERY = 64
 
 
 class Placement:
     """Depth-first placement of the moving nodes below a fixed stay set ``N``.
 
     State: ``placed`` nodes with their distances ``D`` (exact: every path between
-    placed nodes is placed), their anchor and depth below it; ``closed`` nodes
-    have all their children decided; the ``current`` node is deciding its
-    candidates one at a time.
+    placed nodes is placed), their anchor and depth below it, their degree so far
+    (``deg``) and the total movement of the placed moving nodes (``moved``);
+    ``closed`` nodes have all their children decided; the ``current`` node is
+    deciding its candidates one at a time.  A node that reaches its degree limit
+    is closed at once (its remaining candidates are refused).
     """
 
     def __init__(self, prob: Problem, stay: np.ndarray, search: Search):
@@ -68,15 +68,24 @@ class Placement:
         self.eye = np.eye(n, dtype=bool)
         # Z[w, v]: w is a placed ancestor-or-self of placed v (exact, like D).
         self.Z = prob.gi_desc & stay[:, None] & stay[None, :]
+        # Degrees in Gf so far: the fixed Gi edges inside N (the stay-set enumeration
+        # keeps them within the limits), then one per placed child and parent edge.
+        self.deg = np.zeros(n, dtype=np.int64)
+        inner = idx[idx != prob.root]
+        np.add.at(self.deg, inner, 1)
+        np.add.at(self.deg, prob.pi[inner], 1)
+        self.moved = 0
         self._open_current()
 
     # -- candidates of the current node
     def _direct_ok(self, o: int) -> np.ndarray:
-        """Unplaced nodes that may become children of placed node ``o`` (eq. 5)."""
+        """Unplaced nodes that may become children of placed node ``o`` (eq. 5 and section 9)."""
         prob = self.prob
+        if self.deg[o] >= prob.cap[o]:
+            return np.zeros(prob.n, dtype=bool)
         a = self.anchor[o]
         k = self.kdep[o] + 1
-        ok = ~self.placed & (prob.dgi[:, a] + k - 2 <= prob.h)
+        ok = ~self.placed & (prob.dgi[:, a] + k - 2 <= np.minimum(prob.h, prob.hops - self.moved))
         if self.stay[o]:
             ok &= ~self.is_stay_parent[:, o]
         return ok
@@ -129,10 +138,16 @@ class Placement:
             self.anchor[x], self.kdep[x] = p, 1
         else:
             self.anchor[x], self.kdep[x] = self.anchor[p], self.kdep[p] + 1
+        self.deg[p] += 1
+        self.deg[x] = 1
+        self.moved += int(self.prob.dgi[x, self.anchor[x]] + self.kdep[x] - 2)
         self.queue.append(x)
         self.n_placed += 1
 
     def _unplace(self, x: int, known: float) -> None:
+        self.moved -= int(self.prob.dgi[x, self.anchor[x]] + self.kdep[x] - 2)
+        self.deg[self.parent[x]] -= 1
+        self.deg[x] = 0
         self.placed[x] = False
         self.D[x, :] = _INF
         self.D[:, x] = _INF
@@ -160,9 +175,8 @@ class Placement:
         """Count the state and bound it: a leaf is offered and returns ``inf``."""
         search = self.search
         search.explored += 1
-        if search.explored % _TIME_CHECK_EVERY == 0 and search.deadline is not None:
-            if time.perf_counter() > search.deadline:
-                raise TimeUp
+        if search.deadline.expired():
+            raise TimeUp
         if self.n_placed == self.prob.n:
             search.leaves += 1
             search.offer(self.parent, self.known, "search")
@@ -183,10 +197,13 @@ class Placement:
         snap = self._snapshot()
         known = self.known
         if take:
-            self._place(x, self.queue[self.qi])
+            p = self.queue[self.qi]
+            self._place(x, p)
+            # At its degree limit the node takes no more children: refuse the rest.
+            self.ci = len(self.cands) if self.deg[p] >= self.prob.cap[p] else self.ci + 1
         else:
             self.excluded[x] = True
-        self.ci += 1
+            self.ci += 1
         self._advance()
         return x, snap, known, take
 

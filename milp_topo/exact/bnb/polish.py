@@ -6,23 +6,25 @@ certifying search shares no code with the methods it certifies.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
+from ...core.result import Deadline
 from .problem import Problem
 
 __all__ = ["local_search"]
 
-# An improvement must beat the incumbent by this relative amount (as the search prunes).
+# An improvement must beat the incumbent by this relative amount (as the search prunes);
+# relative, so the descent is the same in any unit of the flows.
 _IMPROVE_RTOL = 1e-12
 
 
-def local_search(prob: Problem, parent: np.ndarray, cost: float, deadline: float | None) -> tuple[np.ndarray, float]:
+def local_search(prob: Problem, parent: np.ndarray, cost: float, deadline: Deadline) -> tuple[np.ndarray, float]:
     """First-improvement descent over two moves, keeping the tree feasible.
 
     Move a subtree under another parent; or move one node alone under another
-    parent, its children taking its place under its old parent.
+    parent, its children taking its place under its old parent.  ``parent``
+    must be feasible (eq. 5 and the section 9 limits, :meth:`Problem.feasible`);
+    every tree it moves to is.  Returns the best tree when ``deadline`` passes.
     """
     n = prob.n
     parent = parent.copy()
@@ -32,12 +34,12 @@ def local_search(prob: Problem, parent: np.ndarray, cost: float, deadline: float
         for v in range(n):
             if v == prob.root:
                 continue
-            if deadline is not None and time.perf_counter() > deadline:
-                return parent, cost
             for trial in _moves(parent, v):
+                if deadline.expired():
+                    return parent, cost
                 if prob.feasible(trial):
                     c = prob.cost(trial)
-                    if c < cost - _IMPROVE_RTOL * max(1.0, cost):
+                    if c < cost - _IMPROVE_RTOL * cost:
                         parent, cost, improved = trial, c, True
                         break
     return parent, cost

@@ -41,6 +41,14 @@ class Problem:
             for c in self.gi_children[v]:
                 desc[v] |= desc[c]
         self.gi_desc = desc
+        # PROBLEM.md section 9.  No degree limit is n (a tree degree is at most n - 1); no
+        # team budget is a total no tree reaches (each movement is below 4n + 4).
+        self.cap = np.asarray(instance.degree_caps(), dtype=np.int64)
+        self.hops = (4 * n + 4) * n if instance.max_total_hops is None else int(instance.max_total_hops)
+        self.hops_limited = instance.max_total_hops is not None
+        self.limited = instance.has_limits
+        self._limits = (instance.max_total_hops, sum(d is not None for d in instance.max_degree))
+        self.gi_degree = np.array([len(c) for c in self.gi_children], dtype=np.int64) + (np.arange(n) != root)
 
     def cost(self, parent: np.ndarray) -> float:
         """Aggregate traffic of a tree in pair form (eq. 1), from its own distances."""
@@ -48,12 +56,17 @@ class Problem:
         return float(0.5 * (self.S * dist).sum())
 
     def feasible(self, parent: np.ndarray) -> bool:
-        """Eq. 5 for every node, computed here (not by the evaluator) for the heuristic."""
+        """Eq. 5 for every node and the limits of section 9, computed here (not by the evaluator)."""
         n = self.n
         children = children_lists(parent)
         order = bfs_order(parent, children)
         if len(order) != n or order[0] != self.root:
             return False
+        if self.limited:
+            degree = np.array([len(c) for c in children], dtype=np.int64) + (np.arange(n) != self.root)
+            if (degree > self.cap).any():
+                return False
+        moved = 0
         stays = np.zeros(n, dtype=bool)
         stays[self.root] = True
         anchor = np.full(n, -1, dtype=np.int64)
@@ -66,9 +79,21 @@ class Problem:
             a = p if stays[p] else anchor[p]
             anchor[v] = a
             kdep[v] = 1 if stays[p] else kdep[p] + 1
-            if self.dgi[v, a] + kdep[v] - 2 > self.h[v]:
+            m = self.dgi[v, a] + kdep[v] - 2
+            moved += m
+            if m > self.h[v] or moved > self.hops:
                 return False
         return True
+
+    def limits_text(self) -> str:
+        """The section 9 limits of this problem, for a reason that no tree meets them."""
+        parts = []
+        hops, limited = self._limits
+        if hops is not None:
+            parts.append(f"team movement budget {hops}")
+        if limited:
+            parts.append(f"degree limits on {limited} node{'s' if limited != 1 else ''}")
+        return " and ".join(parts) or "movement budgets"
 
 
 def tree_distance_matrix(parent: np.ndarray) -> np.ndarray:

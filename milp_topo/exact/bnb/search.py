@@ -28,6 +28,11 @@ Outline
    distance ``>= 2``); (b) the edge form: every tree edge carries the cut of the
    subtree below it, and each subtree is bounded by an exact least cut over the
    sets it can still be.  The Gomory-Hu value (fact 2) is a global floor.
+4. *Limits.*  The team movement budget and the degree limits (``PROBLEM.md``
+   section 9) are checked at every placement and enter the bounds as
+   feasibility; the search works on ``instance.normalized`` with relative
+   tolerances only; every stage obeys the deadline, and the open roots are kept
+   within a memory allowance (:mod:`.store`).
 
 References
 ----------
@@ -38,19 +43,19 @@ References
 from __future__ import annotations
 
 import sys
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...core.bounds import gomory_hu
 from ...core.instance import Instance
-from ...core.result import TimeUp
+from ...core.result import Deadline, TimeUp
 from ...core.trees import root_tree
 from .placement import Placement
 from .polish import local_search
 from .problem import Problem
-from .staysets import enumerate_stay_sets, forced_of
+from .staysets import count_stay_sets, forced_of, iter_stay_sets
+from .store import RootStore, default_memory_limit, entry_bytes, working_bytes
 
 __all__ = ["BnbResult", "Search", "branch_and_bound"]
 
@@ -61,43 +66,72 @@ _INF = np.inf
 _PRUNE_RTOL = 1e-12
 # Relative widths of the narrow passes above the least stay-set bound (then the full pass).
 _NARROW_PASSES = (1e-9, 1e-3, 1e-2)
+# Share of the time left that the incumbent heuristic may take (the stay sets get the rest),
+# unless the stay sets cannot all be bounded in time anyway at this many seconds each
+# (a bound costs milliseconds): then the heuristic may use all of it.
+_HEURISTIC_SHARE = 0.5
+_SECONDS_PER_STAY_SET = 1e-3
 
 
 @dataclass
 class BnbResult:
-    """What the search found.
+    """What the search found, in the instance's own units.
 
     Attributes
     ----------
-    parent : numpy.ndarray
-        The best tree found (parent array over node indices, root ``-1``).
+    parent : numpy.ndarray or None
+        The best tree found (parent array over node indices, root ``-1``);
+        ``None`` if no tree meeting the limits was found (proven infeasible when
+        ``proven``).
     cost : float
-        Its aggregate traffic as the search computed it.
+        Its aggregate traffic as the search computed it (``inf`` without a tree).
     bound : float
         A proven lower bound on the optimum (equal to ``cost`` when ``proven``).
     proven : bool
-        True iff the search finished: ``cost`` is optimal.
+        True iff the search finished: ``cost`` is optimal, or no tree exists.
     counts : dict
         Node counts of the search (see :func:`branch_and_bound`).
+    incumbent_source : str
+        Where the tree came from: ``initial``, ``local_search``, ``search``,
+        ``gomory_hu``, or ``none``.
+    stopped : str, optional
+        Why an unproven search stopped: ``time_limit`` or ``memory_limit``.
+    reason : str, optional
+        In words: why it stopped, or why there is no tree.
+    memory : dict
+        The allowance and what the search stored (bytes and roots).
     """
 
-    parent: np.ndarray
+    parent: np.ndarray | None
     cost: float
     bound: float
     proven: bool
     counts: dict[str, int] = field(default_factory=dict)
     incumbent_source: str = "initial"
+    stopped: str | None = None
+    reason: str | None = None
+    memory: dict[str, int] = field(default_factory=dict)
 
 
 class Search:
-    """Incumbent, counters and the time limit shared by the placements."""
+    """Incumbent, counters and the deadline shared by the placements.
 
-    def __init__(self, prob: Problem, parent: np.ndarray, cost: float, deadline: float | None):
+    The incumbent is only ever a tree that meets every limit; there may be none
+    (``best_parent is None``, ``best_cost = inf``) until the search finds one.
+    """
+
+    def __init__(
+        self,
+        prob: Problem,
+        deadline: Deadline | None = None,
+        parent: np.ndarray | None = None,
+        cost: float = _INF,
+    ):
         self.prob = prob
-        self.best_parent = parent.copy()
-        self.best_cost = cost
-        self.source = "initial"
-        self.deadline = deadline
+        self.best_parent = None if parent is None else parent.copy()
+        self.best_cost = cost if parent is not None else _INF
+        self.source = "initial" if parent is not None else "none"
+        self.deadline = Deadline.never() if deadline is None else deadline
         self.explored = 0
         self.leaves = 0
         self.pruned_bound = 0
@@ -107,12 +141,16 @@ class Search:
         # branch_and_bound); states above it are left for a later pass.
         self.ceiling = _INF
 
+    def _beat(self) -> float:
+        # Costs are >= 0, so this is the incumbent less a relative tolerance (inf stays inf).
+        return self.best_cost * (1.0 - _PRUNE_RTOL)
+
     def cutoff(self) -> float:
         """States with a bound at or above this are not searched."""
-        return min(self.best_cost - _PRUNE_RTOL * max(1.0, abs(self.best_cost)), self.ceiling)
+        return min(self._beat(), self.ceiling)
 
     def offer(self, parent: np.ndarray, cost: float, source: str) -> None:
-        if cost < self.best_cost - _PRUNE_RTOL * max(1.0, abs(self.best_cost)):
+        if cost < self._beat():
             self.best_cost = cost
             self.best_parent = parent.copy()
             self.source = source
@@ -138,26 +176,41 @@ def branch_and_bound(
     root: int,
     *,
     time_limit: float | None = None,
+    deadline: Deadline | None = None,
     heuristic: bool = True,
     shortcut: bool = True,
+    memory_limit: int | None = None,
 ) -> BnbResult:
     """Solve the rooted constrained problem exactly by branch-and-bound.
 
     Parameters
     ----------
     instance : Instance
+        Its team movement budget and degree limits (``PROBLEM.md`` section 9)
+        are respected exactly.
     root : int
         Root index.
     time_limit : float, optional
-        Seconds; on expiry the incumbent and a proven bound are returned with
-        ``proven=False``.
+        Seconds (used when ``deadline`` is not given); on expiry the incumbent
+        and a proven bound are returned with ``proven=False``.
+    deadline : Deadline, optional
+        The point by which every stage stops: the heuristic, the stay-set
+        enumeration and bounding, every bound's max-flows, and the search.
     heuristic : bool
         Warm-start the incumbent with a feasible local search from the initial
-        tree (the initial tree itself is always the first incumbent).
+        tree (the initial tree itself is the first incumbent when it meets the
+        limits).
     shortcut : bool
         If the Gomory-Hu tree is feasible for this root it is optimal (its cost
         is a lower bound, fact 2): return it without searching.  Tests turn this
         off to exercise the search on unlimited budgets.
+    memory_limit : int, optional
+        Bytes the search may hold (default: a quarter of physical memory,
+        :func:`~.store.default_memory_limit`).  The open stay-set roots are
+        kept within what is left after the search's working memory
+        (:func:`~.store.working_bytes`); past it the roots with the largest
+        bounds are dropped, and if one of them could still hold a better tree
+        the result is unproven with ``stopped="memory_limit"``.
 
     Returns
     -------
@@ -166,7 +219,9 @@ def branch_and_bound(
         ``pruned_bound``, ``pruned_infeasible``, ``leaves`` (complete trees
         reached), ``passes`` (narrow passes plus the full one), and for the stay
         sets ``stay_sets``, ``stay_sets_searched``, ``stay_sets_pruned`` (of the
-        last pass).
+        last pass) and ``stay_sets_dropped`` (not kept, for memory).  ``cost``
+        and ``bound`` are in the instance's units; the search itself runs on
+        ``instance.normalized``.
 
     Examples
     --------
@@ -180,22 +235,57 @@ def branch_and_bound(
     ----------
     .. [1] ``models/bnb.md``; Navaravong et al., eq. 6.
     """
-    t0 = time.perf_counter()
-    deadline = None if time_limit is None else t0 + time_limit
-    prob = Problem(instance, root)
-    gh = gomory_hu(instance)
-    parent0 = prob.pi.copy()
-    search = Search(prob, parent0, prob.cost(parent0), deadline)
-    counts: dict[str, int] = {}
+    if deadline is None:
+        deadline = Deadline.after(time_limit)
+    if memory_limit is None:
+        memory_limit = default_memory_limit()
+    scale = instance.flow_scale
+    work = instance.normalized
+    # On the normalised flows too: whatever the unit, the same tree and floor.
+    gh = gomory_hu(work)
+    res = _solve(work, root, deadline, gh.edges, gh.cost, heuristic, shortcut, memory_limit)
+    res.cost *= scale
+    res.bound *= scale
+    return res
 
-    def result(proven: bool, bound: float) -> BnbResult:
+
+def _solve(
+    work: Instance,
+    root: int,
+    deadline: Deadline,
+    gh_edges: list[tuple[int, int]],
+    floor: float,
+    heuristic: bool,
+    shortcut: bool,
+    memory_limit: int,
+) -> BnbResult:
+    """:func:`branch_and_bound` on the normalised instance (largest requirement 1)."""
+    prob = Problem(work, root)
+    n = prob.n
+    search = Search(prob, deadline)
+    counts: dict[str, int] = {}
+    working = working_bytes(n)
+    capacity = max(0, (memory_limit - working) // entry_bytes(n))
+    store = RootStore(n, capacity)
+    memory = {"limit": int(memory_limit), "working_estimate": working, "roots_capacity": int(capacity)}
+
+    def result(proven: bool, bound: float, stopped: str | None = None, reason: str | None = None) -> BnbResult:
         counts.update(
             explored=search.explored,
             pruned_bound=search.pruned_bound,
             pruned_infeasible=search.pruned_infeasible,
             leaves=search.leaves,
         )
+        counts.setdefault("stay_sets_dropped", store.dropped_count)
+        memory.update(roots_stored_peak=store.peak, roots_bytes_peak=store.peak * entry_bytes(n))
         best = search.best_cost
+        if search.best_parent is None and reason is None:
+            where = f"the {prob.limits_text()}"
+            reason = (
+                f"no spanning tree meets {where} for this root (proven by the search)"
+                if proven
+                else f"found no tree meeting {where} before the search stopped ({stopped})"
+            )
         return BnbResult(
             parent=search.best_parent,
             cost=best,
@@ -203,67 +293,94 @@ def branch_and_bound(
             proven=proven,
             counts=counts,
             incumbent_source=search.source,
+            stopped=None if proven else stopped,
+            reason=reason,
+            memory=memory,
         )
 
-    gh_parent = root_tree(prob.n, gh.edges, root)
+    if n >= 2 and (prob.cap < 1).any():
+        zero = work.label(int(np.flatnonzero(prob.cap < 1)[0]))
+        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+        return result(True, _INF, reason=f"node {zero!r} has degree limit 0, but every node of a tree has a link")
+    if prob.feasible(prob.pi):
+        search.offer(prob.pi, prob.cost(prob.pi), "initial")
+        search.source = "initial"
+    gh_parent = root_tree(n, gh_edges, root)
     if shortcut and prob.feasible(gh_parent):
         # The unconstrained optimum is feasible: its cost is a lower bound, so it is optimal.
         search.offer(gh_parent, prob.cost(gh_parent), "gomory_hu")
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         return result(True, search.best_cost)
-    floor = gh.cost
-    if heuristic:
-        p, c = local_search(prob, parent0, search.best_cost, deadline)
+    if working > memory_limit:
+        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+        why = f"memory_limit {memory_limit} bytes is below the search's working memory (about {working} bytes)"
+        return result(False, floor, "memory_limit", None if search.best_parent is None else why)
+    must = forced_of(prob)
+    if heuristic and search.best_parent is not None:
+        left = deadline.remaining()
+        hopeless = left is not None and count_stay_sets(prob, must) * _SECONDS_PER_STAY_SET > left
+        share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
+        p, c = local_search(prob, search.best_parent, search.best_cost, share)
         search.offer(p, c, "local_search")
 
     # One recursion level per decision: at most n candidates for each of n nodes.
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), prob.n * prob.n + 200))
-    must = forced_of(prob)
-    sets = enumerate_stay_sets(prob, must)
-    counts["stay_sets"] = len(sets)
-    roots: list[tuple[float, int]] = []
-    complete = 0  # stay sets that are the whole tree: Gi itself, nothing to place
-    for k, stay in enumerate(sets):
-        if deadline is not None and time.perf_counter() > deadline:
-            # Not every stay set has a bound yet: only the global floor is proven.
-            counts.update(stay_sets_searched=0, stay_sets_pruned=0)
-            return result(False, floor)
-        pl = Placement(prob, stay, search)
-        lb = pl.bound() if pl.qi < len(pl.queue) or pl.n_placed == prob.n else _INF
-        if pl.n_placed == prob.n:
-            search.offer(pl.parent, pl.known, "search")
-            complete += 1
-            continue
-        # Kept as (bound, index) only: placements are rebuilt when searched (memory).
-        roots.append((max(lb, floor), k))
-    roots.sort()
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
+    total = complete = infeasible = 0  # complete: the stay set is the whole tree (Gi itself)
+    try:
+        for k, stay in enumerate(iter_stay_sets(prob, must, deadline)):
+            total += 1
+            pl = Placement(prob, stay, search)
+            if pl.n_placed == n:
+                search.offer(pl.parent, pl.known, "search")
+                complete += 1
+                continue
+            lb = pl.bound() if pl.qi < len(pl.queue) else _INF
+            if not np.isfinite(lb):
+                infeasible += 1  # no completion: never searched, counted as pruned
+                continue
+            # Kept as (bound, index, packed set) only: placements are rebuilt when searched.
+            store.push(max(lb, floor), k, stay)
+    except TimeUp:
+        # Not every stay set has a bound yet: only the global floor is proven.
+        counts.update(stay_sets=total, stay_sets_searched=0, stay_sets_pruned=0)
+        return result(False, floor, "time_limit")
+    counts["stay_sets"] = total
+    roots = store.ordered()
+    dropped = store.dropped  # every tree below a root not kept costs at least this
     # Narrow passes first: only states whose bound is within a small factor of the
     # least stay-set bound.  The bounds are often exact along the optimum's path,
     # so a narrow pass finds it fast; the final pass (no ceiling) is the full
     # search, started from that incumbent, and is the only one that proves.
     low = roots[0][0] if roots else _INF
-    ceilings = [low * (1.0 + d) for d in _NARROW_PASSES]
+    ceilings = [low * (1.0 + d) for d in _NARROW_PASSES if low < _INF]
     passes = 0
+    searched = pruned = 0
     for ceiling in [*ceilings, _INF]:
         if ceiling < _INF and ceiling >= search.cutoff():
             continue  # the incumbent is already below it: the full pass does the same
         passes += 1
         search.ceiling = ceiling
-        searched, pruned = complete, 0
-        for i, (lb, k) in enumerate(roots):
+        searched, pruned = complete, infeasible
+        for i, (lb, _, packed) in enumerate(roots):
             if lb >= search.cutoff():
                 pruned += len(roots) - i
                 break
             searched += 1
             try:
-                Placement(prob, sets[k], search).run()
+                Placement(prob, store.unpack(packed), search).run()
             except TimeUp:
                 counts.update(stay_sets_searched=searched, stay_sets_pruned=pruned, passes=passes)
-                rest = [t[0] for t in roots[i + 1 :]]
+                rest = [t[0] for t in roots[i + 1 : i + 2]]  # sorted: the next is the least
                 pending = max(search.pending_bound(), lb) if search.stack else lb
                 # States cut by a ceiling have bounds at or above it.
-                return result(False, max(floor, min([pending, ceiling, *rest])))
+                return result(False, max(floor, min([pending, ceiling, dropped, *rest])), "time_limit")
             search.stack.clear()
     search.ceiling = _INF
     counts.update(stay_sets_searched=searched, stay_sets_pruned=pruned, passes=passes)
+    if dropped < search.cutoff():
+        why = (
+            f"memory_limit: {store.dropped_count} stay-set roots with bounds from {dropped:.6g} (normalised) "
+            f"were dropped to stay within {memory_limit} bytes"
+        )
+        return result(False, max(floor, dropped), "memory_limit", why)
     return result(True, search.best_cost)

@@ -20,13 +20,24 @@ Usage (from the repository root; run it niced on a shared machine)::
 
 Raw rows go to ``benchmarks/results/bench_bnb.csv``, the Markdown table to
 stdout and to ``benchmarks/results/bench_bnb.md``.
+
+``--large N ...`` instead measures issue 10's limits: each size in a fresh process
+(``paper_instance(N, seed, hmax)``, ``--hmax`` default 10, ``--method bnb``, ``--limit`` seconds, default
+``--memory-limit``), reporting the wall time of the process, the method's
+``solve_seconds``, its termination and gap, and the process's peak resident
+memory (``os.wait4``)::
+
+    nice -n 10 python benchmarks/bench_bnb.py --large 80 100 150 --limit 10
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
+import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -104,7 +115,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--brute-max", type=int, default=8, help="run brute force up to this n")
     parser.add_argument("--no-milp", action="store_true", help="skip the MILP")
     parser.add_argument("--out", type=Path, default=RESULTS / "bench_bnb.csv")
+    parser.add_argument("--large", type=int, nargs="+", default=None, help="measure time and peak memory at these n")
+    parser.add_argument("--memory-limit", type=int, default=None, help="with --large: the bnb's memory_limit (bytes)")
+    parser.add_argument("--hmax", type=int, default=10, help="with --large: the budget cap of the instances")
     args = parser.parse_args(argv)
+    if args.large:
+        return run_large(args.large, args.limit, args.memory_limit, args.seeds if args.seeds != 10 else 1, args.hmax)
 
     seeds = list(range(args.seeds))
     _warm_up(args)
@@ -178,6 +194,55 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     args.out.with_suffix(".md").write_text(text + "\n")
     return 1 if disagreements else 0
+
+
+_CHILD = """
+import json, sys, time
+t0 = time.perf_counter()
+from milp_topo.core.generate import paper_instance
+from milp_topo.solve import solve
+n, seed, limit, memory, hmax = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], int(sys.argv[5])
+inst = paper_instance(n, seed, hmax)
+options = {} if memory == "default" else {"memory_limit": int(memory)}
+sol = solve(inst, method="bnb", time_limit=limit, **options)
+print(json.dumps({"solve_seconds": sol.solve_seconds, "seconds_in_child": time.perf_counter() - t0,
+                  "termination": str(sol.termination), "status": str(sol.status), "gap": sol.gap,
+                  "objective": sol.objective, "initial": sol.initial_objective,
+                  "stopped": sol.info.get("bnb_stopped"), "memory": sol.info.get("bnb_memory")}))
+"""
+
+
+def run_large(sizes: list[int], limit: float, memory: int | None, seeds: int, hmax: int) -> int:
+    """Wall time and peak RSS of ``--method bnb --time-limit`` at large ``n``, each in its own process."""
+    lines = [
+        f"bnb at large n: paper_instance(n, seed, {hmax}), time limit {limit:g} s, one process per run",
+        "",
+        "| n | seed | wall s | solve_seconds | termination | gap | objective / initial | peak RSS MB |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    for n in sizes:
+        for seed in range(seeds):
+            t0 = time.perf_counter()
+            argv = [sys.executable, "-c", _CHILD, str(n), str(seed), str(limit), str(memory or "default"), str(hmax)]
+            proc = subprocess.Popen(argv, stdout=subprocess.PIPE, env=env, text=True)
+            out = proc.stdout.read()
+            _, status, usage = os.wait4(proc.pid, 0)
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            wall = time.perf_counter() - t0
+            rss_mb = usage.ru_maxrss / 1024  # kilobytes on Linux
+            if proc.returncode != 0:
+                lines.append(f"| {n} | {seed} | {wall:.1f} | - | exit {proc.returncode} | - | - | {rss_mb:.0f} |")
+                continue
+            r = json.loads(out.strip().splitlines()[-1])
+            ratio = r["objective"] / r["initial"] if r["initial"] else float("nan")
+            lines.append(
+                f"| {n} | {seed} | {wall:.1f} | {r['solve_seconds']:.2f} | {r['termination']} | "
+                f"{r['gap']:.3f} | {ratio:.3f} | {rss_mb:.0f} |"
+            )
+            print(lines[-1], file=sys.stderr, flush=True)
+    print("\n".join(lines))
+    return 0
 
 
 def _warm_up(args: argparse.Namespace) -> None:

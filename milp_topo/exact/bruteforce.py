@@ -164,4 +164,4 @@ def _limits_text(instance: Instance) -> str:
     limited = sum(d is not None for d in instance.max_degree)
     if limited:
         parts.append(f"degree limits on {limited} node{'s' if limited != 1 else ''}")
-    return " and ".join(parts) or "movement budgets"
+    return "movement budgets" + "".join(f", {p}" for p in parts[:-1]) + (f" and {parts[-1]}" if parts else "")

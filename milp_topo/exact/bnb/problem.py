@@ -93,7 +93,7 @@ class Problem:
             parts.append(f"team movement budget {hops}")
         if limited:
             parts.append(f"degree limits on {limited} node{'s' if limited != 1 else ''}")
-        return " and ".join(parts) or "movement budgets"
+        return "movement budgets" + "".join(f", {p}" for p in parts[:-1]) + (f" and {parts[-1]}" if parts else "")
 
 
 def tree_distance_matrix(parent: np.ndarray) -> np.ndarray:

@@ -265,6 +265,7 @@ _METHOD_FLAGS = {
     "--no-presolve": ("presolve", lambda a: False if a.no_presolve else None),
     "--threads": ("threads", lambda a: a.threads),
     "--bound": ("bound", lambda a: a.bound),
+    "--memory-limit": ("memory_limit", lambda a: a.memory_limit),
 }
 
 
@@ -279,6 +280,27 @@ def add_method_options(p: argparse.ArgumentParser) -> None:
         default=None,
         help="paper-bnb: the paper's bound as written (default) or the corrected valid one",
     )
+    p.add_argument(
+        "--memory-limit",
+        type=_size_type,
+        default=None,
+        metavar="SIZE",
+        help="bnb: memory allowance of the search, e.g. 2G or 500M (default: a quarter of the machine)",
+    )
+
+
+def _size_type(text: str) -> int:
+    """argparse type: a size in bytes, with an optional K, M or G suffix (powers of 1024)."""
+    units = {"k": 2**10, "m": 2**20, "g": 2**30}
+    t = text.strip().lower().removesuffix("b")
+    scale = units.get(t[-1:], 1)
+    try:
+        value = float(t[:-1] if t[-1:] in units else t) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a size such as 2G, 500M or 1000000, got {text!r}") from None
+    if not value >= 1 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive size, got {text!r}")
+    return int(value)
 
 
 def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:

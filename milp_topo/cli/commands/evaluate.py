@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import argparse
 
-from ...core.bounds import gomory_hu
 from ...core.evaluate import evaluate
 from ...core.instance import InstanceError, read_tree
+from ...core.lower_bounds import reported_bound
 from ...core.solution import Solution, Status, Termination
 from ._common import add_instance_options, add_output_options, check_output, emit, format_solution, load_instance
 
@@ -36,14 +36,16 @@ def run(args: argparse.Namespace) -> int:
     if root is None:
         raise InstanceError(args.tree_file, "root", "neither the instance nor the tree names a root; pass --root")
     ev = evaluate(instance, edges, root=root)
+    bound = reported_bound(instance, ev.root_index)
     sol = Solution(
         method="evaluate",
         status=Status.FEASIBLE if ev.feasible else Status.INFEASIBLE,
         termination=Termination.COMPLETED,
         evaluation=ev,
-        lower_bound=min(gomory_hu(instance).cost, ev.cost),
-        unconstrained_optimum=gomory_hu(instance).cost,
+        lower_bound=min(bound.value, ev.cost),
+        unconstrained_optimum=bound.unconstrained,
         solve_seconds=0.0,
+        info={"bound_source": bound.source},
     )
     emit(args, sol.to_dict(), format_solution(sol))
     return 0

@@ -221,7 +221,12 @@ def format_solution(sol: Solution, *, title: str = "") -> str:
         ("traffic", f"{sol.initial_objective:.6g} -> {sol.objective:.6g}  (reduction {_pct(sol.reduction)})"),
         (
             "bound",
-            f"{sol.lower_bound:.6g}  (gap {_pct(sol.gap)}; unconstrained optimum {sol.unconstrained_optimum:.6g})",
+            f"{sol.lower_bound:.6g}  (gap {_pct(sol.gap)}; {sol.info.get('bound_source', 'bound')}; "
+            + (
+                f"unconstrained optimum {sol.unconstrained_optimum:.6g})"
+                if math.isfinite(sol.unconstrained_optimum)
+                else "Gomory-Hu value not computed in the time limit)"
+            ),
         ),
         ("time", f"{sol.solve_seconds:.3f} s"),
     ]

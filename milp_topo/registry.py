@@ -102,7 +102,7 @@ _TABLE: tuple[MethodSpec, ...] = (
     MethodSpec(
         "milp",
         "milp_topo.exact.milp.method:solve_milp",
-        "Pyomo MILP solved by HiGHS (relative gap 0), proven optimal",
+        "Pyomo MILP on normalised flows solved by HiGHS (gaps 0), proven optimal or infeasible",
         exact=True,
         options={
             "formulation": Option(
@@ -116,6 +116,7 @@ _TABLE: tuple[MethodSpec, ...] = (
             "tee": Option("bool", False, "print HiGHS's log"),
             "options": Option("mapping", None, "extra HiGHS options"),
             "interface": Option("choice", "direct", "hand-over to HiGHS", choices=("direct", "pyomo")),
+            "memory_limit": Option("float", None, "gigabytes the model may take (default: half the available memory)"),
         },
     ),
     MethodSpec(

@@ -18,6 +18,7 @@ import pyomo.environ as pyo
 from ...core.bounds import gomory_hu
 from ...core.instance import Instance
 from ...core.trees import ancestor_matrix
+from .limits import add_limit_rows
 from .presolve import Reductions
 
 __all__ = ["build_ancestor_model"]
@@ -168,6 +169,7 @@ def build_ancestor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: 
     m.obj = pyo.Objective(expr=m.traffic, sense=pyo.minimize)
     if gomory_hu_cut:
         m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu(instance).cost)
+    add_limit_rows(m, instance, red)
     return m
 
 

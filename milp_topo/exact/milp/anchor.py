@@ -32,6 +32,7 @@ from pyomo.core.expr.numeric_expr import LinearExpression
 from ...core.bounds import gomory_hu
 from ...core.instance import Instance
 from ...core.trees import ancestor_matrix
+from .limits import add_limit_rows
 from .presolve import Reductions
 
 __all__ = ["build_anchor_model", "load_anchor_start"]
@@ -312,6 +313,7 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: bo
     m.obj = pyo.Objective(expr=m.traffic, sense=pyo.minimize)
     if gomory_hu_cut:
         m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu(instance).cost)
+    add_limit_rows(m, instance, red)
     return m
 
 

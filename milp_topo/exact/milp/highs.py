@@ -19,7 +19,11 @@ __all__ = ["MilpResult", "solve_model"]
 
 @dataclass(frozen=True)
 class MilpResult:
-    """What HiGHS returned, before the evaluator checks the tree."""
+    """What HiGHS returned, before the evaluator checks the tree.
+
+    ``proven`` means a proven optimum; ``infeasible`` a proof that the model has
+    no solution (``proven`` is then False).
+    """
 
     proven: bool
     time_limited: bool
@@ -30,6 +34,7 @@ class MilpResult:
     build_seconds: float
     solve_seconds: float
     nodes: int | None
+    infeasible: bool = False
 
 
 def solve_model(
@@ -78,8 +83,14 @@ def _solve_direct_highs(
     import highspy
     from pyomo.repn.plugins.standard_form import LinearStandardFormCompiler, StandardFormFormat
 
+    from pyomo.common.errors import InfeasibleConstraintException
+
     t0 = time.perf_counter()
-    repn = LinearStandardFormCompiler().write(model, format=StandardFormFormat.MIXED_STANDARD_FORM, set_sense=None)
+    try:
+        repn = LinearStandardFormCompiler().write(model, format=StandardFormFormat.MIXED_STANDARD_FORM, set_sense=None)
+    except InfeasibleConstraintException:
+        # a row without variables that cannot hold (e.g. a degree limit below the fixed degree)
+        return _infeasible(time.perf_counter() - t0)
     (objective,) = repn.objectives
     sense = objective.sense
     cols = repn.columns
@@ -164,6 +175,22 @@ def _solve_direct_highs(
         build_seconds=0.0,
         solve_seconds=time.perf_counter() - t0,
         nodes=info.mip_node_count,
+        infeasible=status == ms.kInfeasible,
+    )
+
+
+def _infeasible(seconds: float) -> MilpResult:
+    return MilpResult(
+        proven=False,
+        time_limited=False,
+        has_solution=False,
+        objective=None,
+        bound=None,
+        termination="Infeasible",
+        build_seconds=0.0,
+        solve_seconds=seconds,
+        nodes=0,
+        infeasible=True,
     )
 
 
@@ -179,22 +206,27 @@ def _solve_pyomo_highs(
     from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
     from pyomo.contrib.solver.solvers.highs import Highs
 
+    from pyomo.common.errors import InfeasibleConstraintException
+
     solver = Highs()
     t0 = time.perf_counter()
     opts = {"mip_rel_gap": 0.0, "mip_abs_gap": 0.0, "random_seed": 0}
     opts.update(options or {})
-    res = solver.solve(
-        model,
-        tee=tee,
-        time_limit=time_limit,
-        threads=threads,
-        rel_gap=0.0,
-        abs_gap=0.0,
-        load_solutions=False,
-        raise_exception_on_nonoptimal_result=False,
-        warmstart_discrete_vars=warm_start,
-        solver_options=opts,
-    )
+    try:
+        res = solver.solve(
+            model,
+            tee=tee,
+            time_limit=time_limit,
+            threads=threads,
+            rel_gap=0.0,
+            abs_gap=0.0,
+            load_solutions=False,
+            raise_exception_on_nonoptimal_result=False,
+            warmstart_discrete_vars=warm_start,
+            solver_options=opts,
+        )
+    except InfeasibleConstraintException:
+        return _infeasible(time.perf_counter() - t0)
     seconds = time.perf_counter() - t0
     has = res.solution_status in (SolutionStatus.feasible, SolutionStatus.optimal)
     if has:
@@ -211,4 +243,5 @@ def _solve_pyomo_highs(
         build_seconds=0.0,
         solve_seconds=seconds,
         nodes=getattr(res.extra_info, "mip_node_count", None),
+        infeasible=tc == TerminationCondition.provenInfeasible,
     )

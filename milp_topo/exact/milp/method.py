@@ -1,14 +1,19 @@
-"""Method ``milp``: the policy around the model (shortcuts, start, time budget, HiGHS checks).
+"""Method ``milp``: the policy around the model (shortcuts, start, time and memory budget, HiGHS checks).
 
 :func:`solve_milp` decides what to build and how to solve it: the Gomory-Hu
-shortcut, the heuristic MIP start, whether a model fits the time left, and the
-re-solve when HiGHS's vector contradicts its objective.  Building is
-:func:`~milp_topo.exact.milp.model.build_model`, solving
-:func:`~milp_topo.exact.milp.model.solve_model`.
+shortcut, the heuristic MIP start, whether a model fits the time and memory
+left, and the re-solve when HiGHS's vector contradicts its objective.  Building
+is :func:`~milp_topo.exact.milp.model.build_model`, solving
+:func:`~milp_topo.exact.milp.highs.solve_model`.
+
+Everything is computed on :attr:`Instance.normalized` (largest symmetric
+requirement 1), so no tolerance of HiGHS or of ours meets the user's unit;
+bounds and objectives are scaled back by :attr:`Instance.flow_scale`.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -20,12 +25,16 @@ from ...core.evaluate import evaluate, traffic
 from ...core.instance import Instance
 from ...core.result import Deadline, RawResult, Termination
 from ...core.trees import root_tree
-from ...errors import OptionError
+from ...errors import OptionError, SolverBug
 from .highs import solve_model
 from .model import DEFAULT_FORMULATION, build_model, model_tree
 from .presolve import Reductions, reduce
 
 __all__ = ["solve_milp"]
+
+# A method's objective and the evaluator's cost of its vector must agree to this
+# relative tolerance (the data are normalised, but never rely on it).
+_AGREE_RTOL = 1e-6
 
 
 def solve_milp(
@@ -43,7 +52,8 @@ def solve_milp(
     tee: bool = False,
     options: dict[str, Any] | None = None,
     interface: str = "direct",
-):
+    memory_limit: float | None = None,
+) -> RawResult:
     """Method ``milp``: solve the rooted problem exactly with the MILP.
 
     Parameters
@@ -52,134 +62,340 @@ def solve_milp(
     root : int
         Root index.
     deadline : Deadline
-        For build plus solve; on expiry the incumbent is returned with
-        termination ``time_limit`` and its gap.
+        For the whole method: Gomory-Hu, presolve, heuristic start, build and
+        HiGHS.  It is checked between stages; a model whose estimated build
+        time exceeds what is left is not built.  On expiry the best tree so far
+        is returned with termination ``time_limit`` and its bound.
     shortcut : bool
-        If the Gomory-Hu tree is feasible it is optimal (its cost is a lower
-        bound): return it without building the model.
+        If the Gomory-Hu tree meets every limit it is optimal (its cost is a
+        lower bound): return it without building the model.
     interface : {"direct", "pyomo"}
         How :func:`solve_model` hands the model to HiGHS.
     start : numpy.ndarray or {"initial", "heuristic"}, optional
         A feasible tree to start HiGHS from, or how to get one: ``"initial"``
-        (the initial tree) or ``"heuristic"`` (the best of the initial tree, the
-        repaired Gomory-Hu tree and the paper's greedy, improved by subtree
-        moves: :func:`milp_topo.local.best_start`, :func:`milp_topo.local.local_search`).
-        Default: ``"heuristic"`` when the deadline is limited (the incumbent
-        is then never worse than the heuristics'), else ``"initial"``;
-        always ``"initial"`` for ``ancestor`` (its behaviour as first measured).
+        (the initial tree, when it meets every limit) or ``"heuristic"`` (the
+        best of the initial tree, the repaired Gomory-Hu tree and the paper's
+        greedy, improved by subtree moves: :func:`milp_topo.local.best_start`,
+        :func:`milp_topo.local.local_search`), kept only if it meets every
+        limit.  Default: ``"heuristic"`` when the deadline is limited (the
+        incumbent is then never worse than the heuristics'), else
+        ``"initial"``; always ``"initial"`` for ``ancestor`` (its behaviour as
+        first measured).
+    memory_limit : float, optional
+        Gigabytes the model may take (Pyomo objects, the compiled matrix and
+        HiGHS's copy, estimated from the row and nonzero counts before
+        building).  Default: half the memory available when the method starts.
+        A model estimated above it is not built; the start tree is returned
+        with termination ``node_limit`` and the estimate in ``info``.
+
+    Returns
+    -------
+    RawResult
+        Bound and objective in the instance's units.  With limits
+        (``PROBLEM.md`` section 9) no tree may exist: then ``parent`` is
+        ``None``, the termination ``proven`` and ``reason`` names the limits.
 
     Raises
     ------
-    RuntimeError
-        If HiGHS reports the model infeasible (the initial tree is always
-        feasible, so this is a modelling error) or returns a tree the evaluator
-        rejects.
+    SolverBug
+        If HiGHS reports the model infeasible without limits (the initial tree
+        is then always feasible, so this is a modelling error).
     """
-    t0 = time.perf_counter()
-    limited = deadline.limited
-    gh = gomory_hu(instance)
-    if shortcut:
-        ev = evaluate(instance, root_tree(instance.n, gh.edges, root))
-        if ev.feasible:
-            return RawResult(ev.parent, Termination.PROVEN, bound=ev.cost, info={"shortcut": "gomory_hu_feasible"})
+    run = _Run(instance, root, deadline)
+    inst = run.inst
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
-    start_info: dict[str, Any] = {}
+
+    gh = gomory_hu(inst)
+    run.stage("gomory_hu")
+    run.bound = gh.cost
+    if shortcut:
+        ev = evaluate(inst, root_tree(inst.n, gh.edges, root))
+        if ev.feasible:  # the evaluator checks every limit, degree and team included
+            return run.result(ev.parent, Termination.PROVEN, bound=ev.cost, shortcut="gomory_hu_feasible")
+    if deadline.expired():
+        return run.stopped("gomory_hu")
+
+    red = reduce(inst, root, enabled=presolve)
+    run.stage("presolve")
+    run.info["presolve"] = dict(red.stats)
+    if red.infeasible is not None:
+        return run.infeasible(red.infeasible, shortcut="presolve_degree")
+    if not red.movable:
+        # Every node must stay: the initial tree is the only candidate.
+        ev = evaluate(inst, red.initial_parent)
+        if not ev.feasible:
+            why = "; ".join(x.describe() for x in ev.violations)
+            return run.infeasible(f"no tree meets the limits: every node must stay, and the initial tree breaks {why}")
+        return run.result(red.initial_parent, Termination.PROVEN, shortcut="presolve_fixed_all")
+    if deadline.expired():
+        return run.stopped("presolve")
+
     if start is None:
         # Measured: without a time limit the heuristic start does not speed up the
         # proof (most instances close at the root) and costs its own time; with a
         # limit it guarantees the incumbent is at least the greedy + local tree.
-        start = "heuristic" if formulation != "ancestor" and limited else "initial"
-    if isinstance(start, str):
-        if start == "heuristic":
-            from ...heuristics.local import best_start, local_search
+        start = "heuristic" if formulation != "ancestor" and deadline.limited else "initial"
+    start_tree = run.start_tree(start)
+    if deadline.expired():
+        return run.stopped("start")
 
-            t_h = time.perf_counter()
-            tree, name, costs = best_start(instance, root)
-            found = local_search(instance, tree, time_limit=deadline.share(0.1).remaining(), swaps=False, start=name)
-            start = found.parent
-            start_info = {
-                "start": name,
-                "start_costs": costs,
-                "start_cost": found.cost,
-                "start_seconds": time.perf_counter() - t_h,
-            }
-        elif start == "initial":
-            start = None
-        else:
-            raise OptionError(
-                "option 'start' of method 'milp'", f"expected initial, heuristic or a tree, got {start!r}"
-            )
-    if limited and formulation == "anchor" and start is not None:
-        red = reduce(instance, root, enabled=presolve)
-        rows = _estimated_anchor_rows(red)
-        if rows / _BUILD_ROWS_PER_SECOND > 0.8 * deadline.remaining():
-            # The model could not even be built in the time left: report the start honestly.
-            info = {
-                "formulation": formulation,
-                "model_not_built": {"estimated_rows": rows},
-                "presolve": dict(red.stats),
-                **start_info,
-            }
-            return RawResult(np.asarray(start, dtype=np.int64), Termination.TIME_LIMIT, info=info)
+    fit = _fits(red, formulation, deadline, memory_limit)
+    if fit is not None:
+        kind, estimate = fit
+        run.info["model_not_built"] = {"formulation": formulation, **estimate}
+        termination = Termination.TIME_LIMIT if kind == "time" else Termination.NODE_LIMIT
+        return run.stopped("estimate", termination=termination, why=estimate["reason"])
+
     model = build_model(
-        instance, root, formulation=formulation, presolve=presolve, gomory_hu_cut=gomory_hu_cut, start=start
+        instance,
+        root,
+        formulation=formulation,
+        presolve=presolve,
+        gomory_hu_cut=gomory_hu_cut,
+        start=start_tree,
+        normalize=True,
+        reductions=red,
     )
-    build_seconds = time.perf_counter() - t0
-    if not model.reductions.movable:
-        # Every node is forced to stay: the initial tree is the only feasible tree.
-        info = {"shortcut": "presolve_fixed_all", "presolve": dict(model.reductions.stats)}
-        return RawResult(model.reductions.initial_parent, Termination.PROVEN, info=info)
+    run.stage("build")
+    run.info["formulation"] = formulation
+    run.info["model_size"] = _model_size(model)
+    if deadline.expired():
+        return run.stopped("build")
 
-    def left() -> float | None:
-        return None if not limited else max(deadline.remaining(), 0.01)
-
-    res = solve_model(model, time_limit=left(), threads=threads, tee=tee, options=options, interface=interface)
+    res = solve_model(model, time_limit=run.left(), threads=threads, tee=tee, options=options, interface=interface)
     mismatch = False
-    if res.has_solution and res.proven and not _agrees(res.objective, traffic(instance, model_tree(model))):
+    if res.has_solution and res.proven and not _agrees(res.objective, traffic(inst, model_tree(model))):
         # HiGHS 1.16 can report the optimum's objective with the MIP start's vector
         # (seen when presolve maps the start onto a better point).  The evaluator
         # caught it; solve again without the start so the vector is the optimum.
         mismatch = True
         res = solve_model(
-            model, time_limit=left(), threads=threads, tee=tee, warm_start=False, options=options, interface=interface
+            model,
+            time_limit=run.left(),
+            threads=threads,
+            tee=tee,
+            warm_start=False,
+            options=options,
+            interface=interface,
         )
-    if not res.has_solution and not res.time_limited:
-        raise RuntimeError(f"HiGHS found no solution ({res.termination}); the initial tree is always feasible")
-    parent = (
-        model_tree(model) if res.has_solution else (start if start is not None else model.reductions.initial_parent)
-    )
-    solver_objective = res.objective if res.has_solution else None
-    if solver_objective is not None and not res.proven and not _agrees(solver_objective, traffic(instance, parent)):
-        # An unproven incumbent whose vector disagrees: report the vector's true cost, never the claim.
-        mismatch, solver_objective = True, None
-    info = {
-        "formulation": model.formulation,
-        "build_seconds": build_seconds,
-        "highs_seconds": res.solve_seconds,
-        "highs_termination": res.termination,
-        "mip_nodes": res.nodes,
-        "model_size": {
-            "variables": model.nvariables(),
-            "binaries": sum(1 for v in model.component_data_objects(pyo.Var) if v.is_binary()),
-            "constraints": model.nconstraints(),
-        },
-        "presolve": dict(model.reductions.stats),
-        **start_info,
-    }
+    run.stage("highs")
+    run.info.update({"highs_seconds": res.solve_seconds, "highs_termination": res.termination, "mip_nodes": res.nodes})
+    if res.infeasible:
+        if not instance.has_limits:
+            raise SolverBug("HiGHS reports the model infeasible, but without limits the initial tree is feasible")
+        return run.infeasible(_no_tree_reason(instance))
+    if res.has_solution:
+        parent = model_tree(model)
+        objective = res.objective
+        if not res.proven and not _agrees(objective, traffic(inst, parent)):
+            # An unproven incumbent whose vector disagrees: report the vector's true cost, never the claim.
+            mismatch, objective = True, None
+    else:
+        parent, objective = run.best, None
+        if not res.time_limited and not instance.has_limits:
+            raise SolverBug(f"HiGHS found no solution ({res.termination}); the initial tree is always feasible")
     if mismatch:
-        info["highs_vector_mismatch"] = True
+        run.info["highs_vector_mismatch"] = True
     termination = (
         Termination.PROVEN if res.proven else Termination.TIME_LIMIT if res.time_limited else Termination.INTERRUPTED
     )
-    return RawResult(
-        np.asarray(parent, dtype=np.int64), termination, bound=res.bound, objective=solver_objective, info=info
-    )
+    if res.bound is not None and not res.proven:
+        run.bound = max(run.bound, res.bound)
+    if parent is None:
+        return run.no_tree(termination, f"HiGHS stopped ({res.termination}) without a tree meeting the limits")
+    bound = res.bound if res.proven else None
+    return run.result(parent, termination, bound=bound, objective=objective)
 
 
-# Rows of the anchor model Pyomo builds per second on the benchmark machine (n=100,
-# h_max=10: ~2e5 rows in ~8 s), used only to decide whether a model can be built
-# within a time limit at all.
+class _Run:
+    """The state of one call: the normalised instance, the best tree so far, timings, info.
+
+    Every number it holds is in normalised units; :meth:`result` scales bound and
+    objective back to the user's.
+    """
+
+    def __init__(self, instance: Instance, root: int, deadline: Deadline) -> None:
+        self.t0 = self.t_stage = time.perf_counter()
+        self.instance = instance
+        self.inst = instance.normalized
+        self.scale = instance.flow_scale
+        self.root = root
+        self.deadline = deadline
+        self.bound = -np.inf  # best valid lower bound so far
+        self.info: dict[str, Any] = {"stage_seconds": {}}
+        initial = self.inst.initial_parent(root)
+        # The best tree known so far: with degree limits the initial tree may break one.
+        self.best: np.ndarray | None = initial if evaluate(self.inst, initial).feasible else None
+
+    def stage(self, name: str) -> None:
+        now = time.perf_counter()
+        self.info["stage_seconds"][name] = now - self.t_stage
+        self.t_stage = now
+        if name == "build":
+            self.info["build_seconds"] = now - self.t0
+
+    def left(self) -> float | None:
+        left = self.deadline.remaining()
+        return None if left is None else max(left, 0.01)
+
+    def start_tree(self, start: np.ndarray | str) -> np.ndarray | None:
+        """The MIP start asked for, kept only if it meets every limit; it becomes the best tree."""
+        if isinstance(start, str):
+            if start == "initial":
+                return self.best
+            if start != "heuristic":
+                raise OptionError(
+                    "option 'start' of method 'milp'", f"expected initial, heuristic or a tree, got {start!r}"
+                )
+            tree = self._heuristic_start()
+            self.stage("start")
+        else:
+            tree = np.asarray(start, dtype=np.int64)
+            ev = evaluate(self.inst, tree)
+            if not ev.feasible:
+                why = "; ".join(x.describe() for x in ev.violations)
+                raise OptionError("option 'start' of method 'milp'", f"the start tree is infeasible: {why}")
+        if tree is not None:
+            self.best = tree
+        return tree
+
+    def _heuristic_start(self) -> np.ndarray | None:
+        from ...heuristics.local import best_start, local_search
+
+        t = time.perf_counter()
+        try:
+            tree, name, costs = best_start(self.inst, self.root)
+        except ValueError:  # no candidate meets the limits
+            self.info["start"] = "none"
+            return None
+        if not evaluate(self.inst, tree).feasible:
+            self.info["start"] = "none"
+            return None
+        found = local_search(
+            self.inst, tree, time_limit=self.deadline.share(0.1).remaining(), swaps=False, start=name
+        ).parent
+        if not evaluate(self.inst, found).feasible:  # a local move that ignores a limit
+            found = tree
+        self.info.update(
+            {
+                "start": name,
+                "start_costs": {k: c * self.scale for k, c in costs.items()},
+                "start_cost": traffic(self.instance, found),
+                "start_seconds": time.perf_counter() - t,
+            }
+        )
+        return np.asarray(found, dtype=np.int64)
+
+    def result(
+        self,
+        parent: np.ndarray,
+        termination: Termination,
+        *,
+        bound: float | None = None,
+        objective: float | None = None,
+        shortcut: str | None = None,
+    ) -> RawResult:
+        if shortcut is not None:
+            self.info["shortcut"] = shortcut
+        if bound is None and np.isfinite(self.bound):
+            bound = self.bound
+        return RawResult(
+            np.asarray(parent, dtype=np.int64),
+            termination,
+            bound=None if bound is None else bound * self.scale,
+            objective=None if objective is None else objective * self.scale,
+            info=self._info(),
+        )
+
+    def stopped(self, stage: str, *, termination: Termination = Termination.TIME_LIMIT, why: str = "") -> RawResult:
+        """The best tree so far after ``stage``, when the time (or memory) allowance ran out."""
+        self.info["stopped_after"] = stage
+        if self.best is None:
+            reason = why or f"the time limit ran out after {stage}"
+            return self.no_tree(termination, f"no tree found: {reason}, and the initial tree breaks a limit")
+        return self.result(self.best, termination)
+
+    def no_tree(self, termination: Termination, reason: str) -> RawResult:
+        bound = self.bound * self.scale if np.isfinite(self.bound) else None
+        return RawResult(None, termination, bound=bound, info=self._info(), reason=reason)
+
+    def infeasible(self, reason: str, *, shortcut: str | None = None) -> RawResult:
+        if shortcut is not None:
+            self.info["shortcut"] = shortcut
+        return RawResult(None, Termination.PROVEN, info=self._info(), reason=reason)
+
+    def _info(self) -> dict[str, Any]:
+        self.info["method_seconds"] = time.perf_counter() - self.t0
+        return dict(self.info)
+
+
+def _no_tree_reason(instance: Instance) -> str:
+    limits = []
+    if instance.has_degree_limits:
+        limits.append("the degree limits")
+    if instance.max_total_hops is not None:
+        limits.append(f"the team budget of {instance.max_total_hops} hops")
+    return f"no tree meets the budgets and {' and '.join(limits)} (proven by the MILP)"
+
+
+def _model_size(model: pyo.ConcreteModel) -> dict[str, int]:
+    return {
+        "variables": model.nvariables(),
+        "binaries": sum(1 for v in model.component_data_objects(pyo.Var) if v.is_binary()),
+        "constraints": model.nconstraints(),
+    }
+
+
+def _agrees(a: float | None, b: float) -> bool:
+    """``a`` equals ``b`` to :data:`_AGREE_RTOL` relative (two zeros agree)."""
+    return a is not None and abs(a - b) <= _AGREE_RTOL * max(abs(a), abs(b))
+
+
+# --- will the model fit? ------------------------------------------------------------
+# Rows of the anchor model Pyomo builds per second on the benchmark machine, used
+# only to decide whether a model can be built within a time limit at all
+# (re-measured by benchmarks/bench_milp.py --fit).
 _BUILD_ROWS_PER_SECOND = 25_000.0
+# Peak memory of build + compile + HiGHS per row and per nonzero (same benchmark).
+_BYTES_PER_ROW = 1_500.0
+_BYTES_PER_NONZERO = 400.0
+_MEMORY_SHARE = 0.5
+
+
+def _fits(
+    red: Reductions, formulation: str, deadline: Deadline, memory_limit: float | None
+) -> tuple[str, dict[str, Any]] | None:
+    """``None`` if the model fits the time and memory left, else ``("time" | "memory", estimate)``."""
+    rows, nonzeros = _estimated_size(red, formulation)
+    estimate: dict[str, Any] = {"estimated_rows": rows, "estimated_nonzeros": nonzeros}
+    left = deadline.remaining()
+    if left is not None:
+        seconds = rows / _BUILD_ROWS_PER_SECOND
+        if seconds > 0.8 * left:
+            reason = f"the model ({rows} rows) would take about {seconds:.3g} s to build, {left:.3g} s are left"
+            return "time", {**estimate, "estimated_build_seconds": seconds, "reason": reason}
+    need = _BYTES_PER_ROW * rows + _BYTES_PER_NONZERO * nonzeros
+    allowed = memory_limit * 1e9 if memory_limit is not None else _MEMORY_SHARE * _available_memory()
+    if need > allowed:
+        reason = f"the model ({rows} rows) would need about {need / 1e9:.3g} GB, {allowed / 1e9:.3g} GB are allowed"
+        return "memory", {**estimate, "estimated_bytes": need, "allowed_bytes": allowed, "reason": reason}
+    return None
+
+
+def _estimated_size(red: Reductions, formulation: str) -> tuple[int, int]:
+    """Quick upper estimates of the model's rows and nonzeros from the candidate sets alone."""
+    movable = red.movable
+    k = len(movable)
+    if formulation == "anchor":
+        return _estimated_anchor_rows(red), 0
+    P = red.parents
+    C = red.ancestors
+    anc_rows = sum(2 * len(P[v]) * len(C[v]) for v in movable)
+    n = len(red.forced)
+    support = sum(len(C[v]) for v in movable) / max(k, 1) * 2 + 2
+    sep_rows = int(n * (n - 1) / 2 * support * 2)
+    rows = anc_rows + sep_rows
+    return rows, 3 * rows
 
 
 def _estimated_anchor_rows(red: Reductions) -> int:
@@ -193,5 +409,16 @@ def _estimated_anchor_rows(red: Reductions) -> int:
     return int(anc_rows + sep_rows)
 
 
-def _agrees(a: float | None, b: float) -> bool:
-    return a is not None and abs(a - b) <= 1e-6 * max(1.0, abs(b))
+def _available_memory() -> float:
+    """Bytes of memory available now (Linux ``MemAvailable``; else the physical memory)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")

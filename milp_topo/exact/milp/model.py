@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
+from ...core.evaluate import evaluate
 from ...core.instance import Instance
 from ...core.result import RawResult, Termination
 from ...core.trees import ancestor_matrix
@@ -45,6 +46,8 @@ def build_model(
     presolve: bool = True,
     gomory_hu_cut: bool = True,
     start: np.ndarray | None = None,
+    normalize: bool = False,
+    reductions: Reductions | None = None,
 ) -> pyo.ConcreteModel:
     """Build the MILP for ``instance`` rooted at node index ``root``; never solves.
 
@@ -62,15 +65,30 @@ def build_model(
         Add ``traffic >= GH`` (PROBLEM.md fact 2) as a constraint.
     start : numpy.ndarray, optional
         A feasible parent array to load as the variables' initial values
-        (default: the initial tree, which is always feasible).
+        (default: the initial tree when it meets every limit; with degree
+        limits it may not, and then no start is loaded).
+    normalize : bool
+        Build on :attr:`Instance.normalized` (flows divided by
+        :attr:`Instance.flow_scale`, so the largest requirement is 1): the
+        objective is then ``traffic / flow_scale``, and HiGHS's absolute
+        tolerances never meet the user's unit.  The method ``milp`` always
+        builds this way.  Default ``False``: the objective is in the user's
+        units, as a user adding rows of their own expects.
+    reductions : Reductions, optional
+        Candidate sets already computed by :func:`~.presolve.reduce` for this
+        instance and root (with the same ``presolve`` setting).
 
     Returns
     -------
     pyomo.environ.ConcreteModel
         Components named as in the maths: ``parent[u, v]``, ``nonmoving[v]``,
         ``anchor[v, w]``, ``level[v]``, ``anc[w, v]``, ``sep[w, a, b]``, the
-        expression ``traffic`` and the objective ``obj``.  ``model.reductions``
-        holds the candidate sets, ``model.instance`` the instance.
+        expression ``traffic``, the objective ``obj`` and, with limits
+        (PROBLEM.md section 9), ``team_budget`` and ``max_degree[v]``.
+        ``model.reductions`` holds the candidate sets, ``model.instance`` the
+        user's instance, ``model.flow_scale`` the unit of ``traffic`` (1.0
+        unless ``normalize``): the cost in the user's units is
+        ``flow_scale * value(traffic)``.
 
     Examples
     --------
@@ -84,10 +102,16 @@ def build_model(
     if formulation not in FORMULATIONS:
         raise OptionError("formulation", f"unknown formulation {formulation!r} (available: {', '.join(FORMULATIONS)})")
     r = instance.root_index() if root is None else int(root)
-    red = reduce(instance, r, enabled=presolve)
-    m = FORMULATIONS[formulation](instance, red, gomory_hu_cut=gomory_hu_cut)
+    data = instance.normalized if normalize else instance
+    red = reduce(data, r, enabled=presolve) if reductions is None else reductions
+    m = FORMULATIONS[formulation](data, red, gomory_hu_cut=gomory_hu_cut)
     m.formulation = formulation
-    set_start(m, instance.initial_parent(r) if start is None else start)
+    m.instance = instance
+    m.flow_scale = instance.flow_scale if normalize else 1.0
+    if start is not None:
+        set_start(m, start)
+    elif evaluate(instance, instance.initial_parent(r)).feasible:
+        set_start(m, instance.initial_parent(r))
     return m
 
 
@@ -101,15 +125,16 @@ def set_start(model: pyo.ConcreteModel, parent: np.ndarray) -> None:
     Raises
     ------
     ValueError
-        If the tree uses an arc the reductions removed (it cannot be feasible).
+        If the tree breaks a limit, or uses an arc the reductions removed (it
+        cannot be feasible).
     """
-    from ...core.evaluate import evaluate
-
     instance: Instance = model.instance
     red: Reductions = model.reductions
     ev = evaluate(instance, np.asarray(parent, dtype=np.int64))
     if ev.root_index != red.root:
         raise ValueError("start tree has a different root than the model")
+    if not ev.feasible:
+        raise ValueError("start tree is infeasible: " + "; ".join(x.describe() for x in ev.violations))
     z = ancestor_matrix(ev.parent)
     for v in red.movable:
         p = int(ev.parent[v])

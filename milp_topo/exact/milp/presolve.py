@@ -1,13 +1,19 @@
 """Reductions implied by the budgets, shared by the exact methods.
 
-Everything here is a *sound* consequence of ``PROBLEM.md`` sections 3-4: a node
-forced to stay, an anchor or parent that no feasible tree can use, an ancestor
-relation that cannot occur.  Removing them never removes a feasible tree, so the
-optimum is unchanged (the tests check this against enumeration).
+Everything here is a *sound* consequence of ``PROBLEM.md`` sections 3-4 and 9: a
+node forced to stay, an anchor or parent that no feasible tree can use, an
+ancestor relation that cannot occur.  Removing them never removes a feasible
+tree, so the optimum is unchanged (the tests check this against enumeration).
+
+Every reduction rests on the per-node budgets and the team budget alone, never on
+the initial tree being feasible: with degree limits ``Gi`` itself may break a
+limit.  Degree limits only add the fixed part of each node's degree
+(:attr:`Reductions.fixed_degree`) and, when that part alone breaks a limit, a
+proof that no tree exists (:attr:`Reductions.infeasible`).
 
 References
 ----------
-.. [1] ``PROBLEM.md`` section 4, facts 4 and 5; Navaravong et al., eq. 5, eq. 7.
+.. [1] ``PROBLEM.md`` section 4, facts 4 and 5, section 9; Navaravong et al., eq. 5, eq. 7.
 """
 
 from __future__ import annotations
@@ -57,6 +63,13 @@ class Reductions:
         For a movable ``v``: the nodes that may be a *moving* proper ancestor of
         ``v`` (closure of :attr:`moving_parents`, kept only when they share a
         candidate anchor with ``v`` deep enough for ``v`` to sit below them).
+    fixed_degree : numpy.ndarray of int
+        The part of each node's ``Gf`` degree every candidate tree has: its
+        parent arc (unless it is the root) and the arcs from its forced
+        children, which keep their ``Gi`` parent.
+    infeasible : str, optional
+        Why no tree meets the limits, when the reductions alone prove it (a
+        fixed degree above its limit); ``None`` otherwise.
     """
 
     root: int
@@ -69,6 +82,8 @@ class Reductions:
     stats: dict[str, int] = field(default_factory=dict)
     moving_parents: list[list[int]] = field(default_factory=list)
     moving_ancestors: list[set[int]] = field(default_factory=list)
+    fixed_degree: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    infeasible: str | None = None
 
     @property
     def movable(self) -> list[int]:
@@ -81,10 +96,21 @@ def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions
 
     With ``enabled=False`` only the root is forced and every structurally
     possible anchor and parent is kept (the unreduced model, for comparison).
+
+    With a team budget ``H`` (``instance.max_total_hops``) two more reductions
+    apply: no node moves more than ``H`` hops, so ``min(h(v), H)`` replaces
+    ``h(v)``; and a node ``v`` whose move would cost the team more than ``H`` is
+    forced to stay.  If ``v`` moves it moves at least one hop (it cannot keep
+    its ``Gi`` parent as a non-moving parent) and each ``Gi`` descendant ``c``
+    at least ``d_Gi(c, v)`` hops (fact 5), so the team moves at least
+    ``1 + sum_c d_Gi(c, v)``.
     """
     n = instance.n
     pi = instance.initial_parent(root)
     h = instance.budget_caps()
+    team = instance.max_total_hops
+    if enabled and team is not None:
+        h = np.minimum(h, team)
     dist = instance.gi_distances
     children = children_lists(pi)
     order = bfs_order(pi, children)
@@ -92,6 +118,7 @@ def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions
 
     forced = np.zeros(n, dtype=bool)
     forced[root] = True
+    by_team = 0
     if enabled:
         forced |= h == 0
         # Fact 5: if v moves, every Gi descendant c moves >= d_Gi(c, v) hops.
@@ -99,6 +126,9 @@ def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions
             desc = np.flatnonzero(zi[v])
             if np.any(h[desc] < dist[desc, v]):
                 forced[v] = True
+            elif team is not None and not forced[v] and 1 + int(dist[desc, v].sum()) > team:
+                forced[v] = True
+                by_team += 1
         for v in reversed(order):  # close under Gi ancestors
             if forced[v] and pi[v] >= 0:
                 forced[pi[v]] = True
@@ -159,10 +189,42 @@ def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions
         "moving_parent_arcs": 0,
         "moving_ancestor_pairs": 0,
     }
+    if team is not None:
+        stats["forced_by_team_budget"] = by_team
     moving_parents, moving_ancestors = _moving_relations(n, forced, anchors, level_cap, parents)
     stats["moving_parent_arcs"] = sum(len(p) for p in moving_parents)
     stats["moving_ancestor_pairs"] = sum(len(a) for a in moving_ancestors)
-    return Reductions(root, pi, forced, anchors, level_cap, parents, ancestors, stats, moving_parents, moving_ancestors)
+    fixed_degree, infeasible = _fixed_degrees(instance, root, pi, forced)
+    return Reductions(
+        root,
+        pi,
+        forced,
+        anchors,
+        level_cap,
+        parents,
+        ancestors,
+        stats,
+        moving_parents,
+        moving_ancestors,
+        fixed_degree,
+        infeasible,
+    )
+
+
+def _fixed_degrees(instance: Instance, root: int, pi: np.ndarray, forced: np.ndarray) -> tuple[np.ndarray, str | None]:
+    """Each node's degree common to every candidate tree, and a reason if that alone breaks a limit."""
+    n = instance.n
+    fixed = (pi >= 0).astype(np.int64)  # the parent arc of every non-root node
+    kept = np.flatnonzero(forced & (pi >= 0))
+    np.add.at(fixed, pi[kept], 1)  # a forced child keeps its Gi parent
+    caps = instance.degree_caps()
+    over = np.flatnonzero(fixed > caps)
+    if len(over) == 0:
+        return fixed, None
+    v = int(over[0])
+    node = instance.nodes[v]
+    what = "its parent link" if fixed[v] == 1 and v != root else f"{int(fixed[v])} links that cannot change"
+    return fixed, f"no tree meets the degree limits: node {node!r} has {what} but max_degree {int(caps[v])}"
 
 
 def _moving_relations(

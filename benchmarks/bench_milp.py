@@ -17,6 +17,12 @@ The full grid of the issue (hours; big cells once)::
 
     nice -n 10 python benchmarks/bench_milp.py --sizes 10 15 20 30 50 --seeds 10 \\
         --methods anchor ancestor cbc bnb --large 100 200 --unlimited 20 50 100 200
+
+The size estimate of :mod:`milp_topo.exact.milp.method` (rows, nonzeros, build
+seconds, peak memory) against measurement, one fresh process per cell, so the
+peak resident memory is that cell's alone::
+
+    nice -n 10 python benchmarks/bench_milp.py --fit 40:10 80:10 120:10
 """
 
 from __future__ import annotations
@@ -140,8 +146,90 @@ def fmt(x, spec=".2f"):
     return "-" if x is None else format(x, spec)
 
 
+def fit_cell(n: int, hmax: int, seed: int, formulation: str) -> dict:
+    """Estimate, then build, compile and hand to HiGHS (1 s) one model; measure each step."""
+    import resource
+
+    from pyomo.repn.plugins.standard_form import LinearStandardFormCompiler, StandardFormFormat
+
+    from milp_topo.core.result import Deadline
+    from milp_topo.exact.milp import build_model, method, solve_model
+    from milp_topo.exact.milp.presolve import reduce
+
+    def rss() -> float:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096.0
+
+    from milp_topo.core.bounds import gomory_hu
+
+    warm = paper_instance(8, 0, 3)  # imports, HiGHS's library and first-call costs, outside the measurement
+    solve_model(build_model(warm, warm.root_index()), time_limit=1.0)
+    inst = paper_instance(n, seed, hmax).normalized
+    r = inst.root_index()
+    gomory_hu(inst)  # the builder's cut row needs it; it is its own stage in the method
+    red = reduce(inst, r)
+    rows_est, nnz_est = method._estimated_size(red, formulation)
+    base = rss()
+    t0, c0 = time.perf_counter(), time.process_time()
+    model = build_model(inst, r, formulation=formulation, reductions=red)
+    build, build_cpu = time.perf_counter() - t0, time.process_time() - c0
+    after_build = rss()
+    repn = LinearStandardFormCompiler().write(model, format=StandardFormFormat.MIXED_STANDARD_FORM, set_sense=None)
+    rows, nnz = len(repn.rows), int(repn.A.nnz)
+    del repn
+    solve_model(model, time_limit=1.0)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+    fit = method._fits(red, formulation, Deadline.never(), None)
+    return {
+        "n": n,
+        "hmax": hmax,
+        "seed": seed,
+        "formulation": formulation,
+        "rows": rows,
+        "nonzeros": nnz,
+        "estimated_rows": rows_est,
+        "estimated_nonzeros": nnz_est,
+        "build_seconds": build,
+        "rows_per_second": rows / build,
+        "build_cpu_seconds": build_cpu,
+        "rows_per_cpu_second": rows / build_cpu,
+        "model_bytes": after_build - base,
+        "peak_bytes": peak - base,
+        "estimated_bytes": method._estimated_bytes(nnz_est),
+        "refused": fit is not None,
+    }
+
+
+def fit_main(cells: list[str], seed: int, formulation: str) -> int:
+    """Run :func:`fit_cell` in a fresh process per ``N:HMAX`` cell and print a table."""
+    import json
+    import subprocess
+
+    print("| n | hmax | rows (est.) | nonzeros (est.) | build s (cpu) | rows/s (cpu) | peak MB (est.) | B/nonzero |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for cell in cells:
+        n, h = (int(x) for x in cell.split(":"))
+        code = (
+            f"import json, sys; sys.path.insert(0, {str(ROOT)!r}); from benchmarks.bench_milp import fit_cell; "
+            f"print(json.dumps(fit_cell({n}, {h}, {seed}, {formulation!r})))"
+        )
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        d = json.loads(out.stdout.strip().splitlines()[-1])
+        print(
+            f"| {n} | {h} | {d['rows']} ({d['estimated_rows']}) | {d['nonzeros']} ({d['estimated_nonzeros']}) "
+            f"| {d['build_seconds']:.2f} ({d['build_cpu_seconds']:.2f}) "
+            f"| {d['rows_per_second']:.0f} ({d['rows_per_cpu_second']:.0f}) "
+            f"| {d['peak_bytes'] / 1e6:.0f} ({d['estimated_bytes'] / 1e6:.0f}) "
+            f"| {d['peak_bytes'] / d['nonzeros']:.0f} |",
+            flush=True,
+        )
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--fit", nargs="*", default=None, metavar="N:HMAX", help="measure the size estimate only")
+    p.add_argument("--fit-formulation", default="anchor", choices=["anchor", "ancestor"])
     p.add_argument("--sizes", type=int, nargs="*", default=[10, 15, 20, 30, 50])
     p.add_argument("--hmax", type=int, nargs="*", default=[1, 3, 10])
     p.add_argument("--seeds", type=int, default=10, help="instances per cell (seeds 0..k-1)")
@@ -166,6 +254,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="a few minutes: small grid, 3 seeds")
     p.add_argument("--out", type=Path, default=None, help="CSV path (default benchmarks/results/...)")
     args = p.parse_args(argv)
+    if args.fit is not None:
+        return fit_main(args.fit, 0, args.fit_formulation)
     if args.quick:
         args.sizes, args.seeds, args.time_limit = [10, 15, 20, 30], 3, 120.0
         args.large, args.large_limit, args.unlimited = [100], 60.0, [50, 200]

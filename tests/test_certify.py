@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from milp_topo import read_instance
 from milp_topo.cli.main import main
 from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.instance import Instance
 from milp_topo.core.result import RawResult, Termination
 from milp_topo.core.solution import finalize
 from milp_topo.exact.certify import Certificate, Verdict, certify, compare
 from milp_topo.registry import METHODS, MethodSpec
 from milp_topo.solve import solve
+
+from .conftest import ROOT
 
 
 def fake_bnb(instance, root, *, deadline, seed=None, **options):
@@ -143,3 +150,77 @@ def test_certificate_of_the_paper_example(paper_example_path):
     cert = certify(read_instance(paper_example_path))
     assert isinstance(cert, Certificate)
     assert cert.verdict == Verdict.CERTIFIED and cert.objective == pytest.approx(1.85)
+
+
+# --------------------------------------------------------- scale invariance (issue 10)
+def scaled(inst, factor: float):
+    doc = inst.to_dict()
+    for f in doc["flows"]:
+        f["rate"] *= factor
+    return Instance.from_dict(doc)
+
+
+@functools.cache
+def _reference(which: str):
+    inst = paper_instance(7, 0, 3) if which == "paper7" else read_instance(ROOT / "instances" / "paper_example.json")
+    cert = certify(inst)
+    assert cert.verdict == Verdict.CERTIFIED
+    return inst, cert.objective
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(which=st.sampled_from(["paper7", "paper_example"]), exponent=st.floats(-12, 12))
+def test_certify_never_certifies_a_wrong_value_at_any_scale(which, exponent):
+    """The MILP is right at every scale; certify says certified exactly when bnb is right too, else disagree."""
+    inst, optimum = _reference(which)
+    factor = 10.0**exponent
+    cert = certify(scaled(inst, factor))
+    assert cert.milp.objective / factor == pytest.approx(optimum, rel=1e-9)
+    if math.isclose(cert.bnb.objective / factor, optimum, rel_tol=1e-9):
+        assert cert.verdict == Verdict.CERTIFIED and cert.objective / factor == pytest.approx(optimum, rel=1e-9)
+    else:  # a method that is not scale-invariant is caught, never certified
+        assert cert.verdict == Verdict.DISAGREE
+
+
+@pytest.mark.parametrize("factor", [1e-12, 1e-7, 1e-6, 1e12, 1e300])
+def test_certify_at_the_scales_of_issue_10(factor):
+    inst, optimum = _reference("paper_example")
+    cert = certify(scaled(inst, factor))
+    assert cert.verdict != Verdict.CERTIFIED or cert.objective / factor == pytest.approx(optimum, rel=1e-9)
+    assert cert.milp.objective / factor == pytest.approx(optimum, rel=1e-9)
+
+
+def test_compare_is_relative():
+    """Two results that differ by 1e-6 relative disagree at any scale, equal ones agree."""
+    for factor in (1e-12, 1.0, 1e12):
+        inst = scaled(paper_instance(6, 1, 3), factor)
+        r = inst.root_index()
+        tree = inst.initial_parent(r)
+        a = finalize(inst, RawResult(tree, Termination.PROVEN), method="milp")
+        assert compare(inst, a, a).verdict == Verdict.CERTIFIED
+        from dataclasses import replace
+
+        low = replace(a, lower_bound=a.objective * (1 + 1e-6))
+        assert compare(inst, low, a).verdict == Verdict.DISAGREE
+
+
+# ----------------------------------------------------- limits: no tree (issue 12)
+def _no_tree(inst, termination=Termination.PROVEN):
+    raw = RawResult(None, termination, reason="no tree meets the degree limits")
+    return finalize(inst, raw, method="milp", root=inst.root_index())
+
+
+def test_both_proving_infeasibility_is_certified():
+    inst = paper_instance(5, 0, 3)
+    cert = compare(inst, _no_tree(inst), _no_tree(inst))
+    assert cert.verdict == Verdict.CERTIFIED and cert.infeasible and cert.objective is None
+    assert cert.to_dict()["infeasible"] is True and "no tree meets" in cert.reason
+
+
+def test_infeasibility_against_a_tree_is_a_disagreement():
+    inst = paper_instance(5, 0, 3)
+    tree = finalize(inst, RawResult(inst.initial_parent(inst.root_index()), Termination.COMPLETED), method="bnb")
+    cert = compare(inst, _no_tree(inst), tree)
+    assert cert.verdict == Verdict.DISAGREE and "milp proves that no tree" in cert.reason
+    assert compare(inst, _no_tree(inst, Termination.TIME_LIMIT), tree).verdict == Verdict.UNPROVEN
+    assert compare(inst, _no_tree(inst), _no_tree(inst, Termination.TIME_LIMIT)).verdict == Verdict.UNPROVEN

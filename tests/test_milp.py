@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pyomo.environ as pyo
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from milp_topo import evaluate, read_instance, solve
+from milp_topo.core.evaluate import traffic
 from milp_topo.core.generate import paper_instance, random_instance
-from milp_topo.core.result import Status, Termination
+from milp_topo.core.instance import Instance
+from milp_topo.core.result import Deadline, Status, Termination
 from milp_topo.exact.bruteforce import brute_force
-from milp_topo.exact.milp import build_model, model_tree, solve_model
+from milp_topo.exact.milp import build_model, model_tree, solution_from_model, solve_milp, solve_model
+
+from .conftest import ROOT
 
 SMALL = [
     (gen, n, h, seed)
@@ -163,3 +171,126 @@ def test_json_has_the_documented_keys(paper_example_path):
     assert out["parent"]["A"] is None and out["labels"]["E"] == "0221"
     assert {m["node"] for m in out["moves"]} == {"D", "E"}
     assert set(out["moves"][0]) >= {"node", "anchor", "anchor_label", "desired_label", "hops"}
+
+
+# --- scale invariance (issue 10): the answer must not depend on the flows' unit ------------------
+
+TINY = np.finfo(float).tiny  # the smallest positive normal float
+
+
+def scaled(inst, factor: float):
+    """The instance with every rate multiplied by ``factor``, rebuilt through the validating reader."""
+    doc = inst.to_dict()
+    for f in doc["flows"]:
+        f["rate"] *= factor
+    return Instance.from_dict(doc)
+
+
+def _reference(inst):
+    sol = solve(inst, method="milp", shortcut=False)
+    assert sol.status == Status.OPTIMAL
+    return sol
+
+
+SCALE_BASES = {
+    "paper_example": lambda: read_instance(ROOT / "instances" / "paper_example.json"),
+    "paper12_s0": lambda: paper_instance(12, 0, 10),
+    "paper12_s1": lambda: paper_instance(12, 1, 3),
+}
+
+
+@functools.cache
+def _base(name):
+    inst = SCALE_BASES[name]()
+    return inst, _reference(inst)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(sorted(SCALE_BASES)), exponent=st.floats(-12, 12), shortcut=st.booleans())
+def test_milp_is_scale_invariant(name, exponent, shortcut):
+    inst, ref = _base(name)
+    factor = 10.0**exponent
+    sol = solve(scaled(inst, factor), method="milp", shortcut=shortcut)
+    assert sol.status == ref.status and sol.termination == ref.termination
+    assert sol.objective / factor == pytest.approx(ref.objective, rel=1e-9)
+    assert sol.lower_bound / factor == pytest.approx(ref.lower_bound, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(SCALE_BASES))
+@pytest.mark.parametrize("factor", [1e-7, 1e-6, 1e-12, 1e12, 1e16, 1e300])
+def test_milp_is_right_at_the_scales_of_issue_10(name, factor):
+    inst, ref = _base(name)
+    sol = solve(scaled(inst, factor), method="milp", shortcut=False)
+    assert sol.status == Status.OPTIMAL
+    assert sol.objective / factor == pytest.approx(ref.objective, rel=1e-9)
+
+
+def _smallest_normal_factor(inst) -> float:
+    """The factor that makes the smallest positive rate the smallest normal float."""
+    return TINY / float(inst.flows[inst.flows > 0].min())
+
+
+@pytest.mark.parametrize("name", sorted(SCALE_BASES))
+def test_milp_method_is_right_at_the_extremes(name):
+    """The method alone (its raw result, in the user's units) from the smallest normal rate to 1e300."""
+    inst, ref = _base(name)
+    for factor in (_smallest_normal_factor(inst), 1e300 / float(inst.flows.max())):
+        big = scaled(inst, factor)
+        raw = solve_milp(big, big.root_index(), deadline=Deadline.never(), shortcut=False)
+        assert raw.termination == Termination.PROVEN
+        assert raw.objective / factor == pytest.approx(ref.objective, rel=1e-9)
+        assert traffic(big, raw.parent) / factor == pytest.approx(ref.objective, rel=1e-9)
+
+
+@pytest.mark.xfail(
+    raises=OverflowError, strict=False, reason="core/bounds.py: gomory_hu of the unnormalised flows overflows"
+)
+@pytest.mark.parametrize("name", sorted(SCALE_BASES))
+def test_solve_is_right_at_the_smallest_normal_rate(name):
+    inst, ref = _base(name)
+    factor = _smallest_normal_factor(inst)
+    sol = solve(scaled(inst, factor), method="milp")
+    assert sol.status == Status.OPTIMAL
+    assert sol.objective / factor == pytest.approx(ref.objective, rel=1e-9)
+
+
+def test_user_model_is_in_user_units_and_normalised_on_request(paper_example_path):
+    inst = scaled(read_instance(paper_example_path), 1e-7)
+    user = build_model(inst)
+    assert user.flow_scale == 1.0 and pyo.value(user.traffic) == pytest.approx(2.85e-7, rel=1e-12)
+    norm = build_model(inst, normalize=True)
+    assert norm.flow_scale == inst.flow_scale
+    assert norm.flow_scale * pyo.value(norm.traffic) == pytest.approx(2.85e-7, rel=1e-12)
+    assert solve_model(norm).proven
+    assert norm.flow_scale * pyo.value(norm.traffic) == pytest.approx(1.85e-7, rel=1e-9)
+    assert solution_from_model(norm).objective == pytest.approx(1.85e-7, rel=1e-9)
+
+
+# --- time and memory allowances (issues 10 and 11) -----------------------------------------------
+
+
+def test_a_model_over_the_memory_limit_is_not_built():
+    inst = paper_instance(30, 0, 10)
+    sol = solve(inst, method="milp", memory_limit=1e-3, shortcut=False, start="heuristic")
+    assert sol.status == Status.FEASIBLE and sol.termination == Termination.NODE_LIMIT
+    info = sol.info["model_not_built"]
+    assert "GB" in info["reason"] and info["estimated_bytes"] > info["allowed_bytes"] == 1e6
+    assert sol.objective <= sol.initial_objective and "highs_seconds" not in sol.info
+    assert sol.info["start"] in sol.info["start_costs"]
+
+
+def test_memory_estimate_grows_with_the_model():
+    from milp_topo.exact.milp.method import _estimated_bytes, _estimated_size
+    from milp_topo.exact.milp.presolve import reduce
+
+    small, big = paper_instance(20, 0, 10), paper_instance(40, 0, 10)
+    rows = [_estimated_size(reduce(i, i.root_index()), "anchor") for i in (small, big)]
+    assert rows[0][0] < rows[1][0] and _estimated_bytes(rows[0][1]) < _estimated_bytes(rows[1][1])
+
+
+def test_every_stage_is_timed_and_the_time_limit_covers_them():
+    inst = paper_instance(20, 0, 3)
+    sol = solve(inst, method="milp", time_limit=60.0, shortcut=False)
+    stages = sol.info["stage_seconds"]
+    assert {"gomory_hu", "presolve", "start", "build", "highs"} <= set(stages)
+    assert sum(stages.values()) <= sol.info["method_seconds"] + 1e-9

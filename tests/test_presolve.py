@@ -97,3 +97,59 @@ def test_budget_zero_forces_and_unlimited_frees():
     free = paper_instance(8, 1, None)
     red = reduce(free, free.root_index())
     assert red.stats["movable"] == 7 and red.stats["forced_nonmoving"] == 0
+
+
+# --- limits (PROBLEM.md section 9) ---------------------------------------------------------------
+LIMITED = [(n, h, s, team) for n in (5, 6) for h in (2, 10) for s in range(2) for team in (0, 1, 3, 6)]
+
+
+@pytest.mark.parametrize(("n", "h", "seed", "team"), LIMITED)
+def test_reductions_under_a_team_budget_and_degree_limits_are_sound(n, h, seed, team):
+    base = paper_instance(n, seed, h)
+    rng = np.random.default_rng([n, h, seed, team])
+    degree = [None if rng.random() < 0.5 else int(rng.integers(2, 4)) for _ in range(n)]
+    inst = base.with_limits(max_total_hops=team, max_degree=degree)
+    root = inst.root_index()
+    red = reduce(inst, root)
+    caps = inst.degree_caps()
+    count = 0
+    for ev in _feasible_trees(inst, root):
+        count += 1
+        assert red.infeasible is None
+        deg = np.bincount(ev.parent[ev.parent >= 0], minlength=n) + (ev.parent >= 0)
+        assert (red.fixed_degree <= deg).all() and (deg <= caps).all()
+        for v in range(n):
+            if red.forced[v]:
+                assert ev.nonmoving[v], "a forced node moved"
+            elif v != root and not ev.nonmoving[v]:
+                a = int(ev.anchor[v])
+                assert a in red.anchors[v] and int(ev.parent[v]) in red.parents[v]
+                assert ev.movement[v] <= red.level_cap[v, a] + int(inst.gi_distances[v, a]) - 2
+    if red.infeasible is not None:
+        assert count == 0
+
+
+def test_team_budget_forces_nodes_whose_move_costs_too_much():
+    inst = paper_instance(8, 2, 10)
+    root = inst.root_index()
+    free = reduce(inst, root)
+    tight = reduce(inst.with_limits(max_total_hops=1), root)
+    assert tight.stats["forced_by_team_budget"] > 0 and "forced_by_team_budget" not in free.stats
+    assert tight.stats["movable"] < free.stats["movable"]
+    # with H = 1 a moving node has no moving descendant: only Gi leaves stay movable
+    pi = inst.initial_parent(root)
+    assert all(v not in pi for v in tight.movable)
+    assert reduce(inst.with_limits(max_total_hops=0), root).stats["movable"] == 0
+    assert reduce(inst.with_limits(max_total_hops=0), root, enabled=False).stats["movable"] == inst.n - 1
+
+
+def test_fixed_degree_counts_the_parent_and_forced_children():
+    inst = paper_instance(7, 0, 3).with_budgets([0] * 7)
+    root = inst.root_index()
+    red = reduce(inst, root)
+    pi = inst.initial_parent(root)
+    assert (red.fixed_degree == np.bincount(pi[pi >= 0], minlength=7) + (pi >= 0)).all()
+    hub = int(red.fixed_degree.argmax())
+    bad = reduce(inst.with_limits(max_degree={inst.nodes[hub]: int(red.fixed_degree[hub]) - 1}), root)
+    assert bad.infeasible is not None and repr(inst.nodes[hub]) in bad.infeasible
+    assert reduce(inst.with_limits(default_max_degree=6), root).infeasible is None

@@ -6,15 +6,20 @@ gives one verdict:
 
 ``certified``
     Both proved optimality and their objectives agree within ``rtol`` (1e-9
-    relative).
+    relative), or both proved that no tree meets the limits (``PROBLEM.md``
+    section 9; :attr:`Certificate.infeasible`).
 ``disagree``
     The two results contradict each other: both proved optimal with different
     objectives, or one method's proven lower bound lies above the other's
     feasible tree, or a re-evaluated tree is infeasible or costs other than
-    reported.  At least one of the methods is wrong.
+    reported, or one proves that no tree exists while the other has one.  At
+    least one of the methods is wrong.
 ``unproven``
     No contradiction, but a time limit stopped at least one method: both bounds
     are reported.
+
+Every comparison is relative (``rtol``), never absolute, so the verdict does not
+depend on the unit of the flows.
 
 References
 ----------
@@ -30,6 +35,7 @@ from typing import Any
 
 from ..core.evaluate import evaluate
 from ..core.instance import Instance, NodeId
+from ..core.result import Termination
 from ..core.solution import Solution, Status
 from ..solve import resolve_root, solve
 
@@ -74,9 +80,14 @@ class Certificate:
         return {"milp": self.milp, "bnb": self.bnb}
 
     @property
+    def infeasible(self) -> bool:
+        """True when both methods proved that no tree meets the limits (verdict ``certified``)."""
+        return self.verdict == Verdict.CERTIFIED and not self.milp.has_tree
+
+    @property
     def objective(self) -> float | None:
-        """The certified optimum (``None`` unless the verdict is ``certified``)."""
-        return self.milp.objective if self.verdict == Verdict.CERTIFIED else None
+        """The certified optimum (``None`` unless a tree was certified optimal)."""
+        return self.milp.objective if self.verdict == Verdict.CERTIFIED and self.milp.has_tree else None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able: verdict, reason, tolerance, and both results' ``to_dict``."""
@@ -85,6 +96,7 @@ class Certificate:
             "reason": self.reason,
             "rtol": self.rtol,
             "objective": self.objective,
+            "infeasible": self.infeasible,
             "results": {name: sol.to_dict() for name, sol in self.results.items()},
         }
 
@@ -105,14 +117,16 @@ def compare(instance: Instance, milp: Solution, bnb: Solution, *, rtol: float = 
     ValueError
         If the two results are for different roots (nothing to compare).
     """
-    if milp.evaluation.root != bnb.evaluation.root:
+    if milp.root != bnb.root:
         raise ValueError(f"results for different roots: milp {milp.root!r}, bnb {bnb.root!r}")
     results = {"milp": milp, "bnb": bnb}
+    if not milp.has_tree or not bnb.has_tree:
+        return _compare_no_tree(instance, milp, bnb, rtol)
     cost: dict[str, float] = {}
     for name, sol in results.items():
         ev = evaluate(instance, sol.evaluation.parent)
         if not ev.feasible:
-            return Certificate(Verdict.DISAGREE, f"the {name} tree breaks a budget on re-evaluation", milp, bnb, rtol)
+            return Certificate(Verdict.DISAGREE, f"the {name} tree breaks a limit on re-evaluation", milp, bnb, rtol)
         if not _close(ev.cost, sol.objective, rtol):
             return Certificate(
                 Verdict.DISAGREE,
@@ -205,14 +219,48 @@ def certify(
         time_limit=time_limit,
         **(bnb_options or {}),
     )
-    if r == "best" and milp.evaluation.root != bnb.evaluation.root:
+    if r == "best" and milp.root != bnb.root:
         # Ties between roots: compare values, with each tree re-evaluated at its own root.
         return _compare_best(instance, milp, bnb, rtol)
     return compare(instance, milp, bnb, rtol=rtol)
 
 
+def _proven_infeasible(sol: Solution) -> bool:
+    return not sol.has_tree and sol.status == Status.INFEASIBLE and sol.termination == Termination.PROVEN
+
+
+def _compare_no_tree(instance: Instance, milp: Solution, bnb: Solution, rtol: float) -> Certificate:
+    """:func:`compare` when at least one method has no tree (limits no tree may meet)."""
+    results = {"milp": milp, "bnb": bnb}
+    for name, sol in results.items():
+        if sol.has_tree:
+            ev = evaluate(instance, sol.evaluation.parent)
+            if not ev.feasible or not _close(ev.cost, sol.objective, rtol):
+                return Certificate(
+                    Verdict.DISAGREE, f"the {name} tree does not re-evaluate as reported", milp, bnb, rtol
+                )
+    proven = [name for name, sol in results.items() if _proven_infeasible(sol)]
+    with_tree = [name for name, sol in results.items() if sol.has_tree]
+    if proven and with_tree:
+        return Certificate(
+            Verdict.DISAGREE,
+            f"{proven[0]} proves that no tree meets the limits but {with_tree[0]} has a feasible tree",
+            milp,
+            bnb,
+            rtol,
+        )
+    if len(proven) == 2:
+        return Certificate(
+            Verdict.CERTIFIED, f"both proved that no tree meets the limits: {milp.reason}", milp, bnb, rtol
+        )
+    states = ", ".join(f"{name} {sol.status} ({sol.termination})" for name, sol in results.items())
+    return Certificate(Verdict.UNPROVEN, f"not proven by both: {states}", milp, bnb, rtol)
+
+
 def _compare_best(instance: Instance, milp: Solution, bnb: Solution, rtol: float) -> Certificate:
     """:func:`compare` for ``root="best"`` results whose best roots differ (ties)."""
+    if not milp.has_tree or not bnb.has_tree:
+        return _compare_no_tree(instance, milp, bnb, rtol)
     for name, sol in (("milp", milp), ("bnb", bnb)):
         ev = evaluate(instance, sol.evaluation.parent)
         if not ev.feasible or not _close(ev.cost, sol.objective, rtol):

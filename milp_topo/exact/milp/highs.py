@@ -81,9 +81,8 @@ def _solve_direct_highs(
     options: dict[str, Any] | None,
 ) -> MilpResult:
     import highspy
-    from pyomo.repn.plugins.standard_form import LinearStandardFormCompiler, StandardFormFormat
-
     from pyomo.common.errors import InfeasibleConstraintException
+    from pyomo.repn.plugins.standard_form import LinearStandardFormCompiler, StandardFormFormat
 
     t0 = time.perf_counter()
     try:
@@ -203,10 +202,9 @@ def _solve_pyomo_highs(
     warm_start: bool,
     options: dict[str, Any] | None,
 ) -> MilpResult:
+    from pyomo.common.errors import InfeasibleConstraintException
     from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
     from pyomo.contrib.solver.solvers.highs import Highs
-
-    from pyomo.common.errors import InfeasibleConstraintException
 
     solver = Highs()
     t0 = time.perf_counter()

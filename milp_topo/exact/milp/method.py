@@ -139,7 +139,7 @@ def solve_milp(
     if deadline.expired():
         return run.stopped("start")
 
-    fit = _fits(red, formulation, deadline, memory_limit)
+    fit = _fits(red, formulation, deadline, memory_limit, cpu_share=run.cpu_share())
     if fit is not None:
         kind, estimate = fit
         run.info["model_not_built"] = {"formulation": formulation, **estimate}
@@ -216,6 +216,7 @@ class _Run:
 
     def __init__(self, instance: Instance, root: int, deadline: Deadline) -> None:
         self.t0 = self.t_stage = time.perf_counter()
+        self.c0 = time.process_time()
         self.instance = instance
         self.inst = instance.normalized
         self.scale = instance.flow_scale
@@ -226,6 +227,13 @@ class _Run:
         initial = self.inst.initial_parent(root)
         # The best tree known so far: with degree limits the initial tree may break one.
         self.best: np.ndarray | None = initial if evaluate(self.inst, initial).feasible else None
+
+    def cpu_share(self) -> float:
+        """The share of a core this process got so far (1 until there is enough to measure)."""
+        wall = time.perf_counter() - self.t0
+        if wall < 0.2:
+            return 1.0
+        return min(max((time.process_time() - self.c0) / wall, 0.05), 1.0)
 
     def stage(self, name: str) -> None:
         now = time.perf_counter()
@@ -352,29 +360,38 @@ def _agrees(a: float | None, b: float) -> bool:
 
 
 # --- will the model fit? ------------------------------------------------------------
-# Rows of the anchor model Pyomo builds per second on the benchmark machine, used
-# only to decide whether a model can be built within a time limit at all
-# (re-measured by benchmarks/bench_milp.py --fit).
-_BUILD_ROWS_PER_SECOND = 25_000.0
-# Peak memory of build + compile + HiGHS per row and per nonzero (same benchmark).
-_BYTES_PER_ROW = 1_500.0
-_BYTES_PER_NONZERO = 400.0
+# Measured by ``benchmarks/bench_milp.py --fit`` (anchor, paper instances, h_max 10;
+# numbers in models/milp_formulations.md).  Rows the Pyomo build makes per second of
+# CPU, used only to decide whether a model can be built in the time left at all.  On
+# a shared machine the build gets a share of a core: that share is measured over the
+# method's earlier stages (CPU time over wall time) and scales the rate.
+_BUILD_ROWS_PER_CPU_SECOND = 30_000.0
+# Peak memory of build + compile + HiGHS, fitted as a fixed part plus a part per
+# nonzero; the anchor model has about 5 nonzeros per row.
+_BYTES_FIXED = 25e6
+_BYTES_PER_NONZERO = 650.0
+_NONZEROS_PER_ROW = 5.0
 _MEMORY_SHARE = 0.5
 
 
+def _estimated_bytes(nonzeros: int) -> float:
+    """Peak bytes of build + compile + HiGHS for a model with ``nonzeros`` matrix entries."""
+    return _BYTES_FIXED + _BYTES_PER_NONZERO * nonzeros
+
+
 def _fits(
-    red: Reductions, formulation: str, deadline: Deadline, memory_limit: float | None
+    red: Reductions, formulation: str, deadline: Deadline, memory_limit: float | None, *, cpu_share: float = 1.0
 ) -> tuple[str, dict[str, Any]] | None:
     """``None`` if the model fits the time and memory left, else ``("time" | "memory", estimate)``."""
     rows, nonzeros = _estimated_size(red, formulation)
     estimate: dict[str, Any] = {"estimated_rows": rows, "estimated_nonzeros": nonzeros}
     left = deadline.remaining()
     if left is not None:
-        seconds = rows / _BUILD_ROWS_PER_SECOND
+        seconds = rows / (_BUILD_ROWS_PER_CPU_SECOND * cpu_share)
         if seconds > 0.8 * left:
             reason = f"the model ({rows} rows) would take about {seconds:.3g} s to build, {left:.3g} s are left"
             return "time", {**estimate, "estimated_build_seconds": seconds, "reason": reason}
-    need = _BYTES_PER_ROW * rows + _BYTES_PER_NONZERO * nonzeros
+    need = _estimated_bytes(nonzeros)
     allowed = memory_limit * 1e9 if memory_limit is not None else _MEMORY_SHARE * _available_memory()
     if need > allowed:
         reason = f"the model ({rows} rows) would need about {need / 1e9:.3g} GB, {allowed / 1e9:.3g} GB are allowed"
@@ -387,7 +404,8 @@ def _estimated_size(red: Reductions, formulation: str) -> tuple[int, int]:
     movable = red.movable
     k = len(movable)
     if formulation == "anchor":
-        return _estimated_anchor_rows(red), 0
+        rows = _estimated_anchor_rows(red)
+        return rows, int(_NONZEROS_PER_ROW * rows)
     P = red.parents
     C = red.ancestors
     anc_rows = sum(2 * len(P[v]) * len(C[v]) for v in movable)
@@ -395,7 +413,7 @@ def _estimated_size(red: Reductions, formulation: str) -> tuple[int, int]:
     support = sum(len(C[v]) for v in movable) / max(k, 1) * 2 + 2
     sep_rows = int(n * (n - 1) / 2 * support * 2)
     rows = anc_rows + sep_rows
-    return rows, 3 * rows
+    return rows, int(_NONZEROS_PER_ROW * rows)
 
 
 def _estimated_anchor_rows(red: Reductions) -> int:

@@ -213,7 +213,6 @@ def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions
 
 def _fixed_degrees(instance: Instance, root: int, pi: np.ndarray, forced: np.ndarray) -> tuple[np.ndarray, str | None]:
     """Each node's degree common to every candidate tree, and a reason if that alone breaks a limit."""
-    n = instance.n
     fixed = (pi >= 0).astype(np.int64)  # the parent arc of every non-root node
     kept = np.flatnonzero(forced & (pi >= 0))
     np.add.at(fixed, pi[kept], 1)  # a forced child keeps its Gi parent

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
-from ...core.bounds import gomory_hu
 from ...core.instance import Instance
 from ...core.trees import ancestor_matrix
 from .limits import add_limit_rows
@@ -24,8 +23,14 @@ from .presolve import Reductions
 __all__ = ["build_ancestor_model"]
 
 
-def build_ancestor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: bool = True) -> pyo.ConcreteModel:
-    """The first formulation, ``ancestor`` (``models/rooted_milp.md``): one ancestor binary per pair."""
+def build_ancestor_model(
+    instance: Instance, red: Reductions, *, gomory_hu_cut: float | None = None
+) -> pyo.ConcreteModel:
+    """The first formulation, ``ancestor`` (``models/rooted_milp.md``): one ancestor binary per pair.
+
+    ``gomory_hu_cut``: the right-hand side of the row ``traffic >= GH`` in the
+    units of ``instance``'s flows (no row if ``None``).
+    """
     r = red.root
     pi = red.initial_parent
     zi = ancestor_matrix(pi)
@@ -167,8 +172,8 @@ def build_ancestor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: 
     terms.extend(float(S[a, b]) * m.sep[w, a, b] for (w, a, b) in sep_index)
     m.traffic = pyo.Expression(expr=constant + pyo.quicksum(terms))
     m.obj = pyo.Objective(expr=m.traffic, sense=pyo.minimize)
-    if gomory_hu_cut:
-        m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu(instance).cost)
+    if gomory_hu_cut is not None:
+        m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu_cut)
     add_limit_rows(m, instance, red)
     return m
 

@@ -29,7 +29,6 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.core.expr.numeric_expr import LinearExpression
 
-from ...core.bounds import gomory_hu
 from ...core.instance import Instance
 from ...core.trees import ancestor_matrix
 from .limits import add_limit_rows
@@ -94,13 +93,15 @@ class _Keys:
         return (self.name, index)
 
 
-def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: bool = True) -> pyo.ConcreteModel:
+def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: float | None = None) -> pyo.ConcreteModel:
     """Build the anchor formulation over the candidate sets ``red`` (never solves).
 
     Components (named as in ``models/milp_formulations.md``): binaries
     ``parent[u, v]``, ``nonmoving[v]``, ``anchor[v, w]``; continuous ``level[v]``,
     ``anc[w, v]`` (``M_w(v)``: ``w`` a *moving* ancestor of ``v``, ``w != v``), ``dsep[e, a, b]``,
     ``msep[w, a, b]``; the expression ``traffic`` and objective ``obj``.
+    ``gomory_hu_cut``: the right-hand side of the row ``traffic >= GH`` in the
+    units of ``instance``'s flows (no row if ``None``).
     """
     n = instance.n
     r = red.root
@@ -311,8 +312,8 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: bo
 
     m.traffic = pyo.Expression(expr=_expr(m, const, dict(lin)))
     m.obj = pyo.Objective(expr=m.traffic, sense=pyo.minimize)
-    if gomory_hu_cut:
-        m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu(instance).cost)
+    if gomory_hu_cut is not None:
+        m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu_cut)
     add_limit_rows(m, instance, red)
     return m
 

@@ -20,14 +20,13 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
-from ...core.bounds import gomory_hu
 from ...core.evaluate import evaluate, traffic
 from ...core.instance import Instance
 from ...core.result import Deadline, RawResult, Termination
 from ...core.trees import root_tree
 from ...errors import OptionError, SolverBug
 from .highs import solve_model
-from .model import DEFAULT_FORMULATION, build_model, model_tree
+from .model import DEFAULT_FORMULATION, build_model, gomory_hu_of, model_tree
 from .presolve import Reductions, reduce
 
 __all__ = ["solve_milp"]
@@ -105,11 +104,10 @@ def solve_milp(
     inst = run.inst
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
 
-    gh = gomory_hu(inst)
+    gh_edges, run.bound, run.heuristic_instance = gomory_hu_of(instance)
     run.stage("gomory_hu")
-    run.bound = gh.cost
     if shortcut:
-        ev = evaluate(inst, root_tree(inst.n, gh.edges, root))
+        ev = evaluate(inst, root_tree(inst.n, gh_edges, root))
         if ev.feasible:  # the evaluator checks every limit, degree and team included
             return run.result(ev.parent, Termination.PROVEN, bound=ev.cost, shortcut="gomory_hu_feasible")
     if deadline.expired():
@@ -223,6 +221,7 @@ class _Run:
         self.root = root
         self.deadline = deadline
         self.bound = -np.inf  # best valid lower bound so far
+        self.heuristic_instance = instance
         self.info: dict[str, Any] = {"stage_seconds": {}}
         initial = self.inst.initial_parent(root)
         # The best tree known so far: with degree limits the initial tree may break one.
@@ -270,9 +269,12 @@ class _Run:
     def _heuristic_start(self) -> np.ndarray | None:
         from ...heuristics.local import best_start, local_search
 
+        # The heuristics get the instance the Gomory-Hu tree is cached on (the
+        # user's, see gomory_hu_of); only the tree they return is used.
         t = time.perf_counter()
+        h_inst = self.heuristic_instance
         try:
-            tree, name, costs = best_start(self.inst, self.root)
+            tree, name, costs = best_start(h_inst, self.root)
         except ValueError:  # no candidate meets the limits
             self.info["start"] = "none"
             return None
@@ -280,14 +282,14 @@ class _Run:
             self.info["start"] = "none"
             return None
         found = local_search(
-            self.inst, tree, time_limit=self.deadline.share(0.1).remaining(), swaps=False, start=name
+            h_inst, tree, time_limit=self.deadline.share(0.1).remaining(), swaps=False, start=name
         ).parent
         if not evaluate(self.inst, found).feasible:  # a local move that ignores a limit
             found = tree
         self.info.update(
             {
                 "start": name,
-                "start_costs": {k: c * self.scale for k, c in costs.items()},
+                "start_costs": {k: c * self.instance.flow_scale / h_inst.flow_scale for k, c in costs.items()},
                 "start_cost": traffic(self.instance, found),
                 "start_seconds": time.perf_counter() - t,
             }

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
+from ...core.bounds import gomory_hu
 from ...core.evaluate import evaluate
 from ...core.instance import Instance
 from ...core.result import RawResult, Termination
@@ -30,7 +31,7 @@ from .presolve import Reductions, reduce
 
 __all__ = ["build_model", "model_tree", "set_start", "solution_from_model", "FORMULATIONS", "DEFAULT_FORMULATION"]
 
-# name -> builder(instance, reductions, *, gomory_hu_cut) -> ConcreteModel.  Every
+# name -> builder(instance, reductions, *, gomory_hu_cut: float | None) -> ConcreteModel.  Every
 # builder must expose ``parent[u, v]`` over the reductions' candidate arcs (see
 # :func:`model_tree`) and the expression ``traffic``; :func:`set_start` loads a
 # start tree into whichever of the named components the model has.
@@ -104,7 +105,11 @@ def build_model(
     r = instance.root_index() if root is None else int(root)
     data = instance.normalized if normalize else instance
     red = reduce(data, r, enabled=presolve) if reductions is None else reductions
-    m = FORMULATIONS[formulation](data, red, gomory_hu_cut=gomory_hu_cut)
+    cut = None
+    if gomory_hu_cut:
+        _, cut, _ = gomory_hu_of(instance)
+        cut = cut if normalize else cut * instance.flow_scale
+    m = FORMULATIONS[formulation](data, red, gomory_hu_cut=cut)
     m.formulation = formulation
     m.instance = instance
     m.flow_scale = instance.flow_scale if normalize else 1.0
@@ -113,6 +118,22 @@ def build_model(
     elif evaluate(instance, instance.initial_parent(r)).feasible:
         set_start(m, instance.initial_parent(r))
     return m
+
+
+def gomory_hu_of(instance: Instance) -> tuple[list[tuple[int, int]], float, Instance]:
+    """The Gomory-Hu tree's edges, its cost in normalised units, and the instance it is cached on.
+
+    Computed on the user's instance, where it is cached and shared with the
+    solution layer and the heuristics (one computation per solve); the tree does
+    not depend on the unit.  If that overflows (flows near the ends of the float
+    range), the normalised instance is used instead.
+    """
+    try:
+        gh = gomory_hu(instance)
+        return gh.edges, gh.cost / instance.flow_scale, instance
+    except (OverflowError, FloatingPointError):
+        gh = gomory_hu(instance.normalized)
+        return gh.edges, gh.cost, instance.normalized
 
 
 FORMULATIONS["ancestor"] = build_ancestor_model

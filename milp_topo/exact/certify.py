@@ -197,9 +197,9 @@ def certify(
 
     Examples
     --------
-    >>> from milp_topo.instance import read_instance
-    >>> cert = certify(read_instance("instances/paper_example.json"))  # doctest: +SKIP
-    >>> str(cert.verdict), round(cert.objective, 6)                     # doctest: +SKIP
+    >>> from milp_topo import read_instance
+    >>> cert = certify(read_instance("instances/paper_example.json"))
+    >>> str(cert.verdict), round(cert.objective, 6)
     ('certified', 1.85)
     """
     r = resolve_root(instance, root, seed)

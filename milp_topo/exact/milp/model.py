@@ -93,11 +93,11 @@ def build_model(
 
     Examples
     --------
-    >>> from milp_topo.instance import read_instance
-    >>> inst = read_instance("instances/paper_example.json")  # doctest: +SKIP
-    >>> m = build_model(inst)                                  # doctest: +SKIP
-    >>> m.obj.sense == pyo.minimize                            # doctest: +SKIP
-    True
+    >>> from milp_topo import read_instance
+    >>> inst = read_instance("instances/paper_example.json")
+    >>> m = build_model(inst)
+    >>> m.obj.sense == pyo.minimize, m.flow_scale, round(pyo.value(m.traffic), 6)  # the start: Gi
+    (True, 1.0, 2.85)
     """
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
     if formulation not in FORMULATIONS:

@@ -242,9 +242,6 @@ def test_milp_method_is_right_at_the_extremes(name):
         assert traffic(big, raw.parent) / factor == pytest.approx(ref.objective, rel=1e-9)
 
 
-@pytest.mark.xfail(
-    raises=OverflowError, strict=False, reason="core/bounds.py: gomory_hu of the unnormalised flows overflows"
-)
 @pytest.mark.parametrize("name", sorted(SCALE_BASES))
 def test_solve_is_right_at_the_smallest_normal_rate(name):
     inst, ref = _base(name)

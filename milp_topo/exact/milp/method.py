@@ -104,9 +104,14 @@ def solve_milp(
     inst = run.inst
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
 
-    gh_edges, run.bound, run.heuristic_instance = gomory_hu_of(instance)
+    # Gomory-Hu (about n^3) gets at most a third of the time: past that the method goes on
+    # without its shortcut and cut row rather than spend the whole limit on a bound.
+    gh_edges, run.bound, run.heuristic_instance = gomory_hu_of(instance, deadline.share(1 / 3))
     run.stage("gomory_hu")
-    if shortcut:
+    if gh_edges is None:
+        run.info["gomory_hu"] = "not computed within a third of the time limit"
+        gomory_hu_cut = False
+    elif shortcut:
         ev = evaluate(inst, root_tree(inst.n, gh_edges, root))
         if ev.feasible:  # the evaluator checks every limit, degree and team included
             return run.result(ev.parent, Termination.PROVEN, bound=ev.cost, shortcut="gomory_hu_feasible")

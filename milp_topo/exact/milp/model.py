@@ -22,7 +22,7 @@ import pyomo.environ as pyo
 from ...core.bounds import gomory_hu
 from ...core.evaluate import evaluate
 from ...core.instance import Instance
-from ...core.result import RawResult, Termination
+from ...core.result import Deadline, RawResult, Termination, TimeUp
 from ...core.trees import ancestor_matrix
 from ...errors import OptionError
 from .ancestor import build_ancestor_model
@@ -120,20 +120,26 @@ def build_model(
     return m
 
 
-def gomory_hu_of(instance: Instance) -> tuple[list[tuple[int, int]], float, Instance]:
+def gomory_hu_of(
+    instance: Instance, deadline: Deadline | None = None
+) -> tuple[list[tuple[int, int]] | None, float, Instance]:
     """The Gomory-Hu tree's edges, its cost in normalised units, and the instance it is cached on.
 
     Computed on the user's instance, where it is cached and shared with the
     solution layer and the heuristics (one computation per solve); the tree does
     not depend on the unit.  If that overflows (flows near the ends of the float
-    range), the normalised instance is used instead.
+    range), the normalised instance is used instead.  If ``deadline`` passes
+    first, the edges are ``None`` and the cost ``-inf`` (no bound from it).
     """
     try:
-        gh = gomory_hu(instance)
-        return gh.edges, gh.cost / instance.flow_scale, instance
-    except (OverflowError, FloatingPointError):
-        gh = gomory_hu(instance.normalized)
-        return gh.edges, gh.cost, instance.normalized
+        try:
+            gh = gomory_hu(instance, deadline=deadline)
+            return gh.edges, gh.cost / instance.flow_scale, instance
+        except (OverflowError, FloatingPointError):
+            gh = gomory_hu(instance.normalized, deadline=deadline)
+            return gh.edges, gh.cost, instance.normalized
+    except TimeUp:
+        return None, -np.inf, instance
 
 
 FORMULATIONS["ancestor"] = build_ancestor_model

@@ -3,7 +3,7 @@
 Paper-style instances (``milp_topo.core.generate.paper_instance``: uniform random tree,
 random root, U(0,1) flows scaled to 1) with unlimited budgets (the worst case of
 eq. 10: every non-root node active and free) and with ``h_max`` 10 and 3.  For
-each size: the median time of :func:`milp_topo.heuristics.paper.algorithms.greedy_tree` over the
+each size: the median time of :func:`milp_topo.heuristics.paper.greedy.greedy_tree` over the
 instances, the median number of cost evaluations, and for unlimited budgets the
 paper's count ``sum_{i=1}^{n-1} i (n - i)``.  The log-log slope of time and
 evaluations against n is fitted over the larger sizes.
@@ -30,7 +30,7 @@ import numpy as np
 
 from milp_topo.core.generate import paper_instance
 from milp_topo.core.trees import tree_distances
-from milp_topo.heuristics.paper.algorithms import greedy_tree, select_moving_nodes
+from milp_topo.heuristics.paper import greedy_tree, select_moving_nodes
 
 HMAX = (None, 10, 3)
 

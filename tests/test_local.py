@@ -10,9 +10,10 @@ from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.solution import Status
 from milp_topo.core.trees import prufer_to_edges, root_tree
+from milp_topo.core.treestate import TreeState
 from milp_topo.errors import OptionError
 from milp_topo.exact.bruteforce import brute_force
-from milp_topo.heuristics.local import _move_deltas, _State, best_start, local_search, repair
+from milp_topo.heuristics.local import best_start, local_search, repair
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -20,11 +21,11 @@ def test_subtree_move_deltas_match_recomputed_traffic(seed):
     inst = random_instance(11, seed, density=0.6)
     rng = np.random.default_rng(seed)
     parent = root_tree(11, prufer_to_edges(rng.integers(0, 11, size=9).tolist(), 11), inst.root_index())
-    state = _State(inst, parent)
+    state = TreeState(inst, parent)
     for v in range(11):
         if parent[v] < 0:
             continue
-        delta = _move_deltas(state, v)
+        delta = state.move_deltas(v)
         for u in range(11):
             if np.isfinite(delta[u]):
                 moved = parent.copy()

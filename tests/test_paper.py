@@ -1,6 +1,6 @@
 """The paper's algorithms (2-5): moving sets, greedy, branch-and-bound with both bounds.
 
-Ground truths are independent of ``milp_topo.heuristics.paper.algorithms``: Algorithm 2 from its
+Ground truths are independent of ``milp_topo.heuristics.paper``: Algorithm 2 from its
 definition via networkx, the exact optimum by brute force, the optimum over
 Algorithm 3's own search space by enumerating parent functions, and the greedy
 against a naive re-implementation that recomputes the traffic from scratch.
@@ -18,7 +18,7 @@ from milp_topo import Instance, OptionError, evaluate, gomory_hu, solve, traffic
 from milp_topo.cli.main import main
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.exact.bruteforce import brute_force
-from milp_topo.heuristics.paper.algorithms import greedy_tree, paper_branch_and_bound, select_moving_nodes
+from milp_topo.heuristics.paper import greedy_tree, paper_branch_and_bound, select_moving_nodes
 
 TOL = 1e-9
 

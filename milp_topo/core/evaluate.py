@@ -25,11 +25,13 @@ from .trees import (
     ancestor_matrix,
     bfs_order,
     children_lists,
-    depths,
+    parent_to_edges,
     root_tree,
     spanning_tree_problem,
+    tree_degrees,
     tree_distances,
 )
+from .treestate import TreeState, edge_traffic_of
 
 __all__ = [
     "Evaluation",
@@ -110,14 +112,12 @@ def traffic(instance: Instance, parent: np.ndarray) -> float:
 
 def edge_traffic(instance: Instance, parent: np.ndarray) -> np.ndarray:
     """``out[v]``: flow carried by the edge between ``v`` and its parent (0 at the root)."""
-    z = ancestor_matrix(parent).astype(float)
-    return ((z @ instance.sym_flows) * (1.0 - z)).sum(axis=1)
+    return edge_traffic_of(instance.sym_flows, ancestor_matrix(parent))
 
 
 def traffic_by_pairs(instance: Instance, parent: np.ndarray) -> float:
     """Aggregate traffic in pair form, ``sum f(u, v) d(u, v)`` (eq. 1 as written)."""
-    edges = [(int(p), v) for v, p in enumerate(parent) if p >= 0]
-    dist = tree_distances(len(parent), edges)
+    dist = tree_distances(len(parent), parent_to_edges(parent))
     return float((instance.flows * dist).sum())
 
 
@@ -164,13 +164,13 @@ def as_parent(instance: Instance, tree: Any, root: int) -> np.ndarray:
     Raises
     ------
     InstanceError
-        If the tree is not a spanning tree of the instance's nodes.
+        If the tree is not a spanning tree of the instance's nodes, or a parent
+        array is not a one-dimensional integer array of ``n`` entries, each a node
+        index or ``-1`` (the message names the first bad entry).
     """
     n = instance.n
     if isinstance(tree, np.ndarray):
-        edges = [(int(p), v) for v, p in enumerate(tree) if p >= 0]
-        if len(tree) != n:
-            raise InstanceError("<tree>", "parent", f"expected {n} entries, got {len(tree)}")
+        edges = parent_to_edges(check_parent_array(tree, n))
     elif isinstance(tree, Mapping):
         edges = [
             (instance.resolve(p, where=f"parent.{v}"), instance.resolve(v, where="parent"))
@@ -185,6 +185,43 @@ def as_parent(instance: Instance, tree: Any, root: int) -> np.ndarray:
     if problem is not None:
         raise InstanceError("<tree>", "edges", f"not a spanning tree: {problem}")
     return root_tree(n, edges, root)
+
+
+def check_parent_array(tree: np.ndarray, n: int) -> np.ndarray:
+    """``tree`` as an int64 parent array, or :class:`InstanceError` naming the bad entry.
+
+    Examples
+    --------
+    >>> check_parent_array(np.array([-1, 0, 7]), 3)
+    Traceback (most recent call last):
+    ...
+    milp_topo.errors.InstanceError: <tree>: parent[2]: 7 is not a node index (expected -1 at the root or 0..2)
+    """
+    if tree.ndim != 1:
+        raise InstanceError("<tree>", "parent", f"expected a one-dimensional array, got shape {tree.shape}")
+    if len(tree) != n:
+        raise InstanceError("<tree>", "parent", f"expected {n} entries, got {len(tree)}")
+    if tree.dtype.kind in "fc":
+        values = tree.tolist()
+        odd = [v for v, p in enumerate(values) if not (np.isfinite(p) and p == int(np.real(p)))]
+        v = odd[0] if odd else 0
+        raise InstanceError(
+            "<tree>", f"parent[{v}]", f"expected integer node indices, got {values[v]!r} (dtype {tree.dtype})"
+        )
+    if not np.issubdtype(tree.dtype, np.integer):
+        for v, p in enumerate(tree.tolist()):
+            if isinstance(p, bool) or not isinstance(p, int):
+                raise InstanceError("<tree>", f"parent[{v}]", f"expected an integer node index, got {p!r}")
+    out = np.asarray(tree.tolist() if tree.dtype == object else tree, dtype=np.int64)
+    bad = np.flatnonzero((out < -1) | (out >= n))
+    if len(bad):
+        v = int(bad[0])
+        raise InstanceError(
+            "<tree>",
+            f"parent[{v}]",
+            f"{int(out[v])} is not a node index (expected -1 at the root or 0..{n - 1})",
+        )
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,7 +286,7 @@ class Evaluation:
     @cached_property
     def final_edges(self) -> list[tuple[int, int]]:
         """``Gf`` edges ``(parent, child)`` as indices."""
-        return [(int(p), v) for v, p in enumerate(self.parent) if p >= 0]
+        return parent_to_edges(self.parent)
 
     def moves(self) -> list[dict[str, Any]]:
         """The moving nodes as ``{node, anchor, anchor_label, desired_label, hops}``."""
@@ -325,27 +362,11 @@ def evaluate(instance: Instance, tree: Any, *, root: int | Any | None = None) ->
     n = instance.n
     nodes = instance.nodes
 
-    children_f = children_lists(parent_f)
-    order_f = bfs_order(parent_f, children_f)
-    depth_f = depths(parent_f, order_f)
+    state = TreeState(instance, parent_f, initial_parent=parent_i)
+    children_f, order_f = state.children, state.order
+    nonmoving, anchor, movement = state.nonmoving, state.anchor, state.movement
+    moving_order = state.moving_order
     initial_labels = prefix_labels(parent_i, nodes)
-
-    nonmoving = np.zeros(n, dtype=bool)
-    anchor = np.full(n, -1, dtype=np.int64)
-    nonmoving[r] = True
-    for v in order_f[1:]:
-        p = int(parent_f[v])
-        if nonmoving[p] and parent_i[v] == p:
-            nonmoving[v] = True
-        else:
-            anchor[v] = p if nonmoving[p] else anchor[p]
-
-    dist_i = instance.gi_distances
-    movement = np.zeros(n, dtype=np.int64)
-    moving_order = [v for v in order_f if not nonmoving[v]]
-    for v in moving_order:
-        a = int(anchor[v])
-        movement[v] = int(dist_i[v, a]) + int(depth_f[v] - depth_f[a]) - 2
 
     labels: list[Label] = [()] * n
     labels[r] = initial_labels[r]
@@ -368,7 +389,7 @@ def evaluate(instance: Instance, tree: Any, *, root: int | Any | None = None) ->
         root_index=r,
         parent=parent_f,
         initial_parent=parent_i,
-        cost=traffic(instance, parent_f),
+        cost=state.cost,
         initial_cost=traffic(instance, parent_i),
         nonmoving=nonmoving,
         anchor=anchor,
@@ -392,7 +413,7 @@ def limit_violations(
         if instance.budgets[v] is not None and movement[v] > caps[v]
     ]
     if instance.has_degree_limits:
-        degree = np.bincount(parent[parent >= 0], minlength=instance.n) + (parent >= 0)
+        degree = tree_degrees(parent)
         for v, limit in enumerate(instance.max_degree):
             if limit is not None and degree[v] > limit:
                 out.append(Violation("degree", nodes[v], int(degree[v]), int(limit), v))
@@ -407,7 +428,7 @@ def _root_index(instance: Instance, tree: Any, root: Any) -> int:
     if root is not None:
         return instance.resolve(root, where="root")
     if isinstance(tree, np.ndarray):
-        roots = np.flatnonzero(np.asarray(tree) < 0)
+        roots = np.flatnonzero(check_parent_array(tree, instance.n) < 0)
         if len(roots) != 1:
             raise InstanceError("<tree>", "parent", f"a parent array needs exactly one root (-1), got {len(roots)}")
         return int(roots[0])

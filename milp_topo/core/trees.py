@@ -21,6 +21,7 @@ __all__ = [
     "children_lists",
     "bfs_order",
     "depths",
+    "tree_degrees",
     "ancestor_matrix",
     "tree_distances",
     "prufer_to_edges",
@@ -108,11 +109,15 @@ def children_lists(parent: np.ndarray) -> list[list[int]]:
     return children
 
 
-def bfs_order(parent: np.ndarray, children: list[list[int]] | None = None) -> list[int]:
-    """Nodes in breadth-first order from the root (parents before children)."""
+def bfs_order(parent: np.ndarray, children: list[list[int]] | None = None, *, root: int | None = None) -> list[int]:
+    """Nodes in breadth-first order from the root (parents before children).
+
+    With ``root`` given, only the nodes below it (a partial tree whose other
+    entries are negative, say) are listed.
+    """
     if children is None:
         children = children_lists(parent)
-    roots = [v for v, p in enumerate(parent) if p < 0]
+    roots = [v for v, p in enumerate(parent) if p < 0] if root is None else [root]
     order = list(roots)
     i = 0
     while i < len(order):
@@ -138,6 +143,12 @@ def depths(parent: np.ndarray, order: list[int] | None = None) -> np.ndarray:
         if p >= 0:
             depth[v] = depth[p] + 1
     return depth
+
+
+def tree_degrees(parent: np.ndarray) -> np.ndarray:
+    """Number of neighbours of every node: its children, plus its parent unless it is the root."""
+    parent = np.asarray(parent)
+    return np.bincount(parent[parent >= 0], minlength=len(parent)) + (parent >= 0)
 
 
 def ancestor_matrix(parent: np.ndarray, order: list[int] | None = None) -> np.ndarray:

@@ -1,10 +1,26 @@
-"""Methods ``greedy`` and ``paper-bnb``: the paper's algorithms behind the method contract."""
+"""Methods ``greedy`` and ``paper-bnb``: the paper's algorithms behind the method contract.
+
+Both run on :attr:`~milp_topo.core.instance.Instance.normalized` (largest
+requirement 1), so their tie and pruning tolerances are relative to the data and
+the tree is the same in every unit; objectives are scaled back.  Under
+``PROBLEM.md`` section 9's limits a tree that still breaks one (or none at all)
+is repaired (:func:`~milp_topo.heuristics.repair.repair`), else the initial tree
+is tried (repaired if need be); if nothing meets the limits the result has no
+tree and says why.
+"""
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+
 from ...core.instance import Instance
 from ...core.result import Deadline, RawResult, Termination
-from .algorithms import greedy_tree, paper_branch_and_bound
+from ...core.treestate import TreeState
+from ..repair import feasible_or_repaired
+from .branch_and_bound import paper_branch_and_bound
+from .greedy import greedy_tree
 
 __all__ = ["solve_greedy", "solve_paper_bnb"]
 
@@ -15,7 +31,8 @@ def solve_greedy(instance: Instance, root: int, *, deadline: Deadline, seed: int
     Polynomial, so it always runs to completion (``deadline`` is not needed);
     ``seed`` is unused (the greedy is deterministic).  Status ``feasible``: a
     heuristic proves nothing.  ``info`` carries ``moving_sets`` (``A_M``, ``P_M``,
-    ``G_prime``) and ``greedy`` (work counts).
+    ``G_prime``) and ``greedy`` (work counts, and ``fallback`` when a limit
+    forced a repair).
 
     Examples
     --------
@@ -24,9 +41,10 @@ def solve_greedy(instance: Instance, root: int, *, deadline: Deadline, seed: int
     >>> sol.status, round(sol.objective, 6), sol.info["moving_sets"]["A_M"]
     (<Status.FEASIBLE: 'feasible'>, 2.15, ['D', 'E'])
     """
-    res = greedy_tree(instance, root)
+    work = instance.normalized
+    res = greedy_tree(work, root)
     ids = instance.nodes
-    info = {
+    info: dict[str, Any] = {
         "moving_sets": res.sets.to_dict(instance),
         "greedy": {
             "cost_evaluations": res.cost_evaluations,
@@ -34,7 +52,12 @@ def solve_greedy(instance: Instance, root: int, *, deadline: Deadline, seed: int
             "attachments": [[ids[u], ids[v]] for u, v in res.attach_order],
         },
     }
-    return RawResult(parent=res.parent, termination=Termination.COMPLETED, objective=res.cost, info=info)
+    if not instance.has_limits:
+        return RawResult(
+            parent=res.parent, termination=Termination.COMPLETED, objective=res.cost * instance.flow_scale, info=info
+        )
+    why = res.blocked or "its tree breaks a limit"
+    return _within_limits(instance, root, res.parent, res.cost, "greedy", why, info, Termination.COMPLETED)
 
 
 def solve_paper_bnb(
@@ -57,7 +80,8 @@ def solve_paper_bnb(
     >>> sol.status, round(sol.objective, 6), sol.info["paper_bnb"]["exact_in_search_space"]
     (<Status.FEASIBLE: 'feasible'>, 1.85, False)
     """
-    res = paper_branch_and_bound(instance, root, bound=bound, time_limit=deadline.remaining())
+    work = instance.normalized
+    res = paper_branch_and_bound(work, root, bound=bound, time_limit=deadline.remaining())
     if res.exact_in_search_space:
         note = (
             "search finished with the corrected (valid) bound: optimal over Algorithm 3's search space "
@@ -70,7 +94,7 @@ def solve_paper_bnb(
         )
     else:
         note = "stopped by the time limit: the best tree found so far"
-    info = {
+    info: dict[str, Any] = {
         "moving_sets": res.sets.to_dict(instance),
         "paper_bnb": {
             "bound": res.bound,
@@ -82,12 +106,39 @@ def solve_paper_bnb(
             "over_budget": res.infeasible,
             "leaves": res.leaves,
             "improvements": res.improvements,
-            "note": note,
+            "note": note if res.note is None else f"{res.note}; {note}",
         },
     }
-    return RawResult(
-        parent=res.parent,
-        termination=Termination.COMPLETED if res.complete else Termination.TIME_LIMIT,
-        objective=res.cost,
-        info=info,
+    termination = Termination.COMPLETED if res.complete else Termination.TIME_LIMIT
+    if res.parent is not None:
+        return RawResult(
+            parent=res.parent, termination=termination, objective=res.cost * instance.flow_scale, info=info
+        )
+    why = res.note or "neither a leaf of the search nor the initial tree meets the limits"
+    return _within_limits(instance, root, None, None, "paper-bnb", why, info, termination)
+
+
+def _within_limits(
+    instance: Instance,
+    root: int,
+    parent: np.ndarray | None,
+    cost: float | None,
+    method: str,
+    why: str,
+    info: dict[str, Any],
+    termination: Termination,
+) -> RawResult:
+    """The method's tree if it meets every limit, else a repair of it or of ``Gi``, else no tree."""
+    work = instance.normalized
+    if parent is not None and TreeState(work, parent).feasible:
+        return RawResult(parent=parent, termination=termination, objective=cost * instance.flow_scale, info=info)
+    for name, tree in (("repaired", parent), ("initial_repaired", instance.initial_parent(root))):
+        fixed = feasible_or_repaired(instance, tree)
+        if fixed is not None:
+            info[method.replace("-", "_")]["fallback"] = {"tree": name, "why": why}
+            return RawResult(parent=fixed, termination=termination, info=info)
+    reason = (
+        f"{method} found no tree meeting the degree limits and the team budget: {why}, "
+        "and neither its tree nor the initial tree could be repaired"
     )
+    return RawResult(parent=None, termination=termination, info=info, reason=reason)

@@ -1,0 +1,187 @@
+"""Algorithm 5 of the paper: the greedy, with incremental cost evaluation (``O(n^3)``).
+
+References
+----------
+.. [1] Navaravong et al., Algorithm 5, eq. 8, eq. 10.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...core.evaluate import traffic
+from ...core.instance import Instance
+from .passive import reposition_passive
+from .selection import MovingSets, select_moving_nodes
+from .working import RTOL, WorkingTree, limit_mask, traffic_within
+
+__all__ = ["GreedyResult", "greedy_tree"]
+
+
+@dataclass(frozen=True, eq=False)
+class GreedyResult:
+    """Algorithm 5's tree and its work counts.
+
+    Attributes
+    ----------
+    parent : numpy.ndarray
+        The final tree (``A_M`` attached greedily, then ``P_M`` by Algorithm 4).
+    cost : float
+        Its aggregate traffic, from the incremental sums (evaluated in full when
+        :attr:`blocked`).
+    sets : MovingSets
+    attach_order : tuple of (int, int)
+        The ``(node, parent)`` attachments in the order made.
+    cost_evaluations : int
+        ``(node, parent)`` pairs whose traffic was evaluated: ``|unplaced| x
+        |tree|`` per step, as the paper counts; ``sum_{i=1}^{n-1} i (n - i)``
+        (eq. 10) when every non-root node is in ``A_M``.
+    feasible_pairs : int
+        How many of those pairs were within the node's budget (and the limits).
+    blocked : str, optional
+        Why ``PROBLEM.md`` section 9's limits stopped the greedy; then the
+        remaining ``A_M`` nodes hang below their nearest ``G'`` ancestors and
+        ``P_M`` is placed without the limits, so :attr:`parent` may break them.
+    """
+
+    parent: np.ndarray
+    cost: float
+    sets: MovingSets
+    attach_order: tuple[tuple[int, int], ...]
+    cost_evaluations: int
+    feasible_pairs: int
+    blocked: str | None = None
+
+
+def greedy_tree(instance: Instance, root: int) -> GreedyResult:
+    """Algorithm 5 (greedy) with Algorithms 2 and 4, in ``O(n^3)`` time.
+
+    Starting from ``G'``, each step evaluates every unplaced ``A_M`` node ``u``
+    below every node ``v`` of the working tree and makes the attachment of least
+    aggregate traffic among those within ``u``'s budget (eq. 8; anchor = nearest
+    ``G'`` ancestor; ties go to the lowest ``u``, then the lowest ``v``).  The
+    traffic counts the flows among the nodes in the working tree.
+
+    Attaching a leaf ``u`` below ``v`` adds only ``u``'s flows:
+    ``T(G + u@v) = T(G) + sum_{w in G} S(u, w) (d_G(v, w) + 1)``.  The sums
+    ``C[u, v] = sum_{w in G} S(u, w) d_G(v, w)`` are kept for every unplaced ``u``
+    and updated in ``O(n)`` per ``u`` when a node joins, so each step costs
+    ``O(n^2)`` and the whole greedy ``O(n^3)`` (eq. 10's
+    ``sum_{i=1}^{n-1} i (n - i)`` evaluations, each ``O(1)``).
+
+    A feasible attachment always exists: an unplaced ``u`` below its nearest
+    ``G'`` ancestor ``g`` moves ``d_Gi(u, g) - 1`` hops, within budget by
+    Algorithm 2.
+
+    Past the paper (``PROBLEM.md`` section 9): with degree limits an attachment
+    needs a free link at the parent, and with a team budget the ``G'``-anchored
+    hops so far plus the new node's must fit (they bound the evaluator's
+    movements from above, fact 4).  Then the greedy may run out of feasible
+    attachments (:attr:`GreedyResult.blocked`).  With neither limit set the
+    greedy is exactly the paper's.
+
+    Ties are compared relative to the traffic (``RTOL``), so call it on
+    :attr:`~milp_topo.core.instance.Instance.normalized` flows for the same
+    tree in every unit.
+
+    Parameters
+    ----------
+    instance : Instance
+    root : int
+        Root index.
+
+    Returns
+    -------
+    GreedyResult
+
+    References
+    ----------
+    .. [1] Navaravong et al., Algorithm 5, eq. 8, eq. 10.
+
+    Examples
+    --------
+    >>> from milp_topo import read_instance
+    >>> inst = read_instance("instances/paper_example.json")
+    >>> res = greedy_tree(inst, inst.root_index())
+    >>> round(res.cost, 6), res.cost_evaluations  # the optimum is 1.85: E grabs F first
+    (2.15, 13)
+    """
+    n = instance.n
+    sets = select_moving_nodes(instance, root)
+    tree = WorkingTree(instance, sets)
+    S = instance.sym_flows
+    caps = instance.budget_caps()
+    unplaced = list(sets.active)
+    members = np.asarray(tree.members)
+    # C[u, v] = sum_{w in tree} S[u, w] * d(v, w); s[u] = sum_{w in tree} S[u, w].
+    C = np.zeros((n, n))
+    if unplaced:
+        C[np.ix_(unplaced, members)] = S[np.ix_(unplaced, members)] @ tree.dist[np.ix_(members, members)]
+    s = S[:, members].sum(axis=1)
+    cost = traffic_within(instance, members, tree.dist)
+    evaluations = feasible_pairs = 0
+    limited = instance.has_limits
+    blocked = None
+    attach_order: list[tuple[int, int]] = []
+    while unplaced:
+        U = np.asarray(unplaced)
+        members = np.asarray(tree.members)
+        delta = C[np.ix_(U, members)] + s[U, None]
+        a = tree.gprime_anchor[members]
+        move = instance.gi_distances[np.ix_(U, a)] + (tree.depth[members] - tree.depth[a] - 1)[None, :]
+        ok = move <= caps[U, None]
+        if limited:
+            ok &= limit_mask(instance, tree, U, move)
+        # Order the candidates as the pseudocode loops: u by index, then v by index.
+        by_u = np.argsort(U, kind="stable")
+        by_v = np.argsort(members, kind="stable")
+        delta, ok = delta[np.ix_(by_u, by_v)], ok[np.ix_(by_u, by_v)]
+        evaluations += delta.size
+        feasible_pairs += int(ok.sum())
+        masked = np.where(ok, delta, np.inf)
+        best = masked.min()
+        if not np.isfinite(best):
+            if not limited:  # impossible by Algorithm 2 (see the docstring)
+                raise AssertionError("greedy: no feasible attachment left")
+            ids = ", ".join(repr(instance.nodes[x]) for x in sorted(unplaced))
+            blocked = f"the degree limits or the team budget leave no feasible attachment for {ids}"
+            break
+        flat = int(np.flatnonzero(masked.ravel() <= best + RTOL * abs(cost + best))[0])
+        iu, iv = divmod(flat, masked.shape[1])
+        u, v = int(U[by_u[iu]]), int(members[by_v[iv]])
+        cost += float(delta[iu, iv])
+        tree.attach(u, v, int(move[by_u[iu], by_v[iv]]))
+        attach_order.append((u, v))
+        unplaced.remove(u)
+        if unplaced:
+            R = np.asarray(unplaced)
+            old = members
+            # The new column: d(u, w) = d(v, w) + 1 for w already in the tree.
+            C[R, u] = C[R, v] + s[R]
+            # Existing columns gain u's term: S[r, u] * d(w, u).
+            C[np.ix_(R, old)] += np.outer(S[R, u], tree.dist[u, old])
+        s += S[:, u]
+    par = tree.parent.copy()
+    par[sets.root] = -1
+    for u in unplaced:  # only when the limits blocked: below the nearest G' ancestor
+        g = int(sets.initial_parent[u])
+        while not sets.kept[g]:
+            g = int(sets.initial_parent[g])
+        par[u] = g
+    placed = reposition_passive(instance, sets, par) if blocked is None else None
+    if placed is None:
+        if blocked is None:
+            blocked = "the degree limits or the team budget leave a passive moving node no place"
+        placed = reposition_passive(instance, sets, par, limits=False)
+    par = placed
+    return GreedyResult(
+        parent=par,
+        cost=float(cost) if blocked is None else traffic(instance, par),
+        sets=sets,
+        attach_order=tuple(attach_order),
+        cost_evaluations=int(evaluations),
+        feasible_pairs=int(feasible_pairs),
+        blocked=blocked,
+    )

@@ -18,6 +18,7 @@ from milp_topo.core.evaluate import (
 )
 from milp_topo.core.instance import Instance, InstanceError, read_instance, read_tree
 from milp_topo.core.trees import ancestor_matrix, depths, random_tree_edges, root_tree, tree_distances
+from milp_topo.core.treestate import TreeState
 
 
 def random_case(n: int, seed: int, *, budget=None):
@@ -201,3 +202,84 @@ def test_to_networkx_carries_traffic(paper_example_path, paper_final_path):
     g = ev.to_networkx()
     assert sum(d["traffic"] for *_, d in g.edges(data=True)) == pytest.approx(ev.cost)
     assert g.nodes["E"]["moving"] and g.nodes["E"]["label"] == "0221"
+
+
+# ----------------------------------------------------------- parent arrays (issue 10)
+@pytest.mark.parametrize(
+    ("parent", "match"),
+    [
+        (np.array([-1, 0, 0, 2, 3, 7]), r"parent\[5\]: 7 is not a node index \(expected -1 at the root or 0..5\)"),
+        (np.array([-1, 0, 0, 2, -5, 2]), r"parent\[4\]: -5 is not a node index"),
+        (np.array([-1.0, 0, 0, 2, 3, 2]), r"parent\[0\]: expected integer node indices, got -1.0 \(dtype float64\)"),
+        (np.array([-1, 0, 0, 2.5, 3, 2]), r"parent\[3\]: expected integer node indices, got 2.5"),
+        (np.array([-1, 0, 0, 2, 3, np.nan]), r"parent\[5\]: expected integer node indices, got nan"),
+        (np.array([-1, 0, 0, 2, 3]), r"parent: expected 6 entries, got 5"),
+        (np.array([[-1, 0, 0, 2, 3, 2]]), r"parent: expected a one-dimensional array, got shape \(1, 6\)"),
+        (np.array([-1, 0, 0, 2, 3, "x"], dtype=object), r"parent\[5\]: expected an integer node index, got 'x'"),
+        (np.array([-1, 0, 0, 2, 3, True], dtype=object), r"parent\[5\]: expected an integer node index, got True"),
+        (np.array([-1, 0, 0, 2, 3, -1]), r"exactly one root"),
+        (np.array([-1, 0, 0, 2, 3, 5]), r"not a spanning tree: self-loop"),
+    ],
+)
+def test_evaluate_checks_the_parent_array(paper_example_path, parent, match):
+    inst = read_instance(paper_example_path)
+    with pytest.raises(InstanceError, match=match):
+        evaluate(inst, parent)
+
+
+def test_parent_arrays_of_any_integer_dtype_are_accepted(paper_example_path):
+    inst = read_instance(paper_example_path)
+    ref = evaluate(inst, np.array([-1, 0, 0, 2, 3, 2]))
+    for dtype in (np.int8, np.int32, np.uint16, object):
+        parent = np.array([-1 if p < 0 else p for p in [-1, 0, 0, 2, 3, 2]], dtype=np.int64)
+        if dtype is np.uint16:
+            parent = np.array([0, 0, 0, 2, 3, 2], dtype=dtype)  # no -1: rooted at 0 by the root argument
+            ev = evaluate(inst, [(inst.nodes[p], inst.nodes[v]) for v, p in enumerate(ref.parent) if p >= 0])
+        else:
+            ev = evaluate(inst, parent.astype(dtype))
+        assert ev.cost == ref.cost and np.array_equal(ev.parent, ref.parent)
+
+
+# ----------------------------------------------------------------- the tree state
+@settings(max_examples=60, deadline=None)
+@given(cases)
+def test_tree_state_agrees_with_the_evaluation(case):
+    inst, final = random_case(*case, budget=2)
+    inst = inst.with_limits(default_max_degree=3, max_total_hops=inst.n)
+    ev = evaluate(inst, final)
+    state = TreeState(inst, final)
+    assert np.array_equal(state.nonmoving, ev.nonmoving) and np.array_equal(state.anchor, ev.anchor)
+    assert np.array_equal(state.movement, ev.movement) and state.cost == ev.cost
+    assert state.feasible == ev.feasible
+    kinds = {x.kind for x in ev.violations}
+    assert bool(state.budget_violators()) == ("budget" in kinds)
+    assert bool(state.degree_violators()) == ("degree" in kinds)
+    assert bool(state.team_excess()) == ("team" in kinds)
+    # feasible_after_move on a feasible tree answers for the moved tree
+    if ev.feasible:
+        for v in range(inst.n):
+            if v == state.root:
+                continue
+            delta = state.move_deltas(v)
+            for u in np.flatnonzero(np.isfinite(delta)):
+                moved = state.parent.copy()
+                moved[v] = u
+                assert state.feasible_after_move(v, int(u)) == evaluate(inst, moved).feasible
+
+
+def test_the_certifying_methods_do_not_use_the_tree_state():
+    # bnb and brute force certify the heuristics: they must not share its Algorithm 1 code.
+    import ast
+    import inspect
+
+    import milp_topo.exact.bnb.search as search
+    import milp_topo.exact.bruteforce as brute
+
+    for module in (search, brute):
+        imported = set()
+        for node in ast.walk(ast.parse(inspect.getsource(module))):
+            if isinstance(node, ast.ImportFrom):
+                imported.add("." * node.level + (node.module or ""))
+            elif isinstance(node, ast.Import):
+                imported |= {a.name for a in node.names}
+        assert not {m for m in imported if "treestate" in m or "heuristics" in m}, module.__name__

@@ -82,3 +82,48 @@ def test_unlimited_budgets_local_search_from_gomory_hu_is_optimal():
     assert name == "gomory_hu_repaired"  # feasible as it is, and optimal (PROBLEM.md fact 2)
     res = local_search(inst, start)
     assert res.cost == pytest.approx(solve(inst).unconstrained_optimum, rel=1e-12)
+
+
+# ------------------------------------------- PROBLEM.md section 9: degree limits, team budget
+def _limited(seed: int):
+    rng = np.random.default_rng(seed)
+    inst = paper_instance(12, seed, (2, None)[seed % 2])
+    degrees = [int(rng.integers(3, 5)) if rng.random() < 0.7 else None for _ in range(12)]
+    return inst.with_limits(max_degree=degrees, max_total_hops=int(rng.integers(2, 12)) if seed % 3 else None)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_repair_meets_degree_limits_and_the_team_budget_or_gives_up(seed):
+    inst = _limited(seed)
+    r = inst.root_index()
+    rng = np.random.default_rng(seed)
+    parent = root_tree(12, prufer_to_edges(rng.integers(0, 12, size=10).tolist(), 12), r)
+    fixed = repair(inst, parent)
+    assert fixed is None or evaluate(inst, fixed).feasible
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_best_start_and_every_move_keep_the_limits(seed):
+    inst = _limited(seed)
+    r = inst.root_index()
+    start, name, costs = best_start(inst, r)
+    assert evaluate(inst, start).feasible
+    res = local_search(inst, start)
+    ev = evaluate(inst, res.parent)
+    assert ev.feasible and res.cost <= costs[name] * (1 + 1e-12)
+    # the same moves, one at a time, from the same start: each intermediate tree is feasible
+    state = TreeState(inst.normalized, start)
+    for v in range(inst.n):
+        if v == state.root:
+            continue
+        for u in range(inst.n):
+            if np.isfinite(state.move_deltas(v)[u]) and state.feasible_after_move(v, u):
+                moved = state.parent.copy()
+                moved[v] = u
+                assert evaluate(inst, moved).feasible
+
+
+def test_local_says_when_no_start_meets_the_limits():
+    inst = paper_instance(6, 0, 0).with_limits(default_max_degree=1)  # only n = 2 trees have degree 1
+    sol = solve(inst, method="local")
+    assert str(sol.status) == "infeasible" and "local found no tree" in sol.reason

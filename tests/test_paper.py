@@ -12,13 +12,19 @@ import itertools
 import json
 
 import networkx as nx
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from milp_topo import Instance, OptionError, evaluate, gomory_hu, solve, traffic
 from milp_topo.cli.main import main
 from milp_topo.core.generate import paper_instance, random_instance
+from milp_topo.core.result import Deadline
+from milp_topo.core.trees import prufer_to_edges, root_tree
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.heuristics.paper import greedy_tree, paper_branch_and_bound, select_moving_nodes
+from milp_topo.registry import METHODS
 
 TOL = 1e-9
 
@@ -325,3 +331,159 @@ def _status_by_bound(sol) -> str:
         assert sol.info.get("optimal_by") == "bound"
         return "optimal"
     return "feasible"
+
+
+# ------------------------------------------- PROBLEM.md section 9: degree limits, team budget
+HEURISTICS = (("greedy", {}), ("paper-bnb", {}), ("paper-bnb", {"bound": "corrected"}), ("local", {}))
+
+
+def limited_optimum(inst: Instance, root: int) -> float:
+    """The optimum under every limit, by enumerating all Pruefer sequences (``inf`` if no tree is feasible).
+
+    Independent of the heuristics: every tree goes through the one evaluator;
+    trees whose degrees already break a limit are skipped before it.
+    """
+    n = inst.n
+    caps = inst.degree_caps()
+    best = float("inf")
+    for seq in itertools.product(range(n), repeat=max(n - 2, 0)):
+        edges = prufer_to_edges(list(seq), n)
+        degree = [0] * n
+        for u, v in edges:
+            degree[u] += 1
+            degree[v] += 1
+        if any(d > c for d, c in zip(degree, caps, strict=True)):
+            continue
+        ev = evaluate(inst, root_tree(n, edges, root))
+        if ev.feasible and ev.cost < best:
+            best = ev.cost
+    return best
+
+
+def limited_case(seed: int) -> Instance:
+    """A random small instance with random degree limits (1..3 or none) and team budget (or none)."""
+    rng = np.random.default_rng(seed)
+    n = 4 + seed % 3
+    inst = random_instance(n, seed, hmax=(1, 3, None)[seed % 3], density=0.7, unlimited_share=0.3)
+    degrees = [int(rng.integers(1, 4)) if rng.random() < 0.6 else None for _ in range(n)]
+    team = int(rng.integers(0, 2 * n)) if rng.random() < 0.6 else None
+    return inst.with_limits(max_total_hops=team, max_degree=degrees)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_heuristics_under_limits_return_feasible_trees_never_below_the_optimum(seed):
+    inst = limited_case(seed)
+    r = inst.root_index()
+    optimum = limited_optimum(inst, r)
+    for method, opts in HEURISTICS:
+        sol = solve(inst, method=method, **opts)
+        if optimum == float("inf"):
+            assert str(sol.status) == "infeasible" and sol.evaluation is None
+            assert str(sol.termination) == "completed" and method in sol.reason and "found no tree" in sol.reason
+            continue
+        # these seeds: every heuristic finds a tree (the contract would allow "found none")
+        assert sol.evaluation is not None, sol.reason
+        ev = evaluate(inst, sol.evaluation.parent)  # re-check without the method
+        assert ev.feasible, [x.describe() for x in ev.violations]
+        assert sol.objective >= optimum * (1 - 1e-9)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_limits_that_never_bind_give_todays_trees(seed):
+    # max_degree >= n - 1 and a team budget above any total: has_limits, yet nothing binds.
+    inst = varied(seed, 4 + seed % 3)
+    loose = inst.with_limits(max_total_hops=2 * inst.n * inst.n, default_max_degree=inst.n - 1)
+    for method, opts in HEURISTICS:
+        plain = solve(inst, method=method, **opts)
+        limited = solve(loose, method=method, **opts)
+        assert limited.evaluation.parent.tolist() == plain.evaluation.parent.tolist()
+        assert limited.objective == plain.objective
+
+
+def test_initial_tree_breaking_a_degree_limit_that_nothing_can_repair():
+    # A star whose centre may hold 2 links; with every budget 0 no node may move, so Gf = Gi.
+    inst = Instance.create(
+        ["r", "a", "b", "c"],
+        [("r", "a"), ("r", "b"), ("r", "c")],
+        flows={("a", "b"): 1.0},
+        max_degree={"r": 2},
+        root="r",
+    )
+    for method, opts in HEURISTICS:
+        sol = solve(inst, method=method, **opts)
+        assert str(sol.status) == "infeasible" and sol.evaluation is None
+        assert "found no tree" in sol.reason
+    # With budgets the centre's third link can move: every heuristic repairs it.
+    free = inst.with_budgets([None] * 4)
+    for method, opts in HEURISTICS:
+        sol = solve(free, method=method, **opts)
+        assert sol.evaluation.feasible and sol.evaluation.parent.tolist().count(0) <= 2  # r's children
+
+
+def test_team_budget_zero_keeps_the_initial_tree():
+    inst = paper_instance(7, 3, None).with_limits(max_total_hops=0)
+    for method, opts in HEURISTICS:
+        sol = solve(inst, method=method, **opts)
+        assert sol.evaluation.total_hops == 0 and sol.objective == pytest.approx(sol.initial_objective)
+
+
+# ------------------------------------------------------ issue 10: scale invariance
+def scaled(inst: Instance, factor: float) -> Instance:
+    return Instance.create(
+        list(inst.nodes),
+        [(inst.nodes[u], inst.nodes[v]) for u, v in inst.edges],
+        flows=inst.flows * factor,
+        budgets=list(inst.budgets),
+        root=inst.root,
+        max_total_hops=inst.max_total_hops,
+        max_degree=list(inst.max_degree),
+    )
+
+
+def raw_result(inst: Instance, method: str, opts: dict):
+    r = inst.root_index()
+    return METHODS[method].load()(inst, r, deadline=Deadline.never(), seed=None, **opts)
+
+
+SCALES = st.one_of(
+    st.integers(-12, 12).map(lambda k: 10.0**k),
+    st.sampled_from([1e-300, 1e300, 2.0**-1000, 3e-290, 7e299]),
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10**6), SCALES, st.booleans())
+def test_same_tree_and_status_at_every_scale(seed, factor, limits):
+    n = 3 + seed % 4  # paper-bnb runs to the end: keep its permutations few
+    inst = limited_case(seed) if limits else varied(seed, n)
+    big = scaled(inst, factor)
+    for method, opts in HEURISTICS:
+        a, b = raw_result(inst, method, opts), raw_result(big, method, opts)
+        assert a.termination == b.termination
+        assert (a.parent is None) == (b.parent is None)
+        if a.parent is not None:
+            assert a.parent.tolist() == b.parent.tolist()
+            if a.objective is not None and b.objective is not None:
+                assert b.objective == pytest.approx(a.objective * factor, rel=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10**6), st.integers(-12, 12))
+def test_solutions_agree_across_magnitudes(seed, k):
+    inst = varied(seed, 3 + seed % 4)
+    factor = 10.0**k
+    for method, opts in HEURISTICS:
+        a, b = solve(inst, method=method, **opts), solve(scaled(inst, factor), method=method, **opts)
+        assert str(a.status) == str(b.status)
+        assert a.evaluation.parent.tolist() == b.evaluation.parent.tolist()
+        assert b.objective == pytest.approx(a.objective * factor, rel=1e-9)
+
+
+def test_greedy_on_the_papers_example_at_scale_1e_minus_200(paper_example_path):
+    from milp_topo import read_instance
+
+    inst = read_instance(paper_example_path)
+    a, b = solve(inst, method="greedy"), solve(scaled(inst, 1e-200), method="greedy")
+    assert b.evaluation.parent.tolist() == a.evaluation.parent.tolist()
+    assert str(b.status) == str(a.status) == "feasible"
+    assert b.objective == pytest.approx(2.15e-200, rel=1e-9)

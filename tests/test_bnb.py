@@ -223,9 +223,11 @@ def test_bnb_imports_only_the_core_it_may_certify_with():
                 }, (module.__name__, name)
 
 
-def test_brute_force_imports_only_the_core_and_the_evaluators_traffic():
+def test_brute_force_imports_only_the_core_and_the_cost_function():
     for name, names in _imports_of(bruteforce_module):
-        if name == "milp_topo.core.evaluate":
+        if name in ("milp_topo.core.evaluate", "milp_topo.core.treestate"):
+            raise AssertionError(f"the brute force must not use the evaluator's tree state: {name}")
+        if name == "milp_topo.core.cost":
             assert names == ("traffic",)
         elif name.startswith("milp_topo."):
             assert name in BNB_ALLOWED | {"milp_topo.errors"}, name

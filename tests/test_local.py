@@ -8,7 +8,7 @@ import pytest
 from milp_topo import read_instance, solve
 from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
-from milp_topo.core.solution import Status
+from milp_topo.core.solution import Status, Termination
 from milp_topo.core.trees import prufer_to_edges, root_tree
 from milp_topo.core.treestate import TreeState
 from milp_topo.errors import OptionError
@@ -48,8 +48,16 @@ def test_local_is_feasible_not_worse_than_its_start_and_not_below_the_optimum(n,
 
 def test_method_local_is_registered_and_reports_a_heuristic_status(paper_example_path):
     sol = solve(read_instance(paper_example_path), method="local")
-    assert sol.status == Status.FEASIBLE and sol.evaluation.feasible
+    assert sol.termination == Termination.COMPLETED and sol.evaluation.feasible
     assert sol.objective == pytest.approx(1.85)  # the greedy's 2.15 improved by one subtree move
+    # A heuristic proves nothing itself; here the budget-aware bound meets its cost, and only that makes it optimal.
+    assert (
+        sol.status == Status.OPTIMAL
+        and sol.info["optimal_by"] == "bound"
+        and sol.info["bound_source"] == "budget_aware"
+    )
+    greedy = solve(read_instance(paper_example_path), method="greedy")
+    assert greedy.status == Status.FEASIBLE and greedy.gap > 0 and "optimal_by" not in greedy.info
     assert sol.info["local"]["start"] in {"initial", "greedy", "gomory_hu_repaired"}
 
 

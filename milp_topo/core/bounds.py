@@ -114,7 +114,7 @@ def _scaled(gh: GomoryHu, scale: float) -> GomoryHu:
 
 def _normalised_gomory_hu(unit: Instance, deadline: Deadline | None, backend: str) -> GomoryHu:
     """:func:`gomory_hu` on an instance whose largest requirement is 1 (or all are 0)."""
-    from .evaluate import traffic
+    from .cost import traffic
     from .trees import root_tree
 
     n = unit.n

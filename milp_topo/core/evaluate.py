@@ -20,18 +20,17 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from .cost import edge_traffic, traffic, traffic_by_pairs
 from .instance import Instance, InstanceError, node_sort_key
 from .trees import (
-    ancestor_matrix,
     bfs_order,
     children_lists,
     parent_to_edges,
     root_tree,
     spanning_tree_problem,
     tree_degrees,
-    tree_distances,
 )
-from .treestate import TreeState, edge_traffic_of
+from .treestate import TreeState
 
 __all__ = [
     "Evaluation",
@@ -91,34 +90,6 @@ class Violation:
         if self.kind == "degree":
             return f"{self.node}: degree {self.value}, limit {self.limit}"
         return f"team: {self.value} hops in all, team budget {self.limit}"
-
-
-def traffic(instance: Instance, parent: np.ndarray) -> float:
-    """Aggregate traffic ``T(G)`` in edge form: sum over edges of the flow across it.
-
-    For the edge above ``v`` the carried flow is ``S(sub(v), V - sub(v))`` with
-    ``S = f + f^T``; summing these equals eq. 1 (each ordered pair's flow is counted
-    once per edge of its path).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> inst = Instance.create([0, 1, 2], [(0, 1), (1, 2)], flows={(0, 2): 1.0})
-    >>> traffic(inst, np.array([-1, 0, 1]))
-    2.0
-    """
-    return float(edge_traffic(instance, parent).sum())
-
-
-def edge_traffic(instance: Instance, parent: np.ndarray) -> np.ndarray:
-    """``out[v]``: flow carried by the edge between ``v`` and its parent (0 at the root)."""
-    return edge_traffic_of(instance.sym_flows, ancestor_matrix(parent))
-
-
-def traffic_by_pairs(instance: Instance, parent: np.ndarray) -> float:
-    """Aggregate traffic in pair form, ``sum f(u, v) d(u, v)`` (eq. 1 as written)."""
-    dist = tree_distances(len(parent), parent_to_edges(parent))
-    return float((instance.flows * dist).sum())
 
 
 def prefix_labels(parent: np.ndarray, nodes: Sequence[Any]) -> list[Label]:

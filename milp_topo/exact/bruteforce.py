@@ -135,7 +135,7 @@ def _degrees(parent: list[int]) -> list[int]:
 
 
 def _cost_of(instance: Instance, parent: list[int]) -> float:
-    from ..core.evaluate import traffic
+    from ..core.cost import traffic
 
     return traffic(instance, np.array(parent, dtype=np.int64))
 

@@ -119,7 +119,7 @@ def pareto_frontier(
     >>> from milp_topo import read_instance
     >>> f = pareto_frontier(read_instance("instances/paper_example.json"))
     >>> [(p.total_hops, round(p.objective, 6), p.status) for p in f.points]
-    [(0, 2.85, 'optimal'), (2, 2.25, 'optimal'), (6, 1.85, 'optimal')]
+    [(0, 2.85, 'optimal'), (3, 2.5, 'optimal'), (4, 2.35, 'optimal'), (5, 2.0, 'optimal'), (6, 1.85, 'optimal')]
     """
     if not isinstance(instance, Instance):
         raise TypeError(f"pareto_frontier() needs an Instance, got {type(instance).__name__}")

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..core.evaluate import as_parent
 from ..core.instance import Instance
-from ..core.result import Deadline, RawResult, Termination
+from ..core.result import Deadline, RawResult, Termination, TimeUp
 from ..core.trees import root_tree
 from ..core.treestate import TreeState
 from .repair import feasible_or_repaired, repair
@@ -184,7 +184,9 @@ def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadl
     return True
 
 
-def best_start(instance: Instance, root: int, *, greedy: bool = True) -> tuple[np.ndarray, str, dict[str, float]]:
+def best_start(
+    instance: Instance, root: int, *, greedy: bool = True, deadline: Deadline | None = None
+) -> tuple[np.ndarray, str, dict[str, float]]:
     """The cheapest feasible start among the initial tree, the repaired Gomory-Hu tree and the greedy.
 
     Every candidate must meet every limit (budgets, and the degree limits and
@@ -206,8 +208,11 @@ def best_start(instance: Instance, root: int, *, greedy: bool = True) -> tuple[n
     cands: dict[str, np.ndarray | None] = {"initial": initial}
     if instance.has_limits and not TreeState(work, initial).feasible:
         cands["initial_repaired"] = repair(instance, initial)
-    gh = root_tree(instance.n, gomory_hu(work).edges, root) if instance.n > 1 else initial
-    cands["gomory_hu_repaired"] = repair(instance, gh)
+    try:
+        gh = root_tree(instance.n, gomory_hu(work, deadline=deadline).edges, root) if instance.n > 1 else initial
+        cands["gomory_hu_repaired"] = repair(instance, gh)
+    except TimeUp:
+        pass
     if greedy:
         try:
             from .paper.greedy import greedy_tree
@@ -249,11 +254,13 @@ def solve_local(
     --------
     >>> from milp_topo import read_instance, solve
     >>> sol = solve(read_instance("instances/paper_example.json"), method="local")
-    >>> sol.status.value, round(sol.objective, 6)
-    ('feasible', 1.85)
+    >>> sol.termination.value, round(sol.objective, 6), sol.status.value, sol.info["optimal_by"]
+    ('completed', 1.85, 'optimal', 'bound')
+
+    (The heuristic proves nothing; the budget-aware bound meets its cost.)
     """
     try:
-        start, name, costs = best_start(instance, root)
+        start, name, costs = best_start(instance, root, deadline=deadline.share(0.5))
     except NoFeasibleStart as exc:
         return RawResult(parent=None, termination=Termination.COMPLETED, reason=f"local found no tree: {exc}")
     res = local_search(

@@ -279,7 +279,7 @@ class _Run:
         t = time.perf_counter()
         h_inst = self.heuristic_instance
         try:
-            tree, name, costs = best_start(h_inst, self.root)
+            tree, name, costs = best_start(h_inst, self.root, deadline=self.deadline.share(0.1))
         except ValueError:  # no candidate meets the limits
             self.info["start"] = "none"
             return None

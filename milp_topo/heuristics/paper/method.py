@@ -77,8 +77,8 @@ def solve_paper_bnb(
     --------
     >>> from milp_topo import read_instance, solve
     >>> sol = solve(read_instance("instances/paper_example.json"), method="paper-bnb")
-    >>> sol.status, round(sol.objective, 6), sol.info["paper_bnb"]["exact_in_search_space"]
-    (<Status.FEASIBLE: 'feasible'>, 1.85, False)
+    >>> sol.termination, round(sol.objective, 6), sol.info["paper_bnb"]["exact_in_search_space"]
+    (<Termination.COMPLETED: 'completed'>, 1.85, False)
     """
     work = instance.normalized
     res = paper_branch_and_bound(work, root, bound=bound, time_limit=deadline.remaining())

@@ -620,3 +620,16 @@ def test_property_limits_that_cannot_bind_give_todays_results_exactly(inst):
     a = branch_and_bound(inst, r, shortcut=False)
     b = branch_and_bound(loose, r, shortcut=False)
     assert a.cost == b.cost and np.array_equal(a.parent, b.parent) and a.counts == b.counts
+
+
+@pytest.mark.parametrize(("n", "seed", "team"), [(9, 30, 5), (8, 31, 3), (10, 32, 4), (9, 33, 6)])
+def test_several_children_of_one_node_share_the_team_budget(n, seed, team):
+    """Regression: a node's candidate children were filtered by the team budget once, when the node
+    opened; placing one child spends budget, so the next one must be checked against what is left."""
+    from milp_topo import evaluate, solve
+
+    inst = paper_instance(n, seed, None).with_limits(max_total_hops=team)
+    res = branch_and_bound(inst, inst.root_index())
+    ev = evaluate(inst, res.parent)
+    assert ev.feasible and ev.total_hops <= team
+    assert res.cost == pytest.approx(solve(inst, method="milp").objective, rel=1e-9)

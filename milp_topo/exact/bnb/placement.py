@@ -177,6 +177,11 @@ class Placement:
         search.explored += 1
         if search.deadline.expired():
             raise TimeUp
+        if self.moved > self.prob.hops:
+            # A node's candidate list is filtered by the team budget when the node opens;
+            # each child placed since has spent some of it, so re-check the total here.
+            search.pruned_infeasible += 1
+            return _INF
         if self.n_placed == self.prob.n:
             search.leaves += 1
             search.offer(self.parent, self.known, "search")

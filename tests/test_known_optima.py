@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from milp_topo import gomory_hu, read_instance, solve, traffic
+from milp_topo import evaluate, gomory_hu, read_instance, solve, traffic
 from milp_topo.core.result import Status, Termination
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,7 +32,13 @@ def _maker():
 
 
 def known(inst) -> float:
-    return float(inst.meta["known_optimum"]["objective"])
+    """The certified optimum, ``inf`` for an instance both exact methods proved infeasible."""
+    value = inst.meta["known_optimum"]["objective"]
+    return float("inf") if value is None else float(value)
+
+
+def infeasible(inst) -> bool:
+    return inst.meta["known_optimum"].get("status") == "infeasible"
 
 
 def test_the_set_is_large_and_varied():
@@ -48,11 +54,21 @@ def test_the_set_is_large_and_varied():
     for i, g in zip(insts, gens, strict=True):
         same.setdefault((g["kind"], g.get("n"), g.get("seed"), g.get("hmax")), set()).add(i.root)
     assert any(len(roots) >= 3 for roots in same.values()), "several roots of one instance"
+    # PROBLEM.md section 9: at least 30 instances with a team budget, a degree limit or both.
+    limited = [i for i in insts if i.has_limits]
+    assert len(limited) >= 30
+    assert sum(i.max_total_hops is not None for i in limited) >= 15
+    assert sum(i.has_degree_limits for i in limited) >= 15
+    assert any(i.max_total_hops is not None and i.has_degree_limits for i in limited)
     for i in insts:
         assert i.meta["known_optimum"]["certified_by"] == ["milp", "bnb"]
-        # Never above the initial traffic (Gi is feasible), never below Gomory-Hu (fact 2).
-        initial = traffic(i, i.initial_parent(i.root_index()))
-        assert gomory_hu(i).cost * (1 - RTOL) <= known(i) <= initial * (1 + RTOL)
+        if infeasible(i):
+            assert i.has_limits  # without limits Gi itself is always feasible
+            continue
+        # Never below Gomory-Hu (fact 2); never above the initial traffic when Gi is feasible.
+        assert gomory_hu(i).cost * (1 - RTOL) <= known(i)
+        if evaluate(i, i.initial_parent(i.root_index())).feasible:
+            assert known(i) <= traffic(i, i.initial_parent(i.root_index())) * (1 + RTOL)
 
 
 def test_every_file_is_rebuilt_by_its_generator_spec():
@@ -64,6 +80,7 @@ def test_every_file_is_rebuilt_by_its_generator_spec():
         again = maker.build(inst.meta["generator"])
         assert again.nodes == inst.nodes and again.edges == inst.edges
         assert again.budgets == inst.budgets and again.root == inst.root
+        assert again.max_total_hops == inst.max_total_hops and again.max_degree == inst.max_degree
         assert np.array_equal(again.flows, inst.flows)
 
 
@@ -71,6 +88,9 @@ def test_every_file_is_rebuilt_by_its_generator_spec():
 def test_milp_reaches_the_known_optimum(path):
     inst = read_instance(path)
     sol = solve(inst, method="milp")
+    if infeasible(inst):
+        assert sol.status == Status.INFEASIBLE and sol.termination == Termination.PROVEN and sol.reason
+        return
     assert sol.status == Status.OPTIMAL
     assert sol.objective == pytest.approx(known(inst), rel=RTOL)
 
@@ -80,7 +100,9 @@ def test_bnb_reaches_the_known_optimum(path):
     inst = read_instance(path)
     sol = solve(inst, method="bnb", time_limit=BNB_CI_SECONDS)
     value = known(inst)
-    if sol.status == Status.OPTIMAL:
+    if infeasible(inst) and sol.termination == Termination.PROVEN:
+        assert sol.status == Status.INFEASIBLE and not sol.has_tree
+    elif sol.status == Status.OPTIMAL:
         assert sol.objective == pytest.approx(value, rel=RTOL)
     else:
         assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE

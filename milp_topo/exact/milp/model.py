@@ -14,6 +14,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -45,6 +46,7 @@ def build_model(
     presolve: bool = True,
     gomory_hu_cut: bool = True,
     start: np.ndarray | None = None,
+    fixed_parents: Mapping[int, int] | None = None,
 ) -> pyo.ConcreteModel:
     """Build the MILP for ``instance`` rooted at node index ``root``; never solves.
 
@@ -63,6 +65,10 @@ def build_model(
     start : numpy.ndarray, optional
         A feasible parent array to load as the variables' initial values
         (default: the initial tree, which is always feasible).
+    fixed_parents : mapping int -> int, optional
+        Node index -> the parent index it must keep: the model of that
+        restriction (:func:`~.presolve.reduce`; the large-neighbourhood search
+        re-solves the other nodes).  A ``start`` must then respect it.
 
     Returns
     -------
@@ -84,10 +90,15 @@ def build_model(
     if formulation not in FORMULATIONS:
         raise OptionError("formulation", f"unknown formulation {formulation!r} (available: {', '.join(FORMULATIONS)})")
     r = instance.root_index() if root is None else int(root)
-    red = reduce(instance, r, enabled=presolve)
+    red = reduce(instance, r, enabled=presolve, fixed_parents=fixed_parents)
     m = FORMULATIONS[formulation](instance, red, gomory_hu_cut=gomory_hu_cut)
     m.formulation = formulation
-    set_start(m, instance.initial_parent(r) if start is None else start)
+    if start is not None or not fixed_parents:  # the initial tree need not respect fixed_parents
+        set_start(m, instance.initial_parent(r) if start is None else start)
+    for v, p in (fixed_parents or {}).items():
+        g = int(red.initial_parent[v])
+        if int(p) != g and not red.forced[v]:
+            m.parent[g, int(v)].fix(0)  # the structural Gi arc of a node fixed elsewhere (see reduce)
     return m
 
 

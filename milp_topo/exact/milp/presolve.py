@@ -12,6 +12,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -76,11 +77,17 @@ class Reductions:
         return [v for v in range(len(self.forced)) if not self.forced[v]]
 
 
-def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions:
+def reduce(
+    instance: Instance, root: int, *, enabled: bool = True, fixed_parents: Mapping[int, int] | None = None
+) -> Reductions:
     """Compute the candidate sets for ``instance`` rooted at index ``root``.
 
     With ``enabled=False`` only the root is forced and every structurally
     possible anchor and parent is kept (the unreduced model, for comparison).
+    ``fixed_parents`` (node index -> parent index) restricts the problem: each
+    such node keeps that ``Gf`` parent, and the forced set, anchors and every
+    relation derived from them shrink accordingly (see :func:`_restrict`; used
+    by the large-neighbourhood search to re-solve a neighbourhood).
     """
     n = instance.n
     pi = instance.initial_parent(root)
@@ -136,6 +143,8 @@ def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions
             if u != v and deep.intersection(anchors[u]):
                 cand.add(u)
         parents[v] = sorted(cand)
+    if fixed_parents is not None:
+        forced, anchors, level_cap, parents = _restrict(pi, order, forced, anchors, level_cap, parents, fixed_parents)
 
     ancestors = _candidate_ancestors(n, root, parents)
     arcs = sum(len(p) for p in parents)
@@ -162,6 +171,8 @@ def reduce(instance: Instance, root: int, *, enabled: bool = True) -> Reductions
     moving_parents, moving_ancestors = _moving_relations(n, forced, anchors, level_cap, parents)
     stats["moving_parent_arcs"] = sum(len(p) for p in moving_parents)
     stats["moving_ancestor_pairs"] = sum(len(a) for a in moving_ancestors)
+    if fixed_parents is not None:
+        stats["fixed_parents"] = len(fixed_parents)
     return Reductions(root, pi, forced, anchors, level_cap, parents, ancestors, stats, moving_parents, moving_ancestors)
 
 
@@ -223,3 +234,105 @@ def _candidate_ancestors(n: int, root: int, parents: list[list[int]]) -> list[se
         seen.discard(v)
         out.append(seen)
     return out
+
+
+def _restrict(
+    pi: np.ndarray,
+    order: list[int],
+    forced: np.ndarray,
+    anchors: dict[int, list[int]],
+    level_cap: dict[tuple[int, int], int],
+    parents: list[list[int]],
+    fixed_parents: Mapping[int, int],
+) -> tuple[np.ndarray, dict[int, list[int]], dict[tuple[int, int], int], list[list[int]]]:
+    """The candidate sets of the problem in which each ``v`` of ``fixed_parents`` has parent ``fixed_parents[v]``.
+
+    Sound consequences of the restriction, applied until nothing changes:
+
+    - ``v`` fixed below its ``Gi`` parent ``p`` stays if ``p`` is forced to stay
+      (``N`` is the *largest* set closed under the ``Gf`` parent);
+    - ``v`` fixed below ``p != pi(v)``, or below ``pi(v)`` when ``pi(v)``
+      certainly moves, certainly moves, so it is nobody's anchor;
+    - a moving ``v`` fixed below ``p`` is anchored at ``p`` (if ``p`` stays) or
+      at ``p``'s anchor, so its candidate anchors are ``{p} | anchors[p]``
+      (``anchors[p]`` alone when ``p = pi(v)``: then ``p`` staying keeps ``v``);
+    - a node left without a candidate anchor cannot move: it is forced to stay.
+
+    A fixed node's candidate parents are its fixed parent, plus its ``Gi``
+    parent as a *structural* arc when the two differ (both formulations define
+    non-moving through the ``Gi`` arc, and read a ``Gi`` parent that is no
+    candidate anchor as one that moves, so such a parent stays a candidate
+    anchor unless it certainly moves);
+    :func:`~.model.build_model` fixes that arc's variable to 0.  Free nodes keep the parents the refined anchors
+    allow.  ``ValueError`` if the restriction admits no feasible tree.
+    """
+    n = len(pi)
+    fixed = {int(v): int(p) for v, p in fixed_parents.items()}
+    for v, p in fixed.items():
+        if not (0 <= v < n and 0 <= p < n) or v == p or pi[v] < 0:
+            raise ValueError(f"fixed_parents: {v} -> {p} is not an arc to a non-root node")
+        if p not in parents[v]:
+            raise ValueError(f"fixed_parents: no feasible tree has the arc {p} -> {v}")
+    forced = forced.copy()
+    anchors = {v: list(a) for v, a in anchors.items()}
+    gi_order = {v: i for i, v in enumerate(order)}
+    while True:
+        # forced nodes spread down fixed Gi arcs
+        for v in order:
+            if not forced[v] and fixed.get(v) == pi[v] and forced[pi[v]]:
+                forced[v] = True
+        for v, p in fixed.items():
+            if forced[v] and p != pi[v]:
+                raise ValueError(f"fixed_parents: node {v} must stay, so it cannot have parent {p}")
+        moves = np.zeros(n, dtype=bool)
+        changed = True
+        while changed:  # fixed chains that leave Gi certainly move
+            changed = False
+            for v, p in fixed.items():
+                if not moves[v] and (p != pi[v] or moves[p]):
+                    moves[v] = changed = True
+        changed = True
+        while changed:
+            changed = False
+            for v in sorted(anchors, key=gi_order.__getitem__):
+                if forced[v]:
+                    continue
+                keep = [w for w in anchors[v] if not moves[w]]
+                p = fixed.get(v)
+                if p is not None:
+                    allowed = set() if forced[p] else set(anchors.get(p, ()))
+                    if p != pi[v]:
+                        allowed.add(p)
+                    keep = [w for w in keep if w in allowed]
+                if len(keep) != len(anchors[v]):
+                    anchors[v] = keep
+                    changed = True
+        stuck = [v for v in anchors if not forced[v] and not anchors[v]]
+        if not stuck:
+            break
+        for v in stuck:  # it cannot move: it stays, and so does its Gi parent chain
+            while v >= 0 and not forced[v]:
+                if moves[v]:
+                    raise ValueError(f"fixed_parents: node {v} must move but has no feasible anchor")
+                forced[v] = True
+                v = int(pi[v])
+    anchors = {v: a for v, a in anchors.items() if not forced[v]}
+    for v, a in anchors.items():
+        g = int(pi[v])
+        if not moves[g] and g not in a:
+            a.append(g)  # both formulations read "pi(v) is no candidate anchor" as "pi(v) moves"
+    level_cap = {(v, w): c for (v, w), c in level_cap.items() if v in anchors and w in anchors[v]}
+    deep = {v: {w for w in a if level_cap[v, w] >= 2} for v, a in anchors.items()}
+    out: list[list[int]] = []
+    for v in range(n):
+        if pi[v] < 0:
+            out.append([])
+        elif forced[v]:
+            out.append([int(pi[v])])
+        elif v in fixed:
+            out.append(sorted({fixed[v], int(pi[v])}))
+        else:
+            allowed = set(anchors[v]) | {int(pi[v])}
+            allowed |= {u for u in anchors if u != v and deep[v].intersection(anchors[u])}
+            out.append([u for u in parents[v] if u in allowed])
+    return forced, anchors, level_cap, out

@@ -164,6 +164,22 @@ _TABLE: tuple[MethodSpec, ...] = (
             "max_swap_pairs": Option("int", 2000, "pairs sampled per swap pass", minimum=1),
         },
     ),
+    MethodSpec(
+        "lns",
+        "milp_topo.matheuristics.lns:solve_lns",
+        "large-neighbourhood search: neighbourhoods of the greedy/local tree re-solved exactly by the MILP",
+        exact=False,
+        options={
+            "threads": Option("int", 1, "HiGHS threads per sub-solve (1: deterministic)", minimum=1, cli="--threads"),
+            "stall_rounds": Option(
+                "int",
+                None,
+                "stop after this many rounds without improvement (default 30 without a time limit)",
+                minimum=1,
+            ),
+            "max_free": Option("int", None, "largest neighbourhood (free nodes; default all)", minimum=1),
+        },
+    ),
 )
 
 

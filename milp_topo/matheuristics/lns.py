@@ -1,0 +1,411 @@
+"""Method ``lns``: a large-neighbourhood search that re-solves neighbourhoods exactly with the MILP.
+
+From the best of the paper's greedy and the local search it repeats: free a
+neighbourhood of the current tree (:mod:`.neighbourhoods`: a subtree, the nodes
+around one anchor, the endpoints of heavy flows, in turn), keep every other node
+on its current parent, and solve that restricted problem exactly
+(:func:`~milp_topo.exact.milp.model.build_model` with ``fixed_parents``, then
+:func:`~milp_topo.exact.milp.highs.solve_model` with the current tree as MIP
+start).  The current tree is feasible for every restriction it defines, so a
+sub-solve never ends worse than it started; a better tree is accepted only after
+the one evaluator has checked it (budgets and the section-9 limits).
+
+The size of the neighbourhood adapts (:class:`.neighbourhoods.SizeControl`);
+when it covers every non-root node the sub-problem is the whole problem, and a
+solved one proves the tree optimal.  The model is written out in
+``models/lns.md``.
+
+References
+----------
+.. [1] Shaw, "Using constraint programming and local search methods to solve
+   vehicle routing problems", CP 1998 (large-neighbourhood search).
+.. [2] ``PROBLEM.md`` sections 3, 4 and 9.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..core.bounds import gomory_hu
+from ..core.evaluate import Evaluation, evaluate
+from ..core.instance import Instance
+from ..core.result import Deadline, RawResult, Termination
+from ..exact.milp.highs import solve_model
+from ..exact.milp.model import build_model, model_tree
+from ..exact.milp.presolve import Reductions, reduce
+from ..heuristics.local import best_start, local_search
+from ..heuristics.paper.algorithms import greedy_tree
+from .neighbourhoods import KINDS, SizeControl, neighbourhood
+
+__all__ = ["solve_lns", "spanning_tree_bound"]
+
+DEFAULT_STALL_ROUNDS = 30  # without a time limit: stop after this many rounds without improvement
+START_SHARE = 0.3  # of the time limit, at most, for the greedy and local start
+FIRST_SIZE = 10  # free nodes in the first neighbourhood
+# Seconds the Gomory-Hu computation takes at n = 200 on the benchmark machine (grows about as n^3):
+# only used to decide whether it fits the time limit, else the spanning-tree bound stands in.
+_GH_SECONDS_AT_200 = 3.5
+# Seconds Pyomo takes to build a sub-model: per (pair with a non-forced end) x (Gi edge), the
+# part that grows with n (measured at n = 200: 3.5 s for 3.3e6), plus per free node and node of
+# the instance (measured at n = 40: about 0.04 s per free node), the latter corrected by every
+# build's actual time.
+_BUILD_SECONDS_PER_TERM = 1.0e-6
+_BUILD_SECONDS_PER_FREE_NODE = 1.0e-3
+FIRST_SHARE = 0.25  # the first neighbourhood: the largest whose build is estimated within this share
+# HiGHS options of every sub-solve.  Its presolve removes little from a restricted model and, measured
+# on teams n = 40 with 20 free nodes, took 2.8 s of a 3.7 s solve; without it the solve takes 1.7 s.
+_SUB_OPTIONS = {"presolve": "off"}
+
+
+@dataclass
+class _Stats:
+    """Counts and seconds per stage, reported in ``info["lns"]``."""
+
+    rounds: int = 0
+    improvements: int = 0
+    skipped: int = 0
+    timed_out: int = 0
+    highs_mismatches: int = 0
+    rejected_infeasible: int = 0
+
+
+def spanning_tree_bound(instance: Instance) -> float:
+    """``2 * sum(S) - (weight of a maximum spanning tree of S)``: a lower bound on every tree's traffic.
+
+    Each of the ``n - 1`` tree edges joins one pair at distance 1; every other
+    pair is at least 2 apart, and the adjacent pairs weigh at most a maximum
+    spanning tree of ``S``.  ``O(n^2)``: for when Gomory-Hu does not fit the time.
+    """
+    from scipy.sparse.csgraph import minimum_spanning_tree
+
+    S = np.triu(instance.sym_flows, k=1)
+    if instance.n < 2 or not S.any():
+        return 0.0
+    top = float(S.max())
+    # maximum spanning tree = minimum over (top + 1 - S) on the same support, adjusted back
+    support = S > 0
+    inverted = np.where(support, 2.0 * top - S, 0.0)
+    mst = minimum_spanning_tree(inverted)
+    rows, cols = mst.nonzero()
+    heavy = float(S[rows, cols].sum() + S[cols, rows].sum())
+    return max(0.0, 2.0 * float(S.sum()) - heavy)
+
+
+def solve_lns(
+    instance: Instance,
+    root: int,
+    *,
+    deadline: Deadline,
+    seed: int | None = None,
+    threads: int | None = 1,
+    stall_rounds: int | None = None,
+    max_free: int | None = None,
+) -> RawResult:
+    """Method ``lns``: large-neighbourhood search with exact MILP re-solves.
+
+    Parameters
+    ----------
+    instance : Instance
+    root : int
+        Root index.
+    deadline : Deadline
+        The search runs until it (anytime: the best tree so far is returned
+        with termination ``time_limit``).  Without a limit it stops after
+        ``stall_rounds`` rounds without improvement (termination ``completed``).
+    seed : int, optional
+        Seeds the neighbourhood draws (``None``: 0).  The same seed gives the
+        same neighbourhoods and, with ``threads=1`` and sub-solves that finish
+        inside their time share, the same tree.
+    threads : int, optional
+        HiGHS threads per sub-solve (default 1, for determinism).
+    stall_rounds : int, optional
+        Stop after this many rounds in a row without improvement (default: 30
+        without a time limit, never with one).
+    max_free : int, optional
+        Largest neighbourhood (default: every non-root node, i.e. the whole
+        problem, which a solved round then proves optimal).
+
+    Returns
+    -------
+    RawResult
+        The best tree, ``bound`` the Gomory-Hu value (or, when that does not fit
+        the time limit, :func:`spanning_tree_bound`), termination ``proven``
+        (the whole problem was re-solved to optimality), ``completed`` or
+        ``time_limit``; ``info["lns"]`` holds the rounds, improvements, kinds
+        tried, sizes and seconds per stage.  No tree (``parent=None``) only if
+        neither start meets the limits and nothing feasible was found.
+
+    Examples
+    --------
+    >>> from milp_topo import read_instance, solve
+    >>> sol = solve(read_instance("instances/paper_example.json"), method="lns", time_limit=20)
+    >>> round(sol.objective, 6)
+    1.85
+    """
+    t0 = time.perf_counter()
+    norm = instance.normalized
+    scale = instance.flow_scale
+    n = norm.n
+    rng = np.random.default_rng(0 if seed is None else seed)
+    seconds: dict[str, float] = {"start": 0.0, "bound": 0.0, "neighbourhood": 0.0, "reduce": 0.0}
+    seconds |= {"build": 0.0, "solve": 0.0}
+    stats = _Stats()
+
+    # --- the bound ------------------------------------------------------------------
+    t = time.perf_counter()
+    left = deadline.remaining()
+    gh_seconds = _GH_SECONDS_AT_200 * (n / 200.0) ** 3
+    gh_fits = left is None or gh_seconds <= 0.25 * left
+    if gh_fits:
+        # on the user's instance, whose cache the solution layer reuses; the value scales with the flows
+        bound, bound_source = gomory_hu(instance).cost / scale, "gomory_hu"
+    else:
+        bound, bound_source = spanning_tree_bound(norm), "spanning_tree"
+    seconds["bound"] = time.perf_counter() - t
+
+    # --- the start: the best feasible of greedy (and the other starts) and local search --
+    t = time.perf_counter()
+    start_info: dict[str, Any] = {}
+    # best_start's repaired Gomory-Hu tree needs a second cut tree (of the normalised flows)
+    repaired = left is None or gh_seconds <= 0.05 * left
+    current = _start(norm, root, deadline, seed, use_gomory_hu=repaired, info=start_info)
+    seconds["start"] = time.perf_counter() - t
+    if current is None:
+        return RawResult(
+            None,
+            Termination.COMPLETED,
+            bound=bound * scale,
+            info={"lns": {"start": start_info, "seconds": seconds, "bound_source": bound_source}},
+            reason="neither the greedy nor the local search nor the initial tree meets the limits, "
+            "and the search needs a feasible tree to start from",
+        )
+    start_cost = current.cost
+    history: list[tuple[float, float]] = [(time.perf_counter() - t0, current.cost * scale)]
+    if n <= 2:  # one tree at most: nothing to search
+        info = {"stopped": "at most one tree"}
+        return _result(
+            current,
+            Termination.PROVEN,
+            current.cost,
+            "only tree",
+            scale,
+            start_info,
+            start_cost,
+            seconds,
+            t0,
+            history,
+            info,
+        )
+
+    # --- the search ---------------------------------------------------------------------
+    high = n - 1 if max_free is None else max(1, min(max_free, n - 1))
+    per_free = _BUILD_SECONDS_PER_FREE_NODE * n
+    size = SizeControl(_first_size(n, high, deadline, per_free), min(2, high), high)
+    stall_limit = stall_rounds if stall_rounds is not None else (None if deadline.limited else DEFAULT_STALL_ROUNDS)
+    kinds = {k: {"tried": 0, "improved": 0, "skipped": 0} for k in (*KINDS, "full")}
+    stall = skips_in_row = 0
+    termination, stopped = Termination.COMPLETED, ""
+    while True:
+        if current.cost <= bound * (1 + 1e-9):
+            termination = Termination.PROVEN
+            stopped = (
+                "the whole problem was re-solved to optimality"
+                if bound_source == "milp"
+                else (f"the tree meets the {bound_source} bound")
+            )
+            break
+        if deadline.expired() or (deadline.limited and deadline.remaining() < 0.05):
+            termination, stopped = Termination.TIME_LIMIT, "time limit"
+            break
+        if stall_limit is not None and stall >= stall_limit:
+            stopped = f"{stall} rounds in a row without improvement"
+            break
+        t = time.perf_counter()
+        full = size.size >= n - 1
+        kind = "full" if full else KINDS[(stats.rounds + stats.skipped) % len(KINDS)]
+        free = neighbourhood("subtree" if full else kind, current, norm.sym_flows, size.size, rng)
+        seconds["neighbourhood"] += time.perf_counter() - t
+
+        t = time.perf_counter()
+        fixed = {v: int(current.parent[v]) for v in range(n) if v != root and v not in set(free)}
+        red = reduce(norm, root, fixed_parents=fixed)
+        seconds["reduce"] += time.perf_counter() - t
+        if not red.movable:  # the restriction leaves one tree, the current one
+            stats.rounds += 1
+            kinds[kind]["tried"] += 1
+            stall += 1
+            size.larger()
+            continue
+        terms = _build_terms(norm, red)
+        share = _time_share(deadline)
+        estimate = _BUILD_SECONDS_PER_TERM * terms + per_free * len(free)
+        if share is not None and estimate > 0.6 * share:
+            # the model could not be built and solved in this round's share: a smaller one
+            stats.skipped += 1
+            kinds[kind]["skipped"] += 1
+            skips_in_row += 1
+            if size.at_minimum and skips_in_row >= 3:
+                termination, stopped = Termination.TIME_LIMIT, "even the smallest sub-model does not fit the time left"
+                break
+            size.smaller()
+            continue
+        skips_in_row = 0
+        stats.rounds += 1
+        kinds[kind]["tried"] += 1
+
+        t = time.perf_counter()
+        model = build_model(norm, root, fixed_parents=fixed, start=current.parent, gomory_hu_cut=False)
+        built = time.perf_counter() - t
+        seconds["build"] += built
+        # learn the part of the build time that grows with the neighbourhood on this machine
+        per_free = 0.5 * per_free + 0.5 * max(built - _BUILD_SECONDS_PER_TERM * terms, 0.0) / len(free)
+
+        t = time.perf_counter()
+        limit = None if share is None else max(share - built, 0.05)
+        res = solve_model(model, time_limit=limit, threads=threads, options=_SUB_OPTIONS)
+        found = model_tree(model) if res.has_solution else None
+        if found is not None and res.proven and not _agrees(res.objective, evaluate(norm, found).cost):
+            # HiGHS can report the optimum's objective with the start's vector (see method milp):
+            # solve again without the start so that the vector is the optimum.
+            stats.highs_mismatches += 1
+            left_now = None if limit is None else max(limit - (time.perf_counter() - t), 0.05)
+            res = solve_model(model, time_limit=left_now, threads=threads, warm_start=False, options=_SUB_OPTIONS)
+            found = model_tree(model) if res.has_solution else None
+        seconds["solve"] += time.perf_counter() - t
+
+        improved = False
+        if found is not None:
+            ev = evaluate(norm, found)
+            if not ev.feasible:
+                stats.rejected_infeasible += 1  # a limit the model does not yet carry: keep the current tree
+            elif ev.cost < current.cost - 1e-9 * max(current.cost, bound, 1.0):
+                current, improved = ev, True
+                stats.improvements += 1
+                kinds[kind]["improved"] += 1
+                history.append((time.perf_counter() - t0, ev.cost * scale))
+        if full and res.bound is not None and np.isfinite(res.bound):
+            bound, bound_source = max(bound, float(res.bound)), "milp"  # the whole problem's dual bound
+        if full and res.proven and current.cost > bound * (1 + 1e-9):
+            # the whole problem's optimum is not a tree the evaluator accepts (a limit the model lacks)
+            stopped = "the whole problem's MILP optimum breaks a limit the model does not carry"
+            break
+        if not res.proven:
+            stats.timed_out += 1
+            size.smaller()
+        elif not improved:
+            size.larger()
+        stall = 0 if improved else stall + 1
+    info = {
+        "rounds": stats.rounds,
+        "improvements": stats.improvements,
+        "skipped_too_big": stats.skipped,
+        "sub_solves_timed_out": stats.timed_out,
+        "rejected_infeasible": stats.rejected_infeasible,
+        "highs_vector_mismatches": stats.highs_mismatches,
+        "kinds": {k: v for k, v in kinds.items() if v["tried"] or v["skipped"]},
+        "final_size": size.size,
+        "stall_rounds": stall_limit,
+        "stopped": stopped,
+    }
+    return _result(current, termination, bound, bound_source, scale, start_info, start_cost, seconds, t0, history, info)
+
+
+def _start(
+    norm: Instance, root: int, deadline: Deadline, seed: int | None, *, use_gomory_hu: bool, info: dict[str, Any]
+) -> Evaluation | None:
+    """The cheapest feasible tree among greedy, the other starts and local search from the best."""
+    cands: dict[str, np.ndarray] = {}
+    if use_gomory_hu:
+        try:
+            tree, name, costs = best_start(norm, root)  # initial, repaired Gomory-Hu tree, greedy
+            cands[name] = tree
+        except ValueError:  # none of them meets the limits
+            pass
+    cands.setdefault("greedy", greedy_tree(norm, root).parent)
+    cands.setdefault("initial", norm.initial_parent(root))
+    evs = {name: evaluate(norm, np.asarray(p, dtype=np.int64)) for name, p in cands.items()}
+    info["costs"] = {name: ev.cost for name, ev in evs.items()}
+    feasible = {name: ev for name, ev in evs.items() if ev.feasible}
+    if not feasible:
+        info["infeasible"] = sorted(evs)
+        return None
+    name = min(feasible, key=lambda k: (feasible[k].cost, k))
+    best = feasible[name]
+    share = deadline.share(START_SHARE).remaining()
+    found = local_search(norm, best.parent, time_limit=share, seed=0 if seed is None else seed, start=name)
+    ev = evaluate(norm, found.parent)
+    info |= {"from": name, "local_cost": ev.cost, "local_moves": found.moves, "local_swaps": found.swaps}
+    info["local_stopped_by_time"] = found.stopped_by_time
+    if ev.feasible and ev.cost <= best.cost:
+        info["tree"] = "local"
+        return ev
+    info["tree"] = name  # local search broke a limit it does not know: keep its start
+    return best
+
+
+def _first_size(n: int, high: int, deadline: Deadline, per_free: float) -> int:
+    """The first neighbourhood's size: the whole problem if its build fits, else halved until it does.
+
+    Measured at n = 40: the whole problem builds in 1.4 s and HiGHS (presolve off) solves it
+    at the root in about 1 s, faster than many restricted models, so a search with the time
+    for it starts there.  Without a time limit the search starts at :data:`FIRST_SIZE`.
+    """
+    left = deadline.remaining()
+    if left is None:
+        return min(FIRST_SIZE, high)
+    pairs = n * (n - 1) // 2
+    k = high
+    while k > FIRST_SIZE and _BUILD_SECONDS_PER_TERM * pairs * (n - 1) + per_free * k > FIRST_SHARE * left:
+        k //= 2
+    return max(min(k, high), min(FIRST_SIZE, high))
+
+
+def _build_terms(norm: Instance, red: Reductions) -> int:
+    """The anchor model's dominant build work: pairs with a non-forced end, times the ``Gi`` edges."""
+    n = norm.n
+    k = int((~red.forced).sum())
+    pairs = n * (n - 1) // 2 - (n - k) * (n - k - 1) // 2
+    return pairs * (n - 1)
+
+
+def _time_share(deadline: Deadline) -> float | None:
+    """Seconds for one round: 40% of what is left, at least one second (never past the deadline)."""
+    left = deadline.remaining()
+    if left is None:
+        return None
+    return min(left, max(1.0, 0.4 * left))
+
+
+def _agrees(a: float | None, b: float) -> bool:
+    return a is not None and abs(a - b) <= 1e-7 * max(1.0, abs(b))
+
+
+def _result(
+    current: Evaluation,
+    termination: Termination,
+    bound: float,
+    bound_source: str,
+    scale: float,
+    start_info: dict[str, Any],
+    start_cost: float,
+    seconds: dict[str, float],
+    t0: float,
+    history: list[tuple[float, float]],
+    info: dict[str, Any],
+) -> RawResult:
+    """The best tree in the instance's own units, with the search's record under ``info["lns"]``."""
+    record = {
+        **info,
+        "start": start_info,
+        "start_cost": start_cost * scale,
+        "bound_source": bound_source,
+        "history": [[round(s, 3), c] for s, c in history],
+        "seconds": {**seconds, "total": time.perf_counter() - t0},
+    }
+    return RawResult(
+        current.parent.copy(), termination, bound=bound * scale, objective=current.cost * scale, info={"lns": record}
+    )

@@ -1,0 +1,198 @@
+"""Neighbourhoods of a tree for the large-neighbourhood search, and their adaptive size.
+
+A neighbourhood is a set of *free* non-root nodes: the search re-solves the
+problem in which every other node keeps its current parent
+(:func:`milp_topo.exact.milp.presolve.reduce` with ``fixed_parents``).  Three
+kinds, tried in turn:
+
+- ``subtree``: a node's current subtree (grown from a random node up to the
+  largest ancestor whose subtree fits), topped up with the nodes nearest to it
+  in the current tree;
+- ``anchor``: the moving nodes of one anchor (a non-moving node that some moving
+  node hangs below, PROBLEM.md section 3) and the nodes nearest to it, in the
+  current tree or in ``Gi``;
+- ``flows``: the endpoints of heavy flows between nodes far apart in the current
+  tree, drawn with probability proportional to ``S(a, b) * (d(a, b) - 1)`` (the
+  traffic above what adjacency would cost).
+
+Every draw comes from one seeded :class:`numpy.random.Generator`, so the same
+seed, tree and size give the same neighbourhood.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..core.evaluate import Evaluation
+from ..core.trees import children_lists
+
+__all__ = ["KINDS", "SizeControl", "neighbourhood"]
+
+KINDS = ("subtree", "anchor", "flows")
+
+
+class SizeControl:
+    """The number of free nodes, adapted to what the last sub-solve did.
+
+    Grows by ``grow`` when a sub-problem was solved to optimality without an
+    improvement (the neighbourhood was too small to hold a better tree),
+    shrinks by ``shrink`` when a sub-solve ran out of time or its model was
+    estimated too big to build in time.  Always within ``[low, high]``.
+    """
+
+    def __init__(self, start: int, low: int, high: int, *, grow: float = 1.5, shrink: float = 0.5):
+        self.low, self.high = low, high
+        self.size = min(max(start, low), high)
+        self.grow, self.shrink = grow, shrink
+
+    def larger(self) -> None:
+        self.size = min(self.high, max(self.size + 1, math.ceil(self.size * self.grow)))
+
+    def smaller(self) -> None:
+        self.size = max(self.low, min(self.size - 1, math.floor(self.size * self.shrink)))
+
+    @property
+    def at_minimum(self) -> bool:
+        return self.size <= self.low
+
+
+def neighbourhood(kind: str, ev: Evaluation, sym: np.ndarray, size: int, rng: np.random.Generator) -> list[int]:
+    """``size`` free nodes (sorted, root excluded) of kind ``kind`` around the evaluated tree ``ev``."""
+    n = len(ev.parent)
+    root = ev.root_index
+    size = min(size, n - 1)
+    if size >= n - 1:
+        return [v for v in range(n) if v != root]
+    if kind == "subtree":
+        order = _subtree_order(ev.parent, root, size, rng)
+    elif kind == "anchor":
+        order = _anchor_order(ev, rng)
+    elif kind == "flows":
+        order = _flow_order(ev, sym, size, rng)
+        if not order:  # every flow is between adjacent nodes: nothing to shorten
+            order = _subtree_order(ev.parent, root, size, rng)
+    else:
+        raise ValueError(f"unknown neighbourhood kind {kind!r} (known: {', '.join(KINDS)})")
+    free: list[int] = []
+    seen: set[int] = set()
+    for v in order:
+        if v != root and v not in seen:
+            seen.add(v)
+            free.append(int(v))
+            if len(free) == size:
+                break
+    return sorted(free)
+
+
+def _bfs_from(adj: list[list[int]], start: int, rng: np.random.Generator) -> list[int]:
+    """Nodes by hop distance from ``start`` (ties in a seeded random order)."""
+    seen = {start}
+    out = [start]
+    frontier = [start]
+    while frontier:
+        nxt: list[int] = []
+        for u in frontier:
+            for w in adj[u]:
+                if w not in seen:
+                    seen.add(w)
+                    nxt.append(w)
+        if nxt:
+            nxt = [nxt[i] for i in rng.permutation(len(nxt))]
+        out.extend(nxt)
+        frontier = nxt
+    return out
+
+
+def _undirected(parent: np.ndarray) -> list[list[int]]:
+    adj: list[list[int]] = [[] for _ in range(len(parent))]
+    for v, p in enumerate(parent.tolist()):
+        if p >= 0:
+            adj[v].append(p)
+            adj[p].append(v)
+    return adj
+
+
+def _subtree_sizes(parent: np.ndarray, children: list[list[int]], root: int) -> np.ndarray:
+    order = [root]
+    for u in order:
+        order.extend(children[u])
+    size = np.ones(len(parent), dtype=np.int64)
+    for v in reversed(order):
+        if parent[v] >= 0:
+            size[parent[v]] += size[v]
+    return size
+
+
+def _subtree_order(parent: np.ndarray, root: int, size: int, rng: np.random.Generator) -> list[int]:
+    n = len(parent)
+    children = children_lists(parent)
+    sizes = _subtree_sizes(parent, children, root)
+    v = int(rng.choice([u for u in range(n) if u != root]))
+    while parent[v] != root and sizes[parent[v]] <= size:
+        v = int(parent[v])
+    inside = [v]
+    for u in inside:
+        inside.extend(children[u])
+    return inside + _bfs_from(_undirected(parent), v, rng)
+
+
+def _anchor_order(ev: Evaluation, rng: np.random.Generator) -> list[int]:
+    moving = np.flatnonzero(~ev.nonmoving)
+    anchors = sorted({int(a) for a in ev.anchor[moving].tolist() if a >= 0})
+    if anchors:
+        a = int(rng.choice(anchors))
+    else:  # nothing moves: any node may become an anchor
+        a = int(rng.integers(len(ev.parent)))
+    hanging = [int(v) for v in moving if ev.anchor[v] == a]
+    near_now = _bfs_from(_undirected(ev.parent), a, rng)
+    near_gi = _bfs_from(_undirected(ev.initial_parent), a, rng)
+    # interleave the two orders: the nodes near a now and those near it in Gi
+    mixed = [x for pair in zip(near_now, near_gi, strict=True) for x in pair]
+    return [a] + hanging + mixed
+
+
+def _flow_order(ev: Evaluation, sym: np.ndarray, size: int, rng: np.random.Generator) -> list[int]:
+    n = len(ev.parent)
+    iu, ju = np.triu_indices(n, k=1)
+    s = sym[iu, ju]
+    top = np.argsort(-s, kind="stable")[: max(8 * size, 16)]
+    top = top[s[top] > 0]
+    if len(top) == 0:
+        return []
+    depth = _depths(ev.parent, ev.root_index)
+    weight = np.array(
+        [s[t] * (_distance(ev.parent, depth, int(iu[t]), int(ju[t])) - 1) for t in top.tolist()], dtype=float
+    )
+    keep = weight > 0
+    top, weight = top[keep], weight[keep]
+    if len(top) == 0:
+        return []
+    picks = rng.choice(len(top), size=len(top), replace=False, p=weight / weight.sum())
+    out: list[int] = []
+    for t in picks.tolist():
+        out.extend((int(iu[top[t]]), int(ju[top[t]])))
+    return out
+
+
+def _depths(parent: np.ndarray, root: int) -> np.ndarray:
+    children = children_lists(parent)
+    depth = np.zeros(len(parent), dtype=np.int64)
+    order = [root]
+    for u in order:
+        for c in children[u]:
+            depth[c] = depth[u] + 1
+            order.append(c)
+    return depth
+
+
+def _distance(parent: np.ndarray, depth: np.ndarray, a: int, b: int) -> int:
+    d = 0
+    while depth[a] > depth[b]:
+        a, d = int(parent[a]), d + 1
+    while depth[b] > depth[a]:
+        b, d = int(parent[b]), d + 1
+    while a != b:
+        a, b, d = int(parent[a]), int(parent[b]), d + 2
+    return d

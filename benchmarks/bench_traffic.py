@@ -149,7 +149,8 @@ def quality(args: argparse.Namespace) -> list[dict[str, Any]]:
             opt = row["milp"]["objective"]
             print(
                 f"{kind:12s} seed {seed}: opt {opt:.6g} ({row['milp']['status']}, {row['milp']['seconds']:.1f} s)"
-                f"  greedy {_gap(row['greedy']['objective'], opt):+.2%}  local {_gap(row['local']['objective'], opt):+.2%}"
+                f"  greedy {_gap(row['greedy']['objective'], opt):+.2%}"
+                f"  local {_gap(row['local']['objective'], opt):+.2%}"
                 f"  lns {_gap(row['lns']['objective'], opt):+.2%} ({row['lns']['seconds']:.1f} s)",
                 flush=True,
             )

@@ -49,13 +49,13 @@ FIRST_SIZE = 10  # free nodes in the first neighbourhood
 # Seconds the Gomory-Hu computation takes at n = 200 on the benchmark machine (grows about as n^3):
 # only used to decide whether it fits the time limit, else the spanning-tree bound stands in.
 _GH_SECONDS_AT_200 = 3.5
-# Seconds Pyomo takes to build a sub-model: per (pair with a non-forced end) x (Gi edge), the
-# part that grows with n (measured at n = 200: 3.5 s for 3.3e6), plus per free node and node of
-# the instance (measured at n = 40: about 0.04 s per free node), the latter corrected by every
-# build's actual time.
-_BUILD_SECONDS_PER_TERM = 1.0e-6
-_BUILD_SECONDS_PER_FREE_NODE = 1.0e-3
-FIRST_SHARE = 0.25  # the first neighbourhood: the largest whose build is estimated within this share
+# Seconds per estimated row (:func:`_estimated_rows`) for Pyomo to build a sub-model, at first
+# (method milp's measurement: 25 000 rows per second), then learned from every build; compiling
+# the model for HiGHS takes about COMPILE_FACTOR times the build again (measured at n = 40 and 80:
+# 0.35-0.8), and that is spent inside the sub-solve's time before HiGHS's own clock starts.
+_BUILD_SECONDS_PER_ROW = 1.0 / 25_000
+COMPILE_FACTOR = 0.8
+FIRST_SHARE = 0.5  # the whole problem comes first if its build is estimated within this share
 # HiGHS options of every sub-solve.  Its presolve removes little from a restricted model and, measured
 # on teams n = 40 with 20 free nodes, took 2.8 s of a 3.7 s solve; without it the solve takes 1.7 s.
 _SUB_OPTIONS = {"presolve": "off"}
@@ -203,8 +203,8 @@ def solve_lns(
 
     # --- the search ---------------------------------------------------------------------
     high = n - 1 if max_free is None else max(1, min(max_free, n - 1))
-    per_free = _BUILD_SECONDS_PER_FREE_NODE * n
-    size = SizeControl(_first_size(n, high, deadline, per_free), min(2, high), high)
+    per_row = _BUILD_SECONDS_PER_ROW
+    size = SizeControl(_first_size(norm, root, high, deadline, per_row), min(2, high), high)
     stall_limit = stall_rounds if stall_rounds is not None else (None if deadline.limited else DEFAULT_STALL_ROUNDS)
     kinds = {k: {"tried": 0, "improved": 0, "skipped": 0} for k in (*KINDS, "full")}
     stall = skips_in_row = 0
@@ -240,10 +240,9 @@ def solve_lns(
             stall += 1
             size.larger()
             continue
-        terms = _build_terms(norm, red)
-        share = _time_share(deadline)
-        estimate = _BUILD_SECONDS_PER_TERM * terms + per_free * len(free)
-        if share is not None and estimate > 0.6 * share:
+        rows = _estimated_rows(red)
+        share = _time_share(deadline, 0.8 if full else 0.4)
+        if share is not None and (1 + COMPILE_FACTOR) * per_row * rows > 0.6 * share:
             # the model could not be built and solved in this round's share: a smaller one
             stats.skipped += 1
             kinds[kind]["skipped"] += 1
@@ -261,11 +260,11 @@ def solve_lns(
         model = build_model(norm, root, fixed_parents=fixed, start=current.parent, gomory_hu_cut=False)
         built = time.perf_counter() - t
         seconds["build"] += built
-        # learn the part of the build time that grows with the neighbourhood on this machine
-        per_free = 0.5 * per_free + 0.5 * max(built - _BUILD_SECONDS_PER_TERM * terms, 0.0) / len(free)
+        if rows >= 1000:  # learn this machine's (and this moment's) build speed
+            per_row = 0.5 * per_row + 0.5 * built / rows
 
         t = time.perf_counter()
-        limit = None if share is None else max(share - built, 0.05)
+        limit = None if share is None else max(share - (1 + COMPILE_FACTOR) * built, 0.05)
         res = solve_model(model, time_limit=limit, threads=threads, options=_SUB_OPTIONS)
         found = model_tree(model) if res.has_solution else None
         if found is not None and res.proven and not _agrees(res.objective, evaluate(norm, found).cost):
@@ -347,37 +346,43 @@ def _start(
     return best
 
 
-def _first_size(n: int, high: int, deadline: Deadline, per_free: float) -> int:
-    """The first neighbourhood's size: the whole problem if its build fits, else halved until it does.
+def _first_size(norm: Instance, root: int, high: int, deadline: Deadline, per_row: float) -> int:
+    """The first neighbourhood's size: the whole problem if its model is estimated to fit, else :data:`FIRST_SIZE`.
 
-    Measured at n = 40: the whole problem builds in 1.4 s and HiGHS (presolve off) solves it
-    at the root in about 1 s, faster than many restricted models, so a search with the time
-    for it starts there.  Without a time limit the search starts at :data:`FIRST_SIZE`.
+    Measured at n = 40, h_max = 10: the whole problem builds in 1-9 s and HiGHS (presolve
+    off) often solves it at the root in about a second, faster than many restricted
+    models, so a search with the time for it starts there.  Without a time limit the
+    search starts small and grows.
+    """
+    left = deadline.remaining()
+    small = min(FIRST_SIZE, high)
+    if left is None or high < norm.n - 1:
+        return small
+    rows = _estimated_rows(reduce(norm, root, fixed_parents={}))
+    return high if (1 + COMPILE_FACTOR) * per_row * rows <= FIRST_SHARE * left else small
+
+
+def _estimated_rows(red: Reductions) -> int:
+    """A quick estimate of the anchor model's rows (method ``milp``'s: moving-ancestor and separation rows)."""
+    mp = red.moving_parents
+    q = red.moving_ancestors
+    anc_rows = sum(2 * len(q[v]) * (len(mp[v]) + 1) for v in red.movable)
+    k = len(red.movable)
+    reach = sum(len(q[v]) for v in red.movable) / max(k, 1)
+    sep_rows = k * (k - 1) * (reach + len(red.forced) ** 0.5)
+    return int(anc_rows + sep_rows)
+
+
+def _time_share(deadline: Deadline, fraction: float) -> float | None:
+    """Seconds for one round: ``fraction`` of what is left, at least one second (never past the deadline).
+
+    The whole problem gets 80% (its incumbent is as good as any neighbourhood's), a
+    neighbourhood 40%, so that a round that runs out of time leaves room for smaller ones.
     """
     left = deadline.remaining()
     if left is None:
-        return min(FIRST_SIZE, high)
-    pairs = n * (n - 1) // 2
-    k = high
-    while k > FIRST_SIZE and _BUILD_SECONDS_PER_TERM * pairs * (n - 1) + per_free * k > FIRST_SHARE * left:
-        k //= 2
-    return max(min(k, high), min(FIRST_SIZE, high))
-
-
-def _build_terms(norm: Instance, red: Reductions) -> int:
-    """The anchor model's dominant build work: pairs with a non-forced end, times the ``Gi`` edges."""
-    n = norm.n
-    k = int((~red.forced).sum())
-    pairs = n * (n - 1) // 2 - (n - k) * (n - k - 1) // 2
-    return pairs * (n - 1)
-
-
-def _time_share(deadline: Deadline) -> float | None:
-    """Seconds for one round: 40% of what is left, at least one second (never past the deadline)."""
-    left = deadline.remaining()
-    if left is None:
         return None
-    return min(left, max(1.0, 0.4 * left))
+    return min(left, max(1.0, fraction * left))
 
 
 def _agrees(a: float | None, b: float) -> bool:

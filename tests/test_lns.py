@@ -108,8 +108,11 @@ def test_lns_is_feasible_and_never_worse_than_its_start():
         assert ev.cost <= local * (1 + 1e-12)
         assert raw.objective == pytest.approx(ev.cost, rel=1e-12)
         assert raw.bound <= ev.cost * (1 + 1e-12)
-        assert raw.termination == Termination.COMPLETED
         info = raw.info["lns"]
+        if raw.termination == Termination.PROVEN:  # the tree met the Gomory-Hu bound
+            assert raw.bound == pytest.approx(ev.cost, rel=1e-9)
+            continue
+        assert raw.termination == Termination.COMPLETED
         assert info["stopped"] == "3 rounds in a row without improvement"
         assert set(info["kinds"]) <= set(KINDS)
         assert info["rounds"] >= 3

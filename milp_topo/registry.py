@@ -3,7 +3,7 @@
 Each entry names the function that implements a method (``module:function``) and
 the options it declares.  Nothing is imported until a method is used, so
 ``import milp_topo`` lists every method without loading Pyomo or HiGHS, and a
-method module never imports the dispatcher (:mod:`milp_topo.solve`).
+method module never imports the dispatcher (:mod:`milp_topo.dispatch`).
 
 A method is a function::
 
@@ -101,7 +101,7 @@ _TABLE: tuple[MethodSpec, ...] = (
     MethodSpec(
         "milp",
         "milp_topo.exact.milp.method:solve_milp",
-        "Pyomo MILP solved by HiGHS (relative gap 0), proven optimal",
+        "Pyomo MILP on normalised flows solved by HiGHS (gaps 0), proven optimal or infeasible",
         exact=True,
         options={
             "formulation": Option(
@@ -115,6 +115,7 @@ _TABLE: tuple[MethodSpec, ...] = (
             "tee": Option("bool", False, "print HiGHS's log"),
             "options": Option("mapping", None, "extra HiGHS options"),
             "interface": Option("choice", "direct", "hand-over to HiGHS", choices=("direct", "pyomo")),
+            "memory_limit": Option("float", None, "gigabytes the model may take (default: half the available memory)"),
         },
     ),
     MethodSpec(
@@ -125,6 +126,12 @@ _TABLE: tuple[MethodSpec, ...] = (
         options={
             "heuristic": Option("bool", True, "start from the local-search incumbent"),
             "shortcut": Option("bool", True, "return a feasible Gomory-Hu tree at once"),
+            "memory_limit": Option(
+                "int",
+                None,
+                "bytes the search may hold (default: a quarter of physical memory); past it: node_limit",
+                minimum=1,
+            ),
         },
     ),
     MethodSpec(

@@ -22,7 +22,7 @@ from milp_topo.errors import OptionError
 from milp_topo.exact.milp import build_model, model_tree, solve_model
 from milp_topo.exact.milp.presolve import reduce
 from milp_topo.heuristics.local import best_start, local_search
-from milp_topo.matheuristics.lns import solve_lns, spanning_tree_bound
+from milp_topo.matheuristics.lns import solve_lns
 from milp_topo.matheuristics.neighbourhoods import KINDS, neighbourhood
 
 
@@ -175,11 +175,3 @@ def test_lns_stops_near_its_time_limit():
     sol = solve(inst, method="lns", time_limit=2.0)
     assert time.perf_counter() - t < 2.0 + 6.0  # Gomory-Hu, the start and one round's overrun at most
     assert sol.evaluation.feasible
-
-
-def test_spanning_tree_bound_is_a_lower_bound():
-    for seed in range(4):
-        inst = _hotspot(7, seed, None)
-        opt = solve(inst, method="milp").objective
-        assert spanning_tree_bound(inst) <= opt * (1 + 1e-12)
-        assert spanning_tree_bound(inst) > 0

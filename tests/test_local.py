@@ -10,9 +10,10 @@ from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.solution import Status
 from milp_topo.core.trees import prufer_to_edges, root_tree
+from milp_topo.core.treestate import TreeState
 from milp_topo.errors import OptionError
 from milp_topo.exact.bruteforce import brute_force
-from milp_topo.heuristics.local import _move_deltas, _State, best_start, local_search, repair
+from milp_topo.heuristics.local import best_start, local_search, repair
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -20,11 +21,11 @@ def test_subtree_move_deltas_match_recomputed_traffic(seed):
     inst = random_instance(11, seed, density=0.6)
     rng = np.random.default_rng(seed)
     parent = root_tree(11, prufer_to_edges(rng.integers(0, 11, size=9).tolist(), 11), inst.root_index())
-    state = _State(inst, parent)
+    state = TreeState(inst, parent)
     for v in range(11):
         if parent[v] < 0:
             continue
-        delta = _move_deltas(state, v)
+        delta = state.move_deltas(v)
         for u in range(11):
             if np.isfinite(delta[u]):
                 moved = parent.copy()
@@ -81,3 +82,48 @@ def test_unlimited_budgets_local_search_from_gomory_hu_is_optimal():
     assert name == "gomory_hu_repaired"  # feasible as it is, and optimal (PROBLEM.md fact 2)
     res = local_search(inst, start)
     assert res.cost == pytest.approx(solve(inst).unconstrained_optimum, rel=1e-12)
+
+
+# ------------------------------------------- PROBLEM.md section 9: degree limits, team budget
+def _limited(seed: int):
+    rng = np.random.default_rng(seed)
+    inst = paper_instance(12, seed, (2, None)[seed % 2])
+    degrees = [int(rng.integers(3, 5)) if rng.random() < 0.7 else None for _ in range(12)]
+    return inst.with_limits(max_degree=degrees, max_total_hops=int(rng.integers(2, 12)) if seed % 3 else None)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_repair_meets_degree_limits_and_the_team_budget_or_gives_up(seed):
+    inst = _limited(seed)
+    r = inst.root_index()
+    rng = np.random.default_rng(seed)
+    parent = root_tree(12, prufer_to_edges(rng.integers(0, 12, size=10).tolist(), 12), r)
+    fixed = repair(inst, parent)
+    assert fixed is None or evaluate(inst, fixed).feasible
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_best_start_and_every_move_keep_the_limits(seed):
+    inst = _limited(seed)
+    r = inst.root_index()
+    start, name, costs = best_start(inst, r)
+    assert evaluate(inst, start).feasible
+    res = local_search(inst, start)
+    ev = evaluate(inst, res.parent)
+    assert ev.feasible and res.cost <= costs[name] * (1 + 1e-12)
+    # the same moves, one at a time, from the same start: each intermediate tree is feasible
+    state = TreeState(inst.normalized, start)
+    for v in range(inst.n):
+        if v == state.root:
+            continue
+        for u in range(inst.n):
+            if np.isfinite(state.move_deltas(v)[u]) and state.feasible_after_move(v, u):
+                moved = state.parent.copy()
+                moved[v] = u
+                assert evaluate(inst, moved).feasible
+
+
+def test_local_says_when_no_start_meets_the_limits():
+    inst = paper_instance(6, 0, 0).with_limits(default_max_degree=1)  # only n = 2 trees have degree 1
+    sol = solve(inst, method="local")
+    assert str(sol.status) == "infeasible" and "local found no tree" in sol.reason

@@ -30,25 +30,23 @@ from typing import Any
 
 import numpy as np
 
-from ..core.bounds import gomory_hu
 from ..core.evaluate import Evaluation, evaluate
 from ..core.instance import Instance
+from ..core.lower_bounds import reported_bound
 from ..core.result import Deadline, RawResult, Termination
 from ..exact.milp.highs import solve_model
 from ..exact.milp.model import build_model, model_tree
 from ..exact.milp.presolve import Reductions, reduce
 from ..heuristics.local import best_start, local_search
-from ..heuristics.paper.algorithms import greedy_tree
+from ..heuristics.paper.greedy import greedy_tree
 from .neighbourhoods import KINDS, SizeControl, neighbourhood
 
-__all__ = ["solve_lns", "spanning_tree_bound"]
+__all__ = ["solve_lns"]
 
 DEFAULT_STALL_ROUNDS = 30  # without a time limit: stop after this many rounds without improvement
 START_SHARE = 0.3  # of the time limit, at most, for the greedy and local start
 FIRST_SIZE = 10  # free nodes in the first neighbourhood
-# Seconds the Gomory-Hu computation takes at n = 200 on the benchmark machine (grows about as n^3):
-# only used to decide whether it fits the time limit, else the spanning-tree bound stands in.
-_GH_SECONDS_AT_200 = 3.5
+BOUND_SHARE = 0.25  # of the time limit, at most, for the lower bound
 # Seconds per estimated row (:func:`_estimated_rows`) for Pyomo to build a sub-model, at first
 # (method milp's measurement: 25 000 rows per second), then learned from every build; compiling
 # the model for HiGHS takes about COMPILE_FACTOR times the build again (measured at n = 40 and 80:
@@ -71,28 +69,6 @@ class _Stats:
     timed_out: int = 0
     highs_mismatches: int = 0
     rejected_infeasible: int = 0
-
-
-def spanning_tree_bound(instance: Instance) -> float:
-    """``2 * sum(S) - (weight of a maximum spanning tree of S)``: a lower bound on every tree's traffic.
-
-    Each of the ``n - 1`` tree edges joins one pair at distance 1; every other
-    pair is at least 2 apart, and the adjacent pairs weigh at most a maximum
-    spanning tree of ``S``.  ``O(n^2)``: for when Gomory-Hu does not fit the time.
-    """
-    from scipy.sparse.csgraph import minimum_spanning_tree
-
-    S = np.triu(instance.sym_flows, k=1)
-    if instance.n < 2 or not S.any():
-        return 0.0
-    top = float(S.max())
-    # maximum spanning tree = minimum over (top + 1 - S) on the same support, adjusted back
-    support = S > 0
-    inverted = np.where(support, 2.0 * top - S, 0.0)
-    mst = minimum_spanning_tree(inverted)
-    rows, cols = mst.nonzero()
-    heavy = float(S[rows, cols].sum() + S[cols, rows].sum())
-    return max(0.0, 2.0 * float(S.sum()) - heavy)
 
 
 def solve_lns(
@@ -132,8 +108,9 @@ def solve_lns(
     Returns
     -------
     RawResult
-        The best tree, ``bound`` the Gomory-Hu value (or, when that does not fit
-        the time limit, :func:`spanning_tree_bound`), termination ``proven``
+        The best tree, ``bound`` the strongest lower bound that fits a quarter of
+        the time (:func:`~milp_topo.core.lower_bounds.reported_bound`; a whole
+        problem's MILP dual bound when larger), termination ``proven``
         (the whole problem was re-solved to optimality), ``completed`` or
         ``time_limit``; ``info["lns"]`` holds the rounds, improvements, kinds
         tried, sizes and seconds per stage.  No tree (``parent=None``) only if
@@ -155,24 +132,17 @@ def solve_lns(
     seconds |= {"build": 0.0, "solve": 0.0}
     stats = _Stats()
 
-    # --- the bound ------------------------------------------------------------------
+    # --- the bound: the strongest that fits a quarter of the time (cached for the solution layer) ---
     t = time.perf_counter()
-    left = deadline.remaining()
-    gh_seconds = _GH_SECONDS_AT_200 * (n / 200.0) ** 3
-    gh_fits = left is None or gh_seconds <= 0.25 * left
-    if gh_fits:
-        # on the user's instance, whose cache the solution layer reuses; the value scales with the flows
-        bound, bound_source = gomory_hu(instance).cost / scale, "gomory_hu"
-    else:
-        bound, bound_source = spanning_tree_bound(norm), "spanning_tree"
+    lb = reported_bound(instance, root, deadline=deadline.share(BOUND_SHARE))
+    bound, bound_source = lb.value / scale, lb.source
     seconds["bound"] = time.perf_counter() - t
 
     # --- the start: the best feasible of greedy (and the other starts) and local search --
     t = time.perf_counter()
     start_info: dict[str, Any] = {}
-    # best_start's repaired Gomory-Hu tree needs a second cut tree (of the normalised flows)
-    repaired = left is None or gh_seconds <= 0.05 * left
-    current = _start(norm, root, deadline, seed, use_gomory_hu=repaired, info=start_info)
+    # best_start's repaired Gomory-Hu tree needs the cut tree: only when it fitted the bound's time
+    current = _start(norm, root, deadline, seed, use_gomory_hu=lb.unconstrained is not None, info=start_info)
     seconds["start"] = time.perf_counter() - t
     if current is None:
         return RawResult(

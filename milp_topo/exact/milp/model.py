@@ -20,8 +20,10 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
+from ...core.bounds import gomory_hu
+from ...core.evaluate import evaluate
 from ...core.instance import Instance
-from ...core.result import RawResult, Termination
+from ...core.result import Deadline, RawResult, Termination, TimeUp
 from ...core.trees import ancestor_matrix
 from ...errors import OptionError
 from .ancestor import build_ancestor_model
@@ -30,7 +32,7 @@ from .presolve import Reductions, reduce
 
 __all__ = ["build_model", "model_tree", "set_start", "solution_from_model", "FORMULATIONS", "DEFAULT_FORMULATION"]
 
-# name -> builder(instance, reductions, *, gomory_hu_cut) -> ConcreteModel.  Every
+# name -> builder(instance, reductions, *, gomory_hu_cut: float | None) -> ConcreteModel.  Every
 # builder must expose ``parent[u, v]`` over the reductions' candidate arcs (see
 # :func:`model_tree`) and the expression ``traffic``; :func:`set_start` loads a
 # start tree into whichever of the named components the model has.
@@ -46,6 +48,8 @@ def build_model(
     presolve: bool = True,
     gomory_hu_cut: bool = True,
     start: np.ndarray | None = None,
+    normalize: bool = False,
+    reductions: Reductions | None = None,
     fixed_parents: Mapping[int, int] | None = None,
 ) -> pyo.ConcreteModel:
     """Build the MILP for ``instance`` rooted at node index ``root``; never solves.
@@ -64,42 +68,89 @@ def build_model(
         Add ``traffic >= GH`` (PROBLEM.md fact 2) as a constraint.
     start : numpy.ndarray, optional
         A feasible parent array to load as the variables' initial values
-        (default: the initial tree, which is always feasible).
+        (default: the initial tree when it meets every limit; with degree
+        limits it may not, and then no start is loaded).
+    normalize : bool
+        Build on :attr:`Instance.normalized` (flows divided by
+        :attr:`Instance.flow_scale`, so the largest requirement is 1): the
+        objective is then ``traffic / flow_scale``, and HiGHS's absolute
+        tolerances never meet the user's unit.  The method ``milp`` always
+        builds this way.  Default ``False``: the objective is in the user's
+        units, as a user adding rows of their own expects.
+    reductions : Reductions, optional
+        Candidate sets already computed by :func:`~.presolve.reduce` for this
+        instance and root (with the same ``presolve`` setting).
     fixed_parents : mapping int -> int, optional
         Node index -> the parent index it must keep: the model of that
         restriction (:func:`~.presolve.reduce`; the large-neighbourhood search
-        re-solves the other nodes).  A ``start`` must then respect it.
+        re-solves the other nodes).  A ``start`` must then respect it; without
+        one no start is loaded (the initial tree need not respect it).
 
     Returns
     -------
     pyomo.environ.ConcreteModel
         Components named as in the maths: ``parent[u, v]``, ``nonmoving[v]``,
         ``anchor[v, w]``, ``level[v]``, ``anc[w, v]``, ``sep[w, a, b]``, the
-        expression ``traffic`` and the objective ``obj``.  ``model.reductions``
-        holds the candidate sets, ``model.instance`` the instance.
+        expression ``traffic``, the objective ``obj`` and, with limits
+        (PROBLEM.md section 9), ``team_budget`` and ``max_degree[v]``.
+        ``model.reductions`` holds the candidate sets, ``model.instance`` the
+        user's instance, ``model.flow_scale`` the unit of ``traffic`` (1.0
+        unless ``normalize``): the cost in the user's units is
+        ``flow_scale * value(traffic)``.
 
     Examples
     --------
-    >>> from milp_topo.instance import read_instance
-    >>> inst = read_instance("instances/paper_example.json")  # doctest: +SKIP
-    >>> m = build_model(inst)                                  # doctest: +SKIP
-    >>> m.obj.sense == pyo.minimize                            # doctest: +SKIP
-    True
+    >>> from milp_topo import read_instance
+    >>> inst = read_instance("instances/paper_example.json")
+    >>> m = build_model(inst)
+    >>> m.obj.sense == pyo.minimize, m.flow_scale, round(pyo.value(m.traffic), 6)  # the start: Gi
+    (True, 1.0, 2.85)
     """
     formulation = DEFAULT_FORMULATION if formulation is None else formulation
     if formulation not in FORMULATIONS:
         raise OptionError("formulation", f"unknown formulation {formulation!r} (available: {', '.join(FORMULATIONS)})")
     r = instance.root_index() if root is None else int(root)
-    red = reduce(instance, r, enabled=presolve, fixed_parents=fixed_parents)
-    m = FORMULATIONS[formulation](instance, red, gomory_hu_cut=gomory_hu_cut)
+    data = instance.normalized if normalize else instance
+    red = reduce(data, r, enabled=presolve, fixed_parents=fixed_parents) if reductions is None else reductions
+    cut = None
+    if gomory_hu_cut:
+        _, cut, _ = gomory_hu_of(instance)
+        cut = cut if normalize else cut * instance.flow_scale
+    m = FORMULATIONS[formulation](data, red, gomory_hu_cut=cut)
     m.formulation = formulation
-    if start is not None or not fixed_parents:  # the initial tree need not respect fixed_parents
-        set_start(m, instance.initial_parent(r) if start is None else start)
+    m.instance = instance
+    m.flow_scale = instance.flow_scale if normalize else 1.0
+    if start is not None:
+        set_start(m, start)
+    elif not fixed_parents and evaluate(instance, instance.initial_parent(r)).feasible:
+        set_start(m, instance.initial_parent(r))
     for v, p in (fixed_parents or {}).items():
         g = int(red.initial_parent[v])
         if int(p) != g and not red.forced[v]:
             m.parent[g, int(v)].fix(0)  # the structural Gi arc of a node fixed elsewhere (see reduce)
     return m
+
+
+def gomory_hu_of(
+    instance: Instance, deadline: Deadline | None = None
+) -> tuple[list[tuple[int, int]] | None, float, Instance]:
+    """The Gomory-Hu tree's edges, its cost in normalised units, and the instance it is cached on.
+
+    Computed on the user's instance, where it is cached and shared with the
+    solution layer and the heuristics (one computation per solve); the tree does
+    not depend on the unit.  If that overflows (flows near the ends of the float
+    range), the normalised instance is used instead.  If ``deadline`` passes
+    first, the edges are ``None`` and the cost ``-inf`` (no bound from it).
+    """
+    try:
+        try:
+            gh = gomory_hu(instance, deadline=deadline)
+            return gh.edges, gh.cost / instance.flow_scale, instance
+        except (OverflowError, FloatingPointError):
+            gh = gomory_hu(instance.normalized, deadline=deadline)
+            return gh.edges, gh.cost, instance.normalized
+    except TimeUp:
+        return None, -np.inf, instance
 
 
 FORMULATIONS["ancestor"] = build_ancestor_model
@@ -112,15 +163,16 @@ def set_start(model: pyo.ConcreteModel, parent: np.ndarray) -> None:
     Raises
     ------
     ValueError
-        If the tree uses an arc the reductions removed (it cannot be feasible).
+        If the tree breaks a limit, or uses an arc the reductions removed (it
+        cannot be feasible).
     """
-    from ...core.evaluate import evaluate
-
     instance: Instance = model.instance
     red: Reductions = model.reductions
     ev = evaluate(instance, np.asarray(parent, dtype=np.int64))
     if ev.root_index != red.root:
         raise ValueError("start tree has a different root than the model")
+    if not ev.feasible:
+        raise ValueError("start tree is infeasible: " + "; ".join(x.describe() for x in ev.violations))
     z = ancestor_matrix(ev.parent)
     for v in red.movable:
         p = int(ev.parent[v])

@@ -46,6 +46,9 @@ __all__ = ["solve_lns"]
 DEFAULT_STALL_ROUNDS = 30  # without a time limit: stop after this many rounds without improvement
 START_SHARE = 0.3  # of the time limit, at most, for the greedy and local start
 FIRST_SIZE = 10  # free nodes in the first neighbourhood
+# Seconds one pass of local search's subtree moves takes at n = 500 (measured: 19.7 s, teams,
+# h_max = 10); it grows about as n^3.  The search checks its clock only between passes.
+_LOCAL_PASS_SECONDS_AT_500 = 20.0
 BOUND_SHARE = 0.25  # of the time limit, at most, for the lower bound
 # Seconds per estimated row (:func:`_estimated_rows`) for Pyomo to build a sub-model, at first
 # (method milp's measurement: 25 000 rows per second), then learned from every build; compiling
@@ -305,6 +308,11 @@ def _start(
     name = min(feasible, key=lambda k: (feasible[k].cost, k))
     best = feasible[name]
     share = deadline.share(START_SHARE).remaining()
+    pass_seconds = _LOCAL_PASS_SECONDS_AT_500 * (norm.n / 500.0) ** 3
+    if share is not None and pass_seconds > share:
+        # local search looks at the clock only between moves: one pass would overrun the limit
+        info |= {"from": name, "tree": name, "local": f"skipped: one move pass is estimated at {pass_seconds:.0f} s"}
+        return best
     found = local_search(norm, best.parent, time_limit=share, seed=0 if seed is None else seed, start=name)
     ev = evaluate(norm, found.parent)
     info |= {"from": name, "local_cost": ev.cost, "local_moves": found.moves, "local_swaps": found.swaps}

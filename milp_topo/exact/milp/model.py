@@ -14,6 +14,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,7 @@ def build_model(
     start: np.ndarray | None = None,
     normalize: bool = False,
     reductions: Reductions | None = None,
+    fixed_parents: Mapping[int, int] | None = None,
 ) -> pyo.ConcreteModel:
     """Build the MILP for ``instance`` rooted at node index ``root``; never solves.
 
@@ -78,6 +80,11 @@ def build_model(
     reductions : Reductions, optional
         Candidate sets already computed by :func:`~.presolve.reduce` for this
         instance and root (with the same ``presolve`` setting).
+    fixed_parents : mapping int -> int, optional
+        Node index -> the parent index it must keep: the model of that
+        restriction (:func:`~.presolve.reduce`; the large-neighbourhood search
+        re-solves the other nodes).  A ``start`` must then respect it; without
+        one no start is loaded (the initial tree need not respect it).
 
     Returns
     -------
@@ -104,7 +111,7 @@ def build_model(
         raise OptionError("formulation", f"unknown formulation {formulation!r} (available: {', '.join(FORMULATIONS)})")
     r = instance.root_index() if root is None else int(root)
     data = instance.normalized if normalize else instance
-    red = reduce(data, r, enabled=presolve) if reductions is None else reductions
+    red = reduce(data, r, enabled=presolve, fixed_parents=fixed_parents) if reductions is None else reductions
     cut = None
     if gomory_hu_cut:
         _, cut, _ = gomory_hu_of(instance)
@@ -115,8 +122,12 @@ def build_model(
     m.flow_scale = instance.flow_scale if normalize else 1.0
     if start is not None:
         set_start(m, start)
-    elif evaluate(instance, instance.initial_parent(r)).feasible:
+    elif not fixed_parents and evaluate(instance, instance.initial_parent(r)).feasible:
         set_start(m, instance.initial_parent(r))
+    for v, p in (fixed_parents or {}).items():
+        g = int(red.initial_parent[v])
+        if int(p) != g and not red.forced[v]:
+            m.parent[g, int(v)].fix(0)  # the structural Gi arc of a node fixed elsewhere (see reduce)
     return m
 
 

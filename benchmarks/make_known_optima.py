@@ -118,8 +118,8 @@ def specs() -> Iterator[dict[str, Any]]:
         (10, 36, 3, 3),
         (11, 37, 10, 4),
         (12, 38, 10, 3),
-        (8, 39, None, 2),
-        (10, 40, None, 3),
+        (8, 39, 10, 2),
+        (10, 40, 3, 3),
     ):
         yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"default_max_degree": degree}}
     for n, seed, hmax, team, degree in (
@@ -132,7 +132,7 @@ def specs() -> Iterator[dict[str, Any]]:
         (11, 47, 3, 3, 3),
         (12, 48, 10, 5, 3),
         (9, 49, None, 8, 2),
-        (12, 50, None, 10, 3),
+        (12, 50, 3, 10, 3),
     ):
         yield {
             "kind": "paper",
@@ -155,6 +155,9 @@ def specs() -> Iterator[dict[str, Any]]:
         }
     for n, seed, hmax in ((8, 54, 10), (10, 55, None)):
         yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"max_degree": {"root": 2}}}
+    # No tree meets the limits: proven infeasible by both exact methods.
+    for n, seed, hmax, degree in ((6, 56, 3, 1), (7, 57, 1, 2), (8, 58, 0, 2)):
+        yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"default_max_degree": degree}}
 
 
 def file_name(spec: dict[str, Any]) -> str:

@@ -115,7 +115,13 @@ _TABLE: tuple[MethodSpec, ...] = (
             "tee": Option("bool", False, "print HiGHS's log"),
             "options": Option("mapping", None, "extra HiGHS options"),
             "interface": Option("choice", "direct", "hand-over to HiGHS", choices=("direct", "pyomo")),
-            "memory_limit": Option("float", None, "gigabytes the model may take (default: half the available memory)"),
+            "memory_limit": Option(
+                "int",
+                None,
+                "bytes the model may take (default: half the available memory)",
+                minimum=1,
+                cli="--memory-limit",
+            ),
         },
     ),
     MethodSpec(

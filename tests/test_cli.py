@@ -79,7 +79,7 @@ def test_evaluate_reports_each_violation(capsys, tmp_path, paper_example_path):
         ),
         (
             ["solve", "{paper}", "--method", "greedy", "--threads", "2"],
-            "--threads: applies to --method milp, not 'greedy'",
+            "--threads: applies to --method milp or lns, not 'greedy'",
         ),
         (["solve", "{paper}", "--method", "simplex"], "method: unknown method 'simplex'"),
         (["evaluate", "{paper}", "{schema}"], "expected a JSON object with 'edges' or 'parent'"),

@@ -268,7 +268,7 @@ def test_user_model_is_in_user_units_and_normalised_on_request(paper_example_pat
 
 def test_a_model_over_the_memory_limit_is_not_built():
     inst = paper_instance(30, 0, 10)
-    sol = solve(inst, method="milp", memory_limit=1e-3, shortcut=False, start="heuristic")
+    sol = solve(inst, method="milp", memory_limit=1_000_000, shortcut=False, start="heuristic")
     assert sol.status == Status.FEASIBLE and sol.termination == Termination.NODE_LIMIT
     info = sol.info["model_not_built"]
     assert "GB" in info["reason"] and info["estimated_bytes"] > info["allowed_bytes"] == 1e6

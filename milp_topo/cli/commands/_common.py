@@ -46,16 +46,28 @@ def time_limit_type(text: str) -> float:
     return value
 
 
-def _budget_type(text: str) -> int | None:
-    if text in ("unlimited", "inf", "none", "null"):
-        return None
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer or 'unlimited', got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"budget must be non-negative, got {text!r}")
-    return value
+def integer_type(minimum: int, *, none_word: str | None = None):
+    """An argparse type: an integer >= ``minimum``; with ``none_word``, that word (and its synonyms) gives ``None``."""
+    kind = "non-negative" if minimum == 0 else "positive" if minimum == 1 else f">= {minimum}"
+    expected = f"expected a {kind} integer" + (f" or {none_word!r}" if none_word else "")
+
+    def parse(text: str) -> int | None:
+        if none_word and text.strip().lower() in ("unlimited", "inf", "none", "null"):
+            return None
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{expected}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{expected}, got {text!r}")
+        return value
+
+    return parse
+
+
+_budget_type = integer_type(0, none_word="unlimited")
+seed_type = integer_type(0)
+positive_int = integer_type(1)
 
 
 def add_instance_options(p: argparse.ArgumentParser) -> None:
@@ -105,17 +117,6 @@ def add_root_options(p: argparse.ArgumentParser) -> None:
         help="root node id, 'random' (seeded) or 'best' (try every root); default: the file's root",
     )
     p.add_argument("--seed", type=seed_type, default=None, metavar="S", help="seed (an integer >= 0) for random roots")
-
-
-def seed_type(text: str) -> int:
-    """argparse type: a non-negative integer seed."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
-    return value
 
 
 def add_output_options(p: argparse.ArgumentParser) -> None:
@@ -278,7 +279,7 @@ def add_method_options(p: argparse.ArgumentParser) -> None:
     """The per-method flags; which method takes which is the registry's (``milp_topo.METHODS``)."""
     p.add_argument("--formulation", default=None, metavar="F", help="milp: formulation, anchor (default) or ancestor")
     p.add_argument("--no-presolve", action="store_true", help="milp: build without the budget reductions")
-    p.add_argument("--threads", type=_positive_int, default=None, metavar="N", help="milp: HiGHS threads (>= 1)")
+    p.add_argument("--threads", type=positive_int, default=None, metavar="N", help="milp: HiGHS threads (>= 1)")
     p.add_argument(
         "--bound",
         choices=("paper", "corrected"),
@@ -290,7 +291,7 @@ def add_method_options(p: argparse.ArgumentParser) -> None:
         type=_size_type,
         default=None,
         metavar="SIZE",
-        help="bnb: memory allowance of the search, e.g. 2G or 500M (default: a quarter of the machine)",
+        help="milp, bnb: memory the model or the search may take, e.g. 2G or 500M (default: a share of the machine)",
     )
 
 
@@ -323,26 +324,7 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
     return options
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _limit_type(text: str) -> int | None:
-    if text in ("none", "null", "unlimited"):
-        return None
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer or 'none', got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer or 'none', got {text!r}")
-    return value
+_limit_type = integer_type(0, none_word="none")
 
 
 def add_limit_options(p: argparse.ArgumentParser) -> None:

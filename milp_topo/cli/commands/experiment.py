@@ -19,7 +19,7 @@ import argparse
 import sys
 
 from ...errors import OptionError
-from ._common import time_limit_type
+from ._common import positive_int, time_limit_type
 
 NAME = "experiment"
 HELP = "run the paper's Fig. 1 / Fig. 2 experiments (or a sweep) over every method"
@@ -71,23 +71,13 @@ def _hmax_list(text: str) -> list[int | None]:
     return out
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
 def configure(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("kind", choices=KINDS, help="fig1, fig2 or sweep")
     p.add_argument("--out", required=True, metavar="FILE", help="results file, .csv or .parquet (appended to)")
     p.add_argument("--sizes", type=_int_list, metavar="N", help="sizes n, e.g. 3..15 or 16..30:2 (sweep: required)")
     p.add_argument("--hmax", type=_hmax_list, metavar="H", help="budget caps: 1,3,10 (default) or unlimited")
-    p.add_argument("--instances", type=_positive_int, metavar="K", help="instances per size (default 50)")
+    p.add_argument("--instances", type=positive_int, metavar="K", help="instances per size (default 50)")
     p.add_argument(
         "--methods",
         metavar="M,M",
@@ -97,7 +87,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--roots",
-        type=_positive_int,
+        type=positive_int,
         metavar="K",
         help="solve every root and mark the first K random root draws (fig2: default 5)",
     )
@@ -115,7 +105,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         metavar="KIND,KIND",
         help=f"traffic patterns, comma-separated: {TRAFFIC_HELP}; default uniform",
     )
-    p.add_argument("--workers", type=_positive_int, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=positive_int, metavar="N", help="local worker processes (default: all cores)")
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",

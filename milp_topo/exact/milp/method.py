@@ -51,7 +51,7 @@ def solve_milp(
     tee: bool = False,
     options: dict[str, Any] | None = None,
     interface: str = "direct",
-    memory_limit: float | None = None,
+    memory_limit: int | None = None,
 ) -> RawResult:
     """Method ``milp``: solve the rooted problem exactly with the MILP.
 
@@ -80,8 +80,8 @@ def solve_milp(
         incumbent is then never worse than the heuristics'), else
         ``"initial"``; always ``"initial"`` for ``ancestor`` (its behaviour as
         first measured).
-    memory_limit : float, optional
-        Gigabytes the model may take (Pyomo objects, the compiled matrix and
+    memory_limit : int, optional
+        Bytes the model may take (Pyomo objects, the compiled matrix and
         HiGHS's copy, estimated from the row and nonzero counts before
         building).  Default: half the memory available when the method starts.
         A model estimated above it is not built; the start tree is returned
@@ -387,7 +387,7 @@ def _estimated_bytes(nonzeros: int) -> float:
 
 
 def _fits(
-    red: Reductions, formulation: str, deadline: Deadline, memory_limit: float | None, *, cpu_share: float = 1.0
+    red: Reductions, formulation: str, deadline: Deadline, memory_limit: int | None, *, cpu_share: float = 1.0
 ) -> tuple[str, dict[str, Any]] | None:
     """``None`` if the model fits the time and memory left, else ``("time" | "memory", estimate)``."""
     rows, nonzeros = _estimated_size(red, formulation)
@@ -399,7 +399,7 @@ def _fits(
             reason = f"the model ({rows} rows) would take about {seconds:.3g} s to build, {left:.3g} s are left"
             return "time", {**estimate, "estimated_build_seconds": seconds, "reason": reason}
     need = _estimated_bytes(nonzeros)
-    allowed = memory_limit * 1e9 if memory_limit is not None else _MEMORY_SHARE * _available_memory()
+    allowed = float(memory_limit) if memory_limit is not None else _MEMORY_SHARE * _available_memory()
     if need > allowed:
         reason = f"the model ({rows} rows) would need about {need / 1e9:.3g} GB, {allowed / 1e9:.3g} GB are allowed"
         return "memory", {**estimate, "estimated_bytes": need, "allowed_bytes": allowed, "reason": reason}

@@ -108,9 +108,14 @@ def local_search(
         if deadline is not None and time.perf_counter() > deadline:
             timed_out = True
             break
-        if _best_subtree_move(state):
+        moved, late = _best_subtree_move(state, deadline)
+        if moved:
             state = TreeState(work, state.parent, initial_parent=state.initial_parent)
             n_moves += 1
+        if late:
+            timed_out = True
+            break
+        if moved:
             continue
         if swaps and _best_swap(state, rng, max_swap_pairs, deadline):
             state = TreeState(work, state.parent, initial_parent=state.initial_parent)
@@ -135,12 +140,21 @@ def _root_of(parent: np.ndarray) -> int:
     return int(roots[0]) if len(roots) else 0
 
 
-def _best_subtree_move(state: TreeState) -> bool:
-    """Apply the best improving feasible subtree move (in place); False if none."""
+def _best_subtree_move(state: TreeState, deadline: float | None = None) -> tuple[bool, bool]:
+    """Apply the best improving feasible subtree move (in place).
+
+    Returns (whether a move was made, whether the deadline cut the pass short).  A
+    pass costs ``O(n^3)``, so the clock is read for every node: a pass the deadline
+    interrupts still applies the best move found so far.
+    """
     best = (-_RTOL * state.cost, -1, -1)
+    late = False
     for v in range(len(state.parent)):
         if v == state.root:
             continue
+        if deadline is not None and time.perf_counter() > deadline:
+            late = True
+            break
         delta = state.move_deltas(v)
         for u in np.argsort(delta, kind="stable"):
             d = float(delta[u])
@@ -150,9 +164,9 @@ def _best_subtree_move(state: TreeState) -> bool:
                 best = (d, v, int(u))
                 break
     if best[1] < 0:
-        return False
+        return False, late
     state.parent[best[1]] = best[2]
-    return True
+    return True, late
 
 
 def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadline: float | None) -> bool:

@@ -487,3 +487,16 @@ def test_greedy_on_the_papers_example_at_scale_1e_minus_200(paper_example_path):
     assert b.evaluation.parent.tolist() == a.evaluation.parent.tolist()
     assert str(b.status) == str(a.status) == "feasible"
     assert b.objective == pytest.approx(2.15e-200, rel=1e-9)
+
+
+def test_greedy_stops_at_its_deadline_with_a_feasible_tree():
+    from milp_topo.core.result import Deadline
+    from milp_topo.heuristics.paper import greedy_tree
+
+    inst = paper_instance(40, 2, None)  # every node active: 39 attachments
+    res = greedy_tree(inst, inst.root_index(), deadline=Deadline(0.0))  # already past
+    assert res.timed_out and res.attach_order == ()
+    ev = evaluate(inst, res.parent)
+    assert ev.feasible and ev.cost == pytest.approx(res.cost, rel=1e-12)
+    full = greedy_tree(inst, inst.root_index(), deadline=Deadline.never())
+    assert not full.timed_out and full.cost <= res.cost * (1 + 1e-12)

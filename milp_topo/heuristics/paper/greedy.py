@@ -13,6 +13,7 @@ import numpy as np
 
 from ...core.evaluate import traffic
 from ...core.instance import Instance
+from ...core.result import Deadline
 from .passive import reposition_passive
 from .selection import MovingSets, select_moving_nodes
 from .working import RTOL, WorkingTree, limit_mask, traffic_within
@@ -53,9 +54,10 @@ class GreedyResult:
     cost_evaluations: int
     feasible_pairs: int
     blocked: str | None = None
+    timed_out: bool = False  # the deadline stopped the attachments; the rest hang below G' as in Gi
 
 
-def greedy_tree(instance: Instance, root: int) -> GreedyResult:
+def greedy_tree(instance: Instance, root: int, *, deadline: Deadline | None = None) -> GreedyResult:
     """Algorithm 5 (greedy) with Algorithms 2 and 4, in ``O(n^3)`` time.
 
     Starting from ``G'``, each step evaluates every unplaced ``A_M`` node ``u``
@@ -91,6 +93,11 @@ def greedy_tree(instance: Instance, root: int) -> GreedyResult:
     instance : Instance
     root : int
         Root index.
+    deadline : Deadline, optional
+        Checked before every attachment (one costs ``O(n^2)``, ``n`` of them): once
+        it passes, the ``A_M`` nodes not yet attached hang below their nearest
+        ``G'`` ancestors (always within their budgets, Algorithm 2) and
+        :attr:`GreedyResult.timed_out` is set.
 
     Returns
     -------
@@ -125,7 +132,11 @@ def greedy_tree(instance: Instance, root: int) -> GreedyResult:
     limited = instance.has_limits
     blocked = None
     attach_order: list[tuple[int, int]] = []
+    timed_out = False
     while unplaced:
+        if deadline is not None and deadline.expired():
+            timed_out = True
+            break
         U = np.asarray(unplaced)
         members = np.asarray(tree.members)
         delta = C[np.ix_(U, members)] + s[U, None]
@@ -165,7 +176,7 @@ def greedy_tree(instance: Instance, root: int) -> GreedyResult:
         s += S[:, u]
     par = tree.parent.copy()
     par[sets.root] = -1
-    for u in unplaced:  # only when the limits blocked: below the nearest G' ancestor
+    for u in unplaced:  # only when the limits blocked or time ran out: below the nearest G' ancestor
         g = int(sets.initial_parent[u])
         while not sets.kept[g]:
             g = int(sets.initial_parent[g])
@@ -178,10 +189,11 @@ def greedy_tree(instance: Instance, root: int) -> GreedyResult:
     par = placed
     return GreedyResult(
         parent=par,
-        cost=float(cost) if blocked is None else traffic(instance, par),
+        cost=float(cost) if blocked is None and not timed_out else traffic(instance, par),
         sets=sets,
         attach_order=tuple(attach_order),
         cost_evaluations=int(evaluations),
         feasible_pairs=int(feasible_pairs),
         blocked=blocked,
+        timed_out=timed_out,
     )

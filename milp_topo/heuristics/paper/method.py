@@ -28,7 +28,8 @@ __all__ = ["solve_greedy", "solve_paper_bnb"]
 def solve_greedy(instance: Instance, root: int, *, deadline: Deadline, seed: int | None = None) -> RawResult:
     """Method ``greedy``: Algorithms 2, 5 and 4.
 
-    Polynomial, so it always runs to completion (``deadline`` is not needed);
+    Polynomial (``O(n^3)``); past the deadline the nodes not yet attached keep
+    their place below ``G'`` (termination ``time_limit``);
     ``seed`` is unused (the greedy is deterministic).  Status ``feasible``: a
     heuristic proves nothing.  ``info`` carries ``moving_sets`` (``A_M``, ``P_M``,
     ``G_prime``) and ``greedy`` (work counts, and ``fallback`` when a limit
@@ -42,8 +43,9 @@ def solve_greedy(instance: Instance, root: int, *, deadline: Deadline, seed: int
     (<Status.FEASIBLE: 'feasible'>, 2.15, ['D', 'E'])
     """
     work = instance.normalized
-    res = greedy_tree(work, root)
+    res = greedy_tree(work, root, deadline=deadline)
     ids = instance.nodes
+    done = Termination.TIME_LIMIT if res.timed_out else Termination.COMPLETED
     info: dict[str, Any] = {
         "moving_sets": res.sets.to_dict(instance),
         "greedy": {
@@ -53,11 +55,9 @@ def solve_greedy(instance: Instance, root: int, *, deadline: Deadline, seed: int
         },
     }
     if not instance.has_limits:
-        return RawResult(
-            parent=res.parent, termination=Termination.COMPLETED, objective=res.cost * instance.flow_scale, info=info
-        )
+        return RawResult(parent=res.parent, termination=done, objective=res.cost * instance.flow_scale, info=info)
     why = res.blocked or "its tree breaks a limit"
-    return _within_limits(instance, root, res.parent, res.cost, "greedy", why, info, Termination.COMPLETED)
+    return _within_limits(instance, root, res.parent, res.cost, "greedy", why, info, done)
 
 
 def solve_paper_bnb(

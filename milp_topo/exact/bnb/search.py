@@ -241,9 +241,15 @@ def branch_and_bound(
         memory_limit = default_memory_limit()
     scale = instance.flow_scale
     work = instance.normalized
-    # On the normalised flows too: whatever the unit, the same tree and floor.
-    gh = gomory_hu(work)
-    res = _solve(work, root, deadline, gh.edges, gh.cost, heuristic, shortcut, memory_limit)
+    # On the normalised flows too: whatever the unit, the same tree and floor.  The cut
+    # tree costs about n^3 (minutes on dense flows at n = 1000): it gets at most a third of
+    # the time, and past that the search goes on without the shortcut and with floor 0.
+    try:
+        gh = gomory_hu(work, deadline=deadline.share(1 / 3))
+        gh_edges, gh_cost = gh.edges, gh.cost
+    except TimeUp:
+        gh_edges, gh_cost = None, 0.0
+    res = _solve(work, root, deadline, gh_edges, gh_cost, heuristic, shortcut, memory_limit)
     res.cost *= scale
     res.bound *= scale
     return res
@@ -253,7 +259,7 @@ def _solve(
     work: Instance,
     root: int,
     deadline: Deadline,
-    gh_edges: list[tuple[int, int]],
+    gh_edges: list[tuple[int, int]] | None,
     floor: float,
     heuristic: bool,
     shortcut: bool,
@@ -305,8 +311,8 @@ def _solve(
     if prob.feasible(prob.pi):
         search.offer(prob.pi, prob.cost(prob.pi), "initial")
         search.source = "initial"
-    gh_parent = root_tree(n, gh_edges, root)
-    if shortcut and prob.feasible(gh_parent):
+    gh_parent = None if gh_edges is None else root_tree(n, gh_edges, root)
+    if shortcut and gh_parent is not None and prob.feasible(gh_parent):
         # The unconstrained optimum is feasible: its cost is a lower bound, so it is optimal.
         search.offer(gh_parent, prob.cost(gh_parent), "gomory_hu")
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)

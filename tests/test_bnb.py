@@ -432,8 +432,12 @@ def test_an_expired_deadline_returns_at_once_with_the_initial_tree_and_the_floor
     res = branch_and_bound(inst, inst.root_index(), deadline=expired())
     assert not res.proven and res.stopped == "time_limit"
     assert np.array_equal(res.parent, inst.initial_parent(inst.root_index()))
-    assert res.bound == pytest.approx(gomory_hu(inst).cost, rel=1e-12)
-    assert res.bound <= res.cost
+    # No time for even the Gomory-Hu floor (it gets a third of the limit): nothing is claimed.
+    assert res.bound == 0.0 and res.bound <= res.cost
+    # With the floor already computed (cached on the instance), it is the bound.
+    gomory_hu(inst.normalized)
+    again = branch_and_bound(inst, inst.root_index(), deadline=expired())
+    assert again.bound == pytest.approx(gomory_hu(inst).cost, rel=1e-12) and again.bound <= again.cost
 
 
 def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():

@@ -233,7 +233,7 @@ def best_start(
         except ImportError:  # pragma: no cover - the greedy is another module's
             greedy_tree = None
         if greedy_tree is not None:
-            tree = greedy_tree(work, root).parent
+            tree = greedy_tree(work, root, deadline=deadline).parent
             cands["greedy"] = feasible_or_repaired(instance, tree) if instance.has_limits else tree
     costs: dict[str, float] = {}
     for name, par in cands.items():

@@ -293,11 +293,12 @@ def _start(
     cands: dict[str, np.ndarray] = {}
     if use_gomory_hu:
         try:
-            tree, name, costs = best_start(norm, root)  # initial, repaired Gomory-Hu tree, greedy
+            tree, name, costs = best_start(norm, root, deadline=deadline)  # initial, repaired GH tree, greedy
             cands[name] = tree
         except ValueError:  # none of them meets the limits
             pass
-    cands.setdefault("greedy", greedy_tree(norm, root).parent)
+    if "greedy" not in cands:
+        cands["greedy"] = greedy_tree(norm, root, deadline=deadline).parent
     cands.setdefault("initial", norm.initial_parent(root))
     evs = {name: evaluate(norm, np.asarray(p, dtype=np.int64)) for name, p in cands.items()}
     info["costs"] = {name: ev.cost for name, ev in evs.items()}

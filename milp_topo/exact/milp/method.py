@@ -22,7 +22,7 @@ import pyomo.environ as pyo
 
 from ...core.evaluate import evaluate, traffic
 from ...core.instance import Instance
-from ...core.result import Deadline, RawResult, Termination
+from ...core.result import Deadline, RawResult, Termination, TimeUp
 from ...core.trees import root_tree
 from ...errors import OptionError, SolverBug
 from .highs import solve_model
@@ -118,7 +118,10 @@ def solve_milp(
     if deadline.expired():
         return run.stopped("gomory_hu")
 
-    red = reduce(inst, root, enabled=presolve)
+    try:
+        red = reduce(inst, root, enabled=presolve, deadline=deadline)
+    except TimeUp:
+        return run.stopped("presolve")
     run.stage("presolve")
     run.info["presolve"] = dict(red.stats)
     if red.infeasible is not None:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...core.instance import Instance
+from ...core.result import Deadline
 from ...core.trees import ancestor_matrix, bfs_order, children_lists
 
 __all__ = ["Reductions", "reduce"]
@@ -93,7 +94,12 @@ class Reductions:
 
 
 def reduce(
-    instance: Instance, root: int, *, enabled: bool = True, fixed_parents: Mapping[int, int] | None = None
+    instance: Instance,
+    root: int,
+    *,
+    enabled: bool = True,
+    fixed_parents: Mapping[int, int] | None = None,
+    deadline: Deadline | None = None,
 ) -> Reductions:
     """Compute the candidate sets for ``instance`` rooted at index ``root``.
 
@@ -111,7 +117,12 @@ def reduce(
     its ``Gi`` parent as a non-moving parent) and each ``Gi`` descendant ``c``
     at least ``d_Gi(c, v)`` hops (fact 5), so the team moves at least
     ``1 + sum_c d_Gi(c, v)``.
+
+    The candidate parent sets cost up to ``O(n^3)`` (minutes at n = 2000): with
+    a ``deadline`` the loops check it and raise
+    :class:`~milp_topo.core.result.TimeUp` once it passes.
     """
+    check = deadline.check if deadline is not None else (lambda: None)
     n = instance.n
     pi = instance.initial_parent(root)
     h = instance.budget_caps()
@@ -143,6 +154,7 @@ def reduce(
     anchors: dict[int, list[int]] = {}
     level_cap: dict[tuple[int, int], int] = {}
     for v in range(n):
+        check()
         if forced[v]:
             continue
         outside = ~zi[v]
@@ -156,6 +168,7 @@ def reduce(
 
     parents: list[list[int]] = [[] for _ in range(n)]
     for v in range(n):
+        check()
         if v == root:
             continue
         if forced[v]:
@@ -176,7 +189,9 @@ def reduce(
     if fixed_parents is not None:
         forced, anchors, level_cap, parents = _restrict(pi, order, forced, anchors, level_cap, parents, fixed_parents)
 
+    check()
     ancestors = _candidate_ancestors(n, root, parents)
+    check()
     arcs = sum(len(p) for p in parents)
     n_forced = int(forced.sum()) - 1
     n_movable = int((~forced).sum())
@@ -200,7 +215,7 @@ def reduce(
     }
     if team is not None:
         stats["forced_by_team_budget"] = by_team
-    moving_parents, moving_ancestors = _moving_relations(n, forced, anchors, level_cap, parents)
+    moving_parents, moving_ancestors = _moving_relations(n, forced, anchors, level_cap, parents, check)
     stats["moving_parent_arcs"] = sum(len(p) for p in moving_parents)
     stats["moving_ancestor_pairs"] = sum(len(a) for a in moving_ancestors)
     if fixed_parents is not None:
@@ -243,6 +258,7 @@ def _moving_relations(
     anchors: dict[int, list[int]],
     level_cap: dict[tuple[int, int], int],
     parents: list[list[int]],
+    check=lambda: None,
 ) -> tuple[list[list[int]], list[set[int]]]:
     """Which movable nodes may be a moving parent / moving ancestor of each movable node.
 
@@ -260,7 +276,9 @@ def _moving_relations(
         for w in anchors[v]:
             cand[v, w] = True
             deep[v, w] = level_cap[v, w] >= 2
-    share = (deep.astype(np.int64) @ cand.T.astype(np.int64)) > 0  # share[v, u]
+    # Boolean products through float64 BLAS (exact: the sums are at most n); numpy's
+    # integer matmul has no BLAS and took a minute at n = 2000.
+    share = (deep.astype(np.float64) @ cand.T.astype(np.float64)) > 0  # share[v, u]
     np.fill_diagonal(share, False)
     share[:, forced] = False
     share[forced, :] = False
@@ -271,7 +289,9 @@ def _moving_relations(
         step[v, moving_parents[v]] = True
     reach = step.copy()
     while True:  # transitive closure by repeated squaring
-        nxt = reach | ((reach.astype(np.int64) @ reach.astype(np.int64)) > 0)
+        check()
+        r = reach.astype(np.float64)
+        nxt = reach | ((r @ r) > 0)
         if (nxt == reach).all():
             break
         reach = nxt

@@ -18,6 +18,7 @@ from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.instance import Instance
 from milp_topo.core.lower_bounds import budget_aware_bound, max_spanning_tree_bound, reported_bound
+from milp_topo.core.min_cut import SMALL_NETWORK, FlowNetwork
 from milp_topo.core.result import Deadline, TimeUp
 from milp_topo.core.trees import prufer_to_edges, root_tree
 from milp_topo.exact.bruteforce import brute_force
@@ -142,6 +143,37 @@ def test_igraph_and_scipy_back_ends_agree(seed):
     b = gusfield_cut_tree(S, certified=True, backend="igraph")
     assert a[1][1:].sum() == pytest.approx(b[1][1:].sum(), rel=1e-13)
     assert b[2].sum() <= b[1][1:].sum() * (1 + 1e-15)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("n", [2, 5, 12, 16])
+def test_python_and_scipy_back_ends_agree(seed, n):
+    """The pure-Python max-flow (tiny networks) gives scipy's cuts: same values, certified flows."""
+    rng = np.random.default_rng([seed, n])
+    S = rng.random((n, n)) * (rng.random((n, n)) < 0.5)  # sparse, with isolated nodes sometimes
+    S = S + S.T
+    if seed % 3 == 0:
+        S = S * 10.0 ** rng.integers(-9, 9, size=(n, n))  # widely spread: several refinement rounds
+        S = np.maximum(S, S.T)
+    np.fill_diagonal(S, 0.0)
+    a = gusfield_cut_tree(S, certified=True, backend="scipy")
+    b = gusfield_cut_tree(S, certified=True, backend="python")
+    assert a[1][1:].sum() == pytest.approx(b[1][1:].sum(), rel=1e-12, abs=1e-300)
+    assert b[2].sum() <= b[1][1:].sum() * (1 + 1e-15)
+    for s_, t_ in [(0, n - 1), (n // 2, 0)] if n > 1 else []:
+        side_a, flow_a = FlowNetwork(S, backend="scipy").min_cut(s_, t_)
+        side_b, flow_b = FlowNetwork(S, backend="python").min_cut(s_, t_)
+        net = FlowNetwork(S, backend="python")
+        assert side_b[s_] and not side_b[t_]
+        assert net.cut_value(side_b) == pytest.approx(net.cut_value(side_a), rel=1e-12, abs=1e-300)
+        assert flow_b <= net.cut_value(side_b) * (1 + 1e-15)
+
+
+def test_auto_back_end_is_python_only_on_tiny_networks():
+    assert FlowNetwork(np.ones((SMALL_NETWORK, SMALL_NETWORK))).backend == "python"
+    assert FlowNetwork(np.ones((SMALL_NETWORK + 1, SMALL_NETWORK + 1))).backend == "scipy"
+    with pytest.raises(ValueError, match="backend must be"):
+        FlowNetwork(np.ones((3, 3)), backend="networkx")
 
 
 # --- lower bounds that know the budgets (issue 11) ------------------------------------------

@@ -12,6 +12,7 @@ from milp_topo import evaluate, solve
 from milp_topo.cli.main import main
 from milp_topo.core.generate import paper_instance
 from milp_topo.core.result import Status, Termination
+from milp_topo.errors import InstanceError
 from milp_topo.experiments.pareto import pareto_frontier
 
 RTOL = 1e-9
@@ -117,3 +118,9 @@ def test_pareto_refuses_to_overwrite_its_input(capsys, tmp_path, paper_example_p
     copy.write_text(paper_example_path.read_text())
     assert main(["pareto", str(copy), "-o", str(copy)]) == 2
     assert "is an input file" in capsys.readouterr().err
+
+
+def test_a_bare_integer_degree_limit_names_the_argument_to_use():
+    inst = paper_instance(5, 0, 3)
+    with pytest.raises(InstanceError, match="default_max_degree"):
+        inst.with_limits(max_degree=2)

@@ -291,3 +291,83 @@ def test_every_stage_is_timed_and_the_time_limit_covers_them():
     stages = sol.info["stage_seconds"]
     assert {"gomory_hu", "presolve", "start", "build", "highs"} <= set(stages)
     assert sum(stages.values()) <= sol.info["method_seconds"] + 1e-9
+
+
+# --- the row-by-row standard form (small models, no scipy at start-up) ---------------------
+
+
+def _dense(form):
+    """The matrix, bounds and costs keyed by variable name, independent of the column order."""
+    names = [v.name for v in form.cols]
+    A = np.zeros((len(form.row_lower), len(names)))
+    for j in range(len(names)):
+        for k in range(form.start[j], form.start[j + 1]):
+            A[form.index[k], j] += form.value[k]
+    order = np.argsort(names)
+    rows = np.column_stack([A[:, order], form.row_lower, form.row_upper])
+    rows = rows[np.lexsort(rows.T[::-1])]  # rows sorted too: the two walks may order them differently
+    return (
+        [names[j] for j in order],
+        rows,
+        form.cost[order],
+        form.col_lower[order],
+        form.col_upper[order],
+        form.integer[order],
+        form.offset,
+        form.minimize,
+    )
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["paper", "budget", "degree", "ancestor", "unreduced"],
+)
+def test_row_walk_gives_pyomos_standard_form(case, paper_example_path):
+    from milp_topo.exact.milp.highs import _standard_form
+
+    inst = read_instance(paper_example_path) if case == "paper" else paper_instance(7, 3, 3)
+    kwargs = {}
+    if case == "budget":
+        inst = inst.with_limits(max_total_hops=3)
+    elif case == "degree":
+        inst = inst.with_limits(default_max_degree=2)
+    elif case == "ancestor":
+        kwargs["formulation"] = "ancestor"
+    elif case == "unreduced":
+        kwargs["presolve"] = False
+    m = build_model(inst, inst.root_index(), **kwargs)
+    walked, compiled = _dense(_standard_form(m, walk=True)), _dense(_standard_form(m, walk=False))
+    assert walked[0] == compiled[0]
+    for a, b in zip(walked[1:], compiled[1:], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-15, atol=0)
+
+
+def test_row_walk_reports_a_constant_row_that_cannot_hold_as_infeasible():
+    from pyomo.common.errors import InfeasibleConstraintException
+
+    from milp_topo.exact.milp.highs import _standard_form
+
+    m = build_model(paper_instance(6, 0, 3), 0)
+    m.zero = pyo.Var()
+    m.zero.fix(0)
+    m.never = pyo.Constraint(expr=m.zero >= 1)  # no free variable left: a constant row
+    for walk in (True, False):
+        with pytest.raises(InfeasibleConstraintException):
+            _standard_form(m, walk=walk)
+        assert not solve_model(m).has_solution
+
+
+def test_cold_solve_of_a_small_instance_never_imports_scipy(paper_example_path):
+    """Importing scipy next to Pyomo loads scipy.stats too (0.8 s): a paper-sized solve must not need it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from milp_topo.cli.main import main\n"
+        f"rc = main(['solve', {str(paper_example_path)!r}, '--json'])\n"
+        "print(rc, sorted(m for m in ('scipy', 'networkx', 'pandas', 'matplotlib') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "0 []"
+    assert '"status": "optimal"' in out

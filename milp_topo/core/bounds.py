@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass
 from fractions import Fraction
 
-import networkx as nx
 import numpy as np
 
 from .instance import Instance
@@ -74,8 +73,10 @@ def gomory_hu(instance: Instance, *, deadline: Deadline | None = None, backend: 
     instance : Instance
     deadline : Deadline, optional
         Checked between minimum cuts; nothing is cached when it passes.
-    backend : {"scipy", "igraph"}, optional
-        The max-flow back end (default: the faster one measured, scipy's).
+    backend : {"auto", "scipy", "igraph", "python"}, optional
+        The max-flow back end (default ``"auto"``: the pure-Python one on tiny
+        networks, where importing scipy costs more than the cuts; else scipy's,
+        the faster one measured; see :mod:`milp_topo.core.min_cut`).
 
     Raises
     ------
@@ -134,7 +135,7 @@ def _normalised_gomory_hu(unit: Instance, deadline: Deadline | None, backend: st
 
 
 _CERT_RTOL = 1e-12
-DEFAULT_BACKEND = "scipy"
+DEFAULT_BACKEND = "auto"
 
 
 def gusfield_cut_tree(
@@ -203,6 +204,8 @@ def certified_min_cut(capacity: np.ndarray, s: int, t: int, *, rounds: int = 4) 
 
 def gusfield_cut_tree_exact(capacity: np.ndarray, *, deadline: Deadline | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`gusfield_cut_tree` with networkx minimum cuts on exact integers (slow reference)."""
+    import networkx as nx
+
     n = len(capacity)
     exact = _exact_integers(capacity)
     g = nx.Graph()

@@ -12,12 +12,12 @@ References
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from .cost import edge_traffic, traffic, traffic_by_pairs
@@ -31,6 +31,9 @@ from .trees import (
     tree_degrees,
 )
 from .treestate import TreeState
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = [
     "Evaluation",
@@ -148,7 +151,7 @@ def as_parent(instance: Instance, tree: Any, root: int) -> np.ndarray:
             for v, p in tree.items()
             if p is not None
         ]
-    elif isinstance(tree, nx.Graph):
+    elif _is_networkx_graph(tree):
         edges = [(instance.resolve(u, where="edges"), instance.resolve(v, where="edges")) for u, v in tree.edges]
     else:
         edges = [(instance.resolve(u, where="edges"), instance.resolve(v, where="edges")) for u, v in tree]
@@ -285,6 +288,8 @@ class Evaluation:
 
     def to_networkx(self) -> nx.DiGraph:
         """``Gf`` as a directed tree (parent -> child) on the user's ids with attributes."""
+        import networkx as nx
+
         nodes = self.instance.nodes
         g = nx.DiGraph()
         carried = edge_traffic(self.instance, self.parent)
@@ -404,3 +409,9 @@ def _root_index(instance: Instance, tree: Any, root: Any) -> int:
             raise InstanceError("<tree>", "parent", f"a parent array needs exactly one root (-1), got {len(roots)}")
         return int(roots[0])
     return instance.root_index()
+
+
+def _is_networkx_graph(tree: Any) -> bool:
+    """``tree`` is a networkx graph; networkx is imported only by whoever made one (0.15 s saved at start-up)."""
+    nx = sys.modules.get("networkx")
+    return nx is not None and isinstance(tree, nx.Graph)

@@ -608,6 +608,13 @@ class Instance:
                         v, self.source, f"max_degree.{k}", "degree limit"
                     )
             else:
+                if not isinstance(max_degree, Sequence | np.ndarray):
+                    raise InstanceError(
+                        self.source,
+                        "max_degree",
+                        f"expected a mapping or a sequence of {self.n} degree limits, got {_show(max_degree)}"
+                        " (one limit for every node: default_max_degree=...)",
+                    )
                 if isinstance(max_degree, str | bytes) or len(max_degree) != self.n:
                     raise InstanceError(
                         self.source, "max_degree", f"expected {self.n} degree limits, got {_show(max_degree)}"

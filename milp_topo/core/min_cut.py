@@ -20,6 +20,14 @@ Two C back ends, measured in ``benchmarks/bench_bounds.py``:
 - ``"igraph"``: python-igraph's push-relabel on doubles; integer-valued doubles
   below ``2^50`` are exact, so one round is usually enough.  Optional.
 
+and, for networks of at most :data:`SMALL_NETWORK` nodes, ``"python"``: a
+hand-written Edmonds-Karp on the same integer units.  Why hand-written: with
+Pyomo loaded, importing scipy runs Pyomo's import hook, which imports
+``scipy.stats`` too (0.8 s measured, ``benchmarks/bench_startup.py``); a cold
+``milp-topo solve`` of a paper-sized instance then spends most of its time
+importing.  On 16 nodes the augmenting paths take milliseconds.  ``"auto"``
+(the default) picks ``"python"`` up to :data:`SMALL_NETWORK` nodes, else ``"scipy"``.
+
 Capacities are expected normalised (largest entry about 1); nothing overflows for
 any finite non-negative input, the tiniest ones are only resolved less finely.
 """
@@ -30,7 +38,9 @@ import math
 
 import numpy as np
 
-__all__ = ["FlowNetwork", "available_backends"]
+__all__ = ["FlowNetwork", "available_backends", "SMALL_NETWORK"]
+
+SMALL_NETWORK = 16  # "auto" uses the pure-Python max-flow up to this many nodes
 
 _SCIPY_UNITS = 30  # arcs, residuals and flow value < 2^30: scipy's int32 cannot overflow
 _IGRAPH_UNITS = 50  # integer-valued doubles below 2^53 add exactly
@@ -39,7 +49,7 @@ _MAX_EXPONENT = 1000  # 2.0 ** 1000 is finite; finer than that nothing matters
 
 def available_backends() -> list[str]:
     """The max-flow back ends importable here, fastest first (see the benchmark)."""
-    out = ["scipy"]
+    out = ["scipy", "python"]
     try:
         import igraph  # noqa: F401
     except ImportError:  # pragma: no cover - igraph is optional
@@ -54,8 +64,9 @@ class FlowNetwork:
     ----------
     capacity : numpy.ndarray
         Symmetric non-negative ``n x n`` matrix (the diagonal is ignored).
-    backend : {"scipy", "igraph"}
-        Which C max-flow to use (default ``"scipy"``, the faster one measured).
+    backend : {"auto", "scipy", "igraph", "python"}
+        Which max-flow to use (default ``"auto"``: ``"python"`` up to
+        :data:`SMALL_NETWORK` nodes, else ``"scipy"``, the faster C one measured).
     rtol : float
         Relative gap between the cut and its certified flow at which a query stops.
     rounds : int
@@ -69,11 +80,13 @@ class FlowNetwork:
     ([True, False, False], 3.0)
     """
 
-    def __init__(self, capacity: np.ndarray, *, backend: str = "scipy", rtol: float = 4e-13, rounds: int = 4):
-        if backend not in ("scipy", "igraph"):
-            raise ValueError(f"backend must be 'scipy' or 'igraph', got {backend!r}")
+    def __init__(self, capacity: np.ndarray, *, backend: str = "auto", rtol: float = 4e-13, rounds: int = 4):
+        if backend not in ("auto", "scipy", "igraph", "python"):
+            raise ValueError(f"backend must be 'auto', 'scipy', 'igraph' or 'python', got {backend!r}")
         cap = np.asarray(capacity, dtype=float)
         n = len(cap)
+        if backend == "auto":
+            backend = "python" if n <= SMALL_NETWORK else "scipy"
         self.n = n
         self.backend = backend
         self.rtol = rtol
@@ -167,7 +180,60 @@ class FlowNetwork:
         """One integer max-flow round: its value, the source side and a function giving the flow per edge."""
         if self.backend == "igraph":
             return self._max_flow_igraph(s, t, units_up, units_down)
+        if self.backend == "python":
+            return self._max_flow_python(s, t, units_up, units_down)
         return self._max_flow_scipy(s, t, units_up, units_down)
+
+    def _max_flow_python(self, s, t, units_up, units_down):
+        """Edmonds-Karp (shortest augmenting paths) on exact Python integers, for small networks."""
+        n = self.n
+        eu, ev = self.eu.tolist(), self.ev.tolist()
+        m = len(eu)
+        # residual capacity of arc 2e (eu -> ev) and 2e + 1 (ev -> eu)
+        res = [0] * (2 * m)
+        adj: list[list[int]] = [[] for _ in range(n)]
+        for e, (a, b, up, down) in enumerate(zip(eu, ev, units_up.tolist(), units_down.tolist(), strict=True)):
+            res[2 * e], res[2 * e + 1] = int(up), int(down)
+            adj[a].append(2 * e)
+            adj[b].append(2 * e + 1)
+        head = [0] * (2 * m)
+        for e in range(m):
+            head[2 * e], head[2 * e + 1] = ev[e], eu[e]
+        cap0 = list(res)
+        value = 0
+        while True:
+            via = [-1] * n  # the arc by which the BFS reached each node
+            seen = [False] * n
+            seen[s] = True
+            queue = [s]
+            for u in queue:
+                for arc in adj[u]:
+                    w = head[arc]
+                    if not seen[w] and res[arc] > 0:
+                        seen[w], via[w] = True, arc
+                        queue.append(w)
+                if seen[t]:
+                    break
+            if not seen[t]:
+                break
+            push, w = None, t
+            while w != s:
+                arc = via[w]
+                push = res[arc] if push is None else min(push, res[arc])
+                w = head[arc ^ 1]
+            w = t
+            while w != s:
+                arc = via[w]
+                res[arc] -= push
+                res[arc ^ 1] += push
+                w = head[arc ^ 1]
+            value += push
+        side = np.asarray(seen, dtype=bool)  # reachable in the last residual network
+
+        def edge_flow() -> np.ndarray:  # net flow along eu -> ev
+            return np.array([cap0[2 * e] - res[2 * e] for e in range(m)], dtype=float)
+
+        return float(value), side, edge_flow
 
     def _max_flow_scipy(self, s, t, units_up, units_down):
         import scipy.sparse as sp

@@ -17,7 +17,14 @@ from milp_topo.core.evaluate import (
     traffic_by_pairs,
 )
 from milp_topo.core.instance import Instance, InstanceError, read_instance, read_tree
-from milp_topo.core.trees import ancestor_matrix, depths, random_tree_edges, root_tree, tree_distances
+from milp_topo.core.trees import (
+    ancestor_matrix,
+    depths,
+    random_tree_edges,
+    root_tree,
+    subtree_cut_flows,
+    tree_distances,
+)
 from milp_topo.core.treestate import TreeState
 
 
@@ -283,3 +290,46 @@ def test_the_certifying_methods_do_not_use_the_tree_state():
             elif isinstance(node, ast.Import):
                 imported |= {a.name for a in node.names}
         assert not {m for m in imported if "treestate" in m or "heuristics" in m}, module.__name__
+
+
+# --- the O(n^2) tree arithmetic against the obvious definitions ---------------------------
+
+
+def _bfs_distances(n, edges):
+    adj = [[] for _ in range(n)]
+    for u, v in edges:
+        adj[u].append(v)
+        adj[v].append(u)
+    dist = np.full((n, n), -1, dtype=np.int64)
+    for s in range(n):
+        dist[s, s] = 0
+        queue = [s]
+        for u in queue:
+            for w in adj[u]:
+                if dist[s, w] < 0:
+                    dist[s, w] = dist[s, u] + 1
+                    queue.append(w)
+    return dist
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 40, 300])
+@pytest.mark.parametrize("seed", range(3))
+def test_tree_distances_and_cut_flows_match_their_definitions(n, seed):
+    rng = np.random.default_rng([n, seed])
+    edges = random_tree_edges(n, rng) if n > 1 else []
+    np.testing.assert_array_equal(tree_distances(n, edges), _bfs_distances(n, edges))
+    root = int(rng.integers(n))
+    parent = root_tree(n, edges, root)
+    S = rng.random((n, n)) * (rng.random((n, n)) < 0.3)
+    S = S + S.T
+    z = ancestor_matrix(parent).astype(float)
+    expected = ((z @ S) * (1.0 - z)).sum(axis=1)  # S(sub(v), V - sub(v)) by the ancestor matrix
+    expected[root] = 0.0
+    np.testing.assert_allclose(subtree_cut_flows(parent, S), expected, rtol=1e-12, atol=1e-12 * max(S.sum(), 1))
+    # edge form = pair form
+    assert subtree_cut_flows(parent, S).sum() == pytest.approx(0.5 * (S * _bfs_distances(n, edges)).sum(), rel=1e-12)
+
+
+def test_tree_distances_refuses_a_disconnected_graph():
+    with pytest.raises(ValueError):
+        tree_distances(4, [(0, 1), (2, 3)])

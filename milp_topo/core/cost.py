@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .instance import Instance
-from .trees import ancestor_matrix, parent_to_edges, tree_distances
+from .trees import parent_to_edges, subtree_cut_flows, tree_distances
 
 __all__ = ["traffic", "edge_traffic", "traffic_by_pairs"]
 
@@ -22,10 +22,10 @@ __all__ = ["traffic", "edge_traffic", "traffic_by_pairs"]
 def edge_traffic(instance: Instance, parent: np.ndarray) -> np.ndarray:
     """``out[v]``: flow carried by the edge between ``v`` and its parent (0 at the root).
 
-    The edge above ``v`` carries ``S(sub(v), V - sub(v))`` with ``S = f + f^T``.
+    The edge above ``v`` carries ``S(sub(v), V - sub(v))`` with ``S = f + f^T``
+    (:func:`~milp_topo.core.trees.subtree_cut_flows`, ``O(n^2)``).
     """
-    z = ancestor_matrix(parent).astype(float)
-    return ((z @ instance.sym_flows) * (1.0 - z)).sum(axis=1)
+    return subtree_cut_flows(np.asarray(parent, dtype=np.int64), instance.sym_flows)
 
 
 def traffic(instance: Instance, parent: np.ndarray) -> float:

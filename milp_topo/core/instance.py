@@ -654,7 +654,14 @@ class Instance:
         """The same instance with every flow divided by :attr:`flow_scale` (largest requirement 1)."""
         if self.flow_scale == 1.0:
             return self
-        return replace(self, flows=_frozen(self.flows / self.flow_scale))
+        unit = replace(self, flows=_frozen(self.flows / self.flow_scale))
+        unit.__dict__["_tree_facts"] = self._tree_facts  # same tree: one copy of its distances
+        return unit
+
+    @cached_property
+    def _tree_facts(self) -> dict[str, np.ndarray]:
+        """Facts of ``Gi`` alone, shared with :attr:`normalized` (whose tree is the same)."""
+        return {}
 
     @property
     def n(self) -> int:
@@ -692,7 +699,10 @@ class Instance:
     @cached_property
     def gi_distances(self) -> np.ndarray:
         """All-pairs hop distances in the initial tree ``Gi``."""
-        return _frozen(tree_distances(self.n, self.edges))
+        facts = self._tree_facts
+        if "gi_distances" not in facts:
+            facts["gi_distances"] = _frozen(tree_distances(self.n, self.edges))
+        return facts["gi_distances"]
 
     def budget_caps(self) -> np.ndarray:
         """Budgets as integers, unlimited replaced by ``2n`` (no movement exceeds ``2n-4``)."""

@@ -65,6 +65,9 @@ class LowerBound:
     unconstrained: float | None = None
 
 
+_BLOCK_ENTRIES = 1 << 31  # budget_aware_bound: about this many multiply-adds between deadline checks
+
+
 def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None = None) -> LowerBound:
     """The strongest lower bound that fits the deadline, for root index ``root``.
 
@@ -234,22 +237,27 @@ def budget_aware_bound(
         return gomory_hu(instance, deadline=deadline, backend=backend).flow_bound
 
     total = 0.0
-    if len(fixed):
-        below = zi[fixed]  # below[i, x]: x is in v = fixed[i]'s Gi subtree
-        # cand[j, a]: a is a possible anchor of movable[j] (C(u) above)
-        cand = ~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])
-        hits = below.astype(np.float32) @ cand.T.astype(np.float32)  # |C(u) below v|, exact < 2^24
-        size = cand.sum(axis=1)
+    # cand[j, a]: a is a possible anchor of movable[j] (C(u) above)
+    cand_t = (~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])).T.astype(np.float32)
+    size = cand_t.sum(axis=0)
+    # The fixed edges in blocks: the products below cost |block| n^2 each, and the
+    # deadline is checked between blocks (at n = 5000 all at once took 7 s unchecked).
+    block = max(1, _BLOCK_ENTRIES // (n * n))
+    for start in range(0, len(fixed), block):
+        if deadline is not None:
+            deadline.check()
+        rows = fixed[start : start + block]
+        below = zi[rows]  # below[i, x]: x is in v = rows[i]'s Gi subtree
+        hits = below.astype(np.float32) @ cand_t  # |C(u) below v|, exact < 2^24
         inside = below.copy()
         outside = ~below
         inside[:, movable] = hits == size[None, :]
         outside[:, movable] = hits == 0
-        a = inside.astype(float)
         b = outside.astype(float)
-        a_s = a @ S  # a_s[i, x] = S(A_v, x)
+        a_s = inside.astype(float) @ S  # a_s[i, x] = S(A_v, x)
         b_s = b @ S
         free = ~(inside | outside)
-        for i in range(len(fixed)):
+        for i in range(len(rows)):
             u = np.flatnonzero(free[i])
             across = float(a_s[i] @ b[i])  # S(A_v, B_v)
             if len(u) == 0:

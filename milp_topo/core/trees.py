@@ -24,6 +24,8 @@ __all__ = [
     "tree_degrees",
     "ancestor_matrix",
     "tree_distances",
+    "preorder",
+    "subtree_cut_flows",
     "prufer_to_edges",
     "random_tree_edges",
     "is_rooted_tree",
@@ -165,24 +167,85 @@ def ancestor_matrix(parent: np.ndarray, order: list[int] | None = None) -> np.nd
     return z
 
 
+def preorder(parent: np.ndarray, children: list[list[int]] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Depth-first preorder of a rooted tree: ``(order, first, end)``.
+
+    ``order`` lists the nodes, parents before children; ``v``'s subtree is
+    ``order[first[v]:end[v]]``, a contiguous run (``first[v]`` is ``v``'s own position).
+
+    Examples
+    --------
+    >>> order, first, end = preorder(np.array([-1, 0, 0, 1]))
+    >>> order.tolist(), first.tolist(), end.tolist()
+    ([0, 1, 3, 2], [0, 1, 3, 2], [4, 3, 4, 3])
+    """
+    n = len(parent)
+    if children is None:
+        children = children_lists(parent)
+    roots = [v for v in range(n) if parent[v] < 0]
+    order: list[int] = []
+    stack = list(reversed(roots))
+    while stack:
+        v = stack.pop()
+        order.append(v)
+        stack.extend(reversed(children[v]))
+    if len(order) != n:
+        raise ValueError("the parent array has a cycle")
+    pos = np.empty(n, dtype=np.int64)
+    pos[order] = np.arange(n)
+    size = np.ones(n, dtype=np.int64)
+    for v in reversed(order):
+        if parent[v] >= 0:
+            size[parent[v]] += size[v]
+    return np.asarray(order, dtype=np.int64), pos, pos + size
+
+
 def tree_distances(n: int, edges: Iterable[tuple[int, int]]) -> np.ndarray:
-    """All-pairs hop distances of a tree (one BFS per node, ``O(n^2)``)."""
-    adj: list[list[int]] = [[] for _ in range(n)]
-    for u, v in edges:
-        adj[u].append(v)
-        adj[v].append(u)
-    dist = np.full((n, n), -1, dtype=np.int64)
-    for s in range(n):
-        row = dist[s]
-        row[s] = 0
-        queue = [s]
-        for u in queue:
-            du = row[u] + 1
-            for w in adj[u]:
-                if row[w] < 0:
-                    row[w] = du
-                    queue.append(w)
+    """All-pairs hop distances of a tree, ``O(n^2)`` in whole-row numpy steps.
+
+    In depth-first preorder a subtree is a contiguous run, and a child's row is its
+    parent's row plus one, minus two inside its own subtree.  (The one-BFS-per-node
+    loop it replaces took 35 s at n = 5000.)
+
+    Raises
+    ------
+    ValueError
+        If the edges do not connect every node.
+    """
+    if n == 0:
+        return np.zeros((0, 0), dtype=np.int64)
+    parent = root_tree(n, edges, 0)
+    order, first, end = preorder(parent)
+    rows = np.empty((n, n), dtype=np.int64)  # rows[i, j] = d(order[i], order[j])
+    rows[0] = depths(parent)[order]
+    pos_parent = first[parent[order]]
+    for i in range(1, n):
+        np.add(rows[pos_parent[i]], 1, out=rows[i])
+        rows[i, i : end[order[i]]] -= 2
+    dist = np.empty_like(rows)
+    dist[np.ix_(order, order)] = rows
     return dist
+
+
+def subtree_cut_flows(parent: np.ndarray, sym_flows: np.ndarray) -> np.ndarray:
+    """``out[v] = S(sub(v), V - sub(v))``: the flow on the edge above ``v`` (0 at the root).
+
+    ``O(n^2)``: rows of ``S`` are summed up the tree in reverse preorder, and a
+    subtree's row summed over the columns outside the subtree's preorder run.  Only
+    non-negative terms are added, so nothing cancels.
+    """
+    n = len(parent)
+    order, first, end = preorder(parent)
+    acc = np.array(sym_flows, dtype=float)[np.ix_(order, order)]  # acc[i]: S(sub(order[i]), .) once summed
+    out = np.zeros(n, dtype=float)
+    pos_parent = first[np.maximum(parent[order], 0)]
+    for i in range(n - 1, -1, -1):
+        if parent[order[i]] < 0:
+            continue
+        row = acc[i]
+        out[order[i]] = row[:i].sum() + row[end[order[i]] :].sum()
+        acc[pos_parent[i]] += row
+    return out
 
 
 def prufer_to_edges(seq: Sequence[int], n: int) -> list[tuple[int, int]]:

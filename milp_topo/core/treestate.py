@@ -24,9 +24,9 @@ from functools import cached_property
 import numpy as np
 
 from .instance import Instance
-from .trees import ancestor_matrix, bfs_order, children_lists, depths, tree_degrees
+from .trees import ancestor_matrix, bfs_order, children_lists, depths, subtree_cut_flows, tree_degrees
 
-__all__ = ["TreeState", "anchor_step", "nonmoving_and_anchors", "movements", "edge_traffic_of"]
+__all__ = ["TreeState", "anchor_step", "nonmoving_and_anchors", "movements"]
 
 
 def anchor_step(nonmoving: np.ndarray, anchor: np.ndarray, initial_parent: np.ndarray, v: int, p: int) -> None:
@@ -68,15 +68,6 @@ def movements(gi_distances: np.ndarray, anchor: np.ndarray, depth: np.ndarray) -
     out = np.zeros(len(anchor), dtype=np.int64)
     out[moving] = gi_distances[moving, a] + depth[moving] - depth[a] - 2
     return out
-
-
-def edge_traffic_of(sym_flows: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """``out[v] = S(sub(v), V - sub(v))``, the flow on the edge above ``v`` (0 at the root).
-
-    ``z`` is the ancestor matrix (:func:`~milp_topo.core.trees.ancestor_matrix`).
-    """
-    zf = z.astype(float)
-    return ((zf @ sym_flows) * (1.0 - zf)).sum(axis=1)
 
 
 class TreeState:
@@ -127,9 +118,7 @@ class TreeState:
     @cached_property
     def edge(self) -> np.ndarray:
         """Flow carried by the edge above each node (0 at the root)."""
-        out = edge_traffic_of(self.instance.sym_flows, self.z)
-        out[self.root] = 0.0
-        return out
+        return subtree_cut_flows(self.parent, self.instance.sym_flows)
 
     @cached_property
     def cost(self) -> float:

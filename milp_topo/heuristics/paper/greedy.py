@@ -57,6 +57,9 @@ class GreedyResult:
     timed_out: bool = False  # the deadline stopped the attachments; the rest hang below G' as in Gi
 
 
+_BLOCK_ENTRIES = 1 << 30  # multiply-adds of the first product between deadline checks
+
+
 def greedy_tree(instance: Instance, root: int, *, deadline: Deadline | None = None) -> GreedyResult:
     """Algorithm 5 (greedy) with Algorithms 2 and 4, in ``O(n^3)`` time.
 
@@ -124,16 +127,25 @@ def greedy_tree(instance: Instance, root: int, *, deadline: Deadline | None = No
     members = np.asarray(tree.members)
     # C[u, v] = sum_{w in tree} S[u, w] * d(v, w); s[u] = sum_{w in tree} S[u, w].
     C = np.zeros((n, n))
+    timed_out = False
     if unplaced:
-        C[np.ix_(unplaced, members)] = S[np.ix_(unplaced, members)] @ tree.dist[np.ix_(members, members)]
+        # in row blocks with the deadline checked between them (at n = 5000 the one
+        # product took seconds unchecked)
+        dist_g = tree.dist[np.ix_(members, members)].astype(float)
+        block = max(1, _BLOCK_ENTRIES // max(len(members) ** 2, 1))
+        for start in range(0, len(unplaced), block):
+            if deadline is not None and deadline.expired():
+                timed_out = True
+                break
+            rows = unplaced[start : start + block]
+            C[np.ix_(rows, members)] = S[np.ix_(rows, members)] @ dist_g
     s = S[:, members].sum(axis=1)
     cost = traffic_within(instance, members, tree.dist)
     evaluations = feasible_pairs = 0
     limited = instance.has_limits
     blocked = None
     attach_order: list[tuple[int, int]] = []
-    timed_out = False
-    while unplaced:
+    while unplaced and not timed_out:
         if deadline is not None and deadline.expired():
             timed_out = True
             break

@@ -259,3 +259,23 @@ def test_budget_aware_bound_at_n200_hmax1():
     inst = paper_instance(200, 0, 1)
     lb = reported_bound(inst, inst.root_index())
     assert lb.source == "budget_aware" and lb.value > 5 * lb.unconstrained
+
+
+def test_a_hopeless_gomory_hu_is_refused_before_the_network_is_built(monkeypatch):
+    """Dense n = 1000 needs minutes (benchmarks/bench_bounds.py): with 1 s left it stops at once."""
+    import milp_topo.core.bounds as bounds_module
+    from milp_topo.core.bounds import optimistic_seconds
+
+    n = 1000
+    S = np.ones((n, n))
+    np.fill_diagonal(S, 0.0)
+    assert optimistic_seconds(n, n * (n - 1) // 2) > 10
+
+    def no_network(*args, **kwargs):
+        raise AssertionError("the network was built")
+
+    monkeypatch.setattr(bounds_module, "FlowNetwork", no_network)
+    with pytest.raises(TimeUp):
+        gusfield_cut_tree(S, certified=True, deadline=Deadline.after(1.0))
+    with pytest.raises(AssertionError, match="was built"):  # without a limit it is tried
+        gusfield_cut_tree(S[:30, :30], certified=True, deadline=Deadline.after(60.0))

@@ -21,7 +21,7 @@ import numpy as np
 
 from .instance import Instance
 from .min_cut import FlowNetwork
-from .result import Deadline
+from .result import Deadline, TimeUp
 
 __all__ = ["GomoryHu", "gomory_hu", "gusfield_cut_tree", "gusfield_cut_tree_exact", "certified_min_cut"]
 
@@ -138,6 +138,18 @@ _CERT_RTOL = 1e-12
 DEFAULT_BACKEND = "auto"
 
 
+# Per edge: building the network (measured 0.47 us at n = 5000 dense: 5.9 s), and one
+# max-flow touching every edge at least once (scipy's Dinic: 0.1-0.5 us per edge per
+# cut measured at n = 1000); the lower ends, so that only hopeless cases are skipped.
+_BUILD_SECONDS_PER_EDGE = 2e-7
+_CUT_SECONDS_PER_EDGE = 5e-8
+
+
+def optimistic_seconds(n: int, edges: int) -> float:
+    """A lower estimate of :func:`gusfield_cut_tree`'s seconds: the build and ``n - 1`` cuts of ``edges`` edges."""
+    return edges * (_BUILD_SECONDS_PER_EDGE + _CUT_SECONDS_PER_EDGE * max(n - 1, 0))
+
+
 def gusfield_cut_tree(
     capacity: np.ndarray,
     *,
@@ -157,10 +169,16 @@ def gusfield_cut_tree(
     rounding: the pairs ``(s, parent[s])`` at the time of each cut form a
     spanning tree, whose minimum-cut values sum to at most the maximum spanning
     tree of minimum cuts, which is the Gomory-Hu value.  Capacities should be
-    normalised (largest about 1).  ``deadline`` is checked before each cut.
+    normalised (largest about 1).  ``deadline`` is checked before each cut, and
+    before building the network: :class:`TimeUp` at once when even an optimistic
+    estimate of the work (:func:`optimistic_seconds`) does not fit the time left.
     """
     n = len(capacity)
     cap = np.asarray(capacity, dtype=float)
+    if deadline is not None and deadline.limited:
+        edges = int(np.count_nonzero(np.triu(cap, k=1)))
+        if optimistic_seconds(n, edges) > deadline.remaining():
+            raise TimeUp
     net = FlowNetwork(cap, backend=backend)
     parent = np.zeros(n, dtype=np.int64)
     weight = np.zeros(n, dtype=float)

@@ -17,7 +17,7 @@ from milp_topo.core.bounds import certified_min_cut, gomory_hu, gusfield_cut_tre
 from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.instance import Instance
-from milp_topo.core.lower_bounds import budget_aware_bound, max_spanning_tree_bound, reported_bound
+from milp_topo.core.lower_bounds import budget_aware_bound, distance_bound, max_spanning_tree_bound, reported_bound
 from milp_topo.core.min_cut import SMALL_NETWORK, FlowNetwork
 from milp_topo.core.result import Deadline, TimeUp
 from milp_topo.core.trees import prufer_to_edges, root_tree
@@ -202,7 +202,7 @@ def test_budget_aware_bound_never_exceeds_the_optimum(n, seed, hmax):
         aware = budget_aware_bound(inst, root)
         assert aware <= opt * (1 + 1e-12) + 1e-300
         lb = reported_bound(inst, root)
-        assert lb.value == max(aware, lb.unconstrained, max_spanning_tree_bound(inst))
+        assert lb.value == max(aware, lb.unconstrained, max_spanning_tree_bound(inst), distance_bound(inst, root))
         assert lb.unconstrained == gomory_hu(inst).cost and lb.value <= opt * (1 + 1e-12) + 1e-300
 
 
@@ -279,3 +279,74 @@ def test_a_hopeless_gomory_hu_is_refused_before_the_network_is_built(monkeypatch
         gusfield_cut_tree(S, certified=True, deadline=Deadline.after(1.0))
     with pytest.raises(AssertionError, match="was built"):  # without a limit it is tried
         gusfield_cut_tree(S[:30, :30], certified=True, deadline=Deadline.after(60.0))
+
+
+# --- the distance bound: budgets keep far-apart robots apart --------------------------------
+
+
+def _distance_floor(inst, root):
+    from milp_topo.core.lower_bounds import forced_nonmoving
+
+    shrink = np.where(forced_nonmoving(inst, root), 0, inst.budget_caps())
+    if inst.max_total_hops is not None:
+        shrink = np.minimum(shrink, inst.max_total_hops)
+    return np.maximum(inst.gi_distances - shrink[:, None] - shrink[None, :], 1)
+
+
+@pytest.mark.parametrize("n", [4, 5, 6])
+@pytest.mark.parametrize("seed", range(6))
+def test_every_feasible_tree_keeps_each_pair_at_least_the_distance_floor_apart(n, seed):
+    """The lemma behind distance_bound, pair by pair, on every labelled tree."""
+    rng = np.random.default_rng([n, seed, 5])
+    inst = paper_instance(n, seed, int(rng.choice([1, 2, 3, 10])))
+    if seed % 3 == 1:
+        inst = inst.with_limits(max_total_hops=int(rng.integers(0, 5)))
+    root = inst.root_index()
+    floor = _distance_floor(inst, root)
+    from milp_topo.core.trees import tree_distances
+
+    for seq in itertools.product(range(n), repeat=n - 2):
+        edges = prufer_to_edges(list(seq), n)
+        parent = root_tree(n, edges, root)
+        ev = evaluate(inst, parent)
+        if not ev.feasible:
+            continue
+        d = tree_distances(n, edges)
+        off = np.ones((n, n), dtype=bool)
+        np.fill_diagonal(off, False)
+        assert (d[off] >= floor[off]).all(), (seq, d, floor)
+
+
+@pytest.mark.parametrize(
+    "n,seed,hmax",
+    [(n, seed, h) for n in (5, 6) for seed in range(4) for h in (0, 1, 3, None)] + [(7, 1, 3), (7, 2, 10)],
+)
+def test_distance_bound_never_exceeds_the_optimum(n, seed, hmax):
+    from milp_topo.core.lower_bounds import distance_bound
+
+    inst = paper_instance(n, seed, hmax)
+    if seed % 2:
+        inst = inst.with_limits(max_total_hops=seed)
+    root = inst.root_index()
+    opt = _optimum_with_limits(inst, root)
+    bound = distance_bound(inst, root)
+    assert bound <= opt * (1 + 1e-12)
+    assert bound >= max_spanning_tree_bound(inst) * (1 - 1e-12)
+    if hmax == 0:  # nothing moves: the bound is T(Gi), the optimum
+        assert bound == pytest.approx(opt, rel=1e-12)
+
+
+def test_distance_bound_is_far_above_the_spanning_tree_bound_where_trees_are_deep():
+    """n = 400, h_max = 10 (uniform random trees are deep): within 10% of greedy, 5x the spanning-tree bound."""
+    from milp_topo.core.lower_bounds import distance_bound
+    from milp_topo.core.traffic import make_instance
+    from milp_topo.heuristics.paper.greedy import greedy_tree
+
+    inst = make_instance("uniform", 400, seed=0, hmax=10)
+    root = inst.root_index()
+    bound = distance_bound(inst, root)
+    assert bound > 5 * max_spanning_tree_bound(inst)
+    greedy = evaluate(inst, greedy_tree(inst.normalized, root).parent)
+    assert greedy.feasible and bound <= greedy.cost <= 1.1 * bound
+    lb = reported_bound(inst, root, deadline=Deadline.after(0.0))
+    assert lb.source == "distance" and lb.value == pytest.approx(bound, rel=1e-12)

@@ -1,9 +1,11 @@
 """Lower bounds on the rooted constrained optimum (eq. 6), from cheap to strong.
 
-Three valid bounds, each proved in its docstring and in ``models/bounds.md``:
+Four valid bounds, each proved in its docstring and in ``models/bounds.md``:
 
 - :func:`max_spanning_tree_bound`: ``2 * sum(S) - (weight of a maximum spanning
   tree of S)``, ``O(n^2)``, for when nothing else fits the time limit;
+- :func:`distance_bound`: the same with every pair's distance bounded below by
+  how far apart the budgets keep it (``d_Gi`` minus both budgets), ``O(n^2)``;
 - the Gomory-Hu value (:func:`milp_topo.core.bounds.gomory_hu`), which ignores
   the budgets;
 - :func:`budget_aware_bound`: the edges that every feasible tree keeps (``Gi``
@@ -37,6 +39,7 @@ __all__ = [
     "LowerBound",
     "reported_bound",
     "max_spanning_tree_bound",
+    "distance_bound",
     "budget_aware_bound",
     "forced_nonmoving",
 ]
@@ -53,7 +56,7 @@ class LowerBound:
     value : float
         The bound.
     source : str
-        Which bound it is: ``"budget_aware"``, ``"gomory_hu"`` or
+        Which bound it is: ``"budget_aware"``, ``"gomory_hu"``, ``"distance"`` or
         ``"max_spanning_tree"``.
     unconstrained : float or None
         The Gomory-Hu value (the unconstrained optimum of eq. 3) when it was
@@ -71,8 +74,8 @@ _BLOCK_ENTRIES = 1 << 31  # budget_aware_bound: about this many multiply-adds be
 def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None = None) -> LowerBound:
     """The strongest lower bound that fits the deadline, for root index ``root``.
 
-    The cheap :func:`max_spanning_tree_bound` always; then
-    :func:`budget_aware_bound`; then the Gomory-Hu value.  A stage that meets the
+    The cheap :func:`max_spanning_tree_bound` and :func:`distance_bound` always;
+    then :func:`budget_aware_bound`; then the Gomory-Hu value.  A stage that meets the
     deadline (:class:`~milp_topo.core.result.TimeUp`) leaves the best bound so
     far.  The result is the largest bound computed (on a tie the earlier source
     is named) and is cached on the instance per root when every stage finished.
@@ -87,6 +90,9 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
     if root in cache:
         return cache[root]
     best = LowerBound(max_spanning_tree_bound(instance), "max_spanning_tree")
+    dist = distance_bound(instance, root)
+    if dist > best.value:
+        best = LowerBound(dist, "distance")
     try:
         # the budget-aware bound first: where budgets bind it is both stronger and
         # cheaper than Gomory-Hu (n = 1000, h_max = 1: seconds against minutes)
@@ -122,18 +128,73 @@ def max_spanning_tree_bound(instance: Instance) -> float:
     if n <= 2:
         return float(np.triu(instance.sym_flows, 1).sum())
     S = instance.normalized.sym_flows
+    total = float(np.triu(S, 1).sum())
+    return max(2.0 * total - _max_spanning_weight(S), 0.0) * instance.flow_scale
+
+
+def _max_spanning_weight(W: np.ndarray) -> float:
+    """Weight of a maximum spanning tree of the dense symmetric ``W`` (Prim, ``O(n^2)``)."""
+    n = len(W)
     in_tree = np.zeros(n, dtype=bool)
     in_tree[0] = True
-    best = S[0].copy()  # heaviest edge from the tree to each node
+    best = W[0].astype(float)  # heaviest edge from the tree to each node
     tree_weight = 0.0
     for _ in range(n - 1):
         cand = np.where(in_tree, -np.inf, best)
         v = int(np.argmax(cand))
         tree_weight += float(cand[v])
         in_tree[v] = True
-        np.maximum(best, S[v], out=best)
-    total = float(np.triu(S, 1).sum())
-    return max(2.0 * total - tree_weight, 0.0) * instance.flow_scale
+        np.maximum(best, W[v], out=best)
+    return tree_weight
+
+
+def distance_bound(instance: Instance, root: int) -> float:
+    """Budgets keep far-apart robots apart: ``sum S max(L, 2) - w(max spanning tree of S on {L = 1})``.
+
+    ``L(a, b) = max(1, d_Gi(a, b) - h'(a) - h'(b))`` with ``h'`` the budget capped
+    by the team budget, and 0 for :func:`forced_nonmoving` nodes.
+
+    Proof.  ``N`` with its ``Gi`` parents is a subtree of ``Gf``, so
+    ``d_Gf(x, y) = d_Gi(x, y)`` on ``N``.  A moving ``a`` hangs ``l_a =
+    d_Gf(a, alpha) >= 1`` below its anchor ``alpha`` (``l_a = 0``, ``alpha = a`` if
+    ``a`` stays), and ``d_Gi(a, alpha) - l_a <= h(a) + 2 - 2 l_a <= h(a)`` by eq. 5
+    (also ``<= H``).  If ``a`` and ``b`` have different anchors, their lowest
+    common ancestor lies in ``N`` (a moving one would give them one anchor, and
+    no staying node lies below a moving one), so ``d_Gf(a, b) = l_a + l_b + d_Gi(alpha, beta)
+    >= d_Gi(a, b) - (d_Gi(a, alpha) - l_a) - (d_Gi(b, beta) - l_b) >= d_Gi(a, b) -
+    h'(a) - h'(b)``.  With one anchor (``b = alpha`` or both moving below it),
+    ``d_Gi(a, b) - h'(a) - h'(b) <= 4 - l_a - l_b`` (``<= 2 - l_a <= 1`` when ``b``
+    is the anchor), which is at most 1 unless ``l_a = l_b = 1``, and then ``a`` and
+    ``b`` are siblings, 2 apart.  So
+    ``d_Gf >= L`` always.  Pairs with ``L >= 2`` are never adjacent, so
+    ``T(Gf) >= sum S max(L, 2) - sum_{edges e of Gf} S_e`` and the edges of ``Gf``
+    all have ``L = 1``: their weight is at most a maximum spanning tree of ``S``
+    restricted to ``L = 1`` pairs.  ``O(n^2)``; never below
+    :func:`max_spanning_tree_bound`; with all budgets 0 it is ``T(Gi)``.  Degree
+    limits are ignored (it stays valid).
+
+    Examples
+    --------
+    >>> inst = Instance.create([0, 1, 2, 3], [(0, 1), (1, 2), (2, 3)], flows={(0, 3): 1.0},
+    ...                        budgets=[0, 0, 0, 1], root=0)
+    >>> distance_bound(inst, 0), max_spanning_tree_bound(inst)  # node 3 may come one hop closer
+    (2.0, 1.0)
+    """
+    n = instance.n
+    if n <= 2:
+        return float(np.triu(instance.sym_flows, 1).sum())
+    S = instance.normalized.sym_flows
+    shrink = np.where(forced_nonmoving(instance, root), 0, instance.budget_caps())
+    if instance.max_total_hops is not None:
+        shrink = np.minimum(shrink, instance.max_total_hops)
+    L = instance.gi_distances - shrink[:, None]
+    L -= shrink[None, :]
+    np.maximum(L, 1, out=L)
+    adjacent = L == 1
+    np.maximum(L, 2, out=L)
+    total = float(np.triu(S * L, 1).sum())
+    del L
+    return max(total - _max_spanning_weight(np.where(adjacent, S, 0.0)), 0.0) * instance.flow_scale
 
 
 def forced_nonmoving(instance: Instance, root: int) -> np.ndarray:

@@ -135,3 +135,29 @@ def test_local_says_when_no_start_meets_the_limits():
     inst = paper_instance(6, 0, 0).with_limits(default_max_degree=1)  # only n = 2 trees have degree 1
     sol = solve(inst, method="local")
     assert str(sol.status) == "infeasible" and "local found no tree" in sol.reason
+
+
+def test_a_gomory_hu_that_takes_all_the_time_leaves_the_greedy_its_start(monkeypatch):
+    """Regression: Gomory-Hu ran first and spent the share, so the greedy timed out at once.
+
+    (convergecast, n = 200, 20 s: local and milp returned trees 39% worse than greedy's.)
+    """
+    import time
+
+    import milp_topo.core.bounds as bounds_module
+    from milp_topo.core.result import Deadline, TimeUp
+    from milp_topo.core.traffic import make_instance
+    from milp_topo.heuristics.paper.greedy import greedy_tree
+
+    def slow_gomory_hu(instance, *, deadline=None, backend=None):
+        while not deadline.expired():
+            time.sleep(0.01)
+        raise TimeUp
+
+    monkeypatch.setattr(bounds_module, "gomory_hu", slow_gomory_hu)
+    inst = make_instance("convergecast", 60, seed=0, hmax=10)
+    root = inst.root_index()
+    greedy = evaluate(inst, greedy_tree(inst.normalized, root).parent).cost
+    tree, name, costs = best_start(inst, root, deadline=Deadline.after(3.0))
+    assert "greedy" in costs and costs["greedy"] == pytest.approx(greedy, rel=1e-12)
+    assert evaluate(inst, tree).cost <= greedy * (1 + 1e-12)

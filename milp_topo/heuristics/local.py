@@ -222,11 +222,9 @@ def best_start(
     cands: dict[str, np.ndarray | None] = {"initial": initial}
     if instance.has_limits and not TreeState(work, initial).feasible:
         cands["initial_repaired"] = repair(instance, initial)
-    try:
-        gh = root_tree(instance.n, gomory_hu(work, deadline=deadline).edges, root) if instance.n > 1 else initial
-        cands["gomory_hu_repaired"] = repair(instance, gh)
-    except TimeUp:
-        pass
+    # The greedy first: O(n^3) in cheap steps, where Gomory-Hu may take all the time
+    # (measured: convergecast n = 200, a 10 s share spent on Gomory-Hu left the greedy
+    # none, and local search then started from a tree 39% worse than the greedy's).
     if greedy:
         try:
             from .paper.greedy import greedy_tree
@@ -235,6 +233,11 @@ def best_start(
         if greedy_tree is not None:
             tree = greedy_tree(work, root, deadline=deadline).parent
             cands["greedy"] = feasible_or_repaired(instance, tree) if instance.has_limits else tree
+    try:
+        gh = root_tree(instance.n, gomory_hu(work, deadline=deadline).edges, root) if instance.n > 1 else initial
+        cands["gomory_hu_repaired"] = repair(instance, gh)
+    except TimeUp:
+        pass
     costs: dict[str, float] = {}
     for name, par in cands.items():
         if par is None:

@@ -141,11 +141,16 @@ def solve_milp(
         # proof (most instances close at the root) and costs its own time; with a
         # limit it guarantees the incumbent is at least the greedy + local tree.
         start = "heuristic" if formulation != "ancestor" and deadline.limited else "initial"
-    start_tree = run.start_tree(start)
-    if deadline.expired():
+    # A model that will not fit anyway leaves the whole time to the heuristic start
+    # (measured: n = 1000 with 20 s, a tenth of the time cut the greedy short and the
+    # method returned a tree 13% worse than the greedy's).
+    fit = _fits(red, formulation, deadline, memory_limit, cpu_share=run.cpu_share())
+    start_tree = run.start_tree(start, share=0.1 if fit is None else 1.0)
+    if deadline.expired() and fit is None:
         return run.stopped("start")
 
-    fit = _fits(red, formulation, deadline, memory_limit, cpu_share=run.cpu_share())
+    if fit is None:
+        fit = _fits(red, formulation, deadline, memory_limit, cpu_share=run.cpu_share())
     if fit is not None:
         kind, estimate = fit
         run.info["model_not_built"] = {"formulation": formulation, **estimate}
@@ -253,8 +258,11 @@ class _Run:
         left = self.deadline.remaining()
         return None if left is None else max(left, 0.01)
 
-    def start_tree(self, start: np.ndarray | str) -> np.ndarray | None:
-        """The MIP start asked for, kept only if it meets every limit; it becomes the best tree."""
+    def start_tree(self, start: np.ndarray | str, *, share: float = 0.1) -> np.ndarray | None:
+        """The MIP start asked for, kept only if it meets every limit; it becomes the best tree.
+
+        ``share``: of the time left, for each of the heuristic's two stages.
+        """
         if isinstance(start, str):
             if start == "initial":
                 return self.best
@@ -262,7 +270,7 @@ class _Run:
                 raise OptionError(
                     "option 'start' of method 'milp'", f"expected initial, heuristic or a tree, got {start!r}"
                 )
-            tree = self._heuristic_start()
+            tree = self._heuristic_start(share)
             self.stage("start")
         else:
             tree = np.asarray(start, dtype=np.int64)
@@ -274,7 +282,7 @@ class _Run:
             self.best = tree
         return tree
 
-    def _heuristic_start(self) -> np.ndarray | None:
+    def _heuristic_start(self, share: float) -> np.ndarray | None:
         from ...heuristics.local import best_start, local_search
 
         # The heuristics get the instance the Gomory-Hu tree is cached on (the
@@ -282,7 +290,7 @@ class _Run:
         t = time.perf_counter()
         h_inst = self.heuristic_instance
         try:
-            tree, name, costs = best_start(h_inst, self.root, deadline=self.deadline.share(0.1))
+            tree, name, costs = best_start(h_inst, self.root, deadline=self.deadline.share(min(share, 0.6)))
         except ValueError:  # no candidate meets the limits
             self.info["start"] = "none"
             return None
@@ -290,7 +298,7 @@ class _Run:
             self.info["start"] = "none"
             return None
         found = local_search(
-            h_inst, tree, time_limit=self.deadline.share(0.1).remaining(), swaps=False, start=name
+            h_inst, tree, time_limit=self.deadline.share(share).remaining(), swaps=False, start=name
         ).parent
         if not evaluate(self.inst, found).feasible:  # a local move that ignores a limit
             found = tree

@@ -161,3 +161,21 @@ def test_a_gomory_hu_that_takes_all_the_time_leaves_the_greedy_its_start(monkeyp
     tree, name, costs = best_start(inst, root, deadline=Deadline.after(3.0))
     assert "greedy" in costs and costs["greedy"] == pytest.approx(greedy, rel=1e-12)
     assert evaluate(inst, tree).cost <= greedy * (1 + 1e-12)
+
+
+def test_repair_stops_when_the_deadline_passes():
+    """Each repair step costs O(n^2): a Gomory-Hu tree at n = 1000 took minutes under a 20 s limit."""
+    from milp_topo.core.result import Deadline
+    from milp_topo.core.trees import children_lists
+
+    inst = paper_instance(30, 2, 3)
+    root = inst.root_index()
+    pi = inst.initial_parent(root)
+    kids = children_lists(pi)
+    leaves = [v for v in range(inst.n) if not kids[v] and inst.budgets[v] == 0 and pi[v] != root]
+    broken = pi.copy()
+    broken[leaves[0]] = root  # a leaf that may not move, moved next to the root
+    assert not TreeState(inst.normalized, broken).feasible
+    fixed = repair(inst, broken)
+    assert fixed is not None and TreeState(inst.normalized, fixed).feasible
+    assert repair(inst, broken, deadline=Deadline.after(0.0)) is None

@@ -221,7 +221,7 @@ def best_start(
     initial = instance.initial_parent(root)
     cands: dict[str, np.ndarray | None] = {"initial": initial}
     if instance.has_limits and not TreeState(work, initial).feasible:
-        cands["initial_repaired"] = repair(instance, initial)
+        cands["initial_repaired"] = repair(instance, initial, deadline=deadline)
     # The greedy first: O(n^3) in cheap steps, where Gomory-Hu may take all the time
     # (measured: convergecast n = 200, a 10 s share spent on Gomory-Hu left the greedy
     # none, and local search then started from a tree 39% worse than the greedy's).
@@ -232,10 +232,10 @@ def best_start(
             greedy_tree = None
         if greedy_tree is not None:
             tree = greedy_tree(work, root, deadline=deadline).parent
-            cands["greedy"] = feasible_or_repaired(instance, tree) if instance.has_limits else tree
+            cands["greedy"] = feasible_or_repaired(instance, tree, deadline=deadline) if instance.has_limits else tree
     try:
         gh = root_tree(instance.n, gomory_hu(work, deadline=deadline).edges, root) if instance.n > 1 else initial
-        cands["gomory_hu_repaired"] = repair(instance, gh)
+        cands["gomory_hu_repaired"] = repair(instance, gh, deadline=deadline)
     except TimeUp:
         pass
     costs: dict[str, float] = {}

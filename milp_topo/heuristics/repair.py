@@ -14,13 +14,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.instance import Instance
+from ..core.result import Deadline
 from ..core.treestate import TreeState
 
 __all__ = ["repair", "feasible_or_repaired"]
 
 
-def repair(instance: Instance, parent: np.ndarray, *, max_steps: int | None = None) -> np.ndarray | None:
-    """Make a tree feasible by re-hanging subtrees; ``None`` if stuck.
+def repair(
+    instance: Instance, parent: np.ndarray, *, max_steps: int | None = None, deadline: Deadline | None = None
+) -> np.ndarray | None:
+    """Make a tree feasible by re-hanging subtrees; ``None`` if stuck or out of time.
 
     In turn, while something is broken:
 
@@ -38,7 +41,9 @@ def repair(instance: Instance, parent: np.ndarray, *, max_steps: int | None = No
        keeping every budget and degree limit; ties at the least traffic.
 
     With no degree limits and no team budget only step 1 runs.  At most
-    ``max_steps`` steps (default ``4 n``, plus ``4 n`` for the limits).
+    ``max_steps`` steps (default ``4 n``, plus ``4 n`` for the limits), and
+    none once ``deadline`` has passed (each step costs ``O(n^2)``: measured, a
+    Gomory-Hu tree at n = 1000 took minutes to repair).
     """
     work = instance.normalized  # only the traffic order is used, in normalised units
     state = TreeState(work, np.asarray(parent, dtype=np.int64))
@@ -55,18 +60,20 @@ def repair(instance: Instance, parent: np.ndarray, *, max_steps: int | None = No
         else:
             return state.parent
         steps += 1
-        if fixed is None or steps > limit:
+        if fixed is None or steps > limit or (deadline is not None and deadline.expired()):
             return None
         state = TreeState(work, fixed, initial_parent=state.initial_parent)
 
 
-def feasible_or_repaired(instance: Instance, parent: np.ndarray | None) -> np.ndarray | None:
-    """``parent`` itself if it meets every limit, else :func:`repair` of it (``None`` if stuck)."""
+def feasible_or_repaired(
+    instance: Instance, parent: np.ndarray | None, *, deadline: Deadline | None = None
+) -> np.ndarray | None:
+    """``parent`` itself if it meets every limit, else :func:`repair` of it (``None`` if stuck or out of time)."""
     if parent is None:
         return None
     if TreeState(instance.normalized, parent).feasible:
         return np.asarray(parent, dtype=np.int64)
-    return repair(instance, parent)
+    return repair(instance, parent, deadline=deadline)
 
 
 def _free_link(state: TreeState) -> np.ndarray:

@@ -33,76 +33,32 @@ from typing import Any
 import numpy as np
 
 from milp_topo.core.evaluate import evaluate
-from milp_topo.core.generate import paper_instance
 from milp_topo.core.instance import Instance
 from milp_topo.core.result import Deadline
 from milp_topo.core.tables import markdown_table
+from milp_topo.core.traffic import TRAFFIC_KINDS, make_instance
 from milp_topo.registry import METHODS, check_options
 
 RESULTS = Path(__file__).resolve().parent / "results"
-PATTERNS = ("uniform", "convergecast", "hotspot", "teams", "gravity")
+PATTERNS = TRAFFIC_KINDS
 
 
 def structured_instance(kind: str, n: int, *, seed: int, hmax: int | None) -> tuple[Instance, str]:
-    """Instance ``seed`` of pattern ``kind``: ``core.traffic`` if present, else this stand-in.
+    """Instance ``seed`` of pattern ``kind`` from :func:`milp_topo.core.traffic.make_instance`, and its source."""
+    return make_instance(kind, n, seed=seed, hmax=hmax), "core.traffic"
 
-    The stand-in keeps the paper's tree, root and budgets
-    (:func:`~milp_topo.core.generate.paper_instance`) and replaces the flows:
 
-    - ``uniform``: the paper's ``U(0,1)``;
-    - ``convergecast``: every robot sends ``LogNormal(0, 0.5)`` to the root, the
-      root sends 5% of that back, over a ``U(0,1)`` background at 1% of the total;
-    - ``hotspot``: ``max(2, n // 10)`` random pairs each carrying ``U(20, 50)``
-      times a robot's whole ``U(0,1)`` background;
-    - ``teams``: two random halves, 90% of the traffic inside them;
-    - ``gravity``: positions in the unit square, ``m_a m_b / (d^2 + 0.01)``
-      with masses ``LogNormal(0, 0.5)`` (the tree stays the paper's).
-
-    Returns the instance and the generator's name.
-    """
-    try:
-        from milp_topo.core.traffic import make_instance
-    except ImportError:
-        pass
-    else:
-        return make_instance(kind, n, seed=seed, hmax=hmax), "core.traffic"
-    base = paper_instance(n, seed, hmax)
-    rng = np.random.default_rng([n, seed, 0x74726166])
-    flows = np.array(base.flows, dtype=float)
-    if kind == "convergecast":
-        r = base.root_index()
-        rate = rng.lognormal(0.0, 0.5, size=n)
-        flows = flows * 0.01 * rate.sum()
-        flows[:, r] += rate
-        flows[r, :] += 0.05 * rate
-    elif kind == "hotspot":
-        row = flows.sum(axis=1).mean()
-        for _ in range(max(2, n // 10)):
-            a, b = rng.choice(n, size=2, replace=False)
-            flows[a, b] += rng.uniform(20, 50) * row
-    elif kind == "teams":
-        team = rng.permutation(n) < n // 2
-        inside = team[:, None] == team[None, :]
-        total_in, total_out = flows[inside].sum(), flows[~inside].sum()
-        flows = np.where(inside, flows * 0.9 / total_in, flows * 0.1 / max(total_out, 1e-300))
-    elif kind == "gravity":
-        pos = rng.random((n, 2))
-        mass = rng.lognormal(0.0, 0.5, size=n)
-        d2 = ((pos[:, None, :] - pos[None, :, :]) ** 2).sum(axis=2)
-        flows = np.outer(mass, mass) / (d2 + 0.01)
-    elif kind != "uniform":
-        raise ValueError(f"unknown pattern {kind!r}")
-    np.fill_diagonal(flows, 0.0)
-    flows /= flows.sum()
-    inst = Instance.create(
-        list(range(n)),
-        [tuple(e) for e in base.edges],
-        flows=flows,
-        budgets=list(base.budgets),
-        root=base.root,
-        name=f"{kind}-n{n}-s{seed}-h{hmax}",
-    )
-    return inst, "bench_traffic stand-in"
+def _optimum(inst: Instance, key: str, args: argparse.Namespace) -> dict[str, Any]:
+    """``milp``'s result for ``inst`` (no limit but ``--milp-limit``), cached in ``--optima`` by ``key``."""
+    path = Path(args.optima)
+    cache = json.loads(path.read_text()) if path.exists() else {}
+    if key not in cache:
+        row = _run(inst, "milp", args.milp_limit, threads=1)
+        row.pop("info")
+        cache = json.loads(path.read_text()) if path.exists() else {}  # another process may have written
+        cache[key] = row
+        path.write_text(json.dumps(cache, indent=1, default=float) + "\n")
+    return cache[key]
 
 
 def _run(inst: Instance, method: str, limit: float | None, **options: Any) -> dict[str, Any]:
@@ -136,14 +92,17 @@ def quality(args: argparse.Namespace) -> list[dict[str, Any]]:
         for seed in range(args.seeds):
             inst, source = structured_instance(kind, args.n, seed=seed, hmax=args.hmax)
             row: dict[str, Any] = {"pattern": kind, "seed": seed, "n": args.n, "source": source}
-            row["milp"] = _run(inst, "milp", args.milp_limit, threads=1)
+            row["milp"] = dict(_optimum(inst, f"{kind}-n{args.n}-s{seed}-h{args.hmax}", args))
+            if args.optima_only:
+                print(f"{kind:12s} seed {seed}: opt {row['milp']['objective']:.6g}", flush=True)
+                continue
             row["greedy"] = _run(inst, "greedy", None)
             row["local"] = _run(inst, "local", None)
             row["lns"] = _run(inst, "lns", args.lns_limit)
             lns_info = row["lns"]["info"].get("lns", {})
             row["lns_rounds"] = lns_info.get("rounds")
             row["lns_improvements"] = lns_info.get("improvements")
-            for m in ("milp", "greedy", "local", "lns"):
+            for m in ("greedy", "local", "lns"):
                 row[m].pop("info")
             rows.append(row)
             opt = row["milp"]["objective"]
@@ -318,9 +277,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scale-limit", type=float, default=60.0)
     ap.add_argument("--milp-max-n", type=int, default=200)
     ap.add_argument("--json", default=str(RESULTS / "bench_traffic.json"))
+    ap.add_argument("--optima", default=str(RESULTS / "bench_traffic_optima.json"), help="cache of milp optima")
+    ap.add_argument("--optima-only", action="store_true", help="quality: only compute (and cache) the optima")
     args = ap.parse_args(argv)
     path = Path(args.json)
     results = json.loads(path.read_text()) if path.exists() else {}
+    if args.part == "quality" and args.optima_only:
+        quality(args)
+        return 0
     if args.part in ("quality", "scale"):
         rows = quality(args) if args.part == "quality" else scale(args)
         params = {k: v for k, v in vars(args).items() if k not in ("part", "json")}

@@ -40,15 +40,20 @@ from ..exact.milp.presolve import Reductions, reduce
 from ..heuristics.local import best_start, local_search
 from ..heuristics.paper.greedy import greedy_tree
 from .neighbourhoods import KINDS, SizeControl, neighbourhood
+from .submodel import build_submodel, solve_submodel, tree_distance_matrix
 
 __all__ = ["solve_lns"]
 
 DEFAULT_STALL_ROUNDS = 30  # without a time limit: stop after this many rounds without improvement
 START_SHARE = 0.3  # of the time limit, at most, for the greedy and local start
-FIRST_SIZE = 10  # free nodes in the first neighbourhood
-# Seconds one pass of local search's subtree moves takes at n = 500 (measured: 19.7 s, teams,
-# h_max = 10); it grows about as n^3.  The search checks its clock only between passes.
-_LOCAL_PASS_SECONDS_AT_500 = 20.0
+FIRST_SIZE = 6  # free nodes in the first neighbourhood
+AFFECTED_PER_FREE = 3  # ... and at most this many affected nodes (free ones and their descendants) per free node
+MIN_AFFECTED = 16
+DEADLINE_MARGIN = 0.25  # seconds: no round starts with less left, no sub-solve ends closer to the deadline
+FULL_SHARE = 0.5  # of the time left, for a whole-problem round
+FULL_MAX_N = 150  # above this the search never starts with the whole problem
+MAX_CANDIDATES = 5  # unaffected candidate parents per free node in a sub-model (the cheapest for its flows)
+ROUND_SHARE = 0.2  # of the time left, for one neighbourhood's sub-solve (at least a second)
 BOUND_SHARE = 0.25  # of the time limit, at most, for the lower bound
 # Seconds per estimated row (:func:`_estimated_rows`) for Pyomo to build a sub-model, at first
 # (method milp's measurement: 25 000 rows per second), then learned from every build; compiling
@@ -56,7 +61,6 @@ BOUND_SHARE = 0.25  # of the time limit, at most, for the lower bound
 # 0.35-0.8), and that is spent inside the sub-solve's time before HiGHS's own clock starts.
 _BUILD_SECONDS_PER_ROW = 1.0 / 25_000
 COMPILE_FACTOR = 0.8
-FIRST_SHARE = 0.5  # the whole problem comes first if its build is estimated within this share
 # HiGHS options of every sub-solve.  Its presolve removes little from a restricted model and, measured
 # on teams n = 40 with 20 free nodes, took 2.8 s of a 3.7 s solve; without it the solve takes 1.7 s.
 _SUB_OPTIONS = {"presolve": "off"}
@@ -72,6 +76,9 @@ class _Stats:
     timed_out: int = 0
     highs_mismatches: int = 0
     rejected_infeasible: int = 0
+    affected: int = 0  # summed over the sub-model rounds
+    sub_cols: int = 0
+    sub_rows: int = 0
 
 
 def solve_lns(
@@ -132,7 +139,7 @@ def solve_lns(
     n = norm.n
     rng = np.random.default_rng(0 if seed is None else seed)
     seconds: dict[str, float] = {"start": 0.0, "bound": 0.0, "neighbourhood": 0.0, "reduce": 0.0}
-    seconds |= {"build": 0.0, "solve": 0.0}
+    seconds |= {"distances": 0.0, "build": 0.0, "solve": 0.0}
     stats = _Stats()
 
     # --- the bound: the strongest that fits a quarter of the time (cached for the solution layer) ---
@@ -181,6 +188,7 @@ def solve_lns(
     stall_limit = stall_rounds if stall_rounds is not None else (None if deadline.limited else DEFAULT_STALL_ROUNDS)
     kinds = {k: {"tried": 0, "improved": 0, "skipped": 0} for k in (*KINDS, "full")}
     stall = skips_in_row = 0
+    distances: np.ndarray | None = None  # the current tree's all-pairs distances, for the sub-models
     termination, stopped = Termination.COMPLETED, ""
     while True:
         if current.cost <= bound * (1 + 1e-9):
@@ -191,7 +199,7 @@ def solve_lns(
                 else (f"the tree meets the {bound_source} bound")
             )
             break
-        if deadline.expired() or (deadline.limited and deadline.remaining() < 0.05):
+        if deadline.expired() or (deadline.limited and deadline.remaining() < DEADLINE_MARGIN):
             termination, stopped = Termination.TIME_LIMIT, "time limit"
             break
         if stall_limit is not None and stall >= stall_limit:
@@ -200,54 +208,40 @@ def solve_lns(
         t = time.perf_counter()
         full = size.size >= n - 1
         kind = "full" if full else KINDS[(stats.rounds + stats.skipped) % len(KINDS)]
-        free = neighbourhood("subtree" if full else kind, current, norm.sym_flows, size.size, rng)
+        limit = _affected_limit(size.size)
+        free = neighbourhood("subtree" if full else kind, current, norm.sym_flows, size.size, rng, max_affected=limit)
         seconds["neighbourhood"] += time.perf_counter() - t
-
-        t = time.perf_counter()
-        fixed = {v: int(current.parent[v]) for v in range(n) if v != root and v not in set(free)}
-        red = reduce(norm, root, fixed_parents=fixed)
-        seconds["reduce"] += time.perf_counter() - t
-        if not red.movable:  # the restriction leaves one tree, the current one
-            stats.rounds += 1
-            kinds[kind]["tried"] += 1
-            stall += 1
-            size.larger()
-            continue
-        rows = _estimated_rows(red)
-        share = _time_share(deadline, 0.8 if full else 0.4)
-        if share is not None and (1 + COMPILE_FACTOR) * per_row * rows > 0.6 * share:
-            # the model could not be built and solved in this round's share: a smaller one
-            stats.skipped += 1
-            kinds[kind]["skipped"] += 1
-            skips_in_row += 1
-            if size.at_minimum and skips_in_row >= 3:
-                termination, stopped = Termination.TIME_LIMIT, "even the smallest sub-model does not fit the time left"
-                break
-            size.smaller()
-            continue
+        if full:
+            res, found, per_row, go_on = _full_round(norm, root, current, deadline, threads, per_row, stats, seconds)
+            if go_on == "skip":
+                stats.skipped += 1
+                kinds[kind]["skipped"] += 1
+                skips_in_row += 1
+                size.smaller()
+                continue
+        else:
+            if distances is None:
+                t = time.perf_counter()
+                distances = tree_distance_matrix(current.parent)
+                seconds["distances"] += time.perf_counter() - t
+            t = time.perf_counter()
+            sub = build_submodel(norm, current, free, distances=distances, max_candidates=MAX_CANDIDATES)
+            seconds["build"] += time.perf_counter() - t
+            stats.sub_cols += sub.num_cols
+            stats.sub_rows += sub.num_rows
+            stats.affected += len(sub.affected)
+            share = _time_share(deadline, ROUND_SHARE)
+            if share is not None:  # HiGHS's root node can overrun its limit a little
+                share = max(0.05, min(share, deadline.remaining() - DEADLINE_MARGIN))
+            t = time.perf_counter()
+            res = solve_submodel(sub, time_limit=share, threads=threads, options=_SUB_OPTIONS)
+            seconds["solve"] += time.perf_counter() - t
+            found = res.tree
+            if res.info.get("highs_vector_mismatch"):
+                stats.highs_mismatches += 1
         skips_in_row = 0
         stats.rounds += 1
         kinds[kind]["tried"] += 1
-
-        t = time.perf_counter()
-        model = build_model(norm, root, fixed_parents=fixed, start=current.parent, gomory_hu_cut=False)
-        built = time.perf_counter() - t
-        seconds["build"] += built
-        if rows >= 1000:  # learn this machine's (and this moment's) build speed
-            per_row = 0.5 * per_row + 0.5 * built / rows
-
-        t = time.perf_counter()
-        limit = None if share is None else max(share - (1 + COMPILE_FACTOR) * built, 0.05)
-        res = solve_model(model, time_limit=limit, threads=threads, options=_SUB_OPTIONS)
-        found = model_tree(model) if res.has_solution else None
-        if found is not None and res.proven and not _agrees(res.objective, evaluate(norm, found).cost):
-            # HiGHS can report the optimum's objective with the start's vector (see method milp):
-            # solve again without the start so that the vector is the optimum.
-            stats.highs_mismatches += 1
-            left_now = None if limit is None else max(limit - (time.perf_counter() - t), 0.05)
-            res = solve_model(model, time_limit=left_now, threads=threads, warm_start=False, options=_SUB_OPTIONS)
-            found = model_tree(model) if res.has_solution else None
-        seconds["solve"] += time.perf_counter() - t
 
         improved = False
         if found is not None:
@@ -256,6 +250,7 @@ def solve_lns(
                 stats.rejected_infeasible += 1  # a limit the model does not yet carry: keep the current tree
             elif ev.cost < current.cost - 1e-9 * max(current.cost, bound, 1.0):
                 current, improved = ev, True
+                distances = None
                 stats.improvements += 1
                 kinds[kind]["improved"] += 1
                 history.append((time.perf_counter() - t0, ev.cost * scale))
@@ -268,6 +263,8 @@ def solve_lns(
         if not res.proven:
             stats.timed_out += 1
             size.smaller()
+            if full:  # the whole problem did not fit: neighbourhoods from the first size on
+                size.size = min(size.size, max(size.low, FIRST_SIZE))
         elif not improved:
             size.larger()
         stall = 0 if improved else stall + 1
@@ -278,6 +275,9 @@ def solve_lns(
         "sub_solves_timed_out": stats.timed_out,
         "rejected_infeasible": stats.rejected_infeasible,
         "highs_vector_mismatches": stats.highs_mismatches,
+        "mean_affected": stats.affected / max(stats.rounds, 1),
+        "sub_model_columns": stats.sub_cols,
+        "sub_model_rows": stats.sub_rows,
         "kinds": {k: v for k, v in kinds.items() if v["tried"] or v["skipped"]},
         "final_size": size.size,
         "stall_rounds": stall_limit,
@@ -309,11 +309,7 @@ def _start(
     name = min(feasible, key=lambda k: (feasible[k].cost, k))
     best = feasible[name]
     share = deadline.share(START_SHARE).remaining()
-    pass_seconds = _LOCAL_PASS_SECONDS_AT_500 * (norm.n / 500.0) ** 3
-    if share is not None and pass_seconds > share:
-        # local search looks at the clock only between moves: one pass would overrun the limit
-        info |= {"from": name, "tree": name, "local": f"skipped: one move pass is estimated at {pass_seconds:.0f} s"}
-        return best
+    # local search reads the clock at every node of a move pass, so it keeps to its share
     found = local_search(norm, best.parent, time_limit=share, seed=0 if seed is None else seed, start=name)
     ev = evaluate(norm, found.parent)
     info |= {"from": name, "local_cost": ev.cost, "local_moves": found.moves, "local_swaps": found.swaps}
@@ -325,20 +321,81 @@ def _start(
     return best
 
 
+def _full_round(
+    norm: Instance,
+    root: int,
+    current: Evaluation,
+    deadline: Deadline,
+    threads: int | None,
+    per_row: float,
+    stats: _Stats,
+    seconds: dict[str, float],
+) -> tuple[Any, np.ndarray | None, float, str]:
+    """The whole problem, as method ``milp``'s anchor model (Pyomo) from the current tree.
+
+    Returns HiGHS's result, its tree, the learned build seconds per row and ``"skip"``
+    when the model is estimated not to fit this round's share (``"solved"`` otherwise).
+    """
+    t = time.perf_counter()
+    red = reduce(norm, root, fixed_parents={})
+    seconds["reduce"] += time.perf_counter() - t
+    if not red.movable:  # nothing may move: the initial tree is the only one
+        return _NoMove(bound=current.cost), None, per_row, "solved"
+    rows = _estimated_rows(red)
+    share = _time_share(deadline, FULL_SHARE)
+    if share is not None and (1 + COMPILE_FACTOR) * per_row * rows > 0.6 * share:
+        return None, None, per_row, "skip"
+    t = time.perf_counter()
+    model = build_model(norm, root, fixed_parents={}, start=current.parent, gomory_hu_cut=False)
+    built = time.perf_counter() - t
+    seconds["build"] += built
+    if rows >= 1000:  # learn this machine's (and this moment's) build speed
+        per_row = 0.5 * per_row + 0.5 * built / rows
+    t = time.perf_counter()
+    limit = None if share is None else max(share - (1 + COMPILE_FACTOR) * built, 0.05)
+    res = solve_model(model, time_limit=limit, threads=threads, options=_SUB_OPTIONS)
+    found = model_tree(model) if res.has_solution else None
+    if found is not None and res.proven and not _agrees(res.objective, evaluate(norm, found).cost):
+        # HiGHS can report the optimum's objective with the start's vector (see method milp):
+        # solve again without the start so that the vector is the optimum.
+        stats.highs_mismatches += 1
+        left_now = None if limit is None else max(limit - (time.perf_counter() - t), 0.05)
+        res = solve_model(model, time_limit=left_now, threads=threads, warm_start=False, options=_SUB_OPTIONS)
+        found = model_tree(model) if res.has_solution else None
+    seconds["solve"] += time.perf_counter() - t
+    return res, found, per_row, "solved"
+
+
+@dataclass(frozen=True)
+class _NoMove:
+    """The result of a whole problem in which nothing may move: proven, no bound of its own."""
+
+    proven: bool = True
+    bound: float | None = None
+
+
+def _affected_limit(free: int) -> int:
+    """The most affected nodes (free ones and their descendants) a neighbourhood of ``free`` free nodes may have."""
+    return max(AFFECTED_PER_FREE * free, MIN_AFFECTED)
+
+
 def _first_size(norm: Instance, root: int, high: int, deadline: Deadline, per_row: float) -> int:
-    """The first neighbourhood's size: the whole problem if its model is estimated to fit, else :data:`FIRST_SIZE`.
+    """The first neighbourhood: the whole problem if its model is estimated to fit, else :data:`FIRST_SIZE` free nodes.
 
     Measured at n = 40, h_max = 10: the whole problem builds in 1-9 s and HiGHS (presolve
-    off) often solves it at the root in about a second, faster than many restricted
-    models, so a search with the time for it starts there.  Without a time limit the
-    search starts small and grows.
+    off) often solves it at the root in about a second, so a search with the time for it
+    starts there (with :data:`FULL_SHARE` of the time; the neighbourhoods get the rest).
+    Above :data:`FULL_MAX_N` nodes the estimate itself (the presolve, ``O(n^3)``) costs
+    seconds and the model never fits: the search starts with neighbourhoods.
     """
     left = deadline.remaining()
     small = min(FIRST_SIZE, high)
-    if left is None or high < norm.n - 1:
+    if high <= FIRST_SIZE:
+        return high
+    if left is None or high < norm.n - 1 or norm.n > FULL_MAX_N:
         return small
     rows = _estimated_rows(reduce(norm, root, fixed_parents={}))
-    return high if (1 + COMPILE_FACTOR) * per_row * rows <= FIRST_SHARE * left else small
+    return high if (1 + COMPILE_FACTOR) * per_row * rows <= FULL_SHARE * left else small
 
 
 def _estimated_rows(red: Reductions) -> int:

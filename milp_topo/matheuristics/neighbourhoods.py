@@ -58,8 +58,24 @@ class SizeControl:
         return self.size <= self.low
 
 
-def neighbourhood(kind: str, ev: Evaluation, sym: np.ndarray, size: int, rng: np.random.Generator) -> list[int]:
-    """``size`` free nodes (sorted, root excluded) of kind ``kind`` around the evaluated tree ``ev``."""
+def neighbourhood(
+    kind: str,
+    ev: Evaluation,
+    sym: np.ndarray,
+    size: int,
+    rng: np.random.Generator,
+    *,
+    max_affected: int | None = None,
+) -> list[int]:
+    """``size`` free nodes (sorted, root excluded) of kind ``kind`` around the evaluated tree ``ev``.
+
+    With ``max_affected`` the *affected* nodes are bounded too: the free nodes and
+    all their descendants in the current tree (what the restricted sub-model of
+    :mod:`.submodel` has variables for).  A candidate whose subtree would take
+    their count past ``max_affected`` is passed over.
+    """
+    if max_affected is not None:
+        return _affected_bounded(kind, ev, sym, size, max_affected, rng)
     n = len(ev.parent)
     root = ev.root_index
     size = min(size, n - 1)
@@ -84,6 +100,56 @@ def neighbourhood(kind: str, ev: Evaluation, sym: np.ndarray, size: int, rng: np
             if len(free) == size:
                 break
     return sorted(free)
+
+
+def _affected_bounded(
+    kind: str, ev: Evaluation, sym: np.ndarray, free_size: int, size: int, rng: np.random.Generator
+) -> list[int]:
+    n = len(ev.parent)
+    root = ev.root_index
+    size = min(max(size, free_size), n - 1)
+    if free_size >= n - 1:
+        return [v for v in range(n) if v != root]
+    children = children_lists(ev.parent)
+    sizes = _subtree_sizes(ev.parent, children, root)
+    if kind == "subtree":
+        order = _subtree_order(ev.parent, root, size, rng)
+    elif kind == "anchor":
+        order = _anchor_order(ev, rng)
+    elif kind == "flows":
+        order = _flow_order(ev, sym, size, rng) or _subtree_order(ev.parent, root, size, rng)
+    else:
+        raise ValueError(f"unknown neighbourhood kind {kind!r} (known: {', '.join(KINDS)})")
+    free: set[int] = set()
+    inside: set[int] = set()  # the affected nodes so far
+    for v in order:
+        v = int(v)
+        if v == root or v in free:
+            continue
+        if v not in inside:
+            if sizes[v] > size - len(inside) + _inside_below(v, children, inside, sizes[v]):
+                continue
+            stack = [v]
+            while stack:
+                u = stack.pop()
+                inside.add(u)
+                stack.extend(children[u])
+        free.add(v)
+        if len(free) >= free_size or len(inside) >= size:
+            break
+    return sorted(free)
+
+
+def _inside_below(v: int, children: list[list[int]], inside: set[int], count: int) -> int:
+    """How many of ``v``'s descendants are already affected (only walked when ``v``'s subtree is small)."""
+    if count > 4 * len(inside) + 64 or not inside:
+        return 0
+    out, stack = 0, list(children[v])
+    while stack:
+        u = stack.pop()
+        out += u in inside
+        stack.extend(children[u])
+    return out
 
 
 def _bfs_from(adj: list[list[int]], start: int, rng: np.random.Generator) -> list[int]:

@@ -1,0 +1,123 @@
+"""The restricted sub-model of method ``lns`` (:mod:`milp_topo.matheuristics.submodel`).
+
+Its optimum must be the best enumerated tree that keeps the fixed parents (every labelled
+tree, Pruefer sequences), with and without the section-9 limits, and its size must not
+grow with ``n`` for a neighbourhood of fixed size.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from milp_topo.core.evaluate import evaluate
+from milp_topo.core.generate import paper_instance
+from milp_topo.core.result import Deadline
+from milp_topo.core.traffic import make_instance
+from milp_topo.core.trees import prufer_to_edges, root_tree
+from milp_topo.matheuristics.lns import solve_lns
+from milp_topo.matheuristics.neighbourhoods import neighbourhood
+from milp_topo.matheuristics.submodel import affected, build_submodel, solve_submodel, tree_distance_matrix
+
+
+def _all_trees(n: int, root: int):
+    for seq in itertools.product(range(n), repeat=n - 2):
+        yield root_tree(n, prufer_to_edges(list(seq), n), root)
+
+
+def _cases():
+    out = []
+    for n in (5, 6, 7):
+        for seed in range(4 if n < 7 else 2):
+            for hmax in (2, 10):
+                out.append((n, seed, hmax, None, None))
+            out.append((n, seed, 10, 2, None))  # team budget
+            out.append((n, seed, 10, None, 2))  # degree limit 2 everywhere
+            out.append((n, seed, 10, 3, 3))
+    return out
+
+
+@pytest.mark.parametrize("n,seed,hmax,team,degree", _cases())
+def test_submodel_optimum_matches_enumeration(n, seed, hmax, team, degree):
+    inst = paper_instance(n, seed, hmax)
+    if team is not None or degree is not None:
+        inst = inst.with_limits(max_total_hops=team, default_max_degree=degree)
+    r = inst.root_index()
+    trees = [evaluate(inst, p) for p in _all_trees(n, r)]
+    feasible = [ev for ev in trees if ev.feasible]
+    if not feasible:
+        pytest.skip("no feasible tree")
+    rng = np.random.default_rng([n, seed, hmax])
+    larger = 0
+    for _ in range(4):
+        cur = feasible[int(rng.integers(len(feasible)))]
+        size = int(rng.integers(1, n - 1))
+        free = sorted(rng.choice([v for v in range(n) if v != r], size=size, replace=False).tolist())
+        a = affected(cur.parent, free)
+        larger += len(a) > len(free)
+        keep = [ev for ev in feasible if all(ev.parent[v] == cur.parent[v] for v in range(n) if v not in a)]
+        keep = [ev for ev in keep if all(ev.parent[v] == cur.parent[v] for v in a if v not in free)]
+        best = min(ev.cost for ev in keep)
+        m = build_submodel(inst, cur, free)
+        res = solve_submodel(m, warm_start=False)
+        assert res.proven, res.status
+        ev = evaluate(inst, res.tree)
+        assert ev.feasible
+        assert all(res.tree[v] == cur.parent[v] for v in range(n) if v not in free)
+        assert ev.cost == pytest.approx(best, rel=1e-9, abs=1e-12)
+        assert res.objective == pytest.approx(ev.cost, rel=1e-7, abs=1e-9)
+        # from the current tree as MIP start: the same optimum
+        res2 = solve_submodel(m)
+        assert evaluate(inst, res2.tree).cost == pytest.approx(best, rel=1e-9, abs=1e-12)
+
+
+def test_submodel_objective_of_the_current_tree_is_its_cost():
+    """The model's objective at the start vector (fixed by bounds) is the current tree's traffic."""
+    inst = make_instance("teams", 30, seed=1, hmax=10)
+    r = inst.root_index()
+    cur = evaluate(inst, inst.initial_parent(r))
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        free = neighbourhood("subtree", cur, inst.sym_flows, 8, rng)
+        m = build_submodel(inst, cur, free)
+        for j, (u, a) in m.arcs.items():  # fix every arc to the current tree's
+            m.col_lower[j] = m.col_upper[j] = 1.0 if cur.parent[a] == u else 0.0
+        res = solve_submodel(m, warm_start=False)
+        assert res.proven
+        assert res.objective == pytest.approx(cur.cost, rel=1e-9)
+
+
+def test_submodel_size_does_not_grow_with_n():
+    sizes = {}
+    for n in (50, 400):
+        inst = make_instance("hotspot", n, seed=0, hmax=10)
+        cur = evaluate(inst, inst.initial_parent(inst.root_index()))
+        parent = cur.parent
+        # a subtree of 8 nodes: the deepest node whose subtree has exactly 8 nodes or, failing that, fewer
+        subtree = {v: affected(parent, [v]) for v in range(n) if parent[v] >= 0}
+        v = max((v for v, s in subtree.items() if len(s) <= 8), key=lambda v: (len(subtree[v]), -v))
+        free = subtree[v]
+        m = build_submodel(inst, cur, free, distances=tree_distance_matrix(parent), max_candidates=6)
+        k, c = len(free), 6
+        t = k * (c + 2)  # attachment points at most
+        bound_cols = k * (k + t) + 3 * k * (k + t) + k * t + k * k + k + k * k * k * k + 2 * t * k * k
+        sizes[n] = (len(free), m.num_cols, m.num_rows)
+        assert m.num_cols <= bound_cols
+    (k50, c50, r50), (k400, c400, r400) = sizes[50], sizes[400]
+    assert k400 == k50 or min(k50, k400) >= 6
+    # bounded by the neighbourhood: far from the 8x growth of n
+    assert c400 <= 3 * c50 and r400 <= 3 * r50, sizes
+
+
+def test_lns_improves_at_n_150_where_the_old_sub_models_did_not_fit():
+    """At n = 150, h_max = 10 the old sub-models held all n nodes: no round fitted the limit, the start came back."""
+    inst = make_instance("teams", 150, seed=0, hmax=10).normalized
+    r = inst.root_index()
+    raw = solve_lns(inst, r, deadline=Deadline.after(20.0), seed=0)
+    info = raw.info["lns"]
+    assert info["rounds"] >= 1
+    assert info["improvements"] >= 1, info
+    assert evaluate(inst, raw.parent).feasible
+    assert raw.objective < info["start_cost"]

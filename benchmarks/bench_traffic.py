@@ -10,14 +10,15 @@ Two parts, both written as Markdown to ``benchmarks/results/bench_traffic.md``:
   method's gap to the best lower bound known; ``milp`` with the same limit up to
   ``--milp-max-n`` (its gap to its own proven bound).
 
-The instances come from :func:`milp_topo.core.traffic.make_instance` when it is
-installed; until then from a stand-in here (:func:`structured_instance`, same
-idea, simpler parameters: see its docstring and the results' header).
+The instances come from :func:`milp_topo.core.traffic.make_instance`.  The exact optima
+(``milp``, slow: up to minutes per instance) are cached in ``--optima``
+(``results/bench_traffic_optima.json``) by pattern, n, seed and h_max; ``quality
+--optima-only`` only fills that cache.
 
 Run (from the repository root; it is slow, minutes per part)::
 
     PYTHONPATH=$PWD nice -n 10 python benchmarks/bench_traffic.py quality
-    PYTHONPATH=$PWD nice -n 10 python benchmarks/bench_traffic.py scale --sizes 100,200,500,1000
+    PYTHONPATH=$PWD nice -n 10 python benchmarks/bench_traffic.py scale --sizes 200,500,1000 --milp-max-n 0
     PYTHONPATH=$PWD python benchmarks/bench_traffic.py report
 """
 

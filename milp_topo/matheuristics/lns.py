@@ -293,7 +293,9 @@ def _start(
     cands: dict[str, np.ndarray] = {}
     if use_gomory_hu:
         try:
-            tree, name, costs = best_start(norm, root, deadline=deadline)  # initial, repaired GH tree, greedy
+            # initial, repaired GH tree, greedy; within half the time left (its Gomory-Hu tree of the normalised
+            # flows is a second one when the bound had the user's: 20 s at n = 200 on a loaded machine)
+            tree, name, costs = best_start(norm, root, deadline=deadline.share(0.5))
             cands[name] = tree
         except ValueError:  # none of them meets the limits
             pass
@@ -353,6 +355,8 @@ def _full_round(
         per_row = 0.5 * per_row + 0.5 * built / rows
     t = time.perf_counter()
     limit = None if share is None else max(share - (1 + COMPILE_FACTOR) * built, 0.05)
+    if limit is not None:  # the compile comes out of HiGHS's clock: keep clear of the deadline
+        limit = max(0.05, min(limit, deadline.remaining() - COMPILE_FACTOR * built - DEADLINE_MARGIN))
     res = solve_model(model, time_limit=limit, threads=threads, options=_SUB_OPTIONS)
     found = model_tree(model) if res.has_solution else None
     if found is not None and res.proven and not _agrees(res.objective, evaluate(norm, found).cost):

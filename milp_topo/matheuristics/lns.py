@@ -293,9 +293,10 @@ def _start(
     cands: dict[str, np.ndarray] = {}
     if use_gomory_hu:
         try:
-            # initial, repaired GH tree, greedy; within half the time left (its Gomory-Hu tree of the normalised
-            # flows is a second one when the bound had the user's: 20 s at n = 200 on a loaded machine)
-            tree, name, costs = best_start(norm, root, deadline=deadline.share(0.5))
+            # initial and repaired GH tree within half the time left (its Gomory-Hu tree of the normalised
+            # flows is a second one when the bound had the user's: 20 s at n = 200 on a loaded machine);
+            # the greedy below, with the whole deadline, so that a slow Gomory-Hu tree cannot cut it short
+            tree, name, costs = best_start(norm, root, greedy=False, deadline=deadline.share(0.5))
             cands[name] = tree
         except ValueError:  # none of them meets the limits
             pass

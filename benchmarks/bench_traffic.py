@@ -18,7 +18,8 @@ The instances come from :func:`milp_topo.core.traffic.make_instance`.  The exact
 Run (from the repository root; it is slow, minutes per part)::
 
     PYTHONPATH=$PWD nice -n 10 python benchmarks/bench_traffic.py quality
-    PYTHONPATH=$PWD nice -n 10 python benchmarks/bench_traffic.py scale --sizes 200,500,1000 --milp-max-n 0
+    PYTHONPATH=$PWD nice -n 10 python benchmarks/bench_traffic.py scale --sizes 200,500,1000 \
+        --patterns hotspot,teams,gravity,convergecast,uniform --milp-max-n 0
     PYTHONPATH=$PWD python benchmarks/bench_traffic.py report
 """
 

@@ -51,10 +51,13 @@ def test_submodel_optimum_matches_enumeration(n, seed, hmax, team, degree):
         pytest.skip("no feasible tree")
     rng = np.random.default_rng([n, seed, hmax])
     larger = 0
-    for _ in range(4):
+    for it in range(4):
         cur = feasible[int(rng.integers(len(feasible)))]
         size = int(rng.integers(1, n - 1))
         free = sorted(rng.choice([v for v in range(n) if v != r], size=size, replace=False).tolist())
+        inner = [v for v in range(n) if v != r and v in cur.parent]
+        if it == 0 and inner:  # a node with children: its descendants are affected but fixed
+            free = [inner[int(rng.integers(len(inner)))]]
         a = affected(cur.parent, free)
         larger += len(a) > len(free)
         keep = [ev for ev in feasible if all(ev.parent[v] == cur.parent[v] for v in range(n) if v not in a)]
@@ -71,6 +74,7 @@ def test_submodel_optimum_matches_enumeration(n, seed, hmax, team, degree):
         # from the current tree as MIP start: the same optimum
         res2 = solve_submodel(m)
         assert evaluate(inst, res2.tree).cost == pytest.approx(best, rel=1e-9, abs=1e-12)
+    assert larger >= 1  # at least one neighbourhood whose descendants made A larger than F
 
 
 def test_submodel_objective_of_the_current_tree_is_its_cost():

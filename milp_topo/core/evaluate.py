@@ -366,7 +366,7 @@ def evaluate(instance: Instance, tree: Any, *, root: int | Any | None = None) ->
         parent=parent_f,
         initial_parent=parent_i,
         cost=state.cost,
-        initial_cost=traffic(instance, parent_i),
+        initial_cost=_initial_cost(instance, r, parent_i),
         nonmoving=nonmoving,
         anchor=anchor,
         movement=movement,
@@ -409,6 +409,14 @@ def _root_index(instance: Instance, tree: Any, root: Any) -> int:
             raise InstanceError("<tree>", "parent", f"a parent array needs exactly one root (-1), got {len(roots)}")
         return int(roots[0])
     return instance.root_index()
+
+
+def _initial_cost(instance: Instance, root: int, parent_i: np.ndarray) -> float:
+    """``T(Gi)``, once per instance and root (an ``O(n^2)`` sum the evaluator would repeat for every tree)."""
+    cache = instance.__dict__.setdefault("_initial_cost_cache", {})
+    if root not in cache:
+        cache[root] = traffic(instance, parent_i)
+    return cache[root]
 
 
 def _is_networkx_graph(tree: Any) -> bool:

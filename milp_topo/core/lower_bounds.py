@@ -45,6 +45,7 @@ __all__ = [
 ]
 
 _CACHE_ATTR = "_reported_bound_cache"
+_CHEAP_CACHE_ATTR = "_cheap_bound_cache"
 
 
 @dataclass(frozen=True)
@@ -89,10 +90,12 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
     cache = instance.__dict__.setdefault(_CACHE_ATTR, {})
     if root in cache:
         return cache[root]
-    best = LowerBound(max_spanning_tree_bound(instance), "max_spanning_tree")
-    dist = distance_bound(instance, root)
-    if dist > best.value:
-        best = LowerBound(dist, "distance")
+    cheap = instance.__dict__.setdefault(_CHEAP_CACHE_ATTR, {})
+    if root not in cheap:  # the O(n^2) bounds need no deadline: computed once per root
+        best = LowerBound(max_spanning_tree_bound(instance), "max_spanning_tree")
+        dist = distance_bound(instance, root)
+        cheap[root] = LowerBound(dist, "distance") if dist > best.value else best
+    best = cheap[root]
     try:
         # the budget-aware bound first: where budgets bind it is both stronger and
         # cheaper than Gomory-Hu (n = 1000, h_max = 1: seconds against minutes)
@@ -205,8 +208,16 @@ def forced_nonmoving(instance: Instance, root: int) -> np.ndarray:
     ``d_Gi(c, v)`` hops); with a team budget ``H``, ``v`` whose least cost of
     moving, ``1 + sum_{c below v} d_Gi(c, v)``, exceeds ``H`` (a moving ``v``
     moves at least one hop, fact 5 for the rest); and the ``Gi`` ancestors of all
-    of these (the non-moving set is closed under ``Gi`` parents).
+    of these (the non-moving set is closed under ``Gi`` parents).  ``O(n^2)``,
+    once per instance and root (a copy is returned).
     """
+    cache = instance.__dict__.setdefault("_forced_nonmoving_cache", {})
+    if root not in cache:
+        cache[root] = _forced_nonmoving(instance, root)
+    return cache[root].copy()
+
+
+def _forced_nonmoving(instance: Instance, root: int) -> np.ndarray:
     pi = instance.initial_parent(root)
     order = bfs_order(pi, children_lists(pi))
     zi = ancestor_matrix(pi, order)  # zi[w, v]: w is a Gi ancestor-or-self of v

@@ -158,13 +158,13 @@ def ancestor_matrix(parent: np.ndarray, order: list[int] | None = None) -> np.nd
     n = len(parent)
     if order is None:
         order = bfs_order(parent)
-    z = np.zeros((n, n), dtype=bool)
+    zt = np.zeros((n, n), dtype=bool)  # zt[v, w] = z[w, v]: rows are copied whole (contiguous)
     for v in order:
         p = parent[v]
         if p >= 0:
-            z[:, v] = z[:, p]
-        z[v, v] = True
-    return z
+            zt[v] = zt[p]
+        zt[v, v] = True
+    return np.ascontiguousarray(zt.T)
 
 
 def preorder(parent: np.ndarray, children: list[list[int]] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -236,7 +236,7 @@ def subtree_cut_flows(parent: np.ndarray, sym_flows: np.ndarray) -> np.ndarray:
     """
     n = len(parent)
     order, first, end = preorder(parent)
-    acc = np.array(sym_flows, dtype=float)[np.ix_(order, order)]  # acc[i]: S(sub(order[i]), .) once summed
+    acc = np.asarray(sym_flows, dtype=float)[np.ix_(order, order)]  # a copy; acc[i]: S(sub(order[i]), .) once summed
     out = np.zeros(n, dtype=float)
     pos_parent = first[np.maximum(parent[order], 0)]
     for i in range(n - 1, -1, -1):

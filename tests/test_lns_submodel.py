@@ -14,10 +14,8 @@ import pytest
 
 from milp_topo.core.evaluate import evaluate
 from milp_topo.core.generate import paper_instance
-from milp_topo.core.result import Deadline
 from milp_topo.core.traffic import make_instance
 from milp_topo.core.trees import prufer_to_edges, root_tree
-from milp_topo.matheuristics.lns import solve_lns
 from milp_topo.matheuristics.neighbourhoods import neighbourhood
 from milp_topo.matheuristics.submodel import affected, build_submodel, solve_submodel, tree_distance_matrix
 
@@ -115,13 +113,27 @@ def test_submodel_size_does_not_grow_with_n():
     assert c400 <= 3 * c50 and r400 <= 3 * r50, sizes
 
 
-def test_lns_improves_at_n_150_where_the_old_sub_models_did_not_fit():
-    """At n = 150, h_max = 10 the old sub-models held all n nodes: no round fitted the limit, the start came back."""
-    inst = make_instance("teams", 150, seed=0, hmax=10).normalized
-    r = inst.root_index()
-    raw = solve_lns(inst, r, deadline=Deadline.after(20.0), seed=0)
-    info = raw.info["lns"]
-    assert info["rounds"] >= 1
-    assert info["improvements"] >= 1, info
-    assert evaluate(inst, raw.parent).feasible
-    assert raw.objective < info["start_cost"]
+def test_submodels_at_n_150_are_small_and_improve_the_tree():
+    """At n = 150, h_max = 10 the old sub-models held all n nodes and none fitted a round's time.
+
+    Deterministic (no time limit): from ``Gi``, proven sub-solves of 6-node subtree
+    neighbourhoods keep every fixed parent and lower the traffic.  (lns's own rounds
+    are timed, so whether they improve within a limit depends on the machine.)
+    """
+    inst = make_instance("teams", 150, seed=0, hmax=10)
+    cur = evaluate(inst, inst.initial_parent(inst.root_index()))
+    rng = np.random.default_rng(0)
+    gains = 0
+    for _ in range(4):
+        free = neighbourhood("subtree", cur, inst.sym_flows, 6, rng, max_affected=18)
+        m = build_submodel(inst, cur, free)
+        assert m.num_cols < 0.2 * inst.n**2  # measured 2504 for 18 affected nodes; the old models grew as n^2
+        res = solve_submodel(m)
+        assert res.proven
+        ev = evaluate(inst, res.tree)
+        assert ev.feasible and all(res.tree[v] == cur.parent[v] for v in range(inst.n) if v not in free)
+        assert ev.cost <= cur.cost * (1 + 1e-12)
+        if ev.cost < cur.cost * (1 - 1e-9):
+            gains += 1
+            break
+    assert gains >= 1

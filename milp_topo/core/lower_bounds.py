@@ -85,7 +85,7 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
     --------
     >>> inst = Instance.create([0, 1, 2], [(0, 1), (1, 2)], flows={(0, 2): 1.0}, root=0)
     >>> reported_bound(inst, 0)
-    LowerBound(value=2.0, source='budget_aware', unconstrained=1.0)
+    LowerBound(value=2.0, source='distance', unconstrained=1.0)
     """
     cache = instance.__dict__.setdefault(_CACHE_ATTR, {})
     if root in cache:

@@ -29,11 +29,12 @@ def _cases():
     out = []
     for n in (5, 6, 7):
         for seed in range(4 if n < 7 else 2):
-            for hmax in (2, 10):
-                out.append((n, seed, hmax, None, None))
-            out.append((n, seed, 10, 2, None))  # team budget
-            out.append((n, seed, 10, None, 2))  # degree limit 2 everywhere
-            out.append((n, seed, 10, 3, 3))
+            # n = 7 enumerates 16807 trees (about 7 s a case): its second seed only in the slow run,
+            # the first covers every kind of limit at that size in the default run
+            marks = [pytest.mark.slow] if (n, seed) == (7, 1) else []
+            cases = [(n, seed, hmax, None, None) for hmax in (2, 10)]
+            cases += [(n, seed, 10, 2, None), (n, seed, 10, None, 2), (n, seed, 10, 3, 3)]  # team, degree, both
+            out += [pytest.param(*c, marks=marks) for c in cases]
     return out
 
 

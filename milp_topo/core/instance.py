@@ -705,7 +705,12 @@ class Instance:
         return facts["gi_distances"]
 
     def budget_caps(self) -> np.ndarray:
-        """Budgets as integers, unlimited replaced by ``2n`` (no movement exceeds ``2n-4``)."""
+        """Budgets as integers, unlimited replaced by ``2n`` (no movement exceeds ``2n-4``); a fresh copy."""
+        return self._budget_caps.copy()
+
+    @cached_property
+    def _budget_caps(self) -> np.ndarray:
+        # built once: local search asks for it at every move (3 ms a call at n = 5000)
         cap = 2 * self.n
         return np.array([cap if b is None else min(b, cap) for b in self.budgets], dtype=np.int64)
 

@@ -46,6 +46,7 @@ import numpy as np
 from ..core.evaluate import Evaluation
 from ..core.instance import Instance
 from ..core.trees import ancestor_matrix, bfs_order, children_lists
+from ..exact.milp.highs import exact_highs
 
 __all__ = ["SubModel", "SubResult", "affected", "build_submodel", "solve_submodel", "tree_distance_matrix"]
 
@@ -521,21 +522,9 @@ def solve_submodel(
     lp.a_matrix_.index_ = np.asarray(model.row_index, dtype=np.int32)
     lp.a_matrix_.value_ = np.asarray(model.row_value, dtype=float)
     lp.integrality_ = [highspy.HighsVarType.kInteger if k else highspy.HighsVarType.kContinuous for k in model.integer]
-    from pyomo.common.tee import capture_output
-
-    with capture_output(capture_fd=True):  # the once-per-process banner
-        h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    opts: dict[str, Any] = {"mip_rel_gap": 0.0, "mip_abs_gap": 0.0, "random_seed": 0}
-    if time_limit is not None:
-        opts["time_limit"] = max(float(time_limit), 0.01)
-    if threads is not None:
-        opts["threads"] = int(threads)
-    opts.update(options or {})
-    for key, value in opts.items():
-        h.setOptionValue(key, value)
-    if threads is not None:
-        highspy.Highs.resetGlobalScheduler(True)
+    h = exact_highs(
+        time_limit=None if time_limit is None else max(float(time_limit), 0.01), threads=threads, options=options
+    )
     h.passModel(lp)
     if warm_start and model.start:
         idx = np.array(sorted(model.start), dtype=np.int32)

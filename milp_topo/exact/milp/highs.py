@@ -107,27 +107,7 @@ def _solve_direct_highs(
     lp.a_matrix_.value_ = form.value
     lp.integrality_ = [highspy.HighsVarType.kInteger if k else highspy.HighsVarType.kContinuous for k in integer]
 
-    if tee:
-        h = highspy.Highs()
-    else:
-        from pyomo.common.tee import capture_output
-
-        with capture_output(capture_fd=True):  # the once-per-process banner
-            h = highspy.Highs()
-    h.setOptionValue("output_flag", bool(tee))
-    h.setOptionValue("log_to_console", bool(tee))
-    opts: dict[str, Any] = {"mip_rel_gap": 0.0, "mip_abs_gap": 0.0, "random_seed": 0}
-    if time_limit is not None:
-        opts["time_limit"] = float(time_limit)
-    if threads is not None:
-        opts["threads"] = int(threads)
-    opts.update(options or {})
-    for key, value in opts.items():
-        h.setOptionValue(key, value)
-    if threads is not None:
-        # HiGHS keeps one global thread pool per process; a different `threads`
-        # later in the same process makes run() fail unless the pool is reset.
-        highspy.Highs.resetGlobalScheduler(True)
+    h = exact_highs(time_limit=time_limit, threads=threads, tee=tee, options=options)
     h.passModel(lp)
     if warm_start:
         idx = [i for i in range(ncol) if integer[i] and cols[i].value is not None]
@@ -318,6 +298,36 @@ def _walk_rows(model: pyo.ConcreteModel) -> _StandardForm:
         np.asarray(rows_r, dtype=np.int32)[order],
         np.asarray(vals, dtype=float)[order],
     )
+
+
+def exact_highs(
+    *, time_limit: float | None, threads: int | None, tee: bool = False, options: dict[str, Any] | None = None
+) -> Any:
+    """A ``highspy.Highs`` set up to prove optima: gaps 0, seed 0, the limit, threads and ``options``."""
+    import highspy
+
+    if tee:
+        h = highspy.Highs()
+    else:
+        from pyomo.common.tee import capture_output
+
+        with capture_output(capture_fd=True):  # the once-per-process banner
+            h = highspy.Highs()
+    h.setOptionValue("output_flag", bool(tee))
+    h.setOptionValue("log_to_console", bool(tee))
+    opts: dict[str, Any] = {"mip_rel_gap": 0.0, "mip_abs_gap": 0.0, "random_seed": 0}
+    if time_limit is not None:
+        opts["time_limit"] = float(time_limit)
+    if threads is not None:
+        opts["threads"] = int(threads)
+    opts.update(options or {})
+    for key, value in opts.items():
+        h.setOptionValue(key, value)
+    if threads is not None:
+        # HiGHS keeps one global thread pool per process; a different `threads`
+        # later in the same process makes run() fail unless the pool is reset.
+        highspy.Highs.resetGlobalScheduler(True)
+    return h
 
 
 def _infeasible(seconds: float) -> MilpResult:

@@ -516,18 +516,24 @@ run.run_experiment(tasks, out={out!r}, workers=2, progress=False)
 
 
 def _gone(pid: int) -> bool:
+    """Whether process ``pid`` and every thread of it have exited.
+
+    A killed process's leader shows as a zombie while its other threads (the
+    parent watchdog, say) are still exiting, and its files, the results lock
+    among them, close only when the last thread is gone: so look at every task.
+    """
     try:
-        import psutil
-    except ImportError:  # pragma: no cover
-        try:
-            with open(f"/proc/{pid}/stat") as fh:
-                return fh.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
-        except FileNotFoundError:
-            return True
-    try:
-        return psutil.Process(pid).status() in (psutil.STATUS_ZOMBIE, psutil.STATUS_DEAD)
-    except psutil.NoSuchProcess:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except (FileNotFoundError, ProcessLookupError):
         return True
+    for tid in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as fh:
+                if fh.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X"):
+                    return False
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+    return True
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork and /proc")

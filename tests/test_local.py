@@ -179,3 +179,77 @@ def test_repair_stops_when_the_deadline_passes():
     fixed = repair(inst, broken)
     assert fixed is not None and TreeState(inst.normalized, fixed).feasible
     assert repair(inst, broken, deadline=Deadline.after(0.0)) is None
+
+
+# ------------------------------------------------------------------ hub moves
+@pytest.mark.parametrize("seed", range(4))
+def test_hub_move_gain_is_the_fall_of_the_recomputed_traffic(seed):
+    from milp_topo.heuristics.local import _hub_candidates
+
+    inst = random_instance(14, seed, density=0.7)
+    rng = np.random.default_rng(seed)
+    r = inst.root_index()
+    checked = 0
+    for _ in range(6):
+        # a tree with a few wide nodes: every non-root node hangs below one of three hubs
+        hubs = [r] + [int(v) for v in rng.choice([v for v in range(14) if v != r], size=2, replace=False)]
+        parent = np.full(14, -1)
+        for v in range(14):
+            if v != r:
+                parent[v] = hubs[0] if v in hubs else hubs[int(rng.integers(3))]
+        state = TreeState(inst, parent)
+        for x in range(14):
+            for gain, y, moved in _hub_candidates(state, x):
+                trial = parent.copy()
+                trial[list(moved)] = y
+                assert state.cost - traffic(inst, trial) == pytest.approx(gain, abs=1e-12)
+                assert len(moved) >= 2 and y not in moved and all(parent[c] == x for c in (y, *moved))
+                checked += 1
+    assert checked > 0
+
+
+def test_hub_move_finds_what_single_moves_cannot():
+    """teams n = 40 seed 2 (``bench_traffic.py quality``): the optimum hangs 9 children of a hub below a tenth.
+
+    Without hub moves the local search stops 2.2% above the proven optimum, 2.86611
+    (``benchmarks/results/bench_traffic_optima.json``); with them it reaches it.
+    """
+    from milp_topo.core.traffic import make_instance
+    from milp_topo.heuristics.paper.greedy import greedy_tree
+
+    inst = make_instance("teams", 40, seed=2, hmax=10)
+    r = inst.root_index()
+    start = greedy_tree(inst, r).parent
+    plain = local_search(inst, start, hubs=False)
+    hub = local_search(inst, start)
+    assert plain.hub_moves == 0 and hub.hub_moves >= 1
+    assert evaluate(inst, hub.parent).feasible
+    assert hub.cost == pytest.approx(2.8661094181273095, rel=1e-9)
+    assert plain.cost > hub.cost * 1.02
+
+
+@pytest.mark.parametrize(
+    ("kind", "n", "seed", "limits"),
+    [("teams", 40, 2, {"default_max_degree": 26}), ("hotspot", 30, 0, {"max_total_hops": 25})],
+    ids=["degree", "team-budget"],
+)
+def test_hub_moves_keep_the_limits(kind, n, seed, limits):
+    """Found by search: instances on which a hub move improves a local optimum of the other moves under a limit.
+
+    With degree limit 26 the new hub (degree 18) can take 8 of the 9 children the
+    unlimited optimum moves: the move drops one and still gains.
+    """
+    from milp_topo.core.traffic import make_instance
+    from milp_topo.heuristics.local import _best_hub_move
+
+    inst = make_instance(kind, n, seed=seed, hmax=10).with_limits(**limits)
+    start, _, _ = best_start(inst, inst.root_index())
+    res = local_search(inst, start, hubs=False)  # a local optimum of the other moves, then hub moves alone
+    state = TreeState(inst.normalized, res.parent)
+    moves = 0
+    while _best_hub_move(state, None):
+        ev = evaluate(inst, state.parent)
+        assert ev.feasible and ev.cost < res.cost
+        state = TreeState(inst.normalized, state.parent)
+        moves += 1
+    assert moves >= 1

@@ -1,4 +1,4 @@
-"""Local search over feasible trees: move one subtree, swap two parents.
+"""Local search over feasible trees: move one subtree, swap two parents, move a hub's children.
 
 A primal heuristic for the MILP's warm start and a method of its own
 (``--method local``).  From a feasible start (the best of the initial tree, the
@@ -11,7 +11,10 @@ it repeats the best improving move until none is left:
   is a few matrix-vector products
   (:meth:`~milp_topo.core.treestate.TreeState.move_deltas`);
 - **parent swap**: two nodes, neither above the other, exchange parents
-  (evaluated in full, on a seeded sample when there are many pairs).
+  (evaluated in full, on a seeded sample when there are many pairs);
+- **hub move**: several children of one node hang below another of its
+  children at once (:func:`_best_hub_move`; only the edge above the new hub
+  changes its traffic).
 
 Only the nodes of the moved subtrees can change movement, so feasibility is
 checked on them alone (and on the new parent's degree and the team total, when
@@ -61,6 +64,7 @@ class LocalResult:
     swaps: int
     seconds: float
     stopped_by_time: bool
+    hub_moves: int = 0
 
 
 def local_search(
@@ -72,8 +76,9 @@ def local_search(
     swaps: bool = True,
     max_swap_pairs: int = 2000,
     start: str = "given",
+    hubs: bool = True,
 ) -> LocalResult:
-    """Improve a feasible tree by subtree moves and parent swaps until none improves.
+    """Improve a feasible tree by subtree moves, parent swaps and hub moves until none improves.
 
     Parameters
     ----------
@@ -87,6 +92,9 @@ def local_search(
         most ``max_swap_pairs``).
     swaps : bool
         Also try parent swaps when no subtree move improves.
+    hubs : bool
+        Also try hub moves (:func:`_best_hub_move`) when neither a subtree
+        move nor a swap improves.
 
     Raises
     ------
@@ -102,7 +110,7 @@ def local_search(
         raise ValueError("local_search needs a feasible start tree")
     start_cost = state.cost
     rng = np.random.default_rng(seed)
-    n_moves = n_swaps = 0
+    n_moves = n_swaps = n_hubs = 0
     timed_out = False
     while True:
         if deadline is not None and time.perf_counter() > deadline:
@@ -121,6 +129,10 @@ def local_search(
             state = TreeState(work, state.parent, initial_parent=state.initial_parent)
             n_swaps += 1
             continue
+        if hubs and _best_hub_move(state, deadline):
+            state = TreeState(work, state.parent, initial_parent=state.initial_parent)
+            n_hubs += 1
+            continue
         break
     scale = instance.flow_scale
     return LocalResult(
@@ -130,6 +142,7 @@ def local_search(
         start_cost=start_cost * scale,
         moves=n_moves,
         swaps=n_swaps,
+        hub_moves=n_hubs,
         seconds=time.perf_counter() - t0,
         stopped_by_time=timed_out,
     )
@@ -167,6 +180,107 @@ def _best_subtree_move(state: TreeState, deadline: float | None = None) -> tuple
         return False, late
     state.parent[best[1]] = best[2]
     return True, late
+
+
+HUB_TARGETS = 16  # per hub, the children tried as the new hub (those with the most flow to their siblings)
+HUB_CHECKS = 20  # improving hub moves checked against the limits per pass, best first
+
+
+def _best_hub_move(state: TreeState, deadline: float | None) -> bool:
+    """Apply the best improving feasible hub move (in place); False if none.
+
+    A hub move hangs several children ``S`` of one node ``x`` below another
+    child ``y`` of ``x`` at once (``y``'s subtree ``Y`` becomes the new hub).
+    Seen on teams and mixed traffic at n = 40 (``bench_traffic.py quality``): the
+    optimum moved 9 and 20 children of a hub one level down, a 2.2% and 1.2%
+    gain no single subtree move or swap could start, since each child moved
+    alone is worse off away from its siblings.
+
+    Only the edge above ``y`` changes its cut (every moved subtree keeps its own),
+    so with ``F`` the flow between two subtrees and ``cut(c)`` the edge above
+    ``c`` the traffic falls by ``gain(S) = sum_c (2 F(Y, c) - cut(c)) + sum_{c < c'}
+    2 F(c, c')``: supermodular in ``S``.  Per ``(x, y)`` the search starts from
+    every other child and drops the one of most negative marginal gain while
+    there is one (a local maximum of ``gain``).  Candidates are checked against
+    the limits (budgets, ``y``'s degree, the team total) by a full
+    :class:`TreeState`, best first.  A pass costs one ``O(n^2 k)`` product for the
+    ``k`` nodes that are children of a node with three or more children.
+    """
+    children = state.children
+    hubs = [x for x in range(len(state.parent)) if len(children[x]) >= 3]
+    if not hubs:
+        return False
+    zf = state.z.astype(float)
+    tol = _RTOL * state.cost
+    found: list[tuple[float, int, int, tuple[int, ...]]] = []
+    for x in hubs:
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+        found += [(gain, x, y, moved) for gain, y, moved in _hub_candidates(state, x, zf) if gain > tol]
+    found.sort(key=lambda t: (-t[0], t[1], t[2]))
+    for _, _, y, moved in found[:HUB_CHECKS]:
+        trial = _feasible_hub_move(state, y, list(moved))
+        if trial is not None:
+            state.parent[:] = trial
+            return True
+    return False
+
+
+def _hub_candidates(state: TreeState, x: int, zf: np.ndarray | None = None) -> list[tuple[float, int, tuple[int, ...]]]:
+    """Per child ``y`` of ``x`` (the :data:`HUB_TARGETS` with most flow to their siblings): ``(gain, y, S)``.
+
+    ``S`` is a local maximum of ``gain`` over the sets of at least two other
+    children (see :func:`_best_hub_move`), ``gain`` the fall of the traffic when
+    ``S`` hangs below ``y``, limits not checked.
+    """
+    zf = state.z.astype(float) if zf is None else zf
+    kids = np.array(state.children[x], dtype=np.int64)
+    if len(kids) < 3:
+        return []
+    g = 2.0 * ((zf[kids] @ state.instance.sym_flows) @ zf[kids].T)  # 2 F between the children's subtrees
+    np.fill_diagonal(g, 0.0)
+    edge = state.edge[kids]
+    out = []
+    for yi in np.argsort(-g.sum(axis=1), kind="stable")[:HUB_TARGETS].tolist():
+        w = g[yi] - edge
+        keep = np.ones(len(kids), dtype=bool)
+        keep[yi] = False
+        marginal = w + g[:, keep].sum(axis=1)
+        while keep.any():
+            cand = np.where(keep, marginal, np.inf)
+            worst = int(np.argmin(cand))
+            if cand[worst] >= 0:
+                break
+            keep[worst] = False
+            marginal -= g[:, worst]
+        if keep.sum() < 2:  # one child: a subtree move, already tried
+            continue
+        gain = float(w[keep].sum() + 0.5 * g[np.ix_(keep, keep)].sum())
+        out.append((gain, int(kids[yi]), tuple(kids[keep].tolist())))
+    return out
+
+
+def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> np.ndarray | None:
+    """The tree with ``moved`` hung below ``y``, less the children that break a limit; None if no gain is left.
+
+    A child whose subtree holds a node over its budget stays where it is; when
+    ``y``'s degree or the team total is exceeded, the last children (the move
+    lists them by index) stay too.  Each try is a full :class:`TreeState`.
+    """
+    tol = _RTOL * state.cost
+    z = state.z
+    while len(moved) >= 2:
+        trial = state.parent.copy()
+        trial[moved] = y
+        cand = TreeState(state.instance, trial, initial_parent=state.initial_parent)
+        if cand.feasible:
+            return trial if cand.cost < state.cost - tol else None
+        over = cand.budget_violators()
+        keep = [c for c in moved if not any(z[c, b] for b in over)]  # z: the subtrees have not changed
+        if len(keep) == len(moved):  # a degree limit or the team total: one child fewer
+            keep = moved[:-1]
+        moved = keep
+    return None
 
 
 def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadline: float | None) -> bool:
@@ -295,6 +409,7 @@ def solve_local(
             "start_costs": costs,
             "moves": res.moves,
             "swaps": res.swaps,
+            "hub_moves": res.hub_moves,
             "stopped_by_time": res.stopped_by_time,
         }
     }

@@ -40,6 +40,15 @@ def _cases():
 
 @pytest.mark.parametrize("n,seed,hmax,team,degree", _cases())
 def test_submodel_optimum_matches_enumeration(n, seed, hmax, team, degree):
+    if _check_against_enumeration(n, seed, hmax, team, degree) is None:
+        pytest.skip("no feasible tree")
+
+
+def _check_against_enumeration(n, seed, hmax, team, degree) -> int | None:
+    """Four neighbourhoods of random feasible trees solved three ways.
+
+    Returns how many cutoffs HiGHS proved unbeatable (``None``: no tree is feasible).
+    """
     inst = paper_instance(n, seed, hmax)
     if team is not None or degree is not None:
         inst = inst.with_limits(max_total_hops=team, default_max_degree=degree)
@@ -47,9 +56,9 @@ def test_submodel_optimum_matches_enumeration(n, seed, hmax, team, degree):
     trees = [evaluate(inst, p) for p in _all_trees(n, r)]
     feasible = [ev for ev in trees if ev.feasible]
     if not feasible:
-        pytest.skip("no feasible tree")
+        return None
     rng = np.random.default_rng([n, seed, hmax])
-    larger = 0
+    larger = cutoffs_proven = 0
     for it in range(4):
         cur = feasible[int(rng.integers(len(feasible)))]
         size = int(rng.integers(1, n - 1))
@@ -73,7 +82,23 @@ def test_submodel_optimum_matches_enumeration(n, seed, hmax, team, degree):
         # from the current tree as MIP start: the same optimum
         res2 = solve_submodel(m)
         assert evaluate(inst, res2.tree).cost == pytest.approx(best, rel=1e-9, abs=1e-12)
+        # with the current cost as cutoff (how lns solves): the optimum when it is cheaper, else a proof of none
+        cutoff = cur.cost * (1 - 1e-9)
+        res3 = solve_submodel(m, cutoff=cutoff)
+        assert res3.proven
+        # HiGHS may still return a tree that costs the cutoff within its tolerance: then one of the optimum's cost
+        assert evaluate(inst, res3.tree).cost == pytest.approx(best, rel=1e-9, abs=1e-12)
+        if res3.status == "no better tree":
+            assert best >= cutoff and np.array_equal(res3.tree, cur.parent)
+            cutoffs_proven += 1
     assert larger >= 1  # at least one neighbourhood whose descendants made A larger than F
+    return cutoffs_proven
+
+
+def test_a_cutoff_that_nothing_beats_is_proven_without_a_tree():
+    """Some of the enumeration cases end with HiGHS's proof that no tree beats the current one."""
+    proven = sum(_check_against_enumeration(*case.values) or 0 for case in _cases()[:12])  # n = 5: fast
+    assert proven >= 1
 
 
 def test_submodel_objective_of_the_current_tree_is_its_cost():

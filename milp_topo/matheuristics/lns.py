@@ -64,6 +64,7 @@ COMPILE_FACTOR = 0.8
 # HiGHS options of every sub-solve.  Its presolve removes little from a restricted model and, measured
 # on teams n = 40 with 20 free nodes, took 2.8 s of a 3.7 s solve; without it the solve takes 1.7 s.
 _SUB_OPTIONS = {"presolve": "off"}
+IMPROVEMENT_RTOL = 1e-9  # a tree replaces the current one when cheaper by this fraction (of the normalised cost)
 
 
 @dataclass
@@ -234,7 +235,8 @@ def solve_lns(
             if share is not None:  # HiGHS's root node can overrun its limit a little
                 share = max(0.05, min(share, deadline.remaining() - DEADLINE_MARGIN))
             t = time.perf_counter()
-            res = solve_submodel(sub, time_limit=share, threads=threads, options=_SUB_OPTIONS)
+            cutoff = current.cost - IMPROVEMENT_RTOL * max(current.cost, bound, 1.0)
+            res = solve_submodel(sub, time_limit=share, threads=threads, options=_SUB_OPTIONS, cutoff=cutoff)
             seconds["solve"] += time.perf_counter() - t
             found = res.tree
             if res.info.get("highs_vector_mismatch"):
@@ -248,7 +250,7 @@ def solve_lns(
             ev = evaluate(norm, found)
             if not ev.feasible:
                 stats.rejected_infeasible += 1  # a limit the model does not yet carry: keep the current tree
-            elif ev.cost < current.cost - 1e-9 * max(current.cost, bound, 1.0):
+            elif ev.cost < current.cost - IMPROVEMENT_RTOL * max(current.cost, bound, 1.0):
                 current, improved = ev, True
                 distances = None
                 stats.improvements += 1
@@ -316,6 +318,7 @@ def _start(
     found = local_search(norm, best.parent, time_limit=share, seed=0 if seed is None else seed, start=name)
     ev = evaluate(norm, found.parent)
     info |= {"from": name, "local_cost": ev.cost, "local_moves": found.moves, "local_swaps": found.swaps}
+    info["local_hub_moves"] = found.hub_moves
     info["local_stopped_by_time"] = found.stopped_by_time
     if ev.feasible and ev.cost <= best.cost:
         info["tree"] = "local"

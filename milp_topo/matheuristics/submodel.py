@@ -499,13 +499,27 @@ def solve_submodel(
     threads: int | None = 1,
     warm_start: bool = True,
     options: dict[str, Any] | None = None,
+    cutoff: float | None = None,
 ) -> SubResult:
-    """Solve a sub-model with HiGHS (relative and absolute gap 0), from the current tree by default."""
+    """Solve a sub-model with HiGHS (relative and absolute gap 0), from the current tree by default.
+
+    ``cutoff``: look only for trees cheaper than this (HiGHS's ``objective_bound``),
+    with no MIP start.  The search needs nothing else: the current tree is kept
+    unless a cheaper one is found.  It spares HiGHS the LP that completes a start
+    given by its arcs alone, which on sub-models of 30 and more affected nodes
+    took a round's whole time (and then HiGHS still ran its own root: teams
+    n = 40, a 1.5 s limit, 7.8 s in ``run``).  When HiGHS proves that no tree
+    beats the cutoff the result is ``proven`` with no tree of its own
+    (``tree`` is the current one) and ``status`` "no better tree".
+    """
     import highspy
 
     t0 = time.perf_counter()
     if not model.arcs:
         return SubResult(model.parent.copy(), True, None, None, "no free arc", 0.0)
+    if cutoff is not None:
+        warm_start = False
+        options = {**(options or {}), "objective_bound": float(cutoff)}
     lp = highspy.HighsLp()
     lp.num_col_ = model.num_cols
     lp.num_row_ = model.num_rows
@@ -561,6 +575,14 @@ def solve_submodel(
             )
     tree = model.tree(values) if has else None
     ms = highspy.HighsModelStatus
+    if cutoff is not None and (
+        (not has and status == ms.kInfeasible)
+        or (has and status == ms.kOptimal and info.objective_function_value >= cutoff)
+    ):
+        # The current tree is feasible, so "infeasible" means: nothing is cheaper than the cutoff.  HiGHS
+        # 1.16 can also end "optimal" with a tree above the cutoff, once its search has found nothing
+        # below it (measured on n = 6 enumeration cases): that tree is no better either.
+        return SubResult(model.parent.copy(), True, None, float(cutoff), "no better tree", time.perf_counter() - t0, {})
     proven = status == ms.kOptimal and has
     bound = info.mip_dual_bound if proven or status == ms.kTimeLimit else None
     return SubResult(

@@ -45,7 +45,7 @@ from .submodel import build_submodel, solve_submodel, tree_distance_matrix
 __all__ = ["solve_lns"]
 
 DEFAULT_STALL_ROUNDS = 30  # without a time limit: stop after this many rounds without improvement
-START_SHARE = 0.3  # of the time limit, at most, for the greedy and local start
+START_SHARE = 0.6  # of the time limit, at most, for the greedy and local start (local search converges in it up to n = 200)
 FIRST_SIZE = 6  # free nodes in the first neighbourhood
 AFFECTED_PER_FREE = 3  # ... and at most this many affected nodes (free ones and their descendants) per free node
 MIN_AFFECTED = 16
@@ -214,11 +214,11 @@ def solve_lns(
         seconds["neighbourhood"] += time.perf_counter() - t
         if full:
             res, found, per_row, go_on = _full_round(norm, root, current, deadline, threads, per_row, stats, seconds)
-            if go_on == "skip":
+            if go_on == "skip":  # the whole problem will not fit: neighbourhoods from the first size on
                 stats.skipped += 1
                 kinds[kind]["skipped"] += 1
                 skips_in_row += 1
-                size.smaller()
+                size.size = max(size.low, min(size.size - 1, FIRST_SIZE))
                 continue
         else:
             if distances is None:

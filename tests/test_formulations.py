@@ -139,10 +139,16 @@ def test_highs_time_limit_keeps_the_start_as_incumbent():
 def test_time_limit_too_short_to_build_returns_the_heuristic_tree():
     inst = paper_instance(60, 0, 10)
     sol = solve_milp(inst, inst.root_index(), time_limit=0.5)
-    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE and sol.evaluation.feasible
+    assert sol.termination == Termination.TIME_LIMIT and sol.evaluation.feasible
     # stopped before HiGHS: by the build estimate, or already after an earlier stage on a loaded machine
     assert "model_not_built" in sol.info or sol.info["stopped_after"] in ("gomory_hu", "presolve", "start")
-    assert "highs_seconds" not in sol.info and sol.gap > 0
+    assert "highs_seconds" not in sol.info
+    # partial, with its gap; or optimal only because the heuristic tree meets a lower bound (the budget-aware
+    # bound, when an earlier test has cached it on this instance; the local search's hub moves reach it)
+    if sol.status == Status.OPTIMAL:
+        assert sol.info["optimal_by"] == "bound" and sol.gap <= 1e-9
+    else:
+        assert sol.status == Status.FEASIBLE and sol.gap > 0
 
 
 def test_threads_option_can_change_between_solves_in_one_process():

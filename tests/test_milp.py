@@ -15,6 +15,7 @@ from milp_topo.core.evaluate import traffic
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.instance import Instance
 from milp_topo.core.result import Deadline, Status, Termination
+from milp_topo.core.traffic import make_instance
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.exact.milp import build_model, model_tree, solution_from_model, solve_milp, solve_model
 
@@ -101,10 +102,12 @@ def test_fact3_raising_a_budget_never_raises_the_optimum(seed):
 
 
 def test_time_limit_reports_incumbent_bound_and_gap():
-    inst = paper_instance(60, 0, 10)
+    # teams traffic: on the paper's uniform flows the heuristic start (hub moves) now meets the
+    # budget-aware bound at n = 60, so those are proven optimal within the second
+    inst = make_instance("teams", 60, seed=0, hmax=10)
     sol = solve(inst, time_limit=1.0)
     assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE, (
-        "a 60-node h10 instance should not be proven in 1 s"
+        "a 60-node h10 teams instance should not be proven in 1 s"
     )
     assert sol.evaluation.feasible
     assert sol.unconstrained_optimum <= sol.lower_bound <= sol.objective <= sol.initial_objective
@@ -267,7 +270,7 @@ def test_user_model_is_in_user_units_and_normalised_on_request(paper_example_pat
 
 
 def test_a_model_over_the_memory_limit_is_not_built():
-    inst = paper_instance(30, 0, 10)
+    inst = make_instance("hotspot", 30, seed=0, hmax=10)  # its heuristic start does not meet a bound
     sol = solve(inst, method="milp", memory_limit=1_000_000, shortcut=False, start="heuristic")
     assert sol.status == Status.FEASIBLE and sol.termination == Termination.NODE_LIMIT
     info = sol.info["model_not_built"]

@@ -45,7 +45,7 @@ from .submodel import build_submodel, solve_submodel, tree_distance_matrix
 __all__ = ["solve_lns"]
 
 DEFAULT_STALL_ROUNDS = 30  # without a time limit: stop after this many rounds without improvement
-START_SHARE = 0.6  # of the time limit, at most, for the greedy and local start (local search converges in it up to n = 200)
+START_SHARE = 0.6  # of the limit, at most, for the greedy and local start (local converges in it to n = 200)
 FIRST_SIZE = 6  # free nodes in the first neighbourhood
 AFFECTED_PER_FREE = 3  # ... and at most this many affected nodes (free ones and their descendants) per free node
 MIN_AFFECTED = 16

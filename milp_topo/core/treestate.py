@@ -116,6 +116,11 @@ class TreeState:
         return ancestor_matrix(self.parent, self.order)
 
     @cached_property
+    def zf(self) -> np.ndarray:
+        """:attr:`z` as floats, for the products of :meth:`move_deltas` (built once per tree)."""
+        return self.z.astype(np.float64)
+
+    @cached_property
     def edge(self) -> np.ndarray:
         """Flow carried by the edge above each node (0 at the root)."""
         return subtree_cut_flows(self.parent, self.instance.sym_flows)
@@ -171,7 +176,7 @@ class TreeState:
         ancestors.
         """
         inst = self.instance
-        caps = inst.budget_caps()
+        caps = inst._budget_caps  # read only: budget_caps() copies, and this runs per candidate move
         budgets = inst.budgets
         dist = inst.gi_distances
         pi = self.initial_parent
@@ -233,7 +238,7 @@ class TreeState:
         in ``X`` (and the current parent) are ``inf``.
         """
         z = self.z
-        zf = z.astype(float)
+        zf = self.zf
         S = self.instance.sym_flows
         inX = z[v]
         sX = S[inX].sum(axis=0)

@@ -3,18 +3,20 @@
 A primal heuristic for the MILP's warm start and a method of its own
 (``--method local``).  From a feasible start (the best of the initial tree, the
 Gomory-Hu tree repaired to feasibility and, when installed, the paper's greedy)
-it repeats the best improving move until none is left:
+it improves the tree until no move of these kinds improves it:
 
 - **subtree move**: cut the edge above ``v`` and hang ``v``'s subtree ``X`` below
   any node ``u`` outside it.  Only the edges on the path between the old and the
   new parent change their traffic, so the change of every ``u`` for one ``v``
   is a few matrix-vector products
-  (:meth:`~milp_topo.core.treestate.TreeState.move_deltas`);
-- **parent swap**: two nodes, neither above the other, exchange parents
-  (evaluated in full, on a seeded sample when there are many pairs);
+  (:meth:`~milp_topo.core.treestate.TreeState.move_deltas`).  A pass visits
+  every node and applies its best improving move at once;
 - **hub move**: several children of one node hang below another of its
   children at once (:func:`_best_hub_move`; only the edge above the new hub
-  changes its traffic).
+  changes its traffic), tried when no subtree move improves;
+- **parent swap**: two nodes, neither above the other, exchange parents
+  (evaluated in full, on a seeded sample when there are many pairs), tried
+  last; the best hub move or swap is applied.
 
 Only the nodes of the moved subtrees can change movement, so feasibility is
 checked on them alone (and on the new parent's degree and the team total, when
@@ -116,23 +118,27 @@ def local_search(
         if deadline is not None and time.perf_counter() > deadline:
             timed_out = True
             break
-        moved, late = _best_subtree_move(state, deadline)
-        if moved:
-            state = TreeState(work, state.parent, initial_parent=state.initial_parent)
-            n_moves += 1
+        state, moved, late = _subtree_move_sweep(state, deadline)
+        n_moves += moved
         if late:
             timed_out = True
             break
         if moved:
             continue
-        if swaps and _best_swap(state, rng, max_swap_pairs, deadline):
-            state = TreeState(work, state.parent, initial_parent=state.initial_parent)
-            n_swaps += 1
-            continue
+        # hub moves before swaps: one pass is a few products, a swap pass up to max_swap_pairs full
+        # evaluations (20 s at n = 1000)
         if hubs and _best_hub_move(state, deadline):
             state = TreeState(work, state.parent, initial_parent=state.initial_parent)
             n_hubs += 1
             continue
+        if swaps:
+            swapped, late = _best_swap(state, rng, max_swap_pairs, deadline)
+            if swapped:
+                state = TreeState(work, state.parent, initial_parent=state.initial_parent)
+                n_swaps += 1
+                continue
+            if late:
+                timed_out = True
         break
     scale = instance.flow_scale
     return LocalResult(
@@ -153,33 +159,34 @@ def _root_of(parent: np.ndarray) -> int:
     return int(roots[0]) if len(roots) else 0
 
 
-def _best_subtree_move(state: TreeState, deadline: float | None = None) -> tuple[bool, bool]:
-    """Apply the best improving feasible subtree move (in place).
+def _subtree_move_sweep(state: TreeState, deadline: float | None = None) -> tuple[TreeState, int, bool]:
+    """One pass over the nodes, applying each node's best improving feasible subtree move at once.
 
-    Returns (whether a move was made, whether the deadline cut the pass short).  A
-    pass costs ``O(n^3)``, so the clock is read for every node: a pass the deadline
-    interrupts still applies the best move found so far.
+    Returns (the tree after the pass, the moves made, whether the deadline cut it
+    short).  A node's deltas cost two ``O(n^2)`` products on the current tree,
+    and a move rebuilds the :class:`TreeState` (``O(n^2)``), so a pass with ``m``
+    moves costs ``O(n^3 + m n^2)``.  (The first version applied only the pass's
+    best move: at n = 1000 a pass took 8 s, so a 60 s limit bought 7 moves.)
     """
-    best = (-_RTOL * state.cost, -1, -1)
-    late = False
+    moves = 0
     for v in range(len(state.parent)):
         if v == state.root:
             continue
         if deadline is not None and time.perf_counter() > deadline:
-            late = True
-            break
+            return state, moves, True
         delta = state.move_deltas(v)
+        best = -_RTOL * state.cost
         for u in np.argsort(delta, kind="stable"):
             d = float(delta[u])
-            if not d < best[0]:
+            if not d < best:
                 break
             if state.feasible_after_move(v, int(u)):
-                best = (d, v, int(u))
+                parent = state.parent.copy()
+                parent[v] = int(u)
+                state = TreeState(state.instance, parent, initial_parent=state.initial_parent)
+                moves += 1
                 break
-    if best[1] < 0:
-        return False, late
-    state.parent[best[1]] = best[2]
-    return True, late
+    return state, moves, False
 
 
 HUB_TARGETS = 16  # per hub, the children tried as the new hub (those with the most flow to their siblings)
@@ -210,7 +217,7 @@ def _best_hub_move(state: TreeState, deadline: float | None) -> bool:
     hubs = [x for x in range(len(state.parent)) if len(children[x]) >= 3]
     if not hubs:
         return False
-    zf = state.z.astype(float)
+    zf = state.zf
     tol = _RTOL * state.cost
     found: list[tuple[float, int, int, tuple[int, ...]]] = []
     for x in hubs:
@@ -233,7 +240,7 @@ def _hub_candidates(state: TreeState, x: int, zf: np.ndarray | None = None) -> l
     children (see :func:`_best_hub_move`), ``gain`` the fall of the traffic when
     ``S`` hangs below ``y``, limits not checked.
     """
-    zf = state.z.astype(float) if zf is None else zf
+    zf = state.zf if zf is None else zf
     kids = np.array(state.children[x], dtype=np.int64)
     if len(kids) < 3:
         return []
@@ -283,8 +290,12 @@ def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> np.ndarray
     return None
 
 
-def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadline: float | None) -> bool:
-    """Apply the best improving feasible parent swap (in place); False if none."""
+def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadline: float | None) -> tuple[bool, bool]:
+    """Apply the best improving feasible parent swap (in place).
+
+    Returns (whether a swap was made, whether the deadline cut the pass short);
+    a pass the deadline interrupts still applies the best swap found so far.
+    """
     n = len(state.parent)
     root = state.root
     z = state.z
@@ -298,8 +309,10 @@ def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadl
         pick = rng.choice(len(pairs), size=max_pairs, replace=False)
         pairs = [pairs[i] for i in sorted(pick.tolist())]
     best_cost, best_tree = state.cost - _RTOL * state.cost, None
+    late = False
     for a, b in pairs:
         if deadline is not None and time.perf_counter() > deadline:
+            late = True
             break
         trial = state.parent.copy()
         trial[a], trial[b] = state.parent[b], state.parent[a]
@@ -307,9 +320,9 @@ def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadl
         if cand.cost < best_cost and cand.feasible:
             best_cost, best_tree = cand.cost, trial
     if best_tree is None:
-        return False
+        return False, late
     state.parent[:] = best_tree
-    return True
+    return True, late
 
 
 def best_start(

@@ -186,10 +186,10 @@ def test_repair_stops_when_the_deadline_passes():
 def test_hub_move_gain_is_the_fall_of_the_recomputed_traffic(seed):
     from milp_topo.heuristics.local import _hub_candidates
 
-    inst = random_instance(14, seed, density=0.7)
+    inst = random_instance(14, seed, density=0.7, hmax=None)  # unlimited budgets: every target is open
     rng = np.random.default_rng(seed)
     r = inst.root_index()
-    checked = 0
+    checked = beyond = 0
     for _ in range(6):
         # a tree with a few wide nodes: every non-root node hangs below one of three hubs
         hubs = [r] + [int(v) for v in rng.choice([v for v in range(14) if v != r], size=2, replace=False)]
@@ -203,9 +203,11 @@ def test_hub_move_gain_is_the_fall_of_the_recomputed_traffic(seed):
                 trial = parent.copy()
                 trial[list(moved)] = y
                 assert state.cost - traffic(inst, trial) == pytest.approx(gain, abs=1e-12)
-                assert len(moved) >= 2 and y not in moved and all(parent[c] == x for c in (y, *moved))
+                assert len(moved) >= 2 and y != x and all(parent[c] == x for c in moved)
+                assert not any(state.z[c, y] for c in moved)  # y is below none of the moved children
                 checked += 1
-    assert checked > 0
+                beyond += parent[y] != x
+    assert checked > 0 and beyond > 0  # some targets are not children of x
 
 
 def test_hub_move_finds_what_single_moves_cannot():
@@ -253,3 +255,28 @@ def test_hub_moves_keep_the_limits(kind, n, seed, limits):
         state = TreeState(inst.normalized, state.parent)
         moves += 1
     assert moves >= 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_hub_subset_is_the_best_by_enumeration(seed):
+    """The minimum cut finds the allowed subset of largest supermodular gain (checked over all subsets)."""
+    import itertools
+
+    from milp_topo.heuristics.local import _best_subset
+
+    rng = np.random.default_rng(seed)
+    k = 9 if seed % 2 else 20  # the Python max-flow and scipy's
+    w = rng.normal(-1.0, 1.0, size=k)
+    q = rng.exponential(0.4, size=(k, k)) * (rng.random((k, k)) < 0.5)
+    q = np.triu(q, 1) + np.triu(q, 1).T
+    allowed = rng.random(k) < 0.8
+    gain, keep = _best_subset(w, q, allowed)
+    assert not (keep & ~allowed).any()
+    assert gain == pytest.approx(float(w[keep].sum() + 0.5 * q[np.ix_(keep, keep)].sum()), abs=1e-12)
+    idx = np.flatnonzero(allowed)[:14]  # enumerate up to 2^14 subsets of the first allowed ones
+    best = 0.0
+    for r in range(1, len(idx) + 1):
+        for sub in itertools.combinations(idx.tolist(), r):
+            s = list(sub)
+            best = max(best, float(w[s].sum() + 0.5 * q[np.ix_(s, s)].sum()))
+    assert gain >= best - 1e-9 * max(1.0, abs(best))

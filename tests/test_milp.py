@@ -102,12 +102,12 @@ def test_fact3_raising_a_budget_never_raises_the_optimum(seed):
 
 
 def test_time_limit_reports_incumbent_bound_and_gap():
-    # teams traffic: on the paper's uniform flows the heuristic start (hub moves) now meets the
-    # budget-aware bound at n = 60, so those are proven optimal within the second
-    inst = make_instance("teams", 60, seed=0, hmax=10)
+    # hotspot traffic, n = 100: on the paper's uniform flows and on teams traffic at n = 60 the
+    # heuristic start (hub moves) now meets the budget-aware bound, proven optimal within the second
+    inst = make_instance("hotspot", 100, seed=1, hmax=10)
     sol = solve(inst, time_limit=1.0)
     assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE, (
-        "a 60-node h10 teams instance should not be proven in 1 s"
+        "a 100-node h10 hotspot instance should not be proven in 1 s"
     )
     assert sol.evaluation.feasible
     assert sol.unconstrained_optimum <= sol.lower_bound <= sol.objective <= sol.initial_objective

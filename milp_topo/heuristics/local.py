@@ -196,22 +196,27 @@ HUB_CHECKS = 20  # improving hub moves checked against the limits per pass, best
 def _best_hub_move(state: TreeState, deadline: float | None) -> bool:
     """Apply the best improving feasible hub move (in place); False if none.
 
-    A hub move hangs several children ``S`` of one node ``x`` below another
-    child ``y`` of ``x`` at once (``y``'s subtree ``Y`` becomes the new hub).
-    Seen on teams and mixed traffic at n = 40 (``bench_traffic.py quality``): the
-    optimum moved 9 and 20 children of a hub one level down, a 2.2% and 1.2%
-    gain no single subtree move or swap could start, since each child moved
+    A hub move hangs several children ``S`` of one node ``x`` below one other
+    node ``y`` at once (``y`` becomes their new hub).  Seen on teams and mixed
+    traffic (``bench_traffic.py quality`` and ``scale``): the optimum moved 9
+    and 20 children of a hub below one of their siblings at n = 40, and 9 leaves
+    of a hub below a node elsewhere at n = 200; gains of 2.2%, 1.2% and 0.008%
+    that no single subtree move or swap could start, since each child moved
     alone is worse off away from its siblings.
 
-    Only the edge above ``y`` changes its cut (every moved subtree keeps its own),
-    so with ``F`` the flow between two subtrees and ``cut(c)`` the edge above
-    ``c`` the traffic falls by ``gain(S) = sum_c (2 F(Y, c) - cut(c)) + sum_{c < c'}
-    2 F(c, c')``: supermodular in ``S``.  Per ``(x, y)`` the search starts from
-    every other child and drops the one of most negative marginal gain while
-    there is one (a local maximum of ``gain``).  Candidates are checked against
-    the limits (budgets, ``y``'s degree, the team total) by a full
-    :class:`TreeState`, best first.  A pass costs one ``O(n^2 k)`` product for the
-    ``k`` nodes that are children of a node with three or more children.
+    Every moved subtree keeps its own cut.  With ``B`` the moved nodes and ``L``
+    the nearest common ancestor of ``x`` and ``y``, an edge between ``x`` and
+    ``L`` (subtree ``A``, which loses ``B``) changes by ``2 F(A, B) - 2 F(B, B) -
+    cut(B)`` and one between ``y`` and ``L`` (subtree ``A'``, which gains it) by
+    ``cut(B) - 2 F(A', B)``, where ``F`` sums the flows between two sets.  Summed
+    over the two paths (``P_x`` and ``P_y`` edges) the fall of the traffic is
+    ``gain(S) = sum_c w(y, c) + sum_{c < c'} 2 (P_x + P_y) F(c, c')``, per child
+    a linear term plus pair terms that are never negative: supermodular in
+    ``S``, so one minimum cut maximises it.  See :func:`_hub_candidates` for how
+    ``S`` and ``y`` are chosen.
+    Candidates are checked against the limits (budgets, ``y``'s degree, the
+    team total) by a full :class:`TreeState`, best first.  A pass costs three
+    ``O(n^2 k)`` products per node with ``k >= 3`` children.
     """
     children = state.children
     hubs = [x for x in range(len(state.parent)) if len(children[x]) >= 3]
@@ -234,37 +239,94 @@ def _best_hub_move(state: TreeState, deadline: float | None) -> bool:
 
 
 def _hub_candidates(state: TreeState, x: int, zf: np.ndarray | None = None) -> list[tuple[float, int, tuple[int, ...]]]:
-    """Per child ``y`` of ``x`` (the :data:`HUB_TARGETS` with most flow to their siblings): ``(gain, y, S)``.
+    """Hub moves of ``x``'s children, as ``(gain, y, S)`` (limits not checked).
 
-    ``S`` is a local maximum of ``gain`` over the sets of at least two other
-    children (see :func:`_best_hub_move`), ``gain`` the fall of the traffic when
-    ``S`` hangs below ``y``, limits not checked.
+    Targets ``y``: ``x``'s parent and children, and the :data:`HUB_TARGETS` nodes
+    for which moving every child gains most.  Per target, ``S`` is the set of
+    largest ``gain`` (:func:`_best_hub_move`; exact, :func:`_best_subset`) among
+    the children that may hang below ``y``: not ``y``'s ancestor-or-self, and
+    within their budgets there (a child's movements below ``y`` do not depend on
+    which siblings move with it).
     """
     zf = state.zf if zf is None else zf
     kids = np.array(state.children[x], dtype=np.int64)
     if len(kids) < 3:
         return []
-    g = 2.0 * ((zf[kids] @ state.instance.sym_flows) @ zf[kids].T)  # 2 F between the children's subtrees
-    np.fill_diagonal(g, 0.0)
-    edge = state.edge[kids]
+    z, depth = state.z, state.depth
+    flows_to = zf @ (state.instance.sym_flows @ zf[kids].T)  # [w, c]: F(subtree of w, C_c)
+    above = zf.T @ flows_to  # [v, c]: the sum of flows_to over v's ancestors-or-self
+    f = flows_to[kids]  # [c', c]: F(C_c', C_c); on the diagonal the flows inside C_c (both orders)
+    inner = np.diag(f).copy()
+    between = f - np.diag(inner)
+    cut = state.edge[kids]
+    # the nearest common ancestor of x and every node: the deepest ancestor of x above it
+    up = [x]
+    while state.parent[up[-1]] >= 0:
+        up.append(int(state.parent[up[-1]]))
+    lca = np.asarray(up)[np.argmax(z[up], axis=0)]
+    px = (depth[x] - depth[lca]).astype(float)
+    py = (depth - depth[lca]).astype(float)
+    loss = 2.0 * (above[x][None, :] - above[lca]) - 2.0 * px[:, None] * inner[None, :]
+    gainside = 2.0 * (above - above[lca])
+    w = gainside - loss - (py - px)[:, None] * cut[None, :]  # [y, c]: the linear term of gain
+    movable = ~z[kids].T  # [y, c]: y is not in C_c
+    movable[x] = False
+    pair = 2.0 * (px + py)  # [y]: the pair terms' factor
+    mf = movable.astype(float)
+    whole = (w * mf).sum(axis=1) + 0.5 * pair * ((mf @ between) * mf).sum(axis=1)  # [y]: gain of moving all
+    whole[x] = -np.inf
+    ranked = np.argsort(-whole, kind="stable")[:HUB_TARGETS].tolist()
+    targets = list(dict.fromkeys([*ranked, *kids.tolist(), int(state.parent[x])]))
     out = []
-    for yi in np.argsort(-g.sum(axis=1), kind="stable")[:HUB_TARGETS].tolist():
-        w = g[yi] - edge
-        keep = np.ones(len(kids), dtype=bool)
-        keep[yi] = False
-        marginal = w + g[:, keep].sum(axis=1)
-        while keep.any():
-            cand = np.where(keep, marginal, np.inf)
-            worst = int(np.argmin(cand))
-            if cand[worst] >= 0:
-                break
-            keep[worst] = False
-            marginal -= g[:, worst]
-        if keep.sum() < 2:  # one child: a subtree move, already tried
+    for y in targets:
+        if y < 0 or y == x:
             continue
-        gain = float(w[keep].sum() + 0.5 * g[np.ix_(keep, keep)].sum())
-        out.append((gain, int(kids[yi]), tuple(kids[keep].tolist())))
+        # a child's budgets below y do not depend on which siblings move with it: check them one by one
+        keep = np.array([bool(movable[y, i]) and state.hang(int(c), y) is not None for i, c in enumerate(kids)])
+        if keep.sum() < 2:
+            continue
+        wy, q = w[y], pair[y] * between
+        gain, best = _best_subset(wy, q, keep)
+        if best.sum() >= 2:  # one child: a subtree move, already tried
+            out.append((gain, int(y), tuple(kids[best].tolist())))
     return out
+
+
+def _set_gain(w: np.ndarray, q: np.ndarray, keep: np.ndarray) -> float:
+    return float(w[keep].sum() + 0.5 * q[np.ix_(keep, keep)].sum())
+
+
+def _best_subset(w: np.ndarray, q: np.ndarray, allowed: np.ndarray) -> tuple[float, np.ndarray]:
+    """The allowed set ``S`` of largest ``sum_S w + sum_{c < c' in S} q``, exactly, by one minimum cut.
+
+    With ``q >= 0`` the gain is supermodular, so its negative is a graph-cut
+    energy: ``-gain = sum_c b_c x_c + sum_{c < c'} (q/2) [x_c != x_c']`` with
+    ``b_c = -w_c - sum_c' q_cc' / 2``; a positive ``b_c`` is an edge from ``c`` to
+    the sink, a negative one from the source, and the source side of a minimum
+    cut is ``S`` (:class:`~milp_topo.core.min_cut.FlowNetwork`).  Greedy ends
+    (drop from all, grow from a pair) missed it: on teams n = 200, moving 9 of
+    17 allowed leaves gains 3.3 and both stopped at a loss.
+    """
+    from ..core.min_cut import FlowNetwork
+
+    keep = np.zeros(len(w), dtype=bool)
+    idx = np.flatnonzero(allowed)
+    m = len(idx)
+    if m < 2:
+        return -np.inf, keep
+    qs = q[np.ix_(idx, idx)]
+    b = -w[idx] - 0.5 * qs.sum(axis=1)
+    cap = np.zeros((m + 2, m + 2))
+    cap[:m, :m] = 0.5 * qs
+    src, sink = m, m + 1
+    cap[src, :m] = cap[:m, src] = np.maximum(-b, 0.0)
+    cap[sink, :m] = cap[:m, sink] = np.maximum(b, 0.0)
+    np.fill_diagonal(cap, 0.0)
+    if not cap.any():
+        return -np.inf, keep
+    side, _ = FlowNetwork(cap).min_cut(src, sink)
+    keep[idx[np.asarray(side[:m], dtype=bool)]] = True
+    return float(w[keep].sum() + 0.5 * q[np.ix_(keep, keep)].sum()), keep
 
 
 def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> np.ndarray | None:

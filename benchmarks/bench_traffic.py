@@ -218,8 +218,9 @@ def report(results: dict[str, Any]) -> str:
         out += [
             f"## Growth with n (h_max = {p['hmax']}, seed 0, limit {p['scale_limit']} s for local, lns and milp)",
             "",
-            "Gap to the best lower bound known for that instance (the largest of lns's bound, which is "
-            "Gomory-Hu or, where that does not fit the limit, the spanning-tree bound, and milp's proven bound). "
+            "Gap to the best lower bound known for that instance (the largest of lns's bound, the strongest "
+            "of the spanning-tree, distance, budget-aware and Gomory-Hu bounds that fit its time, and milp's "
+            "proven bound; its source in the `bound` column). "
             "`milp` only up to n = " + str(p["milp_max_n"]) + ".",
             "",
         ]

@@ -249,10 +249,10 @@ def test_hub_moves_keep_the_limits(kind, n, seed, limits):
     res = local_search(inst, start, hubs=False)  # a local optimum of the other moves, then hub moves alone
     state = TreeState(inst.normalized, res.parent)
     moves = 0
-    while _best_hub_move(state, None):
-        ev = evaluate(inst, state.parent)
-        assert ev.feasible and ev.cost < res.cost
-        state = TreeState(inst.normalized, state.parent)
+    while (after := _best_hub_move(state, None)) is not None:
+        ev = evaluate(inst, after.parent)
+        assert ev.feasible and ev.cost < res.cost and ev.cost == pytest.approx(after.cost * inst.flow_scale)
+        state = after
         moves += 1
     assert moves >= 1
 

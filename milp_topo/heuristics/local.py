@@ -11,9 +11,10 @@ it improves the tree until no move of these kinds improves it:
   is a few matrix-vector products
   (:meth:`~milp_topo.core.treestate.TreeState.move_deltas`).  A pass visits
   every node and applies its best improving move at once;
-- **hub move**: several children of one node hang below another of its
-  children at once (:func:`_best_hub_move`; only the edge above the new hub
-  changes its traffic), tried when no subtree move improves;
+- **hub move**: several children of one node hang below one other node at
+  once (:func:`_best_hub_move`; only the edges on the path between the old and
+  the new hub change their traffic, and one minimum cut picks the best set of
+  children), tried when no subtree move improves;
 - **parent swap**: two nodes, neither above the other, exchange parents
   (evaluated in full, on a seeded sample when there are many pairs), tried
   last; the best hub move or swap is applied.
@@ -95,8 +96,8 @@ def local_search(
     swaps : bool
         Also try parent swaps when no subtree move improves.
     hubs : bool
-        Also try hub moves (:func:`_best_hub_move`) when neither a subtree
-        move nor a swap improves.
+        Also try hub moves (:func:`_best_hub_move`) when no subtree move
+        improves (before the swaps).
 
     Raises
     ------
@@ -127,8 +128,9 @@ def local_search(
             continue
         # hub moves before swaps: one pass is a few products, a swap pass up to max_swap_pairs full
         # evaluations (20 s at n = 1000)
-        if hubs and _best_hub_move(state, deadline):
-            state = TreeState(work, state.parent, initial_parent=state.initial_parent)
+        moved_hub = _best_hub_move(state, deadline) if hubs else None
+        if moved_hub is not None:
+            state = moved_hub
             n_hubs += 1
             continue
         if swaps:
@@ -189,12 +191,12 @@ def _subtree_move_sweep(state: TreeState, deadline: float | None = None) -> tupl
     return state, moves, False
 
 
-HUB_TARGETS = 16  # per hub, the children tried as the new hub (those with the most flow to their siblings)
+HUB_TARGETS = 16  # per hub, besides its parent and children: the new hubs for which moving every child gains most
 HUB_CHECKS = 20  # improving hub moves checked against the limits per pass, best first
 
 
-def _best_hub_move(state: TreeState, deadline: float | None) -> bool:
-    """Apply the best improving feasible hub move (in place); False if none.
+def _best_hub_move(state: TreeState, deadline: float | None) -> TreeState | None:
+    """The tree after the best improving feasible hub move; None if there is none.
 
     A hub move hangs several children ``S`` of one node ``x`` below one other
     node ``y`` at once (``y`` becomes their new hub).  Seen on teams and mixed
@@ -220,25 +222,21 @@ def _best_hub_move(state: TreeState, deadline: float | None) -> bool:
     """
     children = state.children
     hubs = [x for x in range(len(state.parent)) if len(children[x]) >= 3]
-    if not hubs:
-        return False
-    zf = state.zf
     tol = _RTOL * state.cost
     found: list[tuple[float, int, int, tuple[int, ...]]] = []
     for x in hubs:
         if deadline is not None and time.perf_counter() > deadline:
             break
-        found += [(gain, x, y, moved) for gain, y, moved in _hub_candidates(state, x, zf) if gain > tol]
+        found += [(gain, x, y, moved) for gain, y, moved in _hub_candidates(state, x) if gain > tol]
     found.sort(key=lambda t: (-t[0], t[1], t[2]))
     for _, _, y, moved in found[:HUB_CHECKS]:
-        trial = _feasible_hub_move(state, y, list(moved))
-        if trial is not None:
-            state.parent[:] = trial
-            return True
-    return False
+        after = _feasible_hub_move(state, y, list(moved))
+        if after is not None:
+            return after
+    return None
 
 
-def _hub_candidates(state: TreeState, x: int, zf: np.ndarray | None = None) -> list[tuple[float, int, tuple[int, ...]]]:
+def _hub_candidates(state: TreeState, x: int) -> list[tuple[float, int, tuple[int, ...]]]:
     """Hub moves of ``x``'s children, as ``(gain, y, S)`` (limits not checked).
 
     Targets ``y``: ``x``'s parent and children, and the :data:`HUB_TARGETS` nodes
@@ -248,7 +246,7 @@ def _hub_candidates(state: TreeState, x: int, zf: np.ndarray | None = None) -> l
     within their budgets there (a child's movements below ``y`` do not depend on
     which siblings move with it).
     """
-    zf = state.zf if zf is None else zf
+    zf = state.zf
     kids = np.array(state.children[x], dtype=np.int64)
     if len(kids) < 3:
         return []
@@ -293,6 +291,7 @@ def _hub_candidates(state: TreeState, x: int, zf: np.ndarray | None = None) -> l
 
 
 def _set_gain(w: np.ndarray, q: np.ndarray, keep: np.ndarray) -> float:
+    """``sum_S w + sum_{c < c' in S} q`` for the set ``S`` marked by ``keep`` (``q`` symmetric, zero diagonal)."""
     return float(w[keep].sum() + 0.5 * q[np.ix_(keep, keep)].sum())
 
 
@@ -326,10 +325,10 @@ def _best_subset(w: np.ndarray, q: np.ndarray, allowed: np.ndarray) -> tuple[flo
         return -np.inf, keep
     side, _ = FlowNetwork(cap).min_cut(src, sink)
     keep[idx[np.asarray(side[:m], dtype=bool)]] = True
-    return float(w[keep].sum() + 0.5 * q[np.ix_(keep, keep)].sum()), keep
+    return _set_gain(w, q, keep), keep
 
 
-def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> np.ndarray | None:
+def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> TreeState | None:
     """The tree with ``moved`` hung below ``y``, less the children that break a limit; None if no gain is left.
 
     A child whose subtree holds a node over its budget stays where it is; when
@@ -343,7 +342,7 @@ def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> np.ndarray
         trial[moved] = y
         cand = TreeState(state.instance, trial, initial_parent=state.initial_parent)
         if cand.feasible:
-            return trial if cand.cost < state.cost - tol else None
+            return cand if cand.cost < state.cost - tol else None
         over = cand.budget_violators()
         keep = [c for c in moved if not any(z[c, b] for b in over)]  # z: the subtrees have not changed
         if len(keep) == len(moved):  # a degree limit or the team total: one child fewer

@@ -16,10 +16,20 @@ seconds of the three bounds of ``core/lower_bounds.py`` (max spanning tree,
 Gomory-Hu, budget-aware) and the initial traffic ``T(Gi)`` (an upper bound);
 Gomory-Hu only up to ``--gh-limit`` (dense flows at n = 1000 take minutes).
 
+Part 3 (``--part aware``): the budget-aware bound on structured traffic
+(``core.traffic.make_instance``, seed 0) at ``--aware-sizes`` and ``--hmax``: the
+previous computation (every cut by a certified scipy max-flow, nothing skipped:
+``_SATURATED_RTOL = -1``, ``backend="scipy"``) against the current one (cuts whose
+two-hop flow meets an upper bound skipped, OR-Tools' max-flow; and the same with
+scipy's, to tell the two changes apart), in the same session;
+wall and CPU seconds as medians over ``--reps``, their ratio, and the two values
+(they must agree to 1e-12 relative).
+
 Usage (from the repository root, niced on a shared machine)::
 
     nice -n 10 python benchmarks/bench_bounds.py             # both parts
     nice -n 10 python benchmarks/bench_bounds.py --part speed --sizes 100 200
+    nice -n 10 python benchmarks/bench_bounds.py --part aware --aware-sizes 1000 --hmax 10 --reps 1
 
 Rows go to ``benchmarks/results/bench_bounds_{speed,strength}.csv``, the
 Markdown tables to stdout and ``benchmarks/results/bench_bounds_{speed,strength}.md``.
@@ -29,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import statistics
 import sys
 import time
@@ -141,6 +152,57 @@ def strength(sizes, hmaxes, seeds, gh_limit):
     return rows
 
 
+def aware(sizes, hmaxes, reps):
+    """Part 3: the budget-aware bound, the previous computation against the current one."""
+    import milp_topo.core.lower_bounds as lb
+    from milp_topo.core.traffic import TRAFFIC_KINDS, make_instance
+
+    rows = []
+    for n in sizes:
+        for hmax in hmaxes:
+            for kind in TRAFFIC_KINDS:
+                inst = make_instance(kind, n, seed=0, hmax=hmax)
+                root = inst.root_index()
+                lb.forced_nonmoving(inst, root)  # cached per instance: outside both timings
+                timings = {}
+                values = {}
+                for label in ("previous", "current", "current_scipy"):
+                    walls, cpus = [], []
+                    for _ in range(reps):
+                        saved = lb._SATURATED_RTOL
+                        try:
+                            backend = "scipy" if label != "current" else "auto"
+                            if label == "previous":
+                                lb._SATURATED_RTOL = -1.0
+                            (value, exact), cpu, wall = _timed(
+                                functools.partial(lb.partial_budget_aware_bound, inst, root, backend=backend)
+                            )
+                        finally:
+                            lb._SATURATED_RTOL = saved
+                        assert exact
+                        walls.append(wall)
+                        cpus.append(cpu)
+                    timings[label] = (statistics.median(walls), statistics.median(cpus))
+                    values[label] = value
+                row = {
+                    "pattern": kind,
+                    "n": n,
+                    "hmax": hmax,
+                    "movable": int((~lb.forced_nonmoving(inst, root)).sum()),
+                    "previous_wall_s": round(timings["previous"][0], 2),
+                    "current_wall_s": round(timings["current"][0], 2),
+                    "wall_ratio": round(timings["previous"][0] / max(timings["current"][0], 1e-9), 1),
+                    "current_scipy_wall_s": round(timings["current_scipy"][0], 2),
+                    "previous_cpu_s": round(timings["previous"][1], 2),
+                    "current_cpu_s": round(timings["current"][1], 2),
+                    "value": f"{values['current']:.10g}",
+                    "rel_diff": f"{abs(values['current'] - values['previous']) / values['previous']:.1e}",
+                }
+                rows.append(row)
+                print(row, flush=True)
+    return rows
+
+
 def _table(rows) -> str:
     if not rows:
         return ""
@@ -160,7 +222,8 @@ def _write(name, rows):
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["speed", "strength", "both"], default="both")
+    ap.add_argument("--part", choices=["speed", "strength", "both", "aware"], default="both")
+    ap.add_argument("--aware-sizes", type=int, nargs="+", default=[200, 1000])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 200, 400, 1000])
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--queries", type=int, default=15, help="cuts timed where a full dense tree is too slow")
@@ -178,6 +241,9 @@ def main(argv=None) -> None:
     if args.part in ("strength", "both"):
         rows = strength(args.strength_sizes, args.hmax, args.seeds, args.gh_limit)
         _report(args.name, rows, "Lower bounds on paper instances")
+    if args.part == "aware":
+        rows = aware(args.aware_sizes, args.hmax, args.reps)
+        _report("aware", rows, "Budget-aware bound: every cut by scipy (previous) against the anytime one (current)")
 
 
 def _report(part: str, rows, title: str) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import time
 
 import networkx as nx
 import numpy as np
@@ -146,9 +147,15 @@ def test_igraph_and_scipy_back_ends_agree(seed):
 
 
 @pytest.mark.parametrize("seed", range(6))
-@pytest.mark.parametrize("n", [2, 5, 12, 16])
-def test_python_and_scipy_back_ends_agree(seed, n):
-    """The pure-Python max-flow (tiny networks) gives scipy's cuts: same values, certified flows."""
+@pytest.mark.parametrize(
+    ("n", "other"), [(2, "python"), (5, "python"), (12, "python"), (16, "python"), (5, "ortools"), (40, "ortools")]
+)
+def test_python_ortools_and_scipy_back_ends_agree(seed, n, other):
+    """The pure-Python max-flow (tiny networks) and OR-Tools' give scipy's cuts: same values, certified flows.
+
+    Every third case spreads the capacities over 18 orders of magnitude, so that the
+    queries take several refinement rounds (each back end's flow per edge).
+    """
     rng = np.random.default_rng([seed, n])
     S = rng.random((n, n)) * (rng.random((n, n)) < 0.5)  # sparse, with isolated nodes sometimes
     S = S + S.T
@@ -157,13 +164,13 @@ def test_python_and_scipy_back_ends_agree(seed, n):
         S = np.maximum(S, S.T)
     np.fill_diagonal(S, 0.0)
     a = gusfield_cut_tree(S, certified=True, backend="scipy")
-    b = gusfield_cut_tree(S, certified=True, backend="python")
+    b = gusfield_cut_tree(S, certified=True, backend=other)
     assert a[1][1:].sum() == pytest.approx(b[1][1:].sum(), rel=1e-12, abs=1e-300)
     assert b[2].sum() <= b[1][1:].sum() * (1 + 1e-15)
     for s_, t_ in [(0, n - 1), (n // 2, 0)] if n > 1 else []:
         side_a, flow_a = FlowNetwork(S, backend="scipy").min_cut(s_, t_)
-        side_b, flow_b = FlowNetwork(S, backend="python").min_cut(s_, t_)
-        net = FlowNetwork(S, backend="python")
+        side_b, flow_b = FlowNetwork(S, backend=other).min_cut(s_, t_)
+        net = FlowNetwork(S, backend=other)
         assert side_b[s_] and not side_b[t_]
         assert net.cut_value(side_b) == pytest.approx(net.cut_value(side_a), rel=1e-12, abs=1e-300)
         assert flow_b <= net.cut_value(side_b) * (1 + 1e-15)
@@ -171,7 +178,7 @@ def test_python_and_scipy_back_ends_agree(seed, n):
 
 def test_auto_back_end_is_python_only_on_tiny_networks():
     assert FlowNetwork(np.ones((SMALL_NETWORK, SMALL_NETWORK))).backend == "python"
-    assert FlowNetwork(np.ones((SMALL_NETWORK + 1, SMALL_NETWORK + 1))).backend == "scipy"
+    assert FlowNetwork(np.ones((SMALL_NETWORK + 1, SMALL_NETWORK + 1))).backend == "ortools"
     with pytest.raises(ValueError, match="backend must be"):
         FlowNetwork(np.ones((3, 3)), backend="networkx")
 
@@ -350,3 +357,89 @@ def test_distance_bound_is_far_above_the_spanning_tree_bound_where_trees_are_dee
     assert greedy.feasible and bound <= greedy.cost <= 1.1 * bound
     lb = reported_bound(inst, root, deadline=Deadline.after(0.0))
     assert lb.source == "distance" and lb.value == pytest.approx(bound, rel=1e-12)
+
+
+# --- the anytime budget-aware bound -----------------------------------------------------------
+
+
+class _AfterChecks(Deadline):
+    """A deadline that passes at its ``k``-th look (the clock plays no part)."""
+
+    def __init__(self, k: int):
+        super().__init__(time.perf_counter() + 1e6)
+        self.left = k
+
+    def expired(self) -> bool:
+        self.left -= 1
+        return self.left < 0
+
+
+def _structured(kind, n, seed, hmax):
+    from milp_topo.core.traffic import make_instance
+
+    return make_instance(kind, n, seed=seed, hmax=hmax)
+
+
+@pytest.mark.parametrize(
+    ("kind", "n", "seed", "hmax"), [("hotspot", 60, 0, 10), ("teams", 60, 1, 10), ("uniform", 40, 0, 3)]
+)
+def test_partial_budget_aware_bound_is_valid_wherever_the_deadline_stops_it(kind, n, seed, hmax):
+    from milp_topo.core.lower_bounds import partial_budget_aware_bound
+
+    inst = _structured(kind, n, seed, hmax)
+    root = inst.root_index()
+    full, exact = partial_budget_aware_bound(inst, root)
+    assert exact and full == pytest.approx(budget_aware_bound(inst, root), rel=1e-15)
+    values = []
+    with pytest.raises(TimeUp):  # passed before it starts
+        partial_budget_aware_bound(inst, root, deadline=_AfterChecks(0))
+    for k in range(1, 80, 3):
+        value, done = partial_budget_aware_bound(inst, root, deadline=_AfterChecks(k))
+        assert value <= full * (1 + 1e-12)
+        if done:
+            assert value == pytest.approx(full, rel=1e-12)
+        values.append(value)
+    assert values[-1] == pytest.approx(full, rel=1e-12)  # 80 looks are enough here
+    if kind == "hotspot":  # heavy pairs: the two-hop flows fall short, so the cuts matter
+        assert min(values[1:]) < full * (1 - 1e-4)
+
+
+@pytest.mark.parametrize(
+    ("kind", "n", "seed", "hmax"),
+    [("hotspot", 60, 0, 10), ("teams", 60, 1, 10), ("uniform", 60, 2, 10), ("gravity", 40, 0, 3), ("mixed", 40, 1, 1)],
+)
+def test_saturated_cuts_are_skipped_without_changing_the_bound(kind, n, seed, hmax, monkeypatch):
+    """A cut whose cheap flow meets an upper bound is not computed; with none skipped the value is the same."""
+    import milp_topo.core.lower_bounds as lb_module
+
+    inst = _structured(kind, n, seed, hmax)
+    root = inst.root_index()
+    fast = lb_module.partial_budget_aware_bound(inst, root)
+    monkeypatch.setattr(lb_module, "_SATURATED_RTOL", -1.0)  # every cut by a certified max-flow
+    full = lb_module.partial_budget_aware_bound(inst, root)
+    assert fast[1] and full[1]
+    assert fast[0] == pytest.approx(full[0], rel=1e-12)
+
+
+def test_paper_instances_budget_aware_bound_unchanged_by_skipping(monkeypatch):
+    import milp_topo.core.lower_bounds as lb_module
+
+    for inst in (paper_instance(60, 0, 1), paper_instance(60, 1, 3)):
+        root = inst.root_index()
+        fast = lb_module.partial_budget_aware_bound(inst, root)[0]
+        with monkeypatch.context() as m:
+            m.setattr(lb_module, "_SATURATED_RTOL", -1.0)
+            full = lb_module.partial_budget_aware_bound(inst, root)[0]
+        assert fast == pytest.approx(full, rel=1e-12)
+
+
+def test_a_partial_bound_is_kept_for_a_call_with_no_more_time():
+    inst = _structured("hotspot", 60, 0, 10)
+    root = inst.root_index()
+    full = budget_aware_bound(inst, root)
+    first = reported_bound(inst, root, deadline=_AfterChecks(4))
+    assert first.source == "budget_aware" and first.value < full * (1 - 1e-4)
+    assert reported_bound(inst, root, deadline=Deadline.after(30.0)) is first  # 30 s <= twice what it had
+    done = reported_bound(inst, root)  # no limit: computed to the end, then cached
+    assert done.value >= full * (1 - 1e-12) and done.unconstrained is not None
+    assert reported_bound(inst, root, deadline=Deadline.after(1.0)) is done

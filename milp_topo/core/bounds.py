@@ -14,6 +14,7 @@ References
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -145,6 +146,10 @@ _BUILD_SECONDS_PER_EDGE = 2e-7
 _CUT_SECONDS_PER_EDGE = 5e-8
 
 
+GIVE_UP_AFTER = 3  # cuts timed before gusfield_cut_tree projects the rest
+GIVE_UP_FACTOR = 2.0  # ... and gives up when the projection exceeds this many times the time left
+
+
 def optimistic_seconds(n: int, edges: int) -> float:
     """A lower estimate of :func:`gusfield_cut_tree`'s seconds: the build and ``n - 1`` cuts of ``edges`` edges."""
     return edges * (_BUILD_SECONDS_PER_EDGE + _CUT_SECONDS_PER_EDGE * max(n - 1, 0))
@@ -171,7 +176,9 @@ def gusfield_cut_tree(
     tree of minimum cuts, which is the Gomory-Hu value.  Capacities should be
     normalised (largest about 1).  ``deadline`` is checked before each cut, and
     before building the network: :class:`TimeUp` at once when even an optimistic
-    estimate of the work (:func:`optimistic_seconds`) does not fit the time left.
+    estimate of the work (:func:`optimistic_seconds`) does not fit the time left,
+    and after :data:`GIVE_UP_AFTER` cuts as soon as their mean seconds times the
+    cuts left exceed :data:`GIVE_UP_FACTOR` times the time left.
     """
     n = len(capacity)
     cap = np.asarray(capacity, dtype=float)
@@ -183,9 +190,16 @@ def gusfield_cut_tree(
     parent = np.zeros(n, dtype=np.int64)
     weight = np.zeros(n, dtype=float)
     flows = np.zeros(n, dtype=float)
+    started = time.perf_counter()
     for s in range(1, n):
         if deadline is not None:
             deadline.check()
+            if deadline.limited and s > GIVE_UP_AFTER:
+                # the cuts so far say the rest cannot fit: stop now rather than at the deadline
+                # (dense n = 1000: 0.3 s a cut, 5 minutes in all, against a 60 s limit)
+                per_cut = (time.perf_counter() - started) / (s - 1)
+                if per_cut * (n - s) > GIVE_UP_FACTOR * deadline.remaining():
+                    raise TimeUp
         t = int(parent[s])
         side, flow_value = net.min_cut(s, t)
         value = net.cut_value(side)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bounds import DEFAULT_BACKEND, gomory_hu, gusfield_cut_tree
+from .bounds import _BUILD_SECONDS_PER_EDGE, DEFAULT_BACKEND, gomory_hu
 from .instance import Instance
 from .min_cut import FlowNetwork
 from .result import Deadline, TimeUp
@@ -41,11 +41,13 @@ __all__ = [
     "max_spanning_tree_bound",
     "distance_bound",
     "budget_aware_bound",
+    "partial_budget_aware_bound",
     "forced_nonmoving",
 ]
 
 _CACHE_ATTR = "_reported_bound_cache"
 _CHEAP_CACHE_ATTR = "_cheap_bound_cache"
+_PARTIAL_CACHE_ATTR = "_partial_bound_cache"
 
 
 @dataclass(frozen=True)
@@ -76,10 +78,13 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
     """The strongest lower bound that fits the deadline, for root index ``root``.
 
     The cheap :func:`max_spanning_tree_bound` and :func:`distance_bound` always;
-    then :func:`budget_aware_bound`; then the Gomory-Hu value.  A stage that meets the
-    deadline (:class:`~milp_topo.core.result.TimeUp`) leaves the best bound so
+    then the budget-aware bound, anytime (:func:`partial_budget_aware_bound`: valid
+    whenever the deadline stops it); then the Gomory-Hu value.  A stage that meets
+    the deadline (:class:`~milp_topo.core.result.TimeUp`) leaves the best bound so
     far.  The result is the largest bound computed (on a tie the earlier source
-    is named) and is cached on the instance per root when every stage finished.
+    is named) and is cached on the instance per root when every stage finished; a
+    result cut short is kept too, and returned again to a call with at most twice
+    the time.
 
     Examples
     --------
@@ -96,14 +101,30 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
         dist = distance_bound(instance, root)
         cheap[root] = LowerBound(dist, "distance") if dist > best.value else best
     best = cheap[root]
+    # A bound cut short by its deadline is kept with the seconds it had: a later call
+    # (the solution layer's final check, after lns's own bound) returns it at once
+    # unless it has more than twice that time.
+    partial = instance.__dict__.setdefault(_PARTIAL_CACHE_ATTR, {})
+    left = None if deadline is None else deadline.remaining()
+    if root in partial:
+        kept, had = partial[root]
+        if left is not None and (had is None or left <= 2.0 * had):
+            return kept if kept.value > best.value else best
     try:
         # the budget-aware bound first: where budgets bind it is both stronger and
-        # cheaper than Gomory-Hu (n = 1000, h_max = 1: seconds against minutes)
-        aware = budget_aware_bound(instance, root, deadline=deadline)
-        if aware > best.value:
-            best = LowerBound(aware, "budget_aware")
+        # cheaper than Gomory-Hu (n = 1000, h_max = 1: seconds against minutes); it
+        # is anytime, so whatever its deadline it gives a valid value
+        aware, exact = partial_budget_aware_bound(instance, root, deadline=deadline)
+    except TimeUp:  # the deadline had passed
+        return best
+    if aware > best.value:
+        best = LowerBound(aware, "budget_aware")
+    try:
+        if not exact:
+            raise TimeUp
         gh = gomory_hu(instance, deadline=deadline).cost
     except TimeUp:
+        partial[root] = (best, left)
         return best
     source = best.source if best.value >= gh else "gomory_hu"
     best = LowerBound(max(best.value, gh), source, gh)
@@ -294,9 +315,47 @@ def budget_aware_bound(
     >>> budget_aware_bound(inst, 0)  # node 2 may move next to 0, node 1 may not
     1.0
     """
+    value, exact = partial_budget_aware_bound(instance, root, deadline=deadline, backend=backend)
+    if not exact:
+        raise TimeUp
+    return value
+
+
+def partial_budget_aware_bound(
+    instance: Instance, root: int, *, deadline: Deadline | None = None, backend: str = DEFAULT_BACKEND
+) -> tuple[float, bool]:
+    """:func:`budget_aware_bound`, anytime: ``(value, exact)``, valid whenever the deadline stops it.
+
+    Every cut first gets a cheap flow, then a certified maximum flow while time is
+    left; ``exact`` is true when every cut got its maximum flow (then ``value`` is
+    :func:`budget_aware_bound`'s).
+
+    - *Fixed edge* ``e_v``: first the flow ``S(A_v, B_v) + sum_u min(S(A_v, u), S(u,
+      B_v))`` over the free nodes ``u`` (one path through each; the paths share no
+      pair), then the minimum cut.  An edge the deadline keeps from even that counts 0.
+    - *The contracted problem* (``M + {F}``): any spanning tree ``H`` of its nodes gives
+      ``GH(S') >= sum_{st in H} lambda(s, t)`` (the matching argument of
+      :func:`~milp_topo.core.bounds.gusfield_cut_tree`; the Gomory-Hu tree is a maximum
+      spanning tree of ``lambda``), and every ``lambda(s, t)`` may be replaced by a flow
+      between ``s`` and ``t``.  Numbering ``F`` 0, a tree is any choice of one smaller
+      partner per node: node ``s`` takes the best of the two-hop flow to ``F`` (every
+      movable node's whole traffic but what its partners' own links to ``F`` cannot
+      carry: measured within 1e-9 of Gusfield's cut on uniform flows at n = 1000) and,
+      once Gusfield's program has cut it, its certified flow to its partner there.
+      Gusfield's partners are always smaller (a node's partner is 0 or an earlier one),
+      so a program the deadline stops still gives a tree: the nodes it did not reach take
+      the two-hop flow to their partner at that moment or to ``F``.
+
+    Raises
+    ------
+    TimeUp
+        Only when ``deadline`` has passed before it starts.
+    """
     n = instance.n
     if n == 1:
-        return 0.0
+        return 0.0, True
+    if deadline is not None:
+        deadline.check()
     S = instance.normalized.sym_flows
     forced = forced_nonmoving(instance, root)
     pi = instance.initial_parent(root)
@@ -305,52 +364,168 @@ def budget_aware_bound(
     dist = instance.gi_distances
     movable = np.flatnonzero(~forced)
     fixed = np.flatnonzero(forced & (pi >= 0))
-    if len(fixed) == 0:  # F = {r}: the contracted problem is the problem itself
-        return gomory_hu(instance, deadline=deadline, backend=backend).flow_bound
+    exact = True
 
-    total = 0.0
-    # cand[j, a]: a is a possible anchor of movable[j] (C(u) above)
-    cand_t = (~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])).T.astype(np.float32)
-    size = cand_t.sum(axis=0)
-    # The fixed edges in blocks: the products below cost |block| n^2 each, and the
-    # deadline is checked between blocks (at n = 5000 all at once took 7 s unchecked).
-    block = max(1, _BLOCK_ENTRIES // (n * n))
-    for start in range(0, len(fixed), block):
-        if deadline is not None:
-            deadline.check()
-        rows = fixed[start : start + block]
-        below = zi[rows]  # below[i, x]: x is in v = rows[i]'s Gi subtree
-        hits = below.astype(np.float32) @ cand_t  # |C(u) below v|, exact < 2^24
-        inside = below.copy()
-        outside = ~below
-        inside[:, movable] = hits == size[None, :]
-        outside[:, movable] = hits == 0
-        b = outside.astype(float)
-        a_s = inside.astype(float) @ S  # a_s[i, x] = S(A_v, x)
-        b_s = b @ S
-        free = ~(inside | outside)
-        for i in range(len(rows)):
-            u = np.flatnonzero(free[i])
-            across = float(a_s[i] @ b[i])  # S(A_v, B_v)
-            if len(u) == 0:
-                total += across
-                continue
+    # Fixed edges: the sets A_v, B_v and a two-hop flow, exact when no node is free.
+    low_fixed = np.zeros(len(fixed))
+    # (what a cut can add, j, free nodes, S(A, free), S(B, free), S(A, B))
+    pending: list[tuple[float, int, np.ndarray, np.ndarray, np.ndarray, float]] = []
+    try:
+        # cand[j, a]: a is a possible anchor of movable[j] (C(u) above)
+        cand_t = (~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])).T.astype(np.float32)
+        size = cand_t.sum(axis=0)
+        # In blocks: the products below cost |block| n^2 each, and the deadline is
+        # checked between blocks (at n = 5000 all at once took 7 s unchecked).
+        block = max(1, _BLOCK_ENTRIES // (n * n))
+        for start in range(0, len(fixed), block):
             if deadline is not None:
                 deadline.check()
-            k = len(u)
-            cap = np.zeros((k + 2, k + 2))
-            cap[0, 1] = cap[1, 0] = across
-            cap[0, 2:] = cap[2:, 0] = a_s[i, u]
-            cap[1, 2:] = cap[2:, 1] = b_s[i, u]
-            cap[2:, 2:] = S[np.ix_(u, u)]
-            total += FlowNetwork(cap, backend=backend).min_cut(0, 1)[1]
-    if len(movable):
-        if deadline is not None:
-            deadline.check()
-        k = len(movable)
-        cap = np.zeros((k + 1, k + 1))
+            rows = fixed[start : start + block]
+            below = zi[rows]  # below[i, x]: x is in v = rows[i]'s Gi subtree
+            hits = below.astype(np.float32) @ cand_t  # |C(u) below v|, exact < 2^24
+            inside = below.copy()
+            outside = ~below
+            inside[:, movable] = hits == size[None, :]
+            outside[:, movable] = hits == 0
+            b = outside.astype(float)
+            a_s = inside.astype(float) @ S  # a_s[i, x] = S(A_v, x)
+            b_s = b @ S
+            free = ~(inside | outside)
+            for i in range(len(rows)):
+                u = np.flatnonzero(free[i])
+                across = float(a_s[i] @ b[i])  # S(A_v, B_v)
+                au, bu = a_s[i, u], b_s[i, u]
+                low_fixed[start + i] = across + float(np.minimum(au, bu).sum())
+                # every cut is at most the traffic around A_v or around B_v
+                gap = across + min(float(au.sum()), float(bu.sum())) - low_fixed[start + i]
+                if len(u) and gap > _SATURATED_RTOL * low_fixed[start + i]:
+                    pending.append((gap, start + i, u, au, bu, across))
+    except TimeUp:
+        exact = False  # the fixed edges not reached count 0
+
+    # The other edges: the contracted problem, every movable node paired with F first.
+    k = len(movable)
+    cap = np.zeros((k + 1, k + 1))
+    if k:
         cap[0, 1:] = cap[1:, 0] = S[forced][:, movable].sum(axis=0)
         cap[1:, 1:] = S[np.ix_(movable, movable)]
-        _, _, flows = gusfield_cut_tree(cap, certified=True, deadline=deadline, backend=backend)
-        total += float(flows.sum())
-    return total * instance.flow_scale
+        np.fill_diagonal(cap, 0.0)
+        # Gusfield's program in order of what a cut can add (its two-hop flow's shortfall
+        # against the node's whole traffic, which bounds every cut around it)
+        first = _two_hop_flows(cap, np.arange(1, k + 1), np.zeros(k, dtype=np.int64))
+        order = np.argsort(-(cap[1:].sum(axis=1) - first), kind="stable")
+        perm = np.concatenate([[0], 1 + order])
+        cap = cap[np.ix_(perm, perm)]
+    tree = _CutTreeBound(cap, backend)
+    fixed_jobs = sorted(pending, key=lambda job: -job[0])
+    if not exact:
+        return (float(low_fixed.sum()) + tree.value()) * instance.flow_scale, False
+    # Refine by certified max-flows, the largest possible gain first, until the deadline.
+    try:
+        while True:
+            gap_tree = tree.next_gap()
+            if not fixed_jobs and gap_tree is None:
+                break
+            if deadline is not None:
+                deadline.check()
+            if fixed_jobs and (gap_tree is None or fixed_jobs[0][0] >= gap_tree):
+                _, j, u, au, bu, across = fixed_jobs.pop(0)
+                m = len(u)
+                small = np.zeros((m + 2, m + 2))
+                small[0, 1] = small[1, 0] = across
+                small[0, 2:] = small[2:, 0] = au
+                small[1, 2:] = small[2:, 1] = bu
+                small[2:, 2:] = S[np.ix_(u, u)]
+                low_fixed[j] = max(low_fixed[j], FlowNetwork(small, backend=backend).min_cut(0, 1)[1])
+            elif not tree.step(deadline):
+                break
+    except TimeUp:
+        pass
+    exact = not fixed_jobs and tree.finished
+    return (float(low_fixed.sum()) + tree.value()) * instance.flow_scale, exact
+
+
+def _two_hop_flows(cap: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Per pair, ``cap[s, t] + sum_w min(cap[s, w], cap[w, t])``: a flow on the direct edge and every two-hop path.
+
+    The paths share no edge, so this is a feasible ``s``-``t`` flow, at most the minimum
+    cut (the diagonal must be 0).  ``O(n)`` per pair, in chunks of rows.
+    """
+    out = np.empty(len(s))
+    chunk = max(1, (1 << 22) // max(len(cap), 1))
+    for a in range(0, len(s), chunk):
+        ss, tt = s[a : a + chunk], t[a : a + chunk]
+        out[a : a + chunk] = cap[ss, tt] + np.minimum(cap[ss], cap[tt]).sum(axis=1)
+    return out
+
+
+class _CutTreeBound:
+    """A spanning-tree bound on the Gomory-Hu value of ``cap``, raised one cut at a time.
+
+    Node ``s`` pairs with a smaller partner and holds ``low[s]``, a flow between them:
+    first the two-hop flow to node 0, then the certified flow of Gusfield's cut of ``s``
+    when larger.  Any smaller partner per node makes a spanning tree, and a Gusfield
+    partner is always smaller (0 or a node already cut), so ``low.sum()`` is a lower
+    bound on the Gomory-Hu value at every step.  The nodes should come in the order of
+    what a cut can add (``gap``); once the next node's two-hop flow is its whole
+    traffic no cut can add anything, and the sum is the Gomory-Hu value: the full
+    program's sum with these maxima is at most the Gomory-Hu value and at least it.
+    """
+
+    def __init__(self, cap: np.ndarray, backend: str):
+        self.cap = cap
+        self.backend = backend
+        n = len(cap)
+        self.low = np.zeros(n)
+        if n > 1:
+            self.low[1:] = _two_hop_flows(cap, np.arange(1, n), np.zeros(n - 1, dtype=np.int64))
+        self.gap = cap.sum(axis=1) - self.low
+        self.gap[0] = 0.0
+        self.parent = np.zeros(n, dtype=np.int64)
+        self.next = 1
+        self.net: FlowNetwork | None = None
+        self.finished = n <= 1
+
+    def next_gap(self) -> float | None:
+        """What the next cut can add at most; None when the sum is the Gomory-Hu value."""
+        if self.finished or self.next >= len(self.cap):
+            self.finished = True
+            return None
+        s = self.next
+        if self.gap[s] <= _SATURATED_RTOL * self.low[s]:
+            self.finished = True
+            return None
+        return float(self.gap[s])
+
+    def step(self, deadline: Deadline | None) -> bool:
+        """Cut the next node (False if the network would not be built in time)."""
+        if self.net is None:
+            edges = int(np.count_nonzero(np.triu(self.cap, k=1)))
+            if deadline is not None and deadline.limited and edges * _BUILD_SECONDS_PER_EDGE > deadline.remaining():
+                return False
+            self.net = FlowNetwork(self.cap, backend=self.backend)
+        s = self.next
+        parent = self.parent
+        t = int(parent[s])
+        side, flow_value = self.net.min_cut(s, t)
+        self.low[s] = max(self.low[s], flow_value)
+        move = side & (parent == t)
+        move[s] = False
+        parent[move] = s
+        if side[parent[t]] and t != 0:
+            parent[s] = parent[t]
+            parent[t] = s
+        self.next += 1
+        return True
+
+    def value(self) -> float:
+        """The bound now: the nodes not cut yet take the two-hop flow to their partner of the moment if larger."""
+        n = len(self.cap)
+        if self.next < n:
+            rest = np.arange(self.next, n)
+            partner = np.where(self.parent[rest] < rest, self.parent[rest], 0)
+            self.low[rest] = np.maximum(self.low[rest], _two_hop_flows(self.cap, rest, partner))
+        return float(self.low.sum())
+
+
+_SATURATED_RTOL = 1e-12  # a flow this close to an upper bound on its cut leaves nothing to refine

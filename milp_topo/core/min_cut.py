@@ -13,8 +13,13 @@ is the set reachable from ``s`` in the last round's residual network.  Rounds
 stop when the cut's true value exceeds the certified flow by at most
 ``rtol`` relative (or by nothing measurable).
 
-Two C back ends, measured in ``benchmarks/bench_bounds.py``:
+Three C back ends, measured in ``benchmarks/bench_bounds.py``:
 
+- ``"ortools"``: OR-Tools' ``SimpleMaxFlow`` (push-relabel, C++) on 64-bit
+  integer capacities, so one round of about ``2^50`` steps is usually enough.  The
+  arcs are added once per network and only their capacities change per query.
+  Measured on the dense 569-node network of a budget-aware bound at n = 1000:
+  25 ms per cut against scipy's 110 ms, with certified values equal to 5e-13;
 - ``"scipy"``: :func:`scipy.sparse.csgraph.maximum_flow` (Dinic), 32-bit integer
   capacities, so about ``2^30`` steps per round and usually two rounds.
 - ``"igraph"``: python-igraph's push-relabel on doubles; integer-valued doubles
@@ -26,7 +31,8 @@ Pyomo loaded, importing scipy runs Pyomo's import hook, which imports
 ``scipy.stats`` too (0.8 s measured, ``benchmarks/bench_startup.py``); a cold
 ``milp-topo solve`` of a paper-sized instance then spends most of its time
 importing.  On 16 nodes the augmenting paths take milliseconds.  ``"auto"``
-(the default) picks ``"python"`` up to :data:`SMALL_NETWORK` nodes, else ``"scipy"``.
+(the default) picks ``"python"`` up to :data:`SMALL_NETWORK` nodes, else ``"ortools"``
+(``"scipy"`` if OR-Tools cannot be imported).
 
 Capacities are expected normalised (largest entry about 1); nothing overflows for
 any finite non-negative input, the tiniest ones are only resolved less finely.
@@ -44,17 +50,29 @@ SMALL_NETWORK = 16  # "auto" uses the pure-Python max-flow up to this many nodes
 
 _SCIPY_UNITS = 30  # arcs, residuals and flow value < 2^30: scipy's int32 cannot overflow
 _IGRAPH_UNITS = 50  # integer-valued doubles below 2^53 add exactly
+# OR-Tools' int64: no arc above 2^50, and every excess (at most what leaves s: n arcs) below 2^62
+_ORTOOLS_UNITS = 50
 _MAX_EXPONENT = 1000  # 2.0 ** 1000 is finite; finer than that nothing matters
 
 
 def available_backends() -> list[str]:
     """The max-flow back ends importable here, fastest first (see the benchmark)."""
     out = ["scipy", "python"]
+    if _has_ortools():
+        out = ["ortools", *out]
     try:
         import igraph  # noqa: F401
     except ImportError:  # pragma: no cover - igraph is optional
         return out
     return out + ["igraph"]
+
+
+def _has_ortools() -> bool:
+    try:
+        from ortools.graph.python import max_flow  # noqa: F401
+    except ImportError:  # pragma: no cover - a core dependency; scipy is the fallback
+        return False
+    return True
 
 
 class FlowNetwork:
@@ -64,9 +82,9 @@ class FlowNetwork:
     ----------
     capacity : numpy.ndarray
         Symmetric non-negative ``n x n`` matrix (the diagonal is ignored).
-    backend : {"auto", "scipy", "igraph", "python"}
+    backend : {"auto", "ortools", "scipy", "igraph", "python"}
         Which max-flow to use (default ``"auto"``: ``"python"`` up to
-        :data:`SMALL_NETWORK` nodes, else ``"scipy"``, the faster C one measured).
+        :data:`SMALL_NETWORK` nodes, else ``"ortools"``, the fastest C one measured).
     rtol : float
         Relative gap between the cut and its certified flow at which a query stops.
     rounds : int
@@ -81,12 +99,12 @@ class FlowNetwork:
     """
 
     def __init__(self, capacity: np.ndarray, *, backend: str = "auto", rtol: float = 4e-13, rounds: int = 4):
-        if backend not in ("auto", "scipy", "igraph", "python"):
-            raise ValueError(f"backend must be 'auto', 'scipy', 'igraph' or 'python', got {backend!r}")
+        if backend not in ("auto", "ortools", "scipy", "igraph", "python"):
+            raise ValueError(f"backend must be 'auto', 'ortools', 'scipy', 'igraph' or 'python', got {backend!r}")
         cap = np.asarray(capacity, dtype=float)
         n = len(cap)
         if backend == "auto":
-            backend = "python" if n <= SMALL_NETWORK else "scipy"
+            backend = "python" if n <= SMALL_NETWORK else ("ortools" if _has_ortools() else "scipy")
         self.n = n
         self.backend = backend
         self.rtol = rtol
@@ -110,6 +128,7 @@ class FlowNetwork:
         self._forward = np.flatnonzero(self.arc_sign > 0)  # arc index of each edge's eu -> ev direction
         self._forward = self._forward[np.argsort(self.arc_edge[self._forward])]
         self._graph = None
+        self._solver = None
         if backend == "igraph":
             import igraph
 
@@ -145,7 +164,7 @@ class FlowNetwork:
                 side[:] = True
                 side[t] = False
             return side, 0.0
-        units_max = _IGRAPH_UNITS if self.backend == "igraph" else _SCIPY_UNITS
+        units_max = {"igraph": _IGRAPH_UNITS, "ortools": _ORTOOLS_UNITS}.get(self.backend, _SCIPY_UNITS)
         for k in range(self.rounds):
             if k == 0:
                 up = down = np.minimum(self.w, missing)  # nothing used yet: exact
@@ -159,7 +178,8 @@ class FlowNetwork:
                 peak = float((np.bincount(self.eu, up, n) + np.bincount(self.ev, down, n)).max())
             else:
                 # Dinic only moves path flows: arcs, residuals (<= 2 arcs) and the
-                # value (<= missing) must fit in int32; node totals may not.
+                # value (<= missing) must fit in int32; node totals may not.  OR-Tools'
+                # excesses are at most what leaves s, n arcs of at most 2^50: int64 holds it.
                 peak = 2.0 * missing
             if peak <= 0.0:
                 break
@@ -182,7 +202,35 @@ class FlowNetwork:
             return self._max_flow_igraph(s, t, units_up, units_down)
         if self.backend == "python":
             return self._max_flow_python(s, t, units_up, units_down)
+        if self.backend == "ortools":
+            return self._max_flow_ortools(s, t, units_up, units_down)
         return self._max_flow_scipy(s, t, units_up, units_down)
+
+    def _max_flow_ortools(self, s, t, units_up, units_down):
+        """OR-Tools' push-relabel; its arcs ``eu -> ev`` then ``ev -> eu`` are added once per network."""
+        from ortools.graph.python import max_flow
+
+        m = len(self.w)
+        if self._solver is None:
+            self._solver = max_flow.SimpleMaxFlow()
+            tails = np.concatenate([self.eu, self.ev]).astype(np.int32)
+            heads = np.concatenate([self.ev, self.eu]).astype(np.int32)
+            self._arcs = np.asarray(
+                self._solver.add_arcs_with_capacity(tails, heads, np.zeros(2 * m, dtype=np.int64)), dtype=np.int32
+            )
+        solver = self._solver
+        solver.set_arcs_capacity(self._arcs, np.concatenate([units_up, units_down]).astype(np.int64))
+        status = solver.solve(int(s), int(t))
+        if status != solver.OPTIMAL:  # pragma: no cover - the units keep every excess inside int64
+            raise RuntimeError(f"OR-Tools max-flow ended with status {status}")
+        side = np.zeros(self.n, dtype=bool)
+        side[solver.get_source_side_min_cut()] = True
+
+        def edge_flow() -> np.ndarray:  # net flow along eu -> ev
+            arc = np.asarray(solver.flows(self._arcs), dtype=float)
+            return arc[:m] - arc[m:]
+
+        return float(solver.optimal_flow()), side, edge_flow
 
     def _max_flow_python(self, s, t, units_up, units_down):
         """Edmonds-Karp (shortest augmenting paths) on exact Python integers, for small networks."""

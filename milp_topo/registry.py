@@ -170,11 +170,13 @@ _TABLE: tuple[MethodSpec, ...] = (
     MethodSpec(
         "local",
         "milp_topo.heuristics.local:solve_local",
-        "local search (subtree moves, parent swaps) from the best heuristic start",
+        "local search (subtree moves, hub moves, parent swaps) from the best heuristic start",
         exact=False,
         options={
             "swaps": Option("bool", True, "also try parent swaps"),
-            "max_swap_pairs": Option("int", 2000, "pairs sampled per swap pass", minimum=1),
+            "max_swap_pairs": Option(
+                "int", 2000, "pairs sampled per swap pass above 3000 nodes (below, every pair by formula)", minimum=1
+            ),
         },
     ),
     MethodSpec(

@@ -33,6 +33,79 @@ def test_subtree_move_deltas_match_recomputed_traffic(seed):
                 assert traffic(inst, moved) - state.cost == pytest.approx(delta[u], abs=1e-12)
 
 
+def _random_state(n, seed, limits):
+    """A random tree on a random instance with budgets and, by ``limits``, a team budget or degree limits."""
+    inst = random_instance(n, seed, hmax=3, density=0.7)
+    if limits == "team":
+        inst = inst.with_limits(max_total_hops=6)
+    elif limits == "degree":
+        inst = inst.with_limits(default_max_degree=3)
+    rng = np.random.default_rng([seed, n])
+    parent = root_tree(n, prufer_to_edges(rng.integers(0, n, size=n - 2).tolist(), n), seed % n)
+    return inst, TreeState(inst, parent)
+
+
+@pytest.mark.parametrize("limits", ["budgets", "team", "degree"])
+@pytest.mark.parametrize("seed", range(5))
+def test_every_nodes_move_deltas_at_once_match_one_by_one(seed, limits):
+    inst, state = _random_state(13, seed, limits)
+    delta, A, common = state.move_delta_matrix()
+    assert np.isinf(delta[state.root]).all()
+    for v in range(13):
+        if v == state.root:
+            continue
+        one = state.move_deltas(v)
+        fin = np.isfinite(one)
+        assert (np.isfinite(delta[v]) == fin).all()
+        np.testing.assert_allclose(delta[v][fin], one[fin], rtol=0, atol=1e-12)
+        for w in range(13):
+            assert A[v, w] == pytest.approx(inst.sym_flows[np.ix_(state.z[v], state.z[w])].sum(), abs=1e-12)
+
+
+@pytest.mark.parametrize("limits", ["budgets", "team", "degree"])
+@pytest.mark.parametrize("seed", range(6))
+def test_the_vectorised_move_mask_answers_as_the_one_by_one_check(seed, limits):
+    inst, state = _random_state(14, seed, limits)
+    checked = 0
+    for v in range(14):
+        if v == state.root:
+            continue
+        mask = state.move_feasible_mask(v)
+        for u in range(14):
+            if state.z[v, u]:
+                assert not mask[u]
+                continue
+            assert mask[u] == state.feasible_after_move(v, u), (v, u)
+            checked += not mask[u]
+    assert checked  # some moves break a limit, so both answers are exercised
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_swap_deltas_by_formula_match_full_evaluations(seed):
+    from milp_topo.heuristics.local import _swap_deltas
+
+    inst, state = _random_state(12, seed, "budgets")
+    w = _swap_deltas(state, state.move_delta_matrix())
+    pairs = 0
+    for a in range(12):
+        for b in range(a + 1, 12):
+            trial = state.parent.copy()
+            trial[a], trial[b] = state.parent[b], state.parent[a]
+            ok = (
+                a != state.root
+                and b != state.root
+                and state.parent[a] != state.parent[b]
+                and not state.z[a, b]
+                and not state.z[b, a]
+            )
+            if not ok:
+                assert np.isinf(w[a, b])
+                continue
+            pairs += 1
+            assert w[a, b] == pytest.approx(traffic(inst, trial) - state.cost, abs=1e-12)
+    assert pairs > 10
+
+
 @pytest.mark.parametrize(("n", "h", "seed"), [(n, h, s) for n in (6, 8) for h in (1, 3, 10) for s in range(2)])
 def test_local_is_feasible_not_worse_than_its_start_and_not_below_the_optimum(n, h, seed):
     inst = paper_instance(n, seed, h)

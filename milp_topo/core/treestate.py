@@ -228,6 +228,91 @@ class TreeState:
                 return False
         return True
 
+    def move_feasible_mask(self, v: int) -> np.ndarray:
+        """:meth:`feasible_after_move` for every ``u`` at once (False for ``u`` in ``v``'s subtree).
+
+        Vectorised: once ``v`` moves, its whole subtree moves (the non-moving set
+        is closed under parents) and hangs below the anchor ``A`` of ``u`` (``u``
+        itself if it stays), ``l_u`` levels down (0 if ``u`` stays).  A node ``b`` of
+        the subtree, ``r_b`` levels below ``v``, then moves ``d_Gi(b, A) + l_u + r_b -
+        1`` hops (eq. 5), so the budgets hold iff ``l_u <= min_b (cap_b + 1 - r_b -
+        d_Gi(b, A))``, one minimum per anchor; the team total is a sum per anchor
+        too.  The one ``u`` below which ``v`` could stay (its ``Gi`` parent, if that
+        stays) is asked of :meth:`feasible_after_move`.  ``O(|subtree| n)``.
+        """
+        inst = self.instance
+        n = len(self.parent)
+        inX = self.z[v]
+        X = np.flatnonzero(inX)
+        nodes = np.arange(n)
+        anchor_u = np.where(self.nonmoving, nodes, self.anchor)
+        lev_u = np.where(self.nonmoving, 0, self.depth - self.depth[anchor_u])
+        rd = self.depth[X] - self.depth[v]
+        dist = inst.gi_distances[X]  # [b, A]
+        lim = (inst._budget_caps[X] + 1 - rd)[:, None] - dist  # unlimited budgets are 2n: never binding
+        ok = lev_u <= lim.min(axis=0)[anchor_u]
+        if inst.max_total_hops is not None:
+            moved = dist.sum(axis=0)[anchor_u] + len(X) * (lev_u - 1) + int(rd.sum())
+            ok &= self.total_hops - int(self.movement[X].sum()) + moved <= inst.max_total_hops
+        if inst.has_degree_limits:
+            room = self.degree + 1 <= inst.degree_caps()
+            room[self.parent[v]] = True  # the current parent's degree does not change
+            ok &= room
+        q = int(self.initial_parent[v])
+        if q >= 0 and self.nonmoving[q] and not inX[q]:
+            ok[q] = self.feasible_after_move(v, q)
+        ok[inX] = False
+        return ok
+
+    def move_delta_matrix(self, check=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`move_deltas` of every node at once, ``A[v, w] = S(X_v, X_w)`` and the common-ancestor depths.
+
+        Summing :meth:`move_deltas`' terms, ``lose + gain = -2 S(X, X)`` on every
+        edge, so with ``Q[v, u]`` the sum of ``A[v, w]`` over ``u``'s ancestors-or-self
+        ``w``, ``tot = S(X_v, V)``, ``sxx = S(X_v, X_v)``, ``p`` the parent of ``v``
+        and ``c(p, u)`` the depth of their nearest common ancestor:
+
+        ``delta[v, u] = 2 (Q[v, p] - tot) - d(p) (tot + sxx) + d(u) (tot - sxx) - 2 (Q[v, u] - tot) + 2 sxx c(p, u)``.
+
+        Three products ``Z S Z^T``, ``A Z`` and ``Z^T Z`` (the common-ancestor
+        counts), ``O(n^3)`` on BLAS, in row blocks; ``check`` (if given) is called
+        between blocks and may raise.  The root's row and the entries of
+        :meth:`move_deltas` that are ``inf`` are ``inf``.  Returns ``(delta, A,
+        c)``.  Memory: three ``n x n`` arrays besides ``S`` and :attr:`zf`.
+        """
+        zf = self.zf
+        S = self.instance.sym_flows
+        n = len(self.parent)
+        block = max(1, min(n, (1 << 24) // max(n, 1)))
+        A = np.empty((n, n))
+        for a in range(0, n, block):
+            if check is not None:
+                check()
+            A[a : a + block] = (zf[a : a + block] @ S) @ zf.T
+        if check is not None:
+            check()
+        common = zf.T @ zf - 1.0  # depth of the nearest common ancestor
+        depth = self.depth.astype(float)
+        root = self.root
+        p = np.where(self.parent >= 0, self.parent, root)
+        delta = np.empty((n, n))
+        for a in range(0, n, block):
+            if check is not None:
+                check()
+            rows = np.arange(a, min(a + block, n))
+            q = A[rows] @ zf
+            tot = A[rows, root]
+            sxx = A[rows, rows]
+            pr = p[rows]
+            lose_p = 2.0 * (q[np.arange(len(rows)), pr] - tot) - depth[pr] * (tot + sxx)
+            d = lose_p[:, None] + depth[None, :] * (tot - sxx)[:, None] - 2.0 * (q - tot[:, None])
+            d += 2.0 * sxx[:, None] * common[pr]
+            delta[rows] = d
+        delta[self.z] = np.inf  # z[v, u]: u in v's subtree
+        delta[np.arange(n), p] = np.inf
+        delta[root] = np.inf
+        return delta, A, common
+
     def move_deltas(self, v: int) -> np.ndarray:
         """Change of the traffic if ``v``'s subtree ``X`` is hung below each node ``u``.
 

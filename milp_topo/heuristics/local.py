@@ -119,7 +119,7 @@ def local_search(
         if deadline is not None and time.perf_counter() > deadline:
             timed_out = True
             break
-        state, moved, late = _subtree_move_sweep(state, deadline)
+        state, moved, late, mats = _subtree_move_sweep(state, deadline)
         n_moves += moved
         if late:
             timed_out = True
@@ -133,7 +133,13 @@ def local_search(
             state = moved_hub
             n_hubs += 1
             continue
-        if swaps:
+        if swaps and mats is not None:  # every pair, by formula, on the pass's matrices
+            swapped_state = _best_matrix_swap(state, mats)
+            if swapped_state is not None:
+                state = swapped_state
+                n_swaps += 1
+                continue
+        elif swaps:
             swapped, late = _best_swap(state, rng, max_swap_pairs, deadline)
             if swapped:
                 state = TreeState(work, state.parent, initial_parent=state.initial_parent)
@@ -161,34 +167,68 @@ def _root_of(parent: np.ndarray) -> int:
     return int(roots[0]) if len(roots) else 0
 
 
-def _subtree_move_sweep(state: TreeState, deadline: float | None = None) -> tuple[TreeState, int, bool]:
+MATRIX_MAX_N = 3000  # up to this many nodes a pass computes every node's move deltas at once (3 n x n arrays)
+SWAP_CHECKS = 20  # improving swaps checked against the limits per pass, best first
+
+
+def _subtree_move_sweep(state: TreeState, deadline: float | None = None) -> tuple[TreeState, int, bool, tuple | None]:
     """One pass over the nodes, applying each node's best improving feasible subtree move at once.
 
     Returns (the tree after the pass, the moves made, whether the deadline cut it
-    short).  A node's deltas cost two ``O(n^2)`` products on the current tree,
-    and a move rebuilds the :class:`TreeState` (``O(n^2)``), so a pass with ``m``
-    moves costs ``O(n^3 + m n^2)``.  (The first version applied only the pass's
-    best move: at n = 1000 a pass took 8 s, so a 60 s limit bought 7 moves.)
+    short, and when the pass made no move and had them: the matrices of
+    :meth:`~milp_topo.core.treestate.TreeState.move_delta_matrix` for the swaps).
+
+    Up to :data:`MATRIX_MAX_N` nodes the pass starts from every node's deltas at once
+    (three ``O(n^3)`` BLAS products) and visits only the nodes with an improving move
+    there, best first; after a move a node's deltas are computed again on the new
+    tree (two ``O(n^2)`` products).  A node that the pass's moves make improving waits
+    for the next pass, so the search stops only after a pass that found nothing on an
+    unchanged tree.  Larger trees visit every node with fresh deltas.  (The first
+    version visited every node with fresh deltas and checked each candidate parent's
+    limits one by one: 12 s a pass at n = 1000, 7 s of it in the deltas and 3.7 s in
+    the limit checks, now one vectorised mask per node.)
     """
     moves = 0
-    for v in range(len(state.parent)):
-        if v == state.root:
-            continue
+    n = len(state.parent)
+    if n <= MATRIX_MAX_N:
+        try:
+            mats = state.move_delta_matrix(check=lambda: _check(deadline))
+        except TimeUp:
+            return state, 0, True, None
+        delta_all = mats[0]
+        tol = _RTOL * state.cost
+        best = delta_all.min(axis=1)
+        visit = np.flatnonzero(best < -tol)
+        visit = visit[np.argsort(best[visit], kind="stable")]
+    else:
+        mats, visit = None, np.array([v for v in range(n) if v != state.root])
+    for v in visit.tolist():
         if deadline is not None and time.perf_counter() > deadline:
-            return state, moves, True
-        delta = state.move_deltas(v)
-        best = -_RTOL * state.cost
-        for u in np.argsort(delta, kind="stable"):
-            d = float(delta[u])
-            if not d < best:
-                break
-            if state.feasible_after_move(v, int(u)):
-                parent = state.parent.copy()
-                parent[v] = int(u)
-                state = TreeState(state.instance, parent, initial_parent=state.initial_parent)
-                moves += 1
-                break
-    return state, moves, False
+            return state, moves, True, None
+        delta = mats[0][v] if (mats is not None and moves == 0) else state.move_deltas(v)
+        u = _best_feasible_move(state, v, delta)
+        if u is not None:
+            parent = state.parent.copy()
+            parent[v] = u
+            state = TreeState(state.instance, parent, initial_parent=state.initial_parent)
+            moves += 1
+    return state, moves, False, (mats if moves == 0 else None)
+
+
+def _best_feasible_move(state: TreeState, v: int, delta: np.ndarray) -> int | None:
+    """The new parent of least ``delta`` among the improving moves of ``v`` that keep every limit, or None."""
+    improving = np.flatnonzero(delta < -_RTOL * state.cost)
+    if len(improving) == 0:
+        return None
+    improving = improving[state.move_feasible_mask(v)[improving]]
+    if len(improving) == 0:
+        return None
+    return int(improving[np.argmin(delta[improving])])
+
+
+def _check(deadline: float | None) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise TimeUp
 
 
 HUB_TARGETS = 16  # per hub, besides its parent and children: the new hubs for which moving every child gains most
@@ -349,6 +389,54 @@ def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> TreeState 
             keep = moved[:-1]
         moved = keep
     return None
+
+
+def _best_matrix_swap(state: TreeState, mats: tuple) -> TreeState | None:
+    """The tree after the best improving feasible parent swap, every pair evaluated at once; None if there is none.
+
+    Swapping the parents ``p_a``, ``p_b`` of ``a`` and ``b`` (neither above the other)
+    changes the traffic by ``delta[a, p_b] + delta[b, p_a] + 2 S(X_a, X_b) d(p_a, p_b)``:
+    each subtree's move as if the other stayed, plus the pair's own traffic, whose
+    distance the two single moves count as shrinking by ``d(p_a, p_b)`` each while it
+    stays the same (``d`` the tree distance; checked against full evaluations in
+    ``tests/test_local.py``).  So a pass is ``O(n^2)`` on the matrices of
+    :meth:`~milp_topo.core.treestate.TreeState.move_delta_matrix`; the best
+    :data:`SWAP_CHECKS` improving swaps are checked against the limits with a full
+    :class:`TreeState`, best first.  (It replaced a seeded sample of
+    ``max_swap_pairs`` full evaluations: 2000 of the 500 000 pairs at n = 1000, 20 s.)
+    """
+    w = _swap_deltas(state, mats)
+    tol = _RTOL * state.cost
+    flat = np.flatnonzero(w < -tol)
+    if len(flat) == 0:
+        return None
+    flat = flat[np.argsort(w.ravel()[flat], kind="stable")[:SWAP_CHECKS]]
+    for a, b in zip(*np.unravel_index(flat, w.shape), strict=True):
+        trial = state.parent.copy()
+        trial[a], trial[b] = state.parent[b], state.parent[a]
+        cand = TreeState(state.instance, trial, initial_parent=state.initial_parent)
+        if cand.feasible and cand.cost < state.cost - tol:
+            return cand
+    return None
+
+
+def _swap_deltas(state: TreeState, mats: tuple) -> np.ndarray:
+    """``w[a, b]`` (``a < b``): the traffic's change if ``a`` and ``b`` swap parents; ``inf`` where they may not."""
+    delta, A, common = mats
+    n = len(state.parent)
+    root = state.root
+    p = np.where(state.parent >= 0, state.parent, root)
+    depth = state.depth.astype(float)
+    d_parents = depth[p][:, None] + depth[p][None, :] - 2.0 * common[np.ix_(p, p)]
+    to_other = delta[:, p]  # [a, b]: a's subtree below b's parent
+    w = to_other + to_other.T + 2.0 * A * d_parents
+    z = state.z
+    bad = z | z.T | (p[:, None] == p[None, :])
+    bad[root] = True
+    bad[:, root] = True
+    w[bad] = np.inf
+    w[np.tril_indices(n)] = np.inf  # each pair once
+    return w
 
 
 def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadline: float | None) -> tuple[bool, bool]:

@@ -283,15 +283,14 @@ class TreeState:
         zf = self.zf
         S = self.instance.sym_flows
         n = len(self.parent)
-        block = max(1, min(n, (1 << 24) // max(n, 1)))
+        block = max(1, min(n, (1 << 30) // max(n * n, 1)))  # about 1e9 multiply-adds between checks
         A = np.empty((n, n))
+        common = np.empty((n, n))  # depth of the nearest common ancestor
         for a in range(0, n, block):
             if check is not None:
                 check()
             A[a : a + block] = (zf[a : a + block] @ S) @ zf.T
-        if check is not None:
-            check()
-        common = zf.T @ zf - 1.0  # depth of the nearest common ancestor
+            common[a : a + block] = zf.T[a : a + block] @ zf - 1.0
         depth = self.depth.astype(float)
         root = self.root
         p = np.where(self.parent >= 0, self.parent, root)

@@ -338,10 +338,12 @@ def partial_budget_aware_bound(
       :func:`~milp_topo.core.bounds.gusfield_cut_tree`; the Gomory-Hu tree is a maximum
       spanning tree of ``lambda``), and every ``lambda(s, t)`` may be replaced by a flow
       between ``s`` and ``t``.  Numbering ``F`` 0, a tree is any choice of one smaller
-      partner per node: node ``s`` takes the best of the two-hop flow to ``F`` (every
-      movable node's whole traffic but what its partners' own links to ``F`` cannot
-      carry: measured within 1e-9 of Gusfield's cut on uniform flows at n = 1000) and,
-      once Gusfield's program has cut it, its certified flow to its partner there.
+      partner per node: node ``s`` takes the best of the two-hop flow to ``F`` (all of
+      its traffic but what its partners' own links to ``F`` cannot carry; ``F`` holds
+      the forced nodes, so its links are heavy: at n = 1000, h_max = 10 it leaves one
+      max-flow to run on uniform, teams and gravity traffic, 17 on mixed and 112 on
+      hotspot, of the 999 that every cut by max-flow takes) and, once Gusfield's
+      program has cut it, its certified flow to its partner there.
       Gusfield's partners are always smaller (a node's partner is 0 or an earlier one),
       so a program the deadline stops still gives a tree: the nodes it did not reach take
       the two-hop flow to their partner at that moment or to ``F``.

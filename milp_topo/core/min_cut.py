@@ -18,8 +18,9 @@ Three C back ends, measured in ``benchmarks/bench_bounds.py``:
 - ``"ortools"``: OR-Tools' ``SimpleMaxFlow`` (push-relabel, C++) on 64-bit
   integer capacities, so one round of about ``2^50`` steps is usually enough.  The
   arcs are added once per network and only their capacities change per query.
-  Measured on the dense 569-node network of a budget-aware bound at n = 1000:
-  25 ms per cut against scipy's 110 ms, with certified values equal to 5e-13;
+  Measured on the budget-aware bound at n = 1000 (``bench_bounds.py --part aware``):
+  1.73 s against scipy's 3.61 s on hotspot traffic (112 cuts), 0.55 s against 0.84 s
+  on mixed; on one dense 1000-node network both take about 0.3 s a cut;
 - ``"scipy"``: :func:`scipy.sparse.csgraph.maximum_flow` (Dinic), 32-bit integer
   capacities, so about ``2^30`` steps per round and usually two rounds.
 - ``"igraph"``: python-igraph's push-relabel on doubles; integer-valued doubles

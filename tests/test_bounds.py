@@ -18,7 +18,13 @@ from milp_topo.core.bounds import certified_min_cut, gomory_hu, gusfield_cut_tre
 from milp_topo.core.evaluate import evaluate, traffic
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.instance import Instance
-from milp_topo.core.lower_bounds import budget_aware_bound, distance_bound, max_spanning_tree_bound, reported_bound
+from milp_topo.core.lower_bounds import (
+    budget_aware_bound,
+    distance_bound,
+    max_spanning_tree_bound,
+    reported_bound,
+    split_bound,
+)
 from milp_topo.core.min_cut import SMALL_NETWORK, FlowNetwork
 from milp_topo.core.result import Deadline, TimeUp
 from milp_topo.core.trees import prufer_to_edges, root_tree
@@ -208,8 +214,11 @@ def test_budget_aware_bound_never_exceeds_the_optimum(n, seed, hmax):
         _, opt, _ = brute_force(inst, root)
         aware = budget_aware_bound(inst, root)
         assert aware <= opt * (1 + 1e-12) + 1e-300
+        split, exact = split_bound(inst, root)
+        assert exact and split <= opt * (1 + 1e-12) + 1e-300
         lb = reported_bound(inst, root)
-        assert lb.value == max(aware, lb.unconstrained, max_spanning_tree_bound(inst), distance_bound(inst, root))
+        cheap = max(max_spanning_tree_bound(inst), distance_bound(inst, root))
+        assert lb.value == max(aware, split, lb.unconstrained, cheap)
         assert lb.unconstrained == gomory_hu(inst).cost and lb.value <= opt * (1 + 1e-12) + 1e-300
 
 
@@ -219,6 +228,7 @@ def test_budget_aware_bound_at_n8(seed):
     root = inst.root_index()
     _, opt, _ = brute_force(inst, root)
     assert budget_aware_bound(inst, root) <= opt * (1 + 1e-12)
+    assert split_bound(inst, root)[0] <= opt * (1 + 1e-12)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -230,6 +240,7 @@ def test_budget_aware_bound_with_team_and_degree_limits(seed):
         opt = _optimum_with_limits(limited, root)
         if math.isfinite(opt):
             assert budget_aware_bound(limited, root) <= opt * (1 + 1e-12)
+            assert split_bound(limited, root)[0] <= opt * (1 + 1e-12)
     gi = traffic(inst, inst.initial_parent(root))
     assert budget_aware_bound(inst.with_limits(max_total_hops=0), root) == pytest.approx(gi, rel=1e-12)
 
@@ -443,3 +454,19 @@ def test_a_partial_bound_is_kept_for_a_call_with_no_more_time():
     done = reported_bound(inst, root)  # no limit: computed to the end, then cached
     assert done.value >= full * (1 - 1e-12) and done.unconstrained is not None
     assert reported_bound(inst, root, deadline=Deadline.after(1.0)) is done
+
+
+def test_the_split_bound_charges_far_heavy_pairs_their_distance():
+    """Hotspot traffic: heavy pairs the budgets keep apart; the split bound is well above the cut bound alone.
+
+    n = 40 (seed 0, h_max 10; optimum 5.7253 from benchmarks/results/bench_traffic.md) and n = 200.
+    """
+    for n, optimum in ((40, 5.7253), (200, 9.91343)):
+        inst = _structured("hotspot", n, 0, 10)
+        root = inst.root_index()
+        aware = budget_aware_bound(inst, root)
+        split, exact = split_bound(inst, root)
+        assert exact and split <= optimum * (1 + 1e-5)
+        if n == 200:
+            assert split > aware * 1.015  # 9.811 against 9.629
+            assert reported_bound(inst, root).source == "split"

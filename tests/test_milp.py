@@ -270,7 +270,7 @@ def test_user_model_is_in_user_units_and_normalised_on_request(paper_example_pat
 
 
 def test_a_model_over_the_memory_limit_is_not_built():
-    inst = make_instance("hotspot", 30, seed=0, hmax=10)  # its heuristic start does not meet a bound
+    inst = make_instance("hotspot", 30, seed=4, hmax=10)  # its heuristic start is 4% above every bound
     sol = solve(inst, method="milp", memory_limit=1_000_000, shortcut=False, start="heuristic")
     assert sol.status == Status.FEASIBLE and sol.termination == Termination.NODE_LIMIT
     info = sol.info["model_not_built"]

@@ -42,6 +42,7 @@ __all__ = [
     "distance_bound",
     "budget_aware_bound",
     "partial_budget_aware_bound",
+    "split_bound",
     "forced_nonmoving",
 ]
 
@@ -59,8 +60,8 @@ class LowerBound:
     value : float
         The bound.
     source : str
-        Which bound it is: ``"budget_aware"``, ``"gomory_hu"``, ``"distance"`` or
-        ``"max_spanning_tree"``.
+        Which bound it is: ``"split"``, ``"budget_aware"``, ``"gomory_hu"``,
+        ``"distance"`` or ``"max_spanning_tree"``.
     unconstrained : float or None
         The Gomory-Hu value (the unconstrained optimum of eq. 3) when it was
         computed within the deadline, else ``None``.
@@ -79,7 +80,8 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
 
     The cheap :func:`max_spanning_tree_bound` and :func:`distance_bound` always;
     then the budget-aware bound, anytime (:func:`partial_budget_aware_bound`: valid
-    whenever the deadline stops it); then the Gomory-Hu value.  A stage that meets
+    whenever the deadline stops it); then :func:`split_bound` (source ``"split"``);
+    then the Gomory-Hu value.  A stage that meets
     the deadline (:class:`~milp_topo.core.result.TimeUp`) leaves the best bound so
     far.  The result is the largest bound computed (on a tie the earlier source
     is named) and is cached on the instance per root when every stage finished; a
@@ -119,6 +121,14 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
         return best
     if aware > best.value:
         best = LowerBound(aware, "budget_aware")
+    try:
+        split, split_exact = split_bound(instance, root, deadline=deadline)
+        exact = exact and split_exact
+    except TimeUp:
+        exact = False
+    else:
+        if split > best.value:
+            best = LowerBound(split, "split")
     try:
         if not exact:
             raise TimeUp
@@ -208,17 +218,70 @@ def distance_bound(instance: Instance, root: int) -> float:
     if n <= 2:
         return float(np.triu(instance.sym_flows, 1).sum())
     S = instance.normalized.sym_flows
+    L = _least_distances(instance, root)
+    adjacent = L == 1
+    np.maximum(L, 2, out=L)
+    total = float(np.triu(S * L, 1).sum())
+    del L
+    return max(total - _max_spanning_weight(np.where(adjacent, S, 0.0)), 0.0) * instance.flow_scale
+
+
+def _least_distances(instance: Instance, root: int) -> np.ndarray:
+    """``L(a, b) = max(1, d_Gi(a, b) - h'(a) - h'(b))``: at most how close a feasible tree brings ``a`` and ``b``."""
     shrink = np.where(forced_nonmoving(instance, root), 0, instance.budget_caps())
     if instance.max_total_hops is not None:
         shrink = np.minimum(shrink, instance.max_total_hops)
     L = instance.gi_distances - shrink[:, None]
     L -= shrink[None, :]
     np.maximum(L, 1, out=L)
-    adjacent = L == 1
-    np.maximum(L, 2, out=L)
-    total = float(np.triu(S * L, 1).sum())
-    del L
-    return max(total - _max_spanning_weight(np.where(adjacent, S, 0.0)), 0.0) * instance.flow_scale
+    return L
+
+
+SPLIT_QUANTILES = (0.999, 0.99, 0.95)  # split_bound: the heaviest far pairs, by these quantiles of their flows
+
+
+def split_bound(instance: Instance, root: int, *, deadline: Deadline | None = None) -> tuple[float, bool]:
+    """The distance bound on the heaviest far-apart pairs plus the budget-aware bound on the rest: ``(value, exact)``.
+
+    ``T`` is linear in the requirements: for ``S = S1 + S2`` (both non-negative),
+    ``T_S(Gf) = T_S1(Gf) + T_S2(Gf)`` for every tree, so a bound on each part bounds the
+    sum.  ``S1`` takes pairs with ``L(a, b) >= 2`` (:func:`distance_bound`'s lemma:
+    ``d_Gf >= L`` in every feasible tree), where ``T_S1 >= sum S1 L`` exactly; ``S2``, the
+    rest, gets :func:`partial_budget_aware_bound`.  Why: a cut bound charges a heavy pair
+    about one edge (its ends are adjacent in the Gomory-Hu tree) even when the budgets
+    keep them ``L`` apart.  Measured on hotspot traffic (``make_instance``, seed 0, h_max
+    10): 9.811 against 9.629 at n = 200, where the optimum is 9.913; 27.220 against 27.149
+    at n = 1000.  ``S1`` is the far pairs whose flow is above the ``q``-quantile of the far
+    pairs' flows, for each ``q`` of :data:`SPLIT_QUANTILES`; the best is returned.
+    ``exact`` is false when a deadline cut the budget-aware part short.
+
+    Raises
+    ------
+    TimeUp
+        When ``deadline`` has passed before it starts.
+    """
+    if deadline is not None:
+        deadline.check()
+    if instance.n <= 2:
+        return 0.0, True
+    S = instance.normalized.sym_flows
+    L = _least_distances(instance, root)
+    far = (L >= 2) & (S > 0)
+    if not far.any():
+        return 0.0, True
+    weights = S[far]
+    best, exact = 0.0, True
+    for q in SPLIT_QUANTILES:
+        if deadline is not None and deadline.expired():  # keep the splits done
+            exact = False
+            break
+        heavy = far & (S >= np.quantile(weights, q))
+        part1 = 0.5 * float((S[heavy] * L[heavy]).sum())  # both orders of every pair
+        part2, done = partial_budget_aware_bound(instance, root, deadline=deadline, sym_flows=np.where(heavy, 0.0, S))
+        best = max(best, part1 * instance.flow_scale + part2)
+        exact = exact and done
+        del heavy
+    return best, exact
 
 
 def forced_nonmoving(instance: Instance, root: int) -> np.ndarray:
@@ -322,7 +385,12 @@ def budget_aware_bound(
 
 
 def partial_budget_aware_bound(
-    instance: Instance, root: int, *, deadline: Deadline | None = None, backend: str = DEFAULT_BACKEND
+    instance: Instance,
+    root: int,
+    *,
+    deadline: Deadline | None = None,
+    backend: str = DEFAULT_BACKEND,
+    sym_flows: np.ndarray | None = None,
 ) -> tuple[float, bool]:
     """:func:`budget_aware_bound`, anytime: ``(value, exact)``, valid whenever the deadline stops it.
 
@@ -348,6 +416,10 @@ def partial_budget_aware_bound(
       so a program the deadline stops still gives a tree: the nodes it did not reach take
       the two-hop flow to their partner at that moment or to ``F``.
 
+    ``sym_flows`` (default: the instance's normalised ``S``) bounds the traffic of
+    another requirement matrix on the same trees (:func:`split_bound` uses a part of
+    ``S``): nothing in the proof depends on ``S`` but its symmetry and signs.
+
     Raises
     ------
     TimeUp
@@ -358,7 +430,7 @@ def partial_budget_aware_bound(
         return 0.0, True
     if deadline is not None:
         deadline.check()
-    S = instance.normalized.sym_flows
+    S = instance.normalized.sym_flows if sym_flows is None else sym_flows
     forced = forced_nonmoving(instance, root)
     pi = instance.initial_parent(root)
     zi = ancestor_matrix(pi)

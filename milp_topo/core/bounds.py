@@ -205,17 +205,29 @@ def gusfield_cut_tree(
         value = net.cut_value(side)
         weight[s] = value
         flows[s] = flow_value
-        move = side & (parent == t)
-        move[s] = False
-        parent[move] = s
-        if side[parent[t]] and t != 0:
-            parent[s] = parent[t]
-            parent[t] = s
+        if gusfield_relink(parent, side, s, t):
             weight[s], weight[t] = weight[t], value
             flows[s], flows[t] = flows[t], flow_value
     if certified:
         return parent, weight, flows
     return parent, weight
+
+
+def gusfield_relink(parent: np.ndarray, side: np.ndarray, s: int, t: int) -> bool:
+    """One step of Gusfield's program after the cut ``side`` between ``s`` and its partner ``t`` (in place).
+
+    The nodes on ``s``'s side that hung below ``t`` hang below ``s``; if ``t``'s own
+    partner is on ``s``'s side too, ``s`` takes it and ``t`` hangs below ``s``.  Returns
+    whether that last exchange happened (the caller swaps the two edges' values).
+    """
+    move = side & (parent == t)
+    move[s] = False
+    parent[move] = s
+    if side[parent[t]] and t != 0:
+        parent[s] = parent[t]
+        parent[t] = s
+        return True
+    return False
 
 
 def certified_min_cut(capacity: np.ndarray, s: int, t: int, *, rounds: int = 4) -> tuple[np.ndarray, float]:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bounds import _BUILD_SECONDS_PER_EDGE, DEFAULT_BACKEND, gomory_hu
+from .bounds import _BUILD_SECONDS_PER_EDGE, DEFAULT_BACKEND, gomory_hu, gusfield_relink
 from .instance import Instance
 from .min_cut import FlowNetwork
 from .result import Deadline, TimeUp
@@ -127,8 +127,8 @@ def reported_bound(instance: Instance, root: int, *, deadline: Deadline | None =
     except TimeUp:
         exact = False
     else:
-        if split > best.value:
-            best = LowerBound(split, "split")
+        if split > best.value:  # named only when larger beyond float noise: the source must not depend on the unit
+            best = LowerBound(split, "split" if split > best.value * (1 + 1e-12) else best.source)
     try:
         if not exact:
             raise TimeUp
@@ -484,14 +484,8 @@ def partial_budget_aware_bound(
         cap[0, 1:] = cap[1:, 0] = S[forced][:, movable].sum(axis=0)
         cap[1:, 1:] = S[np.ix_(movable, movable)]
         np.fill_diagonal(cap, 0.0)
-        # Gusfield's program in order of what a cut can add (its two-hop flow's shortfall
-        # against the node's whole traffic, which bounds every cut around it)
-        first = _two_hop_flows(cap, np.arange(1, k + 1), np.zeros(k, dtype=np.int64))
-        order = np.argsort(-(cap[1:].sum(axis=1) - first), kind="stable")
-        perm = np.concatenate([[0], 1 + order])
-        cap = cap[np.ix_(perm, perm)]
     tree = _CutTreeBound(cap, backend)
-    fixed_jobs = sorted(pending, key=lambda job: -job[0])
+    fixed_jobs = sorted(pending, key=lambda job: job[0])  # the largest gain last: popped first
     if not exact:
         return (float(low_fixed.sum()) + tree.value()) * instance.flow_scale, False
     # Refine by certified max-flows, the largest possible gain first, until the deadline.
@@ -502,8 +496,8 @@ def partial_budget_aware_bound(
                 break
             if deadline is not None:
                 deadline.check()
-            if fixed_jobs and (gap_tree is None or fixed_jobs[0][0] >= gap_tree):
-                _, j, u, au, bu, across = fixed_jobs.pop(0)
+            if fixed_jobs and (gap_tree is None or fixed_jobs[-1][0] >= gap_tree):
+                _, j, u, au, bu, across = fixed_jobs.pop()
                 m = len(u)
                 small = np.zeros((m + 2, m + 2))
                 small[0, 1] = small[1, 0] = across
@@ -540,21 +534,26 @@ class _CutTreeBound:
     first the two-hop flow to node 0, then the certified flow of Gusfield's cut of ``s``
     when larger.  Any smaller partner per node makes a spanning tree, and a Gusfield
     partner is always smaller (0 or a node already cut), so ``low.sum()`` is a lower
-    bound on the Gomory-Hu value at every step.  The nodes should come in the order of
-    what a cut can add (``gap``); once the next node's two-hop flow is its whole
-    traffic no cut can add anything, and the sum is the Gomory-Hu value: the full
-    program's sum with these maxima is at most the Gomory-Hu value and at least it.
+    bound on the Gomory-Hu value at every step.  The nodes (node 0 stays first) are
+    renumbered in the order of what a cut can add (``gap``: the two-hop flow's shortfall
+    against the node's whole traffic, which bounds every cut around it; any numbering
+    is a valid program); once the next node's two-hop flow is its whole traffic no cut
+    can add anything, and the sum is the Gomory-Hu value: the full program's sum with
+    these maxima is at most the Gomory-Hu value and at least it.
     """
 
     def __init__(self, cap: np.ndarray, backend: str):
-        self.cap = cap
-        self.backend = backend
         n = len(cap)
-        self.low = np.zeros(n)
+        low = np.zeros(n)
         if n > 1:
-            self.low[1:] = _two_hop_flows(cap, np.arange(1, n), np.zeros(n - 1, dtype=np.int64))
-        self.gap = cap.sum(axis=1) - self.low
-        self.gap[0] = 0.0
+            low[1:] = _two_hop_flows(cap, np.arange(1, n), np.zeros(n - 1, dtype=np.int64))
+        gap = cap.sum(axis=1) - low
+        gap[0] = 0.0
+        perm = np.concatenate([[0], 1 + np.argsort(-gap[1:], kind="stable")])
+        self.cap = cap[np.ix_(perm, perm)]
+        self.low = low[perm]
+        self.gap = gap[perm]
+        self.backend = backend
         self.parent = np.zeros(n, dtype=np.int64)
         self.next = 1
         self.net: FlowNetwork | None = None
@@ -583,12 +582,7 @@ class _CutTreeBound:
         t = int(parent[s])
         side, flow_value = self.net.min_cut(s, t)
         self.low[s] = max(self.low[s], flow_value)
-        move = side & (parent == t)
-        move[s] = False
-        parent[move] = s
-        if side[parent[t]] and t != 0:
-            parent[s] = parent[t]
-            parent[t] = s
+        gusfield_relink(parent, side, s, t)
         self.next += 1
         return True
 

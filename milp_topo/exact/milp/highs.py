@@ -102,6 +102,11 @@ def solve_standard_form(
     cutoff : float, optional
         Look only for solutions whose objective is below this (HiGHS's
         ``objective_bound``, minimisation); see :attr:`HighsOutcome.cut_off`.
+        HiGHS 1.16's MIP solver resets ``objective_bound`` to infinity (its log
+        says so), so inside HiGHS the MIP start is what prunes; the cutoff
+        decides :attr:`HighsOutcome.cut_off` from what HiGHS returns.  (A row
+        ``objective <= cutoff`` was measured on the n = 200 models: 1.3-2x slower
+        when the incumbent is optimal, as fast when nothing beats the cutoff.)
     seed : int
         HiGHS's ``random_seed``.
     threads : int, optional
@@ -110,7 +115,8 @@ def solve_standard_form(
     tee : bool
         Print HiGHS's log (otherwise even its once-per-process banner is captured).
     options : mapping, optional
-        Further HiGHS options by name (e.g. ``{"presolve": "off"}``), applied last.
+        Further HiGHS options by name (e.g. ``{"presolve": "off"}``), applied last,
+        over the exact gaps, the limits and :data:`DEFAULT_OPTIONS`.
 
     Returns
     -------
@@ -169,6 +175,15 @@ def _highs_lp(form: StandardForm) -> Any:
     return lp
 
 
+# HiGHS's light presolve (``presolve_mode`` 2) instead of its full one.  On the pruned
+# anchor models its full presolve spent nearly all of HiGHS's time probing binaries
+# (mixed n = 200: 44 s of 48 s), and the root node closed the gap either way; light
+# presolve: HiGHS's median 0.31x (default path) and 0.56x (the MILP alone), no answer
+# changed, and the same gaps where it branches until a time limit
+# (benchmarks/bench_highs_options.py, benchmarks/results/bench_highs_options.md).
+DEFAULT_OPTIONS: Mapping[str, Any] = {"presolve_mode": 2}
+
+
 def _run(
     lp: Any,
     deadline: Deadline,
@@ -182,7 +197,7 @@ def _run(
     import highspy
 
     t0 = time.perf_counter()
-    opts: dict[str, Any] = {"mip_rel_gap": 0.0, "mip_abs_gap": 0.0, "random_seed": int(seed)}
+    opts: dict[str, Any] = {"mip_rel_gap": 0.0, "mip_abs_gap": 0.0, "random_seed": int(seed), **DEFAULT_OPTIONS}
     left = deadline.remaining()
     if left is not None:
         opts["time_limit"] = max(float(left), MIN_SECONDS)

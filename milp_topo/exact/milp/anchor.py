@@ -26,61 +26,15 @@ from collections import defaultdict
 from typing import Any
 
 import numpy as np
-import pyomo.environ as pyo
-from pyomo.core.expr.numeric_expr import LinearExpression
 
 from ...core.instance import Instance
 from ...core.trees import ancestor_matrix, depths
-from .limits import add_limit_rows
+from .limits import limit_rows
 from .presolve import Reductions
+from .rows import Assembly, Key, Lin, Rows
+from .rows import add as _add
 
-__all__ = ["build_anchor_model", "load_anchor_start"]
-
-# A linear form: (constant, {variable key: coefficient}), a key being
-# (component name, index).  Rows are assembled on keys in plain Python (Pyomo's
-# variables are not hashable) and turned into one Pyomo LinearExpression each,
-# several times faster than operator overloading for 10^4-10^5 rows.
-Key = tuple[str, Any]
-Lin = tuple[float, dict[Key, float]]
-
-
-def _expr(model: pyo.ConcreteModel, const: float, terms: dict[Key, float]) -> LinearExpression:
-    items = [(k, c) for k, c in terms.items() if c != 0]
-    comps = {}
-    for k, _ in items:
-        if k[0] not in comps:
-            comps[k[0]] = getattr(model, k[0])
-    return LinearExpression(
-        constant=float(const),
-        linear_coefs=[float(c) for _, c in items],
-        linear_vars=[comps[k[0]][k[1]] for k, _ in items],
-    )
-
-
-def _add(acc: dict[Any, float], terms: dict[Any, float], scale: float = 1.0) -> None:
-    for v, c in terms.items():
-        acc[v] = acc.get(v, 0.0) + scale * c
-
-
-class _Rows:
-    """Collects ``lo <= const + sum coef * var <= hi`` rows for one indexed Constraint."""
-
-    def __init__(self, model: pyo.ConcreteModel) -> None:
-        self.model = model
-        self.rows: list[tuple[float | None, LinearExpression, float | None]] = []
-
-    def le(self, const: float, terms: dict[Key, float], rhs: float = 0.0) -> None:
-        self.rows.append((None, _expr(self.model, const - rhs, terms), 0.0))
-
-    def ge(self, const: float, terms: dict[Key, float], rhs: float = 0.0) -> None:
-        self.rows.append((0.0, _expr(self.model, const - rhs, terms), None))
-
-    def eq(self, const: float, terms: dict[Key, float], rhs: float = 0.0) -> None:
-        self.rows.append((0.0, _expr(self.model, const - rhs, terms), 0.0))
-
-    def attach(self, model: pyo.ConcreteModel, name: str) -> None:
-        rows = self.rows
-        setattr(model, name, pyo.Constraint(range(len(rows)), rule=lambda _, i: rows[i]))
+__all__ = ["assemble_anchor", "build_anchor_model", "anchor_start_values", "load_anchor_start"]
 
 
 class _Keys:
@@ -93,16 +47,28 @@ class _Keys:
         return (self.name, index)
 
 
-def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: float | None = None) -> pyo.ConcreteModel:
-    """Build the anchor formulation over the candidate sets ``red`` (never solves).
+def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: float | None = None) -> Any:
+    """Build the anchor formulation over the candidate sets ``red`` as a Pyomo model (never solves).
 
     Components (named as in ``models/milp_formulations.md``): binaries
     ``parent[u, v]``, ``nonmoving[v]``, ``anchor[v, w]``; continuous ``level[v]``,
     ``anc[w, v]`` (``M_w(v)``: ``w`` a *moving* ancestor of ``v``, ``w != v``), ``dsep[e, a, b]``,
     ``msep[w, a, b]``; the expression ``traffic`` and objective ``obj``.
     ``gomory_hu_cut``: the right-hand side of the row ``traffic >= GH`` in the
-    units of ``instance``'s flows (no row if ``None``).
+    units of ``instance``'s flows (no row if ``None``).  The same model as
+    :func:`assemble_anchor`'s standard form.
     """
+    import pyomo.environ as pyo
+
+    m = pyo.ConcreteModel(name=f"milp_topo[{instance.name}]")
+    m.instance = instance
+    m.reductions = red
+    assemble_anchor(instance, red, gomory_hu_cut=gomory_hu_cut).to_pyomo(m)
+    return m
+
+
+def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float | None = None) -> Assembly:
+    """The anchor formulation's variables and rows on keys (:class:`~.rows.Assembly`), limits included."""
     n = instance.n
     r = red.root
     pi = red.initial_parent
@@ -117,15 +83,12 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
     Q = red.moving_ancestors
     lmax = {v: max(cap[v, w] for w in A[v]) for v in movable}
 
-    m = pyo.ConcreteModel(name=f"milp_topo[{instance.name}]")
-    m.instance = instance
-    m.reductions = red
-
-    m.parent = pyo.Var([(u, v) for v in movable for u in P[v]], domain=pyo.Binary)
-    m.nonmoving = pyo.Var(movable, domain=pyo.Binary)
-    m.anchor = pyo.Var([(v, w) for v in movable for w in A[v]], domain=pyo.Binary)
-    m.level = pyo.Var(movable, bounds=lambda _, v: (0, lmax[v]))
-    m.anc = pyo.Var([(w, v) for v in movable for w in sorted(Q[v])], bounds=(0, 1))
+    asm = Assembly()
+    asm.var("parent", [(u, v) for v in movable for u in P[v]], binary=True)
+    asm.var("nonmoving", list(movable), binary=True)
+    asm.var("anchor", [(v, w) for v in movable for w in A[v]], binary=True)
+    asm.var("level", list(movable), lower=0.0, upper=[float(lmax[v]) for v in movable])
+    asm.var("anc", [(w, v) for v in movable for w in sorted(Q[v])])
     x = _Keys("parent")
     nmv, y, lev, manc = _Keys("nonmoving"), _Keys("anchor"), _Keys("level"), _Keys("anc")
 
@@ -143,7 +106,7 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
         return (0.0, {})
 
     # --- the tree and the non-moving set N --------------------------------------
-    one_parent, nm_rows = _Rows(m), _Rows(m)
+    one_parent, nm_rows = Rows("one_parent"), Rows("nm_def")
     for v in movable:
         one_parent.eq(0.0, {x[u, v]: 1.0 for u in P[v]}, 1.0)
         p = int(pi[v])
@@ -153,11 +116,10 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
             nm_rows.ge(1.0, {nmv[v]: 1.0, x[p, v]: -1.0, nmv[p]: -1.0})
         else:
             nm_rows.ge(0.0, {nmv[v]: 1.0, x[p, v]: -1.0})
-    one_parent.attach(m, "one_parent")
-    nm_rows.attach(m, "nm_def")
+    asm.rows += [one_parent, nm_rows]
 
     # --- anchors ------------------------------------------------------------------
-    anchor_rows = _Rows(m)
+    anchor_rows = Rows("anchor_def")
     for v in movable:
         aset = set(A[v])
         mp = set(MP[v])
@@ -194,10 +156,10 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
                 if w in A[u]:
                     terms[x[u, v]] = terms.get(x[u, v], 0.0) - 1.0
             anchor_rows.le(0.0, terms)
-    anchor_rows.attach(m, "anchor_def")
+    asm.rows.append(anchor_rows)
 
     # --- levels and budgets (eq. 5 with fact 4) ----------------------------------------
-    level_rows = _Rows(m)
+    level_rows = Rows("level_def")
     for v in movable:
         level_rows.ge(0.0, {lev[v]: 1.0, nmv[v]: 1.0}, 1.0)  # a moving node is at level >= 1
         # budget: lev(v) <= L(v, alpha(v)); 0 if v stays (the anchors are one-hot)
@@ -214,10 +176,10 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
             if u == pi[v]:
                 terms[nmv[v]] = 1.0
             level_rows.ge(big - 1.0, terms)
-    level_rows.attach(m, "level_def")
+    asm.rows.append(level_rows)
 
     # --- moving ancestors: M_w(v) = M_w(parent(v)), M_w(w) = 1 - nonmoving[w] ----------
-    anc_rows = _Rows(m)
+    anc_rows = Rows("anc_def")
     for v in movable:
         for w in sorted(Q[v]):
             mv = manc[w, v]
@@ -239,7 +201,7 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
             anc_rows.le(0.0, {mv: 1.0, **via})  # some parent of v has w above or is w
             if v in Q[w] and w < v:
                 anc_rows.le(0.0, {mv: 1.0, manc[v, w]: 1.0}, 1.0)
-    anc_rows.attach(m, "anc_def")
+    asm.rows.append(anc_rows)
 
     # --- traffic -----------------------------------------------------------------
     gi_edges = [c for c in range(n) if c != r]
@@ -294,55 +256,66 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
                 const += s_ab * c0
                 _add(lin, t, s_ab)
 
-    m.dsep = pyo.Var(dsep_index, bounds=(0, 1))
-    m.msep = pyo.Var(msep_index, bounds=(0, 1))
-    sep_rows = _Rows(m)
-    for sep, index, pairs in ((m.dsep, dsep_index, dsep_pairs), (m.msep, msep_index, msep_pairs)):
+    asm.var("dsep", dsep_index)
+    asm.var("msep", msep_index)
+    sep_rows = Rows("sep_def")
+    for sep, index, pairs in (("dsep", dsep_index, dsep_pairs), ("msep", msep_index, msep_pairs)):
         for key, (ea, eb) in zip(index, pairs, strict=True):
             _, a, b = key
             diff = dict(ea[1])
             _add(diff, eb[1], -1.0)
             dc = ea[0] - eb[0]
-            s_var = (sep.name, key)
+            s_var = (sep, key)
             # sep >= |e_a - e_b|
             sep_rows.ge(-dc, {s_var: 1.0, **{v: -c for v, c in diff.items()}})
             sep_rows.ge(dc, {s_var: 1.0, **diff})
             lin[s_var] += float(S[a, b])
-    sep_rows.attach(m, "sep_def")
+    asm.rows.append(sep_rows)
 
-    m.traffic = pyo.Expression(expr=_expr(m, const, dict(lin)))
-    m.obj = pyo.Objective(expr=m.traffic, sense=pyo.minimize)
+    asm.objective = (const, dict(lin))
     if gomory_hu_cut is not None:
-        m.gomory_hu = pyo.Constraint(expr=m.traffic >= gomory_hu_cut)
-    add_limit_rows(m, instance, red)
-    return m
+        cut = Rows("gomory_hu", scalar=True)
+        cut.add(float(gomory_hu_cut), const, dict(lin), None)
+        asm.rows.append(cut)
+    asm.rows += limit_rows(instance, red)
+    return asm
 
 
-def load_anchor_start(model: pyo.ConcreteModel, ev: Any) -> None:
-    """Set every variable of an anchor model to the values of the evaluated tree ``ev``."""
-    red: Reductions = model.reductions
+def anchor_start_values(red: Reductions, ev: Any, index: dict[str, list[Any]]) -> dict[Key, float]:
+    """The value of every variable but the parent arcs at the evaluated tree ``ev``, on keys.
+
+    ``index`` gives the indices of the components ``anc``, ``dsep`` and ``msep``
+    (they depend on the flows, not only on ``red``).
+    """
+    values: dict[Key, float] = {}
     parent = ev.parent
     z = ancestor_matrix(parent)
     is_mov = ~red.forced
     depth = depths(parent)
-    level = {}
     for v in red.movable:
-        model.nonmoving[v].set_value(1 if ev.nonmoving[v] else 0)
+        values[("nonmoving", v)] = 1 if ev.nonmoving[v] else 0
         a = int(ev.anchor[v])
         for w in red.anchors[v]:
-            model.anchor[v, w].set_value(1 if a == w else 0)
-        level[v] = 0 if ev.nonmoving[v] else int(depth[v] - depth[a])
-        model.level[v].set_value(level[v])
+            values[("anchor", (v, w))] = 1 if a == w else 0
+        values[("level", v)] = 0 if ev.nonmoving[v] else int(depth[v] - depth[a])
 
     def moving_anc(w: int, v: int) -> int:
         return int(bool(is_mov[w] and is_mov[v] and not ev.nonmoving[w] and z[w, v]))
 
-    for w, v in model.anc:
-        model.anc[w, v].set_value(moving_anc(w, v))
+    for w, v in index["anc"]:
+        values[("anc", (w, v))] = moving_anc(w, v)
     pi = red.initial_parent
     zi = ancestor_matrix(pi)
     alpha = [v if ev.nonmoving[v] else int(ev.anchor[v]) for v in range(len(parent))]
-    for c, a, b in model.dsep:
-        model.dsep[c, a, b].set_value(abs(int(zi[c, alpha[a]]) - int(zi[c, alpha[b]])))
-    for w, a, b in model.msep:
-        model.msep[w, a, b].set_value(abs(moving_anc(w, a) - moving_anc(w, b)))
+    for c, a, b in index["dsep"]:
+        values[("dsep", (c, a, b))] = abs(int(zi[c, alpha[a]]) - int(zi[c, alpha[b]]))
+    for w, a, b in index["msep"]:
+        values[("msep", (w, a, b))] = abs(moving_anc(w, a) - moving_anc(w, b))
+    return values
+
+
+def load_anchor_start(model: Any, ev: Any) -> None:
+    """Set every variable of an anchor model but the parent arcs to the values of the evaluated tree ``ev``."""
+    index = {name: list(getattr(model, name).keys()) for name in ("anc", "dsep", "msep")}
+    for (name, i), value in anchor_start_values(model.reductions, ev, index).items():
+        getattr(model, name)[i].set_value(value)

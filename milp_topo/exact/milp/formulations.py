@@ -41,6 +41,14 @@ class Formulation:
     heuristic_start : bool
         Whether method ``milp`` starts HiGHS from the heuristic tree by default
         under a time limit (else from the initial tree).
+    assemble : callable, optional
+        ``assemble(instance, reductions, *, gomory_hu_cut) -> Assembly``: the same
+        model as ``build``, as plain rows (:mod:`.rows`), which method ``milp``
+        hands to HiGHS without Pyomo (:mod:`.direct`).  ``None``: the method builds
+        with ``build``.
+    start_values : callable, optional
+        With ``assemble``: ``start_values(reductions, evaluation, index) -> {key:
+        value}``, every variable but the parent arcs at an evaluated tree.
     """
 
     name: str
@@ -48,6 +56,8 @@ class Formulation:
     load_start: Callable[[Any, Any], None]
     estimate_size: Callable[[Reductions], tuple[int, int]]
     heuristic_start: bool
+    assemble: Callable[..., Any] | None = None
+    start_values: Callable[..., dict[Any, float]] | None = None
 
 
 def anchor_size(red: Reductions) -> tuple[int, int]:
@@ -94,6 +104,8 @@ FORMULATIONS: dict[str, Formulation] = {
         _lazy("anchor", "load_anchor_start"),
         anchor_size,
         heuristic_start=True,
+        assemble=_lazy("anchor", "assemble_anchor"),
+        start_values=_lazy("anchor", "anchor_start_values"),
     ),
     # the first formulation: always the initial tree as start (its behaviour as first measured)
     "ancestor": Formulation(

@@ -21,10 +21,12 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyomo.environ as pyo
+
+if TYPE_CHECKING:
+    import pyomo.environ as pyo
 
 from ...core.result import NEVER, Deadline, agrees
 from .standard_form import StandardForm, pyomo_standard_form

@@ -29,41 +29,41 @@ References
 from __future__ import annotations
 
 from collections import defaultdict
-
-import pyomo.environ as pyo
-from pyomo.core.expr.numeric_expr import LinearExpression
+from typing import Any
 
 from ...core.instance import Instance
 from .presolve import Reductions
+from .rows import Rows, add_rows
 
-__all__ = ["add_limit_rows"]
+__all__ = ["add_limit_rows", "limit_rows"]
 
 
-def add_limit_rows(model: pyo.ConcreteModel, instance: Instance, red: Reductions) -> None:
-    """Add ``team_budget`` and ``max_degree[v]`` rows for the instance's limits (none without limits)."""
+def limit_rows(instance: Instance, red: Reductions) -> list[Rows]:
+    """The ``team_budget`` row and the ``max_degree[v]`` rows for the instance's limits (none without limits)."""
+    out: list[Rows] = []
     movable = red.movable
     team = instance.max_total_hops
     dist = instance.gi_distances
     most = sum(max(red.level_cap[v, w] + int(dist[v, w]) - 2 for w in red.anchors[v]) for v in movable)
     if team is not None and most > team:  # else no candidate tree can break the budget
-        coefs: list[float] = []
-        variables: list[pyo.Var] = []
+        terms: dict[Any, float] = {}
         for v in movable:
             for w in red.anchors[v]:
-                coefs.append(float(dist[v, w]))
-                variables.append(model.anchor[v, w])
-            coefs += [1.0, 2.0]
-            variables += [model.level[v], model.nonmoving[v]]
-        body = LinearExpression(constant=-2.0 * len(movable), linear_coefs=coefs, linear_vars=variables)
-        model.team_budget = pyo.Constraint(expr=(None, body, float(team)))
+                terms[("anchor", (v, w))] = float(dist[v, w])
+            terms[("level", v)] = 1.0
+            terms[("nonmoving", v)] = 2.0
+        budget = Rows("team_budget", scalar=True)
+        budget.add(None, -2.0 * len(movable), terms, float(team))
+        out.append(budget)
     if not instance.has_degree_limits:
-        return
+        return out
     children: dict[int, list[int]] = defaultdict(list)
     for c in movable:
         for u in red.parents[c]:
             children[u].append(c)
     caps = instance.degree_caps()
-    rows: dict[int, tuple[LinearExpression, float]] = {}
+    degree = Rows("max_degree")
+    degree.index = []
     for v, limit in enumerate(instance.max_degree):
         if limit is None:
             continue
@@ -71,9 +71,14 @@ def add_limit_rows(model: pyo.ConcreteModel, instance: Instance, red: Reductions
         kids = children.get(v, [])
         if len(kids) <= room:
             continue  # the limit cannot bind
-        body = LinearExpression(
-            constant=0.0, linear_coefs=[1.0] * len(kids), linear_vars=[model.parent[v, c] for c in kids]
-        )
-        rows[v] = (body, room)
-    if rows:
-        model.max_degree = pyo.Constraint(sorted(rows), rule=lambda _, v: (None, rows[v][0], rows[v][1]))
+        degree.add(None, 0.0, {("parent", (v, c)): 1.0 for c in kids}, room)
+        degree.index.append(v)
+    if len(degree):
+        out.append(degree)
+    return out
+
+
+def add_limit_rows(model: Any, instance: Instance, red: Reductions) -> None:
+    """Add ``team_budget`` and ``max_degree[v]`` rows for the instance's limits (none without limits)."""
+    for group in limit_rows(instance, red):
+        add_rows(model, group)

@@ -200,31 +200,52 @@ def solve_milp(
             return run.stopped("prune")
 
     progress.update("build")
-    # Pyomo and HiGHS load only here: a tree the bound proves never pays their import (about 2 s).
-    from .highs import solve_model
-    from .model import build_model, model_tree
-
-    model = build_model(
-        instance,
-        root,
-        formulation=formulation,
-        presolve=presolve,
-        gomory_hu_cut=gomory_hu_cut,
-        start=start_tree,
-        normalize=True,
-        reductions=red,
-    )
-    run.stage("build")
-    run.info["formulation"] = formulation
-    run.info["model_size"] = _model_size(model)
-    if deadline.expired():
-        return run.stopped("build")
-
-    # The bridge re-solves without the start when HiGHS's vector contradicts its objective.
     # The cutoff sits a hair above the incumbent, so the start itself stays admissible.
     highs_cutoff = None if not shortcut or not np.isfinite(upper) else upper * (1 + _CUTOFF_RTOL)
-    progress.update("highs")
-    res = solve_model(model, deadline=deadline, threads=threads, tee=tee, options=options, cutoff=highs_cutoff)
+    if FORMULATIONS[formulation].assemble is not None:
+        # The model's rows straight to HiGHS's matrix: no Pyomo objects, no Pyomo import.
+        from .direct import build_direct, solve_direct
+
+        direct = build_direct(
+            inst,
+            red,
+            formulation=formulation,
+            gomory_hu_cut=_gomory_hu_cut(instance) if gomory_hu_cut else None,
+            start=start_tree if start_tree is not None else run.best,
+        )
+        run.stage("build")
+        run.info["formulation"] = formulation
+        run.info["model_size"] = direct.size()
+        if deadline.expired():
+            return run.stopped("build")
+        progress.update("highs")
+        res, tree = solve_direct(
+            direct, deadline=deadline, threads=threads, tee=tee, options=options, cutoff=highs_cutoff
+        )
+    else:
+        # Pyomo and HiGHS load only here: a tree the bound proves never pays their import (about 2 s).
+        from .highs import solve_model
+        from .model import build_model, model_tree
+
+        model = build_model(
+            instance,
+            root,
+            formulation=formulation,
+            presolve=presolve,
+            gomory_hu_cut=gomory_hu_cut,
+            start=start_tree,
+            normalize=True,
+            reductions=red,
+        )
+        run.stage("build")
+        run.info["formulation"] = formulation
+        run.info["model_size"] = _model_size(model)
+        if deadline.expired():
+            return run.stopped("build")
+        progress.update("highs")
+        # The bridge re-solves without the start when HiGHS's vector contradicts its objective.
+        res = solve_model(model, deadline=deadline, threads=threads, tee=tee, options=options, cutoff=highs_cutoff)
+        tree = model_tree(model) if res.has_solution else None
     mismatch = res.vector_mismatch
     run.stage("highs")
     if res.cut_off:
@@ -237,7 +258,7 @@ def solve_milp(
             raise SolverBug("HiGHS reports the model infeasible, but without limits the initial tree is feasible")
         return run.infeasible(_no_tree_reason(instance))
     if res.has_solution:
-        parent = model_tree(model)
+        parent = tree
         objective = res.objective
         if not res.proven and not agrees(objective, traffic(inst, parent)):
             # An unproven incumbent whose vector disagrees: report the vector's true cost, never the claim.
@@ -476,6 +497,12 @@ def _no_tree_reason(instance: Instance) -> str:
     if instance.max_total_hops is not None:
         limits.append(f"the team budget of {instance.max_total_hops} hops")
     return f"no tree meets the budgets and {' and '.join(limits)} (proven by the MILP)"
+
+
+def _gomory_hu_cut(instance: Instance) -> float:
+    """The right-hand side of ``traffic >= GH`` on the normalised instance (as :func:`~.model.build_model`)."""
+    _, cut, _ = gomory_hu_of(instance)
+    return cut
 
 
 def _model_size(model: Any) -> dict[str, int]:

@@ -10,10 +10,12 @@ in this form directly (:meth:`milp_topo.matheuristics.submodel.SubModel.standard
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyomo.environ as pyo
+
+if TYPE_CHECKING:
+    import pyomo.environ as pyo
 
 __all__ = ["StandardForm", "pyomo_standard_form", "SMALL_MODEL_ROWS"]
 
@@ -79,6 +81,8 @@ def pyomo_standard_form(model: pyo.ConcreteModel, *, walk: bool | None = None) -
 
 
 def _rows_at_most(model: pyo.ConcreteModel, limit: int) -> bool:
+    import pyomo.environ as pyo
+
     for count, _ in enumerate(model.component_data_objects(pyo.Constraint, active=True), start=1):
         if count > limit:
             return False
@@ -95,6 +99,7 @@ def _column_arrays(cols: list[Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def _compile(model: pyo.ConcreteModel) -> StandardForm:
     """Pyomo's ``LinearStandardFormCompiler`` (fast on large models; imports scipy)."""
+    import pyomo.environ as pyo
     from pyomo.repn.plugins.standard_form import LinearStandardFormCompiler, StandardFormFormat
 
     repn = LinearStandardFormCompiler().write(model, format=StandardFormFormat.MIXED_STANDARD_FORM, set_sense=None)
@@ -130,6 +135,7 @@ def _compile(model: pyo.ConcreteModel) -> StandardForm:
 
 def _walk_rows(model: pyo.ConcreteModel) -> StandardForm:
     """The standard form row by row with Pyomo's ``generate_standard_repn`` (no scipy; for small models)."""
+    import pyomo.environ as pyo
     from pyomo.common.errors import InfeasibleConstraintException
     from pyomo.repn.standard_repn import generate_standard_repn
 

@@ -1,0 +1,133 @@
+"""Method ``milp``'s path to HiGHS: a formulation's rows straight to the standard form, no Pyomo objects.
+
+:func:`~.model.build_model` gives users the Pyomo model; the method solves the
+same model (:class:`~.rows.Assembly`, ``tests/test_rows.py``) built as HiGHS's
+matrix directly (:meth:`~.rows.Assembly.standard_form`), which at n = 200 (h_max
+10) saves the 4-10 s that building the Pyomo objects and compiling them back took,
+and the import of Pyomo and scipy (``benchmarks/bench_exact.py``).  It is used for
+the formulations that can assemble their rows (:attr:`.formulations.Formulation.assemble`);
+the others go through Pyomo.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...core.evaluate import evaluate
+from ...core.instance import Instance
+from ...core.result import Deadline
+from .formulations import FORMULATIONS
+from .highs import MilpResult, solve_standard_form
+from .presolve import Reductions
+from .rows import InfeasibleRow, Key
+from .standard_form import StandardForm
+
+__all__ = ["DirectModel", "build_direct", "solve_direct"]
+
+
+@dataclass(frozen=True)
+class DirectModel:
+    """A formulation's standard form, every key's column, and the candidate sets it was built on."""
+
+    formulation: str
+    form: StandardForm | None  # None: a row without variables cannot hold (no tree)
+    cols: dict[Key, int]
+    red: Reductions
+    start: dict[int, float] | None
+
+    def size(self) -> dict[str, int]:
+        """Variables, binaries and constraints (the numbers Pyomo reports for the same model)."""
+        if self.form is None:
+            return {"variables": len(self.cols), "binaries": 0, "constraints": 0}
+        return {
+            "variables": self.form.num_cols,
+            "binaries": int(np.count_nonzero(self.form.integer)),
+            "constraints": self.form.num_rows,
+        }
+
+    def tree(self, values: np.ndarray) -> np.ndarray:
+        """The parent array encoded by a column vector (each movable node's largest parent arc)."""
+        red = self.red
+        parent = red.initial_parent.copy()
+        for v in red.movable:
+            parent[v] = max(red.parents[v], key=lambda u: values[self.cols[("parent", (u, v))]])
+        return parent
+
+
+def build_direct(
+    instance: Instance,
+    red: Reductions,
+    *,
+    formulation: str,
+    gomory_hu_cut: float | None,
+    start: np.ndarray | None,
+) -> DirectModel:
+    """Assemble ``formulation`` on ``red`` as a standard form, with ``start`` (a feasible tree) as its MIP start.
+
+    Raises
+    ------
+    ValueError
+        If ``start`` breaks a limit or uses an arc the reductions removed (as
+        :func:`~.model.set_start`).
+    """
+    spec = FORMULATIONS[formulation]
+    asm = spec.assemble(instance, red, gomory_hu_cut=gomory_hu_cut)
+    try:
+        form, cols = asm.standard_form()
+    except InfeasibleRow:
+        return DirectModel(formulation, None, asm.columns(), red, None)
+    values = None
+    if start is not None:
+        ev = evaluate(instance, np.asarray(start, dtype=np.int64))
+        if ev.root_index != red.root:
+            raise ValueError("start tree has a different root than the model")
+        if not ev.feasible:
+            raise ValueError("start tree is infeasible: " + "; ".join(x.describe() for x in ev.violations))
+        keyed: dict[Key, float] = {}
+        for v in red.movable:
+            p = int(ev.parent[v])
+            if ("parent", (p, v)) not in cols:
+                raise ValueError(f"start tree uses arc {p}->{v}, which the reductions exclude")
+            for u in red.parents[v]:
+                keyed[("parent", (u, v))] = 1.0 if u == p else 0.0
+        index = {c.name: c.index for c in asm.components}
+        keyed.update(spec.start_values(red, ev, index))
+        values = {cols[k]: float(x) for k, x in keyed.items() if form.integer[cols[k]]}
+    return DirectModel(formulation, form, cols, red, values)
+
+
+def solve_direct(
+    model: DirectModel,
+    *,
+    deadline: Deadline,
+    threads: int | None = None,
+    tee: bool = False,
+    options: dict[str, Any] | None = None,
+    cutoff: float | None = None,
+) -> tuple[MilpResult, np.ndarray | None]:
+    """HiGHS on ``model`` (its start as the MIP start): what :func:`~.highs.solve_model` returns, and the tree."""
+    t0 = time.perf_counter()
+    if model.form is None:
+        return MilpResult(False, False, False, None, None, "Infeasible", 0.0, 0.0, 0, True), None
+    out = solve_standard_form(
+        model.form, deadline=deadline, start=model.start, cutoff=cutoff, threads=threads, tee=tee, options=options
+    )
+    result = MilpResult(
+        proven=out.optimal,
+        time_limited=out.time_limited,
+        has_solution=out.values is not None,
+        objective=out.objective,
+        bound=out.bound,
+        termination=out.status,
+        build_seconds=0.0,
+        solve_seconds=time.perf_counter() - t0,
+        nodes=out.nodes,
+        infeasible=out.infeasible,
+        vector_mismatch=out.mismatch,
+        cut_off=out.cut_off,
+    )
+    return result, None if out.values is None else model.tree(out.values)

@@ -17,7 +17,7 @@ from .nonmoving import forced_nonmoving
 from .result import NEVER, Deadline, TimeUp
 from .trees import ancestor_matrix
 
-__all__ = ["budget_aware_bound", "partial_budget_aware_bound", "SATURATED_RTOL"]
+__all__ = ["budget_aware_bound", "partial_budget_aware_bound", "BudgetAwareBound", "SATURATED_RTOL"]
 
 
 _BLOCK_ENTRIES = 1 << 31  # budget_aware_bound: about this many multiply-adds between deadline checks
@@ -132,46 +132,149 @@ def partial_budget_aware_bound(
     TimeUp
         Only when ``deadline`` has passed before it starts.
     """
-    n = instance.n
-    if n == 1:
+    if instance.n == 1:
         return 0.0, True
     deadline.check()
     S = instance.normalized.sym_flows if sym_flows is None else sym_flows
-    forced = forced_nonmoving(instance, root)
-    pi = instance.initial_parent(root)
-    zi = ancestor_matrix(pi)
-    h = instance.budget_caps()
-    dist = instance.gi_distances
-    movable = np.flatnonzero(~forced)
-    fixed = np.flatnonzero(forced & (pi >= 0))
-    exact = True
+    aware = BudgetAwareBound(instance, root, backend=backend, deadline=deadline)
+    return aware._finish(*aware.terms(S), deadline)
 
-    # Fixed edges: the sets A_v, B_v and a two-hop flow, exact when no node is free.
-    low_fixed = np.zeros(len(fixed))
-    # (what a cut can add, j, free nodes, S(A, free), S(B, free), S(A, B))
-    pending: list[tuple[float, int, np.ndarray, np.ndarray, np.ndarray, float]] = []
-    try:
-        # cand[j, a]: a is a possible anchor of movable[j] (C(u) above)
-        cand_t = (~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])).T.astype(np.float32)
-        size = cand_t.sum(axis=0)
-        # In blocks: the products below cost |block| n^2 each, and the deadline is
-        # checked between blocks (at n = 5000 all at once took 7 s unchecked).
-        block = max(1, _BLOCK_ENTRIES // (n * n))
-        for start in range(0, len(fixed), block):
-            deadline.check()
-            rows = fixed[start : start + block]
-            below = zi[rows]  # below[i, x]: x is in v = rows[i]'s Gi subtree
-            hits = below.astype(np.float32) @ cand_t  # |C(u) below v|, exact < 2^24
-            inside = below.copy()
-            outside = ~below
-            inside[:, movable] = hits == size[None, :]
-            outside[:, movable] = hits == 0
-            b = outside.astype(float)
-            a_s = inside.astype(float) @ S  # a_s[i, x] = S(A_v, x)
-            b_s = b @ S
-            free = ~(inside | outside)
-            for i in range(len(rows)):
-                u = np.flatnonzero(free[i])
+
+class BudgetAwareBound:
+    """:func:`partial_budget_aware_bound`'s set-up for one instance and root, shared by many requirements.
+
+    Everything the bound needs that does not depend on the requirement ``S`` is built
+    once: the forced set ``F``, the fixed edges and, for each, the sets ``A_v``, ``B_v``
+    and the free nodes (the proof in :func:`budget_aware_bound` uses only ``Gi``, the
+    budgets and the forced set; ``S`` enters through the cut capacities alone).  Then
+
+    - :meth:`value` is :func:`partial_budget_aware_bound` on one requirement matrix
+      (the same arithmetic, bit for bit);
+    - :meth:`terms` and :meth:`without` give the bound of ``R`` with one node's row and
+      column zeroed (the pruning's node rows ask for one per movable node): the sums
+      ``S(A_v, x)``, ``S(B_v, x)`` and the contracted network are ``R``'s less that
+      node's terms, an ``O(n |fixed|)`` update instead of the products.  Same bound,
+      same proof: only the float rounding of those sums differs (relative ``~1e-16``;
+      every flow is still certified for the capacities it is given).
+
+    ``deadline`` is checked between blocks of the set-up; if it passes there, the fixed
+    edges not reached count 0 in every value (and ``exact`` is false).
+
+    Examples
+    --------
+    >>> inst = Instance.create([0, 1, 2], [(0, 1), (1, 2)], flows={(0, 2): 1.0},
+    ...                        budgets={2: 1}, root=0)
+    >>> aware = BudgetAwareBound(inst, 0)
+    >>> aware.value(inst.normalized.sym_flows)
+    (1.0, True)
+    >>> aware.without(aware.terms(inst.normalized.sym_flows), 2)  # no traffic left
+    (0.0, True)
+    """
+
+    def __init__(
+        self, instance: Instance, root: int, *, backend: str = DEFAULT_BACKEND, deadline: Deadline = NEVER
+    ) -> None:
+        n = instance.n
+        self.instance = instance
+        self.n = n
+        self.backend = backend
+        forced = forced_nonmoving(instance, root)
+        pi = instance.initial_parent(root)
+        zi = ancestor_matrix(pi)
+        h = instance.budget_caps()
+        dist = instance.gi_distances
+        self.forced = forced
+        self.movable = movable = np.flatnonzero(~forced)
+        self.fixed = fixed = np.flatnonzero(forced & (pi >= 0))
+        self.where = np.full(n, -1, dtype=np.int64)  # where[x]: x's index in movable (-1: forced)
+        self.where[movable] = np.arange(len(movable))
+        self.complete = True
+        # Per block of fixed edges: (start, inside as float, B_v as float, free nodes per edge)
+        self.blocks: list[tuple[int, np.ndarray, np.ndarray, list[np.ndarray]]] = []
+        try:
+            # cand[j, a]: a is a possible anchor of movable[j] (C(u) above)
+            cand_t = (~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])).T.astype(np.float32)
+            size = cand_t.sum(axis=0)
+            # In blocks: the products below cost |block| n^2 each, and the deadline is
+            # checked between blocks (at n = 5000 all at once took 7 s unchecked).
+            block = max(1, _BLOCK_ENTRIES // (n * n)) if n else 1
+            for start in range(0, len(fixed), block):
+                deadline.check()
+                rows = fixed[start : start + block]
+                below = zi[rows]  # below[i, x]: x is in v = rows[i]'s Gi subtree
+                hits = below.astype(np.float32) @ cand_t  # |C(u) below v|, exact < 2^24
+                inside = below.copy()
+                outside = ~below
+                inside[:, movable] = hits == size[None, :]
+                outside[:, movable] = hits == 0
+                free = ~(inside | outside)
+                self.blocks.append(
+                    (start, inside.astype(float), outside.astype(float), [np.flatnonzero(f) for f in free])
+                )
+        except TimeUp:
+            self.complete = False  # the fixed edges not reached count 0
+
+    def terms(self, S: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+        """``(S, [(S(A_v, x), S(B_v, x)) per block], contracted capacities)``: what :meth:`without` updates."""
+        sums = [(inside @ S, b @ S) for _, inside, b, _ in self.blocks]
+        return S, sums, self._contracted(S)
+
+    def value(self, S: np.ndarray, *, deadline: Deadline = NEVER) -> tuple[float, bool]:
+        """:func:`partial_budget_aware_bound` with ``sym_flows=S``: ``(value, exact)``."""
+        if self.n == 1:
+            return 0.0, True
+        deadline.check()
+        S, sums, cap = self.terms(S)
+        return self._finish(S, sums, cap, deadline)
+
+    def without(self, terms, v: int, *, deadline: Deadline = NEVER) -> tuple[float, bool]:
+        """:meth:`value` of ``R`` with ``v``'s row and column zeroed, ``terms`` = :meth:`terms` ``(R)``."""
+        if self.n == 1:
+            return 0.0, True
+        deadline.check()
+        R, sums, cap = terms
+        S = R.copy()
+        S[v, :] = 0.0
+        S[:, v] = 0.0
+        row = R[v]
+        new_sums = []
+        for (_, inside, b, _), (a_s, b_s) in zip(self.blocks, sums, strict=True):
+            # S'(A, x) = R(A, x) - [v in A] R(v, x) for x != v, and 0 for x = v
+            a2 = a_s - np.outer(inside[:, v], row)
+            b2 = b_s - np.outer(b[:, v], row)
+            a2[:, v] = 0.0
+            b2[:, v] = 0.0
+            new_sums.append((a2, b2))
+        j = int(self.where[v])
+        if j < 0:  # v is forced: F's traffic changes
+            cap = self._contracted(S)
+        else:  # v's row and column of the contracted network are zeroed, the rest is R's
+            cap = cap.copy()
+            cap[j + 1, :] = 0.0
+            cap[:, j + 1] = 0.0
+        return self._finish(S, new_sums, cap, deadline)
+
+    def _contracted(self, S: np.ndarray) -> np.ndarray:
+        """The capacities of the contracted problem ``M + {F}`` (``F`` numbered 0)."""
+        movable, forced = self.movable, self.forced
+        k = len(movable)
+        cap = np.zeros((k + 1, k + 1))
+        if k:
+            cap[0, 1:] = cap[1:, 0] = S[forced][:, movable].sum(axis=0)
+            cap[1:, 1:] = S[np.ix_(movable, movable)]
+            np.fill_diagonal(cap, 0.0)
+        return cap
+
+    def _finish(self, S, sums, cap, deadline: Deadline) -> tuple[float, bool]:
+        """The cheap flows of every cut, then certified max-flows while time is left."""
+        backend = self.backend
+        exact = self.complete
+        # Fixed edges: a two-hop flow, exact when no node is free.
+        low_fixed = np.zeros(len(self.fixed))
+        # (what a cut can add, j, free nodes, S(A, free), S(B, free), S(A, B))
+        pending: list[tuple[float, int, np.ndarray, np.ndarray, np.ndarray, float]] = []
+        for (start, _, b, free), (a_s, b_s) in zip(self.blocks, sums, strict=True):
+            for i, u in enumerate(free):
                 across = float(a_s[i] @ b[i])  # S(A_v, B_v)
                 au, bu = a_s[i, u], b_s[i, u]
                 low_fixed[start + i] = across + float(np.minimum(au, bu).sum())
@@ -179,39 +282,31 @@ def partial_budget_aware_bound(
                 gap = across + min(float(au.sum()), float(bu.sum())) - low_fixed[start + i]
                 if len(u) and gap > SATURATED_RTOL * low_fixed[start + i]:
                     pending.append((gap, start + i, u, au, bu, across))
-    except TimeUp:
-        exact = False  # the fixed edges not reached count 0
 
-    # The other edges: the contracted problem, every movable node paired with F first.
-    k = len(movable)
-    cap = np.zeros((k + 1, k + 1))
-    if k:
-        cap[0, 1:] = cap[1:, 0] = S[forced][:, movable].sum(axis=0)
-        cap[1:, 1:] = S[np.ix_(movable, movable)]
-        np.fill_diagonal(cap, 0.0)
-    tree = CutTreeBound(cap, backend, saturated_rtol=SATURATED_RTOL)
-    fixed_jobs = sorted(pending, key=lambda job: job[0])  # the largest gain last: popped first
-    if not exact:
-        return (float(low_fixed.sum()) + tree.value()) * instance.flow_scale, False
-    # Refine by certified max-flows, the largest possible gain first, until the deadline.
-    try:
-        while True:
-            gap_tree = tree.next_gap()
-            if not fixed_jobs and gap_tree is None:
-                break
-            deadline.check()
-            if fixed_jobs and (gap_tree is None or fixed_jobs[-1][0] >= gap_tree):
-                _, j, u, au, bu, across = fixed_jobs.pop()
-                m = len(u)
-                small = np.zeros((m + 2, m + 2))
-                small[0, 1] = small[1, 0] = across
-                small[0, 2:] = small[2:, 0] = au
-                small[1, 2:] = small[2:, 1] = bu
-                small[2:, 2:] = S[np.ix_(u, u)]
-                low_fixed[j] = max(low_fixed[j], FlowNetwork(small, backend=backend).min_cut(0, 1)[1])
-            elif not tree.step(deadline):
-                break
-    except TimeUp:
-        pass
-    exact = not fixed_jobs and tree.finished
-    return (float(low_fixed.sum()) + tree.value()) * instance.flow_scale, exact
+        # The other edges: the contracted problem, every movable node paired with F first.
+        tree = CutTreeBound(cap, backend, saturated_rtol=SATURATED_RTOL)
+        fixed_jobs = sorted(pending, key=lambda job: job[0])  # the largest gain last: popped first
+        if not exact:
+            return (float(low_fixed.sum()) + tree.value()) * self.instance.flow_scale, False
+        # Refine by certified max-flows, the largest possible gain first, until the deadline.
+        try:
+            while True:
+                gap_tree = tree.next_gap()
+                if not fixed_jobs and gap_tree is None:
+                    break
+                deadline.check()
+                if fixed_jobs and (gap_tree is None or fixed_jobs[-1][0] >= gap_tree):
+                    _, j, u, au, bu, across = fixed_jobs.pop()
+                    m = len(u)
+                    small = np.zeros((m + 2, m + 2))
+                    small[0, 1] = small[1, 0] = across
+                    small[0, 2:] = small[2:, 0] = au
+                    small[1, 2:] = small[2:, 1] = bu
+                    small[2:, 2:] = S[np.ix_(u, u)]
+                    low_fixed[j] = max(low_fixed[j], FlowNetwork(small, backend=backend).min_cut(0, 1)[1])
+                elif not tree.step(deadline):
+                    break
+        except TimeUp:
+            pass
+        exact = not fixed_jobs and tree.finished
+        return (float(low_fixed.sum()) + tree.value()) * self.instance.flow_scale, exact

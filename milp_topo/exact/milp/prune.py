@@ -55,7 +55,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ...core.budget_bound import partial_budget_aware_bound
+from ...core.budget_bound import BudgetAwareBound
 from ...core.distance_bounds import _max_spanning_weight
 from ...core.instance import Instance
 from ...core.placement_table import placement_lower_bounds
@@ -174,6 +174,8 @@ class _PlacementBounds:
         self.deadline = deadline
         self.row_budget = row_bounds
         self.rows_done = 0
+        self._aware_setup: BudgetAwareBound | None = None  # built once, for every budget-aware bound below
+        self._rest_terms = None  # the node rows' requirement's sums, shared by every node's row
         self.S = np.asarray(instance.sym_flows, dtype=float)
         self.D = np.asarray(instance.gi_distances, dtype=np.int64)
         self.zi = ancestor_matrix(red.initial_parent)  # zi[a, x]: a is a Gi ancestor-or-self of x
@@ -238,10 +240,29 @@ class _PlacementBounds:
         """The budget-aware bound on the traffic of the requirement ``flows`` (in the instance's units)."""
         scale = self.instance.flow_scale  # the bound takes normalised requirements and scales back
         try:
-            value, _ = partial_budget_aware_bound(
-                self.instance, self.red.root, deadline=self.deadline, sym_flows=flows / scale
-            )
+            value, _ = self._shared_aware().value(flows / scale, deadline=self.deadline)
         except TimeUp:  # the deadline passed just before it started: no bound from it
+            return -np.inf
+        return value
+
+    def _shared_aware(self) -> BudgetAwareBound:
+        """The budget-aware bound's set-up for this instance and root, built once for every requirement."""
+        if self._aware_setup is None:
+            self._aware_setup = BudgetAwareBound(self.instance, self.red.root, deadline=self.deadline)
+        return self._aware_setup
+
+    def _aware_without(self, rest: np.ndarray, v: int) -> float:
+        """:meth:`_aware` of ``rest`` with ``v``'s row and column zeroed (``rest`` the same matrix for every ``v``).
+
+        The sums over ``rest`` are computed once (:meth:`BudgetAwareBound.terms`) and
+        each node's bound updates them by its own terms (:meth:`BudgetAwareBound.without`).
+        """
+        aware = self._shared_aware()
+        if self._rest_terms is None:
+            self._rest_terms = aware.terms(rest / self.instance.flow_scale)
+        try:
+            value, _ = aware.without(self._rest_terms, v, deadline=self.deadline)
+        except TimeUp:
             return -np.inf
         return value
 
@@ -256,15 +277,9 @@ class _PlacementBounds:
         since the multipliers are at most 1), which :meth:`_bounds` adds up.
         """
         if self.table is not None:
-            rest = self.S - self.S1
-            rest[v, :] = 0.0
-            rest[:, v] = 0.0
-            return self._aware(rest)
+            return self._aware_without(self.S - self.S1 if self._rest_terms is None else None, v)
         S, heavy = self.S, self.row_heavy
-        rest = S - heavy
-        rest[v, :] = 0.0
-        rest[:, v] = 0.0
-        part2 = self._aware(rest)
+        part2 = self._aware_without(S - heavy if self._rest_terms is None else None, v)
         part1 = self.row_part1 - float((heavy[v] * self.Lb[v]).sum())
         return part1 + part2
 

@@ -376,3 +376,71 @@ def test_the_ancestor_formulation_reads_the_pruned_sets_too(n, h, seed):
     m = build_model(inst, root, formulation="ancestor", normalize=True, reductions=pr, start=opt_tree)
     res = solve_model(m)
     assert res.proven and res.objective * inst.flow_scale == pytest.approx(opt, rel=RTOL)
+
+
+def _per_call_row(inst, root, R, v):
+    """The node row's budget-aware bound as it was computed before the shared set-up: one full call."""
+    from milp_topo.core.budget_bound import partial_budget_aware_bound
+
+    rest = R.copy()
+    rest[v, :] = 0.0
+    rest[:, v] = 0.0
+    return partial_budget_aware_bound(inst, root, sym_flows=rest)
+
+
+@pytest.mark.parametrize(
+    ("kind", "n", "seed", "hmax"),
+    [("hotspot", 30, 0, 10), ("mixed", 40, 1, 3), ("uniform", 24, 2, 2), ("teams", 36, 3, 10), ("gravity", 12, 4, 1)],
+)
+def test_shared_budget_aware_set_up_gives_the_per_call_bounds(kind, n, seed, hmax):
+    """:class:`BudgetAwareBound`: ``value`` is the per-call function's bound bit for bit, and
+    ``without(terms(R), v)`` (the incremental node row) is the per-call bound of ``R`` without
+    ``v``'s row and column, for every node (movable and forced), to float rounding."""
+    from milp_topo.core.budget_bound import BudgetAwareBound, partial_budget_aware_bound
+
+    inst = make_instance(kind, n, seed=seed, hmax=hmax).normalized
+    root = inst.root_index()
+    S = np.asarray(inst.sym_flows, dtype=float)
+    rng = np.random.default_rng(seed)
+    mask = rng.random(S.shape) < 0.3
+    part = np.where(mask | mask.T, 0.0, S)  # a requirement like the split's rest: some pairs dropped
+    aware = BudgetAwareBound(inst, root)
+    assert aware.forced.any() and (~aware.forced).any()
+    for R in (S, part):
+        assert aware.value(R) == partial_budget_aware_bound(inst, root, sym_flows=R)
+        terms = aware.terms(R)
+        for v in range(n):
+            got, got_exact = aware.without(terms, v)
+            want, want_exact = _per_call_row(inst, root, R, v)
+            assert got_exact == want_exact
+            assert got == pytest.approx(want, rel=1e-12, abs=1e-12), (v, bool(aware.forced[v]))
+
+
+@pytest.mark.parametrize(("kind", "n", "seed"), [("hotspot", 40, 0), ("mixed", 40, 1), ("teams", 30, 2)])
+def test_prune_with_the_shared_node_rows_equals_prune_with_per_call_rows(kind, n, seed, monkeypatch):
+    """The whole pruning is unchanged by the shared/incremental node rows: same Reductions as with
+    one full budget-aware call per node (the code before the shared set-up)."""
+    from milp_topo import solve
+    from milp_topo.core.lower_bounds import reported_bound
+    from milp_topo.exact.milp import prune as prune_module
+
+    inst = make_instance(kind, n, seed=seed, hmax=10)
+    root = inst.root_index()
+    sol = solve(inst, method="local")
+    reported_bound(inst, root, target=sol.objective)
+    unit = inst.normalized
+    upper = sol.objective / inst.flow_scale
+    red = reduce(unit, root)
+    # a slightly lower U so that the node rows have something to prune
+    fast = prune(red, unit, upper * 0.999)
+
+    def per_call(self, rest, v):
+        R = (self.S - self.S1 if self.table is not None else self.S - self.row_heavy) / self.instance.flow_scale
+        return _per_call_row(self.instance, self.red.root, R, v)[0]
+
+    monkeypatch.setattr(prune_module._PlacementBounds, "_aware_without", per_call)
+    slow = prune(red, unit, upper * 0.999)
+    assert fast.stats["prune_row_bounds"] > 0
+    assert fast.stats == slow.stats
+    assert fast.anchors == slow.anchors and fast.level_cap == slow.level_cap
+    assert np.array_equal(fast.forced, slow.forced) and fast.parents == slow.parents

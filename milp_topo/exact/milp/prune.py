@@ -98,8 +98,10 @@ def prune(
         remove the incumbent's own placements.
     row_bounds : int, optional
         At most how many nodes get the strongest bound, one budget-aware bound each
-        (the "node row" bound above; about 0.1 s apiece at n = 200 on the shared
-        machine), the nodes whose row bound varies most over their placements first.
+        (the "node row" bound above; about 0.02 s apiece at n = 200, sharing one
+        :class:`~milp_topo.core.budget_bound.BudgetAwareBound` set-up and the sums of
+        the rows' requirement, ``benchmarks/bench_prune_speed.py``), the nodes whose
+        row bound varies most over their placements first.
         Default: every node whose row bound varies by more than the gap between
         ``upper_bound`` and the best bound computed once for all nodes (the others
         cannot gain from it in practice).  ``0``: only the bounds computed once.

@@ -229,24 +229,55 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
     msep_index: list[tuple[int, int, int]] = []
     msep_pairs: list[tuple[Lin, Lin]] = []
     iu, ju = np.nonzero(np.triu(S, k=1))
+    both_forced = ~is_mov[iu] & ~is_mov[ju]
+    const += float((S[iu, ju] * instance.gi_distances[iu, ju])[both_forced].sum())
+    iu, ju = iu[~both_forced], ju[~both_forced]
+
+    # The G part of every pair at once (numpy over pairs x Gi edges; one Python step per
+    # pair and edge took most of the build): K[v, e] = G_e(v) where constant, V[v, e]
+    # where it is a linear form.  Both constant: S |K_a - K_b|.  One constant k: S k,
+    # plus (1 - 2k) S times the other's form, summed per (node, edge) into W.  Both
+    # variable: a dsep column, in pair-major, edge-minor order.
+    m_e = len(gi_edges)
+    K = np.zeros((n, m_e))
+    V = np.zeros((n, m_e), dtype=bool)
+    for v in range(n):
+        for j, c in enumerate(gi_edges):
+            e = gcache[v][c]
+            if isinstance(e, int):
+                K[v, j] = e
+            else:
+                V[v, j] = True
+    W = np.zeros((n, m_e))
+    both_pairs: list[np.ndarray] = []
+    both_edges: list[np.ndarray] = []
+    chunk = max(1, 2_000_000 // max(m_e, 1))
+    for lo in range(0, len(iu), chunk):
+        a_, b_ = iu[lo : lo + chunk], ju[lo : lo + chunk]
+        s_ = S[a_, b_][:, None]
+        Ka, Kb, Va, Vb = K[a_], K[b_], V[a_], V[b_]
+        const += float((s_ * np.abs(Ka - Kb) * (~Va & ~Vb)).sum())
+        only_b = ~Va & Vb  # a constant, b a form
+        only_a = Va & ~Vb
+        const += float((s_ * Ka * only_b).sum() + (s_ * Kb * only_a).sum())
+        pb, eb = np.nonzero(only_b)
+        np.add.at(W, (b_[pb], eb), S[a_[pb], b_[pb]] * (1.0 - 2.0 * Ka[pb, eb]))
+        pa, ea = np.nonzero(only_a)
+        np.add.at(W, (a_[pa], ea), S[a_[pa], b_[pa]] * (1.0 - 2.0 * Kb[pa, ea]))
+        pp, ee = np.nonzero(Va & Vb)
+        both_pairs.append(pp + lo)
+        both_edges.append(ee)
+    for v, j in zip(*np.nonzero(W), strict=True):
+        _add(lin, gcache[int(v)][gi_edges[j]][1], float(W[v, j]))
+    if both_pairs:
+        for p_, j in zip(np.concatenate(both_pairs).tolist(), np.concatenate(both_edges).tolist(), strict=True):
+            a, b, c = int(iu[p_]), int(ju[p_]), gi_edges[j]
+            dsep_index.append((c, a, b))
+            dsep_pairs.append((gcache[a][c], gcache[b][c]))
+
+    # The M part: pairs with a movable end (each node's moving ancestors are few).
     for a, b in zip(iu.tolist(), ju.tolist(), strict=True):
         s_ab = float(S[a, b])
-        if not is_mov[a] and not is_mov[b]:
-            const += s_ab * float(instance.gi_distances[a, b])
-            continue
-        ga, gb = gcache[a], gcache[b]
-        for c in gi_edges:
-            ea, eb = ga[c], gb[c]
-            if isinstance(ea, int) and isinstance(eb, int):
-                const += s_ab * abs(ea - eb)
-            elif isinstance(ea, int) or isinstance(eb, int):
-                k, var = (ea, eb) if isinstance(ea, int) else (eb, ea)
-                sign = 1.0 if k == 0 else -1.0
-                const += s_ab * k
-                _add(lin, var[1], sign * s_ab)
-            else:
-                dsep_index.append((c, a, b))
-                dsep_pairs.append((ea, eb))
         for w in mcand[a] | mcand[b]:
             if w in mcand[a] and w in mcand[b]:
                 msep_index.append((w, a, b))

@@ -348,4 +348,6 @@ def test_fewest_hops_is_a_milp_option_and_says_so(paper_example_path):
     out = json.loads(subprocess.run([*args, "--fewest-hops"], capture_output=True, text=True, check=True).stdout)
     assert out["fewest_hops"]["applied"] and out["fewest_hops"]["proven"] and out["total_hops"] == 0
     plain = json.loads(subprocess.run(args, capture_output=True, text=True, check=True).stdout)
-    assert "fewest_hops" not in plain and plain["neutral"]["undone"] == ["D", "E"] and plain["total_hops"] == 0
+    # which of the tied optima HiGHS returns (one moving D and E for nothing, or the initial
+    # tree) depends on its search; the neutral pass leaves nobody moved either way
+    assert "fewest_hops" not in plain and set(plain["neutral"]["undone"]) <= {"D", "E"} and plain["total_hops"] == 0

@@ -51,7 +51,9 @@ def _rows_by_key(form, keys):
             per_row.setdefault(int(i), []).append((repr(keys[int(c)]), round(float(form.value[p]), DIGITS)))
     out = Counter()
     for i, entries in per_row.items():
-        out[(round(float(form.row_lower[i]), DIGITS), round(float(form.row_upper[i]), DIGITS), tuple(sorted(entries)))] += 1
+        out[
+            (round(float(form.row_lower[i]), DIGITS), round(float(form.row_upper[i]), DIGITS), tuple(sorted(entries)))
+        ] += 1
     return out
 
 

@@ -1,6 +1,7 @@
 """A model as plain data: variables and rows on keys, made into a Pyomo model or straight into HiGHS's form.
 
-A builder (the anchor formulation, :mod:`.anchor`; the limit rows, :mod:`.limits`)
+A builder (the anchor formulation, :mod:`milp_topo.exact.milp.anchor`; the limit rows,
+:mod:`milp_topo.exact.milp.limits`)
 writes its variables and rows once, on *keys* ``(component name, index)``, into an
 :class:`Assembly`.  Two things can be made of it, and they are the same model:
 

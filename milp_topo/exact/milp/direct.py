@@ -116,18 +116,5 @@ def solve_direct(
     out = solve_standard_form(
         model.form, deadline=deadline, start=model.start, cutoff=cutoff, threads=threads, tee=tee, options=options
     )
-    result = MilpResult(
-        proven=out.optimal,
-        time_limited=out.time_limited,
-        has_solution=out.values is not None,
-        objective=out.objective,
-        bound=out.bound,
-        termination=out.status,
-        build_seconds=0.0,
-        solve_seconds=time.perf_counter() - t0,
-        nodes=out.nodes,
-        infeasible=out.infeasible,
-        vector_mismatch=out.mismatch,
-        cut_off=out.cut_off,
-    )
+    result = MilpResult.of(out, time.perf_counter() - t0)
     return result, None if out.values is None else model.tree(out.values)

@@ -285,6 +285,24 @@ class MilpResult:
     vector_mismatch: bool = False
     cut_off: bool = False
 
+    @classmethod
+    def of(cls, out: HighsOutcome, seconds: float) -> MilpResult:
+        """What :func:`solve_standard_form` returned, as a result of ``seconds`` (compile included)."""
+        return cls(
+            proven=out.optimal,
+            time_limited=out.time_limited,
+            has_solution=out.values is not None,
+            objective=out.objective,
+            bound=out.bound,
+            termination=out.status,
+            build_seconds=0.0,
+            solve_seconds=seconds,
+            nodes=out.nodes,
+            infeasible=out.infeasible,
+            vector_mismatch=out.mismatch,
+            cut_off=out.cut_off,
+        )
+
 
 def solve_model(
     model: pyo.ConcreteModel,
@@ -324,17 +342,4 @@ def solve_model(
     if out.values is not None:
         for v, x in zip(cols, out.values, strict=True):
             v.set_value(round(x) if v.is_integer() else x, skip_validation=True)
-    return MilpResult(
-        proven=out.optimal,
-        time_limited=out.time_limited,
-        has_solution=out.values is not None,
-        objective=out.objective,
-        bound=out.bound,
-        termination=out.status,
-        build_seconds=0.0,
-        solve_seconds=time.perf_counter() - t0,
-        nodes=out.nodes,
-        infeasible=out.infeasible,
-        vector_mismatch=out.mismatch,
-        cut_off=out.cut_off,
-    )
+    return MilpResult.of(out, time.perf_counter() - t0)

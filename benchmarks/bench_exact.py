@@ -83,6 +83,11 @@ def _run(tree: Path, args: list[str], *, kill_after: float | None = None) -> dic
     return row
 
 
+def _median_run(runs: list[dict]) -> dict:
+    """The run of median wall time (the lower middle one for an even count)."""
+    return sorted(runs, key=lambda r: r["wall"])[(len(runs) - 1) // 2]
+
+
 def _baseline_tree(rev: str, into: Path) -> Path:
     """The package at ``rev`` of this repository, unpacked into ``into``."""
     archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True, capture_output=True).stdout
@@ -132,6 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline-limit", type=float, default=300.0, help="kill a 'before' run after this many seconds")
     p.add_argument("--root-best-sizes", nargs="*", type=int, default=[30, 100], help="sizes for --root best")
     p.add_argument("--root-best-hmax", nargs="*", type=int, default=[3, 10])
+    p.add_argument("--repeats", type=int, default=1, help="runs of 'now' and 'local' per cell; the median is shown")
     p.add_argument("--out", type=Path, default=RESULTS / "bench_exact.md")
     args = p.parse_args(argv)
 
@@ -146,8 +152,8 @@ def main(argv: list[str] | None = None) -> int:
         f"`python benchmarks/bench_exact.py {' '.join(argv if argv is not None else sys.argv[1:])}`; "
         f"before = `{args.baseline}`"
         + ("" if base else " (not run)")
-        + "; one fresh process per cell; wall time of the"
-        " whole command.",
+        + f"; one fresh process per run; wall time of the whole command ('now' and 'local': the median of"
+        f" {args.repeats} run(s), alternately).",
         "",
         "| pattern | n | h_max | seed | before | now | local | now / local | proved by | status | rows | peak MB |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
@@ -160,8 +166,11 @@ def main(argv: list[str] | None = None) -> int:
                     inst = make_instance(pattern, n, seed=seed, hmax=hmax)
                     path = work / f"{pattern}-n{n}-h{hmax}-s{seed}.json"
                     inst.to_json(path)
-                    now = _run(ROOT, ["solve", str(path), "--json"])
-                    local = _run(ROOT, ["solve", str(path), "--json", "--method", "local"])
+                    nows, locals_ = [], []
+                    for _ in range(args.repeats):  # alternately, so that load hits both alike
+                        nows.append(_run(ROOT, ["solve", str(path), "--json"]))
+                        locals_.append(_run(ROOT, ["solve", str(path), "--json", "--method", "local"]))
+                    now, local = _median_run(nows), _median_run(locals_)
                     before = (
                         _run(base, ["solve", str(path), "--json"], kill_after=args.baseline_limit) if base else None
                     )

@@ -144,24 +144,15 @@ def solve_milp(
     if deadline.expired():
         return run.stopped("gomory_hu")
 
-    progress.update("presolve")
-    try:
-        red = reduce(inst, root, enabled=presolve, deadline=deadline)
-    except TimeUp:
-        return run.stopped("presolve")
-    run.stage("presolve")
-    run.info["presolve"] = dict(red.stats)
-    if red.infeasible is not None:
-        return run.infeasible(red.infeasible, shortcut="presolve_degree")
-    if not red.movable:
-        # Every node must stay: the initial tree is the only candidate.
-        ev = evaluate(inst, red.initial_parent)
-        if not ev.feasible:
-            why = "; ".join(x.describe() for x in ev.violations)
-            return run.infeasible(f"no tree meets the limits: every node must stay, and the initial tree breaks {why}")
-        return run.result(red.initial_parent, Termination.PROVEN, shortcut="presolve_fixed_all")
-    if deadline.expired():
-        return run.stopped("presolve")
+    # Without a time limit the bound comes before the presolve, whose sets only the model
+    # needs (measured: 0.07-0.13 s at n = 200-300, where the whole command takes 1-3 s
+    # when the bound proves the tree).  With one, the presolve's size estimate decides
+    # how much of the time the heuristic start may take, so it comes first.
+    red: Reductions | None = None
+    if not (shortcut and deadline.remaining() is None):
+        red = run.presolved(presolve)
+        if isinstance(red, RawResult):
+            return red
 
     if start is None:
         # Measured (benchmarks/bench_exact.py): the heuristic start with the bound proves
@@ -170,7 +161,7 @@ def solve_milp(
     # A model that will not fit anyway leaves the whole time to the heuristic start
     # (measured: n = 1000 with 20 s, a tenth of the time cut the greedy short and the
     # method returned a tree 13% worse than the greedy's).
-    fit = _fits(red, formulation, deadline, memory_limit, cpu_share=run.cpu_share())
+    fit = None if red is None else _fits(red, formulation, deadline, memory_limit, cpu_share=run.cpu_share())
     progress.update("heuristic")
     start_tree = run.start_tree(start, share=0.1 if fit is None else 1.0)
     if deadline.expired() and fit is None:
@@ -183,6 +174,10 @@ def solve_milp(
             return proof
     if deadline.expired():
         return run.stopped("bound")
+    if red is None:
+        red = run.presolved(presolve)
+        if isinstance(red, RawResult):
+            return red
 
     if fit is None:
         fit = _fits(red, formulation, deadline, memory_limit, cpu_share=run.cpu_share())
@@ -380,6 +375,31 @@ class _Run:
         if cut is not None and bound_meets(self.bound, cut):
             return self.cut_off(cut, cut)
         return None
+
+    def presolved(self, enabled: bool) -> Reductions | RawResult:
+        """The budget reductions, or the result they prove (no tree, or only the initial one), or a stop."""
+        progress.update("presolve")
+        inst, deadline = self.inst, self.deadline
+        try:
+            red = reduce(inst, self.root, enabled=enabled, deadline=deadline)
+        except TimeUp:
+            return self.stopped("presolve")
+        self.stage("presolve")
+        self.info["presolve"] = dict(red.stats)
+        if red.infeasible is not None:
+            return self.infeasible(red.infeasible, shortcut="presolve_degree")
+        if not red.movable:
+            # Every node must stay: the initial tree is the only candidate.
+            ev = evaluate(inst, red.initial_parent)
+            if not ev.feasible:
+                why = "; ".join(x.describe() for x in ev.violations)
+                return self.infeasible(
+                    f"no tree meets the limits: every node must stay, and the initial tree breaks {why}"
+                )
+            return self.result(red.initial_parent, Termination.PROVEN, shortcut="presolve_fixed_all")
+        if deadline.expired():
+            return self.stopped("presolve")
+        return red
 
     def upper(self, cut: float | None) -> float:
         """The cost no tree worth finding exceeds: the incumbent's, or the caller's cutoff if lower."""

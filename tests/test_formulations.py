@@ -343,10 +343,14 @@ def test_infeasible_proven_by_highs_and_by_the_presolve():
 
 def test_team_budget_zero_keeps_the_initial_tree_or_is_infeasible():
     inst = make("paper", 7, 10, 3)
-    sol = solve_milp(inst.with_limits(max_total_hops=0), inst.root_index())
-    assert sol.status == Status.OPTIMAL and sol.total_hops == 0
-    assert sol.objective == pytest.approx(sol.initial_objective, rel=1e-12)
-    assert sol.info["shortcut"] == "presolve_fixed_all"
+    # without a time limit the bound comes first and proves the initial tree; the MILP
+    # alone (and every run under a time limit) presolves first and finds every node fixed
+    for options, shortcut in (({}, "bound"), ({"shortcut": False}, "presolve_fixed_all")):
+        for limit in (None, 30.0) if not options else (None,):
+            sol = solve_milp(inst.with_limits(max_total_hops=0), inst.root_index(), time_limit=limit, **options)
+            assert sol.status == Status.OPTIMAL and sol.total_hops == 0
+            assert sol.objective == pytest.approx(sol.initial_objective, rel=1e-12)
+            assert sol.info["shortcut"] == (shortcut if limit is None else "presolve_fixed_all")
     pi = inst.initial_parent(inst.root_index())
     degree = np.bincount(pi[pi >= 0], minlength=inst.n) + (pi >= 0)
     hub = int(degree.argmax())

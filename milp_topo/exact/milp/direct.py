@@ -17,10 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from ...core.evaluate import evaluate
 from ...core.instance import Instance
 from ...core.result import Deadline
-from .formulations import FORMULATIONS
+from .formulations import FORMULATIONS, checked_start
 from .highs import MilpResult, solve_standard_form
 from .presolve import Reductions
 from .rows import InfeasibleRow, Key
@@ -31,9 +30,8 @@ __all__ = ["DirectModel", "build_direct", "solve_direct"]
 
 @dataclass(frozen=True)
 class DirectModel:
-    """A formulation's standard form, every key's column, and the candidate sets it was built on."""
+    """A standard form, every key's column, the candidate sets it was built on, and its MIP start."""
 
-    formulation: str
     form: StandardForm | None  # None: a row without variables cannot hold (no tree)
     cols: dict[Key, int]
     red: Reductions
@@ -79,25 +77,14 @@ def build_direct(
     try:
         form, cols = asm.standard_form()
     except InfeasibleRow:
-        return DirectModel(formulation, None, asm.columns(), red, None)
+        return DirectModel(None, asm.columns(), red, None)
     values = None
     if start is not None:
-        ev = evaluate(instance, np.asarray(start, dtype=np.int64))
-        if ev.root_index != red.root:
-            raise ValueError("start tree has a different root than the model")
-        if not ev.feasible:
-            raise ValueError("start tree is infeasible: " + "; ".join(x.describe() for x in ev.violations))
-        keyed: dict[Key, float] = {}
-        for v in red.movable:
-            p = int(ev.parent[v])
-            if ("parent", (p, v)) not in cols:
-                raise ValueError(f"start tree uses arc {p}->{v}, which the reductions exclude")
-            for u in red.parents[v]:
-                keyed[("parent", (u, v))] = 1.0 if u == p else 0.0
-        index = {c.name: c.index for c in asm.components}
-        keyed.update(spec.start_values(red, ev, index))
+        ev, arcs = checked_start(instance, red, start)
+        keyed: dict[Key, float] = {("parent", arc): float(x) for arc, x in arcs.items()}
+        keyed.update(spec.start_values(red, ev, {c.name: c.index for c in asm.components}))
         values = {cols[k]: float(x) for k, x in keyed.items() if form.integer[cols[k]]}
-    return DirectModel(formulation, form, cols, red, values)
+    return DirectModel(form, cols, red, values)
 
 
 def solve_direct(

@@ -14,9 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from ...core.evaluate import evaluate
 from .presolve import Reductions
 
-__all__ = ["Formulation", "FORMULATIONS", "DEFAULT_FORMULATION"]
+__all__ = ["Formulation", "FORMULATIONS", "DEFAULT_FORMULATION", "checked_start"]
 
 # Measured by ``benchmarks/bench_milp.py --fit`` (anchor, paper instances, h_max 10;
 # numbers in models/milp_formulations.md): the anchor model has about 5 nonzeros per row.
@@ -58,6 +61,33 @@ class Formulation:
     heuristic_start: bool
     assemble: Callable[..., Any] | None = None
     start_values: Callable[..., dict[Any, float]] | None = None
+
+
+def checked_start(instance: Any, red: Reductions, parent: Any) -> tuple[Any, dict[tuple[int, int], int]]:
+    """A start tree checked against ``red``: its evaluation and every candidate arc's value (1 on the tree).
+
+    What every formulation's start shares (:func:`~.model.set_start` for Pyomo models,
+    :func:`~.direct.build_direct` for the direct form).
+
+    Raises
+    ------
+    ValueError
+        If the tree has another root, breaks a limit, or uses an arc the reductions
+        removed (it cannot be feasible).
+    """
+    ev = evaluate(instance, np.asarray(parent, dtype=np.int64))
+    if ev.root_index != red.root:
+        raise ValueError("start tree has a different root than the model")
+    if not ev.feasible:
+        raise ValueError("start tree is infeasible: " + "; ".join(x.describe() for x in ev.violations))
+    arcs: dict[tuple[int, int], int] = {}
+    for v in red.movable:
+        p = int(ev.parent[v])
+        if p not in red.parents[v]:
+            raise ValueError(f"start tree uses arc {p}->{v}, which the reductions exclude")
+        for u in red.parents[v]:
+            arcs[(u, v)] = 1 if u == p else 0
+    return ev, arcs
 
 
 def anchor_size(red: Reductions) -> tuple[int, int]:

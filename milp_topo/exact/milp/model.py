@@ -25,7 +25,7 @@ from ...core.evaluate import evaluate
 from ...core.instance import Instance
 from ...core.result import NEVER, RawResult, Termination
 from ...errors import OptionError
-from .formulations import DEFAULT_FORMULATION, FORMULATIONS
+from .formulations import DEFAULT_FORMULATION, FORMULATIONS, checked_start
 from .presolve import Reductions, reduce
 
 __all__ = ["build_model", "model_tree", "set_start", "solution_from_model"]
@@ -133,19 +133,9 @@ def set_start(model: pyo.ConcreteModel, parent: np.ndarray) -> None:
         If the tree breaks a limit, or uses an arc the reductions removed (it
         cannot be feasible).
     """
-    instance: Instance = model.instance
-    red: Reductions = model.reductions
-    ev = evaluate(instance, np.asarray(parent, dtype=np.int64))
-    if ev.root_index != red.root:
-        raise ValueError("start tree has a different root than the model")
-    if not ev.feasible:
-        raise ValueError("start tree is infeasible: " + "; ".join(x.describe() for x in ev.violations))
-    for v in red.movable:
-        p = int(ev.parent[v])
-        if (p, v) not in model.parent:
-            raise ValueError(f"start tree uses arc {p}->{v}, which the reductions exclude")
-        for u in red.parents[v]:
-            model.parent[u, v].set_value(1 if u == p else 0)
+    ev, arcs = checked_start(model.instance, model.reductions, parent)
+    for (u, v), value in arcs.items():
+        model.parent[u, v].set_value(value)
     FORMULATIONS[model.formulation].load_start(model, ev)
 
 

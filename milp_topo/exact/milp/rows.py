@@ -142,11 +142,13 @@ class Assembly:
         row_hi: list[float] = []
         inf = float("inf")
         for group in self.rows:
-            for lo, c0, row, hi in zip(group.lower, group.const, group.terms, group.upper, strict=True):
+            rows = zip(group.lower, group.const, group.terms, group.upper, strict=True)
+            for i, (lo, c0, row, hi) in enumerate(rows):
                 lo_v = -inf if lo is None else lo - c0
                 hi_v = inf if hi is None else hi - c0
                 if not row and (lo_v > _EMPTY_ROW_TOL or hi_v < -_EMPTY_ROW_TOL):
-                    raise InfeasibleRow(f"row {group.name}[{len(row_lo)}] has no variables and cannot hold")
+                    where = group.index[i] if group.index is not None else i
+                    raise InfeasibleRow(f"row {group.name}[{where}] has no variables and cannot hold")
                 for k, c in row.items():
                     index.append(cols[k])
                     value.append(c)

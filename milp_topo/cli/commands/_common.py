@@ -289,8 +289,13 @@ def command_seconds(args: argparse.Namespace) -> float | None:
     return None if started is None else time.perf_counter() - started
 
 
-def format_solution(sol: Solution, *, title: str = "", total_seconds: float | None = None) -> str:
+def format_solution(
+    sol: Solution, *, title: str = "", total_seconds: float | None = None, cutoff: float | None = None
+) -> str:
     """The short human report: a summary table and the moving nodes.
+
+    ``cutoff`` (the caller's ``--cutoff``) adds a ``cutoff`` line when the method
+    proved that no tree is cheaper than it (``info["cut_off"]``).
 
     ``total_seconds`` (the whole command's wall time, :func:`command_seconds`) is
     printed on the ``time`` line with the solve's part of it
@@ -327,6 +332,8 @@ def format_solution(sol: Solution, *, title: str = "", total_seconds: float | No
         ),
         ("time", _time_text(sol, total_seconds)),
     ]
+    if sol.info.get("cut_off") and cutoff is not None:
+        rows.insert(3, ("cutoff", f"no tree cheaper than the cutoff {cutoff:.6g} (proven)"))
     width = max(len(k) for k, _ in rows)
     lines += [f"{k:<{width}}  {v}" for k, v in rows]
     moves = sol.evaluation.moves()

@@ -82,5 +82,5 @@ def run(args: argparse.Namespace) -> int:
             executor=executor,
             **options,
         )
-    emit(args, sol.to_dict(), format_solution(sol, total_seconds=command_seconds(args)))
+    emit(args, sol.to_dict(), format_solution(sol, total_seconds=command_seconds(args), cutoff=options.get("cutoff")))
     return 0

@@ -193,6 +193,15 @@ def solve_milp(
         red = run.pruned(red, upper, formulation)
         if deadline.expired():
             return run.stopped("prune")
+        if not red.movable:
+            # Every node forced: the model holds the initial tree alone, and every tree of cost
+            # <= upper keeps its placements.  Not within upper (a caller's cutoff below every
+            # tree): a proof that no tree is cheaper than the cutoff, not a solver failure.
+            if evaluate(inst, red.initial_parent).feasible and traffic(inst, red.initial_parent) <= upper * (
+                1 + _CUTOFF_RTOL
+            ):
+                return run.result(red.initial_parent, Termination.PROVEN, shortcut="prune_fixed_all")
+            return run.cut_off(cut, upper)
 
     progress.update("build")
     # The cutoff sits a hair above the incumbent, so the start itself stays admissible.

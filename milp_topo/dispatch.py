@@ -16,19 +16,24 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import time
+from collections import deque
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .core import progress
+from .core.evaluate import evaluate
 from .core.instance import Instance, NodeId
 from .core.lower_bounds import cheap_bound, reported_bound
-from .core.result import Deadline, Status, Termination, is_positive_seconds
+from .core.result import Deadline, RawResult, Status, Termination, is_positive_seconds
 from .core.solution import Solution, bound_meets, finalize, settle
+from .core.trees import root_tree
 from .errors import OptionError
 from .registry import METHODS, check_options, method_spec
 
-__all__ = ["solve", "resolve_root", "check_time_limit", "check_seed", "METHODS"]
+__all__ = ["solve", "resolve_root", "check_time_limit", "check_seed", "METHODS", "RootSearch", "RootJob"]
 
 
 def check_time_limit(time_limit: Any, *, option: str = "time_limit") -> float | None:
@@ -88,6 +93,7 @@ def solve(
     seed: int | None = None,
     time_limit: float | None = None,
     executor: cf.Executor | None = None,
+    workers: int | None = None,
     **options: Any,
 ) -> Solution:
     """Solve the rooted constrained problem (eq. 6) with the chosen method.
@@ -99,21 +105,26 @@ def solve(
         A key of :data:`milp_topo.METHODS`.
     root : node id, "random", "best", optional
         Default: the instance's root.  ``best``: the least optimum over all roots,
-        without solving every root: every root's cheap bound first, then the roots
-        from the lowest bound up, each skipped when its bound (cheap, then the
+        without solving every root (:class:`RootSearch`): every root's cheap bound
+        first, then the roots from the lowest bound up (under a time limit the
+        instance's own root first), each skipped when its bound (cheap, then the
         cascade) is not below the best tree so far, else solved with that tree's
         cost as a cutoff (methods that declare ``cutoff``).  Proven optimal only
-        when every root was solved or skipped by a valid bound;
-        ``info["roots"]`` counts the roots solved, skipped by bound and cut off.
+        when the least bound over the roots meets the best tree;
+        ``info["roots"]`` counts the roots solved, skipped by bound, cut off and
+        not reached.
     seed : int, optional
         Seed for ``root="random"`` and for randomised methods.
     time_limit : float, optional
-        Seconds in total (for ``best``: shared out over the roots).
+        Seconds in total (for ``best``: shared out over the roots, the first
+        ones getting at least half of what is left).
     executor : concurrent.futures.Executor, optional
         For ``root="best"``: run the roots on it (a process pool, or a Dask
-        cluster's ``Client.get_executor()``), as many at once as it has workers
-        (its ``_max_workers``, else 2); the cutoff passed to a root is the best
-        tree known when it starts.
+        cluster's ``Client.get_executor()``); the cutoff passed to a root is the
+        best tree known when it starts.
+    workers : int, optional
+        For ``root="best"`` with ``executor``: how many roots run at once
+        (default 2; at most the number of roots).
     **options
         The method's declared options (``milp_topo.METHODS[method].options``).
 
@@ -158,10 +169,17 @@ def solve(
     if r != "best":
         return _run(fn, spec.name, instance, r, deadline, seed, opts, t0)
 
-    return _best_root(spec.name, instance, deadline, seed, opts, t0, executor)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1):
+        raise OptionError("workers", f"expected a positive integer, got {workers!r}")
+    width = (2 if workers is None else int(workers)) if executor is not None else 1
+    return RootSearch(spec.name, instance, deadline, seed, opts, t0, executor=executor, width=width).run()
 
 
 FINAL_GRACE = 2.0  # seconds the final check may take past the method's deadline
+
+
+def _index(sol: Solution) -> int:
+    return sol.instance.index[sol.root]
 
 
 def _run(fn, method: str, instance: Instance, root: int, deadline: Deadline, seed, opts, t0: float) -> Solution:
@@ -170,132 +188,289 @@ def _run(fn, method: str, instance: Instance, root: int, deadline: Deadline, see
     return finalize(instance, raw, method=method, seconds=time.perf_counter() - t0, root=root, deadline=check)
 
 
-def _index(sol: Solution) -> int:
-    return sol.instance.index[sol.root]
+@dataclass(frozen=True)
+class RootJob:
+    """One root of ``root="best"``, as sent to this process or a worker (pickled: plain fields only).
 
-
-def _solve_root(job: tuple) -> Solution:
-    """One root of ``root="best"``, in this process or a worker (module level: it is pickled)."""
-    method, instance, root, seconds, seed, opts = job
-    deadline = Deadline.after(seconds)
-    return _run(METHODS[method].load(), method, instance, root, deadline, seed, opts, time.perf_counter())
-
-
-def _best_root(
-    method: str,
-    instance: Instance,
-    deadline: Deadline,
-    seed: int | None,
-    opts: dict[str, Any],
-    t0: float,
-    executor: cf.Executor | None,
-) -> Solution:
-    """``root="best"``: the roots from the lowest bound up, skipped by bound or cut off by the best tree so far.
-
-    A root is skipped when a valid bound on its optimum (its cheap bound, then the
-    cascade's) is not below the best tree found; the roots are taken in order of
-    their cheap bound, so once one is skipped by it every later one is.  A method
-    that declares ``cutoff`` gets the best tree's cost, and proves the root can
-    not beat it (``info["cut_off"]``) or returns a cheaper tree.  The result is
-    proven when every root was proven, skipped or cut off (each then has a valid
-    bound at least the best tree's cost).
+    Attributes
+    ----------
+    method : str
+    instance : Instance
+    root : int
+        The root's index.
+    seconds : float or None
+        The root's share of the time (``None``: no limit).
+    seed : int or None
+    options : dict
+        The method's options, with the search's ``cutoff`` and ``start`` added.
     """
-    n = instance.n
-    uses_cutoff = "cutoff" in METHODS[method].options and "cutoff" not in opts
-    cheap = [cheap_bound(instance, r).value for r in range(n)]
-    order = sorted(range(n), key=lambda r: (cheap[r], r))
+
+    method: str
+    instance: Instance
+    root: int
+    seconds: float | None
+    seed: int | None
+    options: dict[str, Any]
+
+
+def _solve_root(job: RootJob) -> Solution:
+    """One root of ``root="best"``, in this process or a worker (module level: it is pickled)."""
+    fn, deadline = METHODS[job.method].load(), Deadline.after(job.seconds)
+    return _run(fn, job.method, job.instance, job.root, deadline, job.seed, job.options, time.perf_counter())
+
+
+#: ``root="best"`` under a time limit: the share of the time left that the next root may take, at least
+#: (the first roots get enough to improve; what a root leaves unused goes to the later ones).
+FIRST_SHARE = 0.5
+#: ... and at most (the last root's final check must fit in the limit).
+LAST_SHARE = 0.9
+#: A root is not started with less time than this (seconds); it is then counted as not reached.
+MIN_ROOT_SECONDS = 0.02
+
+
+@dataclass
+class RootSearch:
+    """``root="best"``: the roots from the lowest bound up, each skipped by bound or cut off by the best tree so far.
+
+    The order: every root's cheap bound first (while the time lasts), then the roots
+    from the lowest up; under a time limit the instance's own root comes first, so
+    that the answer is at least as good as its own solve.  A root is skipped when a
+    valid bound on its optimum (its cheap bound, then the cascade's, aimed at the
+    best tree's cost) is not below the best tree found; else it is solved with the
+    best tree's cost as a cutoff (methods that declare ``cutoff``: they prove the
+    root cannot beat it, ``info["cut_off"]``, or return a cheaper tree), started
+    from the best tree when it is feasible for that root (methods that declare
+    ``start``).  Under a limit each root gets a share of the time left
+    (:data:`FIRST_SHARE` .. :data:`LAST_SHARE`, or its even share when that is
+    more), so the first roots have time to improve and what they leave goes on.
+
+    The result's bound is the least valid bound over every root (a solved root's
+    reported bound, a skipped root's skipping bound, an unreached root's best bound
+    computed); its status is the solution layer's rule (optimal when that bound
+    meets the best tree).
+
+    Attributes
+    ----------
+    width : int
+        Roots at once on ``executor`` (1 without one).
+    """
+
+    method: str
+    instance: Instance
+    deadline: Deadline
+    seed: int | None
+    options: dict[str, Any]
+    t0: float
+    executor: cf.Executor | None = None
+    width: int = 1
+    bounds: dict[int, float] = field(default_factory=dict)  # the best valid bound known per root
+    queue: deque[int] = field(default_factory=deque)
+    done: dict[int, Solution] = field(default_factory=dict)
+    skipped: dict[int, float] = field(default_factory=dict)  # root -> the valid bound that skipped it
     best: Solution | None = None
-    done: dict[int, Solution] = {}
-    skipped: dict[int, float] = {}  # root -> the valid bound that skipped it
-    cut_off = 0
-    width = max(1, int(getattr(executor, "_max_workers", 2))) if executor is not None else 1
-    running: dict[cf.Future, int] = {}
-    queue = list(order)
 
-    def beats(sol: Solution) -> bool:
-        return sol.has_tree and (best is None or sol.objective < best.objective)
+    def __post_init__(self) -> None:
+        spec = METHODS[self.method]
+        self.uses_cutoff = "cutoff" in spec.options and "cutoff" not in self.options
+        self.uses_start = "start" in spec.options and "start" not in self.options
+        self.width = max(1, min(int(self.width), self.instance.n)) if self.executor is not None else 1
+        self._rest: list[int] = []  # roots not yet ordered (the instance's own root goes first)
 
-    def skip_by_bound(r: int) -> bool:
-        if best is None:
+    def run(self) -> Solution:
+        """Search every root; the best tree with the least bound over the roots."""
+        self._order()
+        if self.executor is None:
+            while (job := self._next_job()) is not None:
+                self._record(job.root, _solve_root(job))
+        else:
+            self._parallel()
+        return self._result()
+
+    def _order(self) -> None:
+        """The instance's own root first under a limit; the others wait for :meth:`_order_rest`."""
+        own = self.instance.root_index() if self.instance.root is not None else None
+        if self.deadline.limited and own is not None:
+            self.queue = deque([own])
+            self._rest = [r for r in range(self.instance.n) if r != own]
+        else:
+            self._rest = list(range(self.instance.n))
+            self._order_rest()
+
+    def _order_rest(self) -> None:
+        """The roots not yet queued, by their cheap bound (computed while the time lasts; the rest by index)."""
+        rest, self._rest = self._rest, []
+        for r in rest:
+            if self.deadline.expired():
+                break
+            self.bounds[r] = cheap_bound(self.instance, r).value
+        self.queue.extend(sorted(rest, key=lambda r: (self.bounds.get(r, np.inf), r)))
+
+    def _skip(self, r: int) -> bool:
+        """Whether a valid bound on root ``r``'s optimum already meets the best tree (recorded in ``skipped``)."""
+        if self.best is None or not self.best.has_tree:
             return False
-        if bound_meets(cheap[r], best.objective):
-            skipped[r] = cheap[r]
+        target = self.best.objective
+        if r in self.bounds and bound_meets(self.bounds[r], target):
+            self.skipped[r] = self.bounds[r]
             return True
-        lb = reported_bound(instance, r, deadline=deadline.share(1.0 / max(len(queue) + 1, 1), minimum=0.01))
-        if bound_meets(lb.value, best.objective):
-            skipped[r] = lb.value
+        share = self.deadline.share(1.0 / (len(self.queue) + 1), minimum=0.01)
+        lb = reported_bound(self.instance, r, deadline=share, target=target).value
+        self.bounds[r] = max(self.bounds.get(r, -np.inf), lb)
+        if bound_meets(lb, target):
+            self.skipped[r] = lb
             return True
         return False
 
-    def job(r: int) -> tuple:
-        extra = {"cutoff": best.objective} if uses_cutoff and best is not None and best.objective > 0 else {}
-        left = deadline.remaining()
-        share = None if left is None else max(left / max(len(queue) + len(running) + 1, 1), 0.01)
-        return (method, instance, r, share, seed, {**opts, **extra})
+    def _seconds(self, running: int) -> float | None:
+        """The next root's share of the time left (``None``: no limit; 0: none left to start one)."""
+        left = self.deadline.remaining()
+        if left is None:
+            return None
+        per_worker = -(-(len(self.queue) + 1 + running) // self.width)
+        share = left * min(LAST_SHARE, max(FIRST_SHARE, 1.0 / per_worker))
+        return share if share >= MIN_ROOT_SECONDS else 0.0
 
-    def record(sol: Solution, r: int) -> None:
-        nonlocal best, cut_off
-        done[r] = sol
-        if sol.info.get("cut_off"):
-            cut_off += 1
-        if beats(sol) or (best is not None and sol.has_tree and sol.objective == best.objective and r < _index(best)):
-            best = sol
-        progress.update(best=None if best is None else best.objective, note=f"root {len(done) + len(skipped)}/{n}")
-
-    while queue or running:
-        while queue and len(running) < width and not deadline.expired():
-            r = queue.pop(0)
-            if skip_by_bound(r):
+    def _next_job(self, running: int = 0) -> RootJob | None:
+        """The next root worth solving, with its share, cutoff and start; ``None`` when none is left or no time."""
+        while self.queue or self._rest:
+            if self.deadline.expired():
+                return None
+            if not self.queue:
+                self._order_rest()
                 continue
-            if executor is None:
-                record(_solve_root(job(r)), r)
-                break
-            running[executor.submit(_solve_root, job(r))] = r
-        if executor is None:
-            if deadline.expired():
-                break
-            continue
-        if not running:
-            break
-        finished, _ = cf.wait(list(running), return_when=cf.FIRST_COMPLETED)
-        for fut in finished:
-            record(fut.result(), running.pop(fut))
-    return _best_of(list(done.values()), skipped, queue, cut_off, t0)
+            r = self.queue[0]
+            if self._skip(r):
+                self.queue.popleft()
+                continue
+            seconds = self._seconds(running)
+            if seconds == 0.0:
+                return None
+            self.queue.popleft()
+            return RootJob(self.method, self.instance, r, seconds, self.seed, {**self.options, **self._hints(r)})
+        return None
+
+    def _hints(self, r: int) -> dict[str, Any]:
+        """The best tree's cost as ``cutoff``, and the best tree rooted at ``r`` as ``start`` when it is feasible."""
+        best = self.best
+        if best is None or not best.has_tree:
+            return {}
+        hints: dict[str, Any] = {}
+        if self.uses_cutoff and best.objective > 0:
+            hints["cutoff"] = best.objective
+        if self.uses_start:
+            edges = [(int(p), v) for v, p in enumerate(best.evaluation.parent.tolist()) if p >= 0]
+            parent = root_tree(self.instance.n, edges, r)
+            if evaluate(self.instance, parent).feasible:
+                hints["start"] = parent
+        return hints
+
+    def _record(self, r: int, sol: Solution) -> None:
+        self.done[r] = sol
+        best = self.best
+        if sol.has_tree and (
+            best is None
+            or not best.has_tree
+            or sol.objective < best.objective
+            or (sol.objective == best.objective and r < _index(best))
+        ):
+            self.best = sol
+        elif best is None:
+            self.best = sol  # no tree yet: the first result stands in
+        progress.update(
+            best=self.best.objective if self.best.has_tree else None,
+            note=f"root {len(self.done) + len(self.skipped)}/{self.instance.n}",
+        )
+
+    def _parallel(self) -> None:
+        """Up to ``width`` roots at once on the executor; each new root gets the best tree known when it starts."""
+        running: dict[cf.Future, RootJob] = {}
+        try:
+            while True:
+                while len(running) < self.width and (job := self._next_job(len(running))) is not None:
+                    running[self.executor.submit(_solve_root, job)] = job
+                if not running:
+                    return
+                left = self.deadline.remaining()
+                # a root may run past its share by its final check; past that, it is left unreached
+                timeout = None if left is None else left + FINAL_GRACE + 1.0
+                finished, _ = cf.wait(list(running), timeout=timeout, return_when=cf.FIRST_COMPLETED)
+                if not finished:
+                    self.queue.extendleft(job.root for job in running.values())
+                    return
+                for fut in finished:
+                    job = running.pop(fut)
+                    self._record(job.root, _worker_result(fut))
+        finally:
+            for fut in running:
+                fut.cancel()
+
+    def _result(self) -> Solution:
+        unreached = {r: self.bounds.get(r, -np.inf) for r in [*self.queue, *self._rest]}
+        if self.best is not None and self.best.has_tree:
+            for r, b in list(unreached.items()):
+                if bound_meets(b, self.best.objective):  # a bound already computed settles it
+                    self.skipped[r] = unreached.pop(r)
+        if not self.done:
+            r = next(iter(unreached), self.instance.root_index() if self.instance.root is not None else 0)
+            self.done[r] = _not_started(self.method, self.instance, r, self.t0)
+            unreached.pop(r, None)
+        return _best_of(self.done, self.skipped, unreached, self.t0)
+
+
+def _worker_result(fut: cf.Future) -> Solution:
+    """A finished root's solution; a worker that died is one line, not a traceback."""
+    try:
+        return fut.result()
+    except BrokenProcessPool as exc:
+        raise OptionError("--workers", f"a worker process ended abruptly ({exc}); try fewer workers") from None
+
+
+def _not_started(method: str, instance: Instance, r: int, t0: float) -> Solution:
+    """Root ``r``'s initial tree, checked, when the time ran out before any root was solved."""
+    parent = instance.initial_parent(r)
+    why = "the time limit ran out before any root was solved"
+    if evaluate(instance, parent).feasible:
+        raw = RawResult(parent, Termination.TIME_LIMIT, info={"stopped_after": "root order"})
+    else:
+        raw = RawResult(None, Termination.TIME_LIMIT, reason=f"{why}, and the initial tree breaks a limit")
+    return finalize(instance, raw, method=method, seconds=time.perf_counter() - t0, root=r, deadline=Deadline.after(0))
 
 
 def _best_of(
-    results: list[Solution], skipped: dict[int, float], unsolved: list[int], cut_off: int, t0: float
+    results: dict[int, Solution], skipped: dict[int, float], unreached: dict[int, float], t0: float
 ) -> Solution:
     """The best tree over the roots, with the least valid bound over all roots as its bound.
 
     The best-root optimum is at least the least of the roots' valid bounds (a
-    skipped root's is the bound that skipped it; a root the time left unsolved
-    has none), so the status is the solution layer's own rule
-    (:func:`~milp_topo.core.solution.settle`): optimal when that bound meets the
-    best tree's cost.
+    solved root's reported bound, a skipped root's the bound that skipped it, an
+    unreached root's best bound computed, ``-inf`` if none), so the status is the
+    solution layer's own rule (:func:`~milp_topo.core.solution.settle`): optimal
+    when that bound meets the best tree's cost.
     """
-    best = min(results, key=lambda s: (s.objective, _index(s)))
+    solved = list(results.values())
+    with_tree = [s for s in solved if s.has_tree]
+    best = min(with_tree, key=lambda s: (s.objective, _index(s))) if with_tree else solved[0]
+    cut_off = sum(1 for s in solved if s.info.get("cut_off"))
     per_root = {
-        str(s.root): {"objective": s.objective if s.has_tree else None, "status": str(s.status)} for s in results
+        str(s.root): {"objective": s.objective if s.has_tree else None, "status": str(s.status)} for s in solved
     }
     roots = {
-        "solved": len(results) - cut_off,
+        "solved": len(solved) - cut_off,
         "skipped_by_bound": len(skipped),
         "cut_off": cut_off,
-        "not_reached": len(unsolved),
+        "not_reached": len(unreached),
         "per_root": per_root,
     }
     info = {**best.info, "root_choice": "best", "roots": roots}
     info.pop("cut_off", None)
-    bounds = [s.lower_bound for s in results] + list(skipped.values())
-    bound = -np.inf if unsolved else min(bounds)
-    all_proven = not unsolved and all(
-        s.termination == Termination.PROVEN or s.status == Status.OPTIMAL or s.info.get("cut_off") for s in results
+    bound = min([s.lower_bound for s in solved] + list(skipped.values()) + list(unreached.values()))
+    all_proven = not unreached and all(
+        s.termination == Termination.PROVEN or s.status == Status.OPTIMAL or s.info.get("cut_off") for s in solved
     )
     if not best.has_tree or all_proven:
         termination = Termination.PROVEN if all_proven else best.termination
     else:
-        stops = [s.termination for s in results if s.status != Status.OPTIMAL] or [Termination.TIME_LIMIT]
+        stops = [s.termination for s in solved if s.status != Status.OPTIMAL] or [Termination.TIME_LIMIT]
         termination = next((t for t in stops if t != Termination.COMPLETED), stops[0])
     return settle(
         method=best.method,

@@ -4,14 +4,36 @@ Every error a user can cause is a :class:`MilpTopoError` (a ``ValueError``) whos
 one-line message names where the problem is and what is wrong; the CLI prints it
 and exits with status 2.  :class:`SolverBug` is the one exception that is never
 the user's fault: the evaluator contradicted a method.
+
+Every one of them survives pickling (a worker process's error reaches the parent
+as the same one-line error): :meth:`MilpTopoError.__reduce__` rebuilds the
+exception from its message and attributes without calling ``__init__``, whose
+arguments differ from class to class.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = ["MilpTopoError", "InstanceError", "OptionError", "SolverBug"]
 
 
-class MilpTopoError(ValueError):
+def _rebuild(cls: type[BaseException], args: tuple, state: dict[str, Any]) -> BaseException:
+    """Unpickle an exception of ``cls``: its ``args`` and attributes, without its ``__init__``."""
+    exc = cls.__new__(cls)
+    exc.args = args
+    exc.__dict__.update(state)
+    return exc
+
+
+class _Picklable:
+    """Mixin: pickle as (class, args, attributes), whatever ``__init__`` takes."""
+
+    def __reduce__(self) -> tuple:
+        return _rebuild, (type(self), self.args, dict(self.__dict__))  # type: ignore[attr-defined]
+
+
+class MilpTopoError(_Picklable, ValueError):
     """Base of the errors a user can cause (bad instance, bad option, bad path)."""
 
 
@@ -34,5 +56,5 @@ class OptionError(MilpTopoError):
         super().__init__(f"{option}: {problem}")
 
 
-class SolverBug(RuntimeError):
+class SolverBug(_Picklable, RuntimeError):
     """A method returned a tree the evaluator contradicts (never expected)."""

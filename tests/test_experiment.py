@@ -172,7 +172,7 @@ def test_unreachable_scheduler_is_bad_input(monkeypatch):
     pytest.importorskip("distributed")
     import milp_topo.experiments.executors as experiment
 
-    monkeypatch.setattr(experiment, "DASK_CONNECT_TIMEOUT", "1s")
+    monkeypatch.setattr(experiment, "DASK_CONNECT_SECONDS", 1.0)
     tasks = plan_tasks(sizes=[3], hmax=[1], instances=1, methods=["initial"])
     with pytest.raises(OptionError, match="--scheduler: cannot reach"):
         run_experiment(tasks, scheduler="tcp://127.0.0.1:9", progress=False)

@@ -72,14 +72,18 @@ def test_best_root_is_optimal_when_the_least_bound_meets_the_best_tree(inst):
     # but not below the best tree
     results = [_result(best, bound=best.cost)] + [_result(initial[r], bound=best.cost) for r in others]
     assert [s.status for s in results] == [Status.OPTIMAL] + [Status.FEASIBLE] * len(others)
-    sol = _best_of(results, {}, [], 0, 0.0)
+    sol = _best_of({_root(s): s for s in results}, {}, {}, 0.0)
     assert sol.status == Status.OPTIMAL and sol.info["optimal_by"] == "bound"
     assert sol.objective == best.cost and sol.lower_bound == best.cost and sol.root == best.root
     # one root's bound below the best tree: not proven, and that bound is the reported one
     low = best.cost * 0.9
     results[1] = _result(initial[others[0]], bound=low)
-    sol = _best_of(results, {}, [], 0, 0.0)
+    sol = _best_of({_root(s): s for s in results}, {}, {}, 0.0)
     assert sol.status == Status.FEASIBLE and sol.lower_bound == low and sol.termination == Termination.COMPLETED
+
+
+def _root(sol):
+    return sol.instance.index[sol.root]
 
 
 def test_best_root_of_an_exact_method_is_proven(inst):

@@ -14,6 +14,7 @@ import ctypes
 import multiprocessing
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -30,12 +31,18 @@ __all__ = [
     "run_dask",
     "progress_bar",
     "USE_PDEATHSIG",
-    "DASK_CONNECT_TIMEOUT",
+    "DASK_CONNECT_SECONDS",
+    "probe_scheduler",
 ]
 
 T = TypeVar("T")
 R = TypeVar("R")
-DASK_CONNECT_TIMEOUT = "20s"
+#: Seconds to reach a Dask scheduler (less when the time limit leaves less).
+DASK_CONNECT_SECONDS = 20.0
+#: Seconds a scheduler has to send its handshake: a Dask server writes it as soon as it accepts.
+HANDSHAKE_SECONDS = 3.0
+#: A Dask handshake is a few hundred bytes; its first 8 bytes are its length (little-endian).
+_MAX_HANDSHAKE_BYTES = 1 << 24
 
 
 def cores() -> int:
@@ -80,7 +87,7 @@ PARENT_POLL_SECONDS = 0.5
 
 
 def _die_with_parent(parent: int) -> None:
-    """Worker initializer: end this worker when the process that started it dies.
+    """Worker initializer: end this worker when the process that started it dies; leave Ctrl-C to the parent.
 
     A killed parent (``SIGKILL``, out of memory) cannot stop its pool, and a
     worker in a long solve would run on for its whole time limit.  On Linux the
@@ -88,6 +95,9 @@ def _die_with_parent(parent: int) -> None:
     daemon thread polling :func:`os.getppid` is the portable fallback (it needs
     the GIL, so it may wait for a solver's C code to yield).
     """
+    # Ctrl-C reaches the whole process group: the parent stops the pool (its workers
+    # are terminated), so a worker ignores it rather than print its own traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if USE_PDEATHSIG and sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
             libc = ctypes.CDLL(None, use_errno=True)
@@ -116,38 +126,100 @@ def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
         proc.join(timeout=5)
 
 
-def run_dask(fn: Callable[[T], R], todo: Sequence[T], scheduler: str | Any, stack: contextlib.ExitStack) -> Iterator[R]:
+def run_dask(
+    fn: Callable[[T], R],
+    todo: Sequence[T],
+    scheduler: str | Any,
+    stack: contextlib.ExitStack,
+    *,
+    timeout: float | None = None,
+) -> Iterator[R]:
     """Submit ``fn(item)`` for every item to a Dask cluster; yield the results as they finish."""
     from distributed import as_completed
 
-    client = _client(scheduler, stack)
+    client = _client(scheduler, stack, timeout)
     futures = client.map(fn, list(todo), pure=False)
     stack.callback(client.cancel, futures)
     return (fut.result() for fut in as_completed(futures))
 
 
-def dask_executor(scheduler: str | Any, stack: contextlib.ExitStack) -> cf.Executor:
-    """A ``concurrent.futures`` executor on a Dask cluster (its workers' threads count as its width)."""
-    client = _client(scheduler, stack)
+def dask_executor(
+    scheduler: str | Any, stack: contextlib.ExitStack, *, timeout: float | None = None
+) -> tuple[cf.Executor, int]:
+    """A ``concurrent.futures`` executor on a Dask cluster, and its width (its workers' threads).
+
+    ``timeout``: seconds to reach the scheduler (at most :data:`DASK_CONNECT_SECONDS`).
+    """
+    client = _client(scheduler, stack, timeout)
     executor = client.get_executor(pure=False)
     workers = client.scheduler_info().get("workers", {})
-    executor._max_workers = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
-    return executor
+    return executor, max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
 
 
-def _client(scheduler: str | Any, stack: contextlib.ExitStack) -> Any:
+def _client(scheduler: str | Any, stack: contextlib.ExitStack, timeout: float | None = None) -> Any:
     try:
         from distributed import Client
     except ImportError:
         raise OptionError("--scheduler", "needs Dask distributed: pip install 'milp_topo[dask]'") from None
     if isinstance(scheduler, Client):
         return scheduler
+    seconds = DASK_CONNECT_SECONDS if timeout is None else max(min(DASK_CONNECT_SECONDS, timeout), 0.5)
+    probe_scheduler(str(scheduler), seconds)
     try:
-        client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise OptionError("--scheduler", f"cannot reach {scheduler!r}: {exc}") from None
+        client = Client(scheduler, timeout=f"{seconds}s")
+    except Exception as exc:  # noqa: BLE001 - whatever the address does, one line naming it
+        raise OptionError("--scheduler", f"cannot reach {scheduler!r}: {_why(exc)}") from None
     stack.callback(client.close)
     return client
+
+
+def _why(exc: BaseException) -> str:
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def probe_scheduler(address: str, seconds: float) -> None:
+    """Refuse in one line, within ``seconds``, a TCP address where no Dask scheduler answers.
+
+    A Dask server writes its handshake as soon as it accepts a connection, its
+    first 8 bytes the handshake's length: a closed port, silence (an HTTP
+    server waits for a request) or bytes that are no such length (an SSH
+    banner) are refused here, naming the address and what answered, instead of
+    hanging or allocating the "length" the client would read.  Addresses of
+    other schemes (``tls://``, ``inproc://``, ...) are left to Dask.
+    """
+    scheme, sep, rest = address.rpartition("://")
+    if sep and scheme != "tcp":
+        return
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        raise OptionError("--scheduler", f"expected an address HOST:PORT or tcp://HOST:PORT, got {address!r}")
+    host = host.strip("[]")
+    try:
+        sock = socket.create_connection((host, int(port)), timeout=seconds)
+    except TimeoutError:
+        raise OptionError("--scheduler", f"cannot reach {address!r}: no answer within {seconds:g} s") from None
+    except (OSError, OverflowError, ValueError) as exc:
+        raise OptionError("--scheduler", f"cannot reach {address!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    head = b""
+    with sock:
+        sock.settimeout(min(seconds, HANDSHAKE_SECONDS))
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except (TimeoutError, OSError):
+            pass
+    if not head:
+        raise OptionError(
+            "--scheduler",
+            f"{address!r} accepted the connection but sent no Dask handshake within "
+            f"{min(seconds, HANDSHAKE_SECONDS):g} s: not a Dask scheduler",
+        )
+    if len(head) < 8 or not 0 < int.from_bytes(head, "little") <= _MAX_HANDSHAKE_BYTES:
+        raise OptionError("--scheduler", f"{address!r} answered {head!r}, not a Dask scheduler's handshake")
 
 
 class _NoBar:

@@ -251,8 +251,6 @@ def run_experiment(
             existing = load_for_resume(path)
         done = keys_of(existing)
         todo = [t for t in tasks if t.key() not in done]
-        sink = Sink(path, existing)
-        stack.callback(sink.close)
         if not todo:
             results: Iterable[tuple[Task, dict | None, str | None]] = ()
         elif scheduler is not None:
@@ -261,6 +259,10 @@ def run_experiment(
             results = map(_guarded, todo)
         else:
             results = run_processes(_guarded, todo, workers, stack)
+        # The sink (which writes the file's header) only once the workers or the cluster are there:
+        # an address where no scheduler answers leaves no header-only file behind.
+        sink = Sink(path, existing)
+        stack.callback(sink.close)
         # The bar (and its monitor thread) starts after the worker processes exist.
         bar = stack.enter_context(progress_bar(len(todo), progress, skipped=len(tasks) - len(todo)))
         for task, row, error in results:

@@ -132,18 +132,29 @@ def add_root_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def root_executor(args: argparse.Namespace, stack: contextlib.ExitStack) -> Any:
-    """The executor ``--workers`` / ``--scheduler`` ask for (``None``: the roots one by one, here)."""
+def root_executor(args: argparse.Namespace, stack: contextlib.ExitStack, roots: int) -> tuple[Any, int | None]:
+    """The executor ``--workers`` / ``--scheduler`` ask for and how many roots it runs at once.
+
+    ``(None, None)``: the roots one by one, here.  ``--workers N`` is capped at the
+    ``roots`` there are and at the cores this process may use, with a note on
+    stderr saying so (more processes than cores only share the cores).
+    """
     workers, scheduler = getattr(args, "workers", None), getattr(args, "scheduler", None)
     if workers is None and scheduler is None:
-        return None
+        return None, None
     if args.root != "best":
         raise OptionError("--workers" if workers is not None else "--scheduler", "only with --root best")
-    from ...experiments.executors import dask_executor, process_pool
+    if workers is not None and scheduler is not None:
+        raise OptionError("--workers", "give --workers or --scheduler, not both")
+    from ...experiments.executors import cores, dask_executor, process_pool
 
     if scheduler is not None:
-        return dask_executor(scheduler, stack)
-    return process_pool(workers, stack) if workers > 1 else None
+        return dask_executor(scheduler, stack, timeout=time_left(args))
+    usable = min(workers, roots, cores())
+    if usable < workers:
+        why = f"{roots} roots" if roots <= cores() else f"{cores()} cores this process may use"
+        print(f"milp-topo: note: --workers {workers}: using {usable} (the {why})", file=sys.stderr)
+    return (process_pool(usable, stack), usable) if usable > 1 else (None, None)
 
 
 def add_output_options(p: argparse.ArgumentParser) -> None:

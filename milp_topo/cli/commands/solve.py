@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     options = verbose_options(args, args.method, method_options(args, args.method))
     with contextlib.ExitStack() as stack:
         stack.enter_context(showing_progress(args, label="solve", log=bool(options.get("tee"))))
-        executor = root_executor(args, stack)
+        executor, workers = root_executor(args, stack, instance.n)
         sol = solve(
             instance,
             method=args.method,
@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             time_limit=time_left(args),
             executor=executor,
+            workers=workers,
             **options,
         )
     emit(args, sol.to_dict(), format_solution(sol, total_seconds=command_seconds(args), cutoff=options.get("cutoff")))

@@ -45,7 +45,10 @@ def main() -> None:
                 results = {}
                 for policy in policies:
                     t0 = time.perf_counter()
-                    r = run_mission(mission, policy=policy, method=method, time_limit=limit, candidates=4)
+                    extra = {"candidates": 4} if policy == "lookahead" else {}
+                    if policy != "exact":
+                        extra["method"] = method
+                    r = run_mission(mission, policy=policy, time_limit=limit, **extra)
                     results[policy] = (r, time.perf_counter() - t0)
                     print(f"n={n} {kind} P={phases} seed={seed} {policy}: {r.total:.6g} ({r.status})", flush=True)
                 exact = results.get("exact", (None,))[0]

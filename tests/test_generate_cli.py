@@ -97,11 +97,11 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys, args, message):
 def test_unwritable_outputs(tmp_path, capsys):
     argv = ["generate", "--traffic", "uniform", "--nodes", "4", "-o"]
     assert main([*argv, str(tmp_path)]) == 2
-    assert capsys.readouterr().err == f"milp-topo: error: -o: {tmp_path} is a directory\n"
+    assert capsys.readouterr().err == f"milp-topo: error: -o: {str(tmp_path)!r} is a directory\n"
     missing = tmp_path / "no" / "such" / "x.json"
     assert main([*argv, str(missing)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"milp-topo: error: -o: cannot write {missing}: ") and err.count("\n") == 1
+    assert err == f"milp-topo: error: -o: directory {str(missing.parent)!r} does not exist\n"
 
 
 def test_help_names_every_pattern_and_tree(capsys):

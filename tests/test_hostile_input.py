@@ -473,5 +473,5 @@ def test_pareto_plot_never_overwrites_an_input_or_the_csv(tmp_path, capsys, pare
     assert err == f"milp-topo: error: --plot: {str(ocst)!r} is an input file; refusing to overwrite it\n"
     both = tmp_path / "both.png"
     err = _one_line_error(capsys, ["pareto", str(doc), "-o", str(both), "--plot", f"{tmp_path}/./both.png"])
-    assert "is also the CSV of -o; give two files" in err and not both.exists()
+    assert "is also the file of -o; give two files" in err and not both.exists()
     assert _contents(doc, side, ocst) == before

@@ -175,12 +175,19 @@ def test_replay_carries_the_budgets_over():
     assert [v.kind for v in back[1].evaluation.violations] == ["budget"]
 
 
+def _options(policy, **options):
+    """The options of ``options`` that ``policy`` takes (one rule: ``POLICY_OPTIONS``)."""
+    from milp_topo.mission.policies import POLICY_OPTIONS
+
+    return {k: v for k, v in options.items() if policy in POLICY_OPTIONS[k]}
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_every_policy_is_feasible_phase_by_phase(seed):
     rng = np.random.default_rng(100 + seed)
     m = mission_from_dict(random_doc(rng, int(rng.integers(5, 7)), 3, limits=True))
     for policy, method in [(p, "milp") for p in POLICIES] + [("myopic", "greedy"), ("lookahead", "local")]:
-        r = run_mission(m, policy=policy, method=method, candidates=3)
+        r = run_mission(m, policy=policy, **_options(policy, method=method, candidates=3))
         if str(r.status) == "infeasible":
             assert policy != "exact" or str(r.termination) == "proven"
             continue
@@ -209,7 +216,7 @@ def test_exact_is_never_worse_than_a_policy(seed):
     m = mission_from_dict(random_doc(rng, int(rng.integers(4, 7)), 3, hmax=2, limits=seed % 2 == 1))
     exact = run_mission(m, policy="exact")
     for policy in ("myopic", "reserve", "lookahead"):
-        r = run_mission(m, policy=policy, candidates=3)
+        r = run_mission(m, policy=policy, **_options(policy, candidates=3))
         if str(exact.status) == "infeasible":
             assert str(r.status) == "infeasible"
             continue
@@ -227,8 +234,8 @@ def test_no_policy_depends_on_the_unit_of_the_rates(factor):
     m, s = mission_from_dict(doc), mission_from_dict(scaled)
     for policy in POLICIES:
         for method in ("milp", "greedy") if policy != "exact" else ("milp",):
-            a = run_mission(m, policy=policy, method=method, candidates=3)
-            b = run_mission(s, policy=policy, method=method, candidates=3)
+            a = run_mission(m, policy=policy, **_options(policy, method=method, candidates=3))
+            b = run_mission(s, policy=policy, **_options(policy, method=method, candidates=3))
             assert math.isclose(b.total, a.total * factor, rel_tol=1e-9), (policy, method)
             assert math.isclose(b.lower_bound, a.lower_bound * factor, rel_tol=1e-9)
             assert [t.tolist() for t in a.trees] == [t.tolist() for t in b.trees], (policy, method)
@@ -385,7 +392,7 @@ def test_generate_mission_errors(tmp_path, capsys, argv, message):
 def test_exact_past_its_work_limit_says_so():
     doc = make_mission("explore-converge-split", 7, seed=0, hmax=None)  # unlimited: 16,807 states after phase 1
     m = mission_from_dict(doc)
-    r = run_mission(m, policy="exact", method="greedy")
+    r = run_mission(m, policy="exact")
     assert str(r.termination) == "node_limit" and str(r.status) in ("feasible", "optimal")
     assert r.info.get("optimal_by") == "bound" or str(r.status) == "feasible"  # never optimal by the enumeration
     check_sequence(m, r)

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from .. import __version__
 from ..errors import MilpTopoError, SolverBug
 from . import commands
+from .outputs import write_stdout
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -102,7 +103,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
-        return int(args._run(args) or 0)
+        code = int(args._run(args) or 0)
+        write_stdout("")  # flush: a full device is one line here, not a traceback at exit
+        return code
     except MilpTopoError as exc:
         print(f"milp-topo: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

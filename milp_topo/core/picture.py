@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .atomic_files import save_figure
 from .cost import edge_traffic
 from .display import hops, number
 from .evaluate import Evaluation, format_label
@@ -200,5 +201,5 @@ def draw_before_after(ev: Evaluation, path: str | Path | None = None) -> Any:
     )
     add_legend(fig, hop=False, top=heaviest(ev.instance, trees))
     if path is not None:
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)  # atomically: a temporary file, then a rename
     return fig

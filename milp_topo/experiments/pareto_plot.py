@@ -8,6 +8,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from ..core.atomic_files import save_figure
 from .pareto import Frontier
 
 __all__ = ["plot_frontier"]
@@ -44,5 +45,5 @@ def plot_frontier(
     ax.legend()
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)  # atomically: a temporary file, then a rename
     return fig

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.atomic_files import atomic_path, save_figure
 from .result import MissionResult
 
 __all__ = ["plot_policies", "animate_mission"]
@@ -63,7 +64,7 @@ def plot_policies(results: Sequence[MissionResult], path: str | Path | None = No
     if title:
         fig.suptitle(title)
     if path is not None:
-        fig.savefig(path, dpi=100)
+        save_figure(fig, path, dpi=100)  # atomically: a temporary file, then a rename
     return fig
 
 
@@ -101,5 +102,6 @@ def animate_mission(result: MissionResult, path: str | Path, *, fps: float = 1.0
         canvas.paste(f, ((width - f.width) // 2, (height - f.height) // 2))
         padded.append(canvas)
     path = Path(path)
-    padded[0].save(path, save_all=True, append_images=padded[1:], duration=int(1000 / fps), loop=0)
+    with atomic_path(path) as tmp:  # a temporary .gif beside it, then a rename
+        padded[0].save(tmp, format="GIF", save_all=True, append_images=padded[1:], duration=int(1000 / fps), loop=0)
     return path

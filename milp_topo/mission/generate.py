@@ -9,13 +9,13 @@
   light ``U(0,1)/(n-1)`` background plus one heavy pair carrying ``U(20, 50)``
   times a robot's whole background, drawn anew every phase (its own seeded stream).
 
-Every phase's flows total 1, so the durations alone weigh the phases.
+Every phase's flows total 1, so the durations alone weigh the phases.  The command
+line (``milp-topo generate --mission``, its flags, ``-o``/``--force`` and what it
+prints) is :mod:`milp_topo.cli.commands.generate`'s.
 """
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,7 @@ import numpy as np
 from ..core.traffic import HOT_FACTOR, make_instance
 from ..errors import OptionError
 
-__all__ = ["MISSION_KINDS", "make_mission", "run_generate"]
+__all__ = ["MISSION_KINDS", "make_mission"]
 
 MISSION_KINDS = ("explore-converge-split", "shifting-hotspot")
 _ECS = (("explore", "uniform", 1.0), ("converge", "convergecast", 3.0), ("split", "teams", 2.0))
@@ -68,13 +68,6 @@ def make_mission(kind: str, n: int, *, seed: int = 0, hmax: int | None = 3, phas
     return doc
 
 
-def _integer(text: str, flag: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise OptionError(flag, f"expected an integer, got {text!r}") from None
-
-
 def _phase(name: str, duration: float, flows: np.ndarray) -> dict[str, Any]:
     n = len(flows)
     if n >= 200:
@@ -85,30 +78,3 @@ def _phase(name: str, duration: float, flows: np.ndarray) -> dict[str, Any]:
         for s, t in zip(src.tolist(), dst.tolist(), strict=True)
     ]
     return {"name": name, "duration": duration, "flows": rates}
-
-
-def run_generate(args: Any, write) -> int:
-    """``milp-topo generate --mission KIND``: write the mission with ``write(path, text, force=...)``."""
-    n = _integer(args.nodes, "--nodes")
-    seed = _integer(args.seed, "--seed")
-    hmax = None if args.hmax.lower() in ("unlimited", "inf", "none", "null") else _integer(args.hmax, "--hmax")
-    if args.traffic is not None:
-        raise OptionError("--traffic", "a mission's phases choose their own traffic; give --mission or --traffic")
-    if args.tree is not None or args.budget_model != "uniform":
-        raise OptionError("--tree" if args.tree is not None else "--budget-model", "does not apply to --mission")
-    path = Path(args.output)
-    if path.is_dir():
-        raise OptionError("-o", f"{path} is a directory")
-    if path.exists() and not args.force:
-        raise OptionError("-o", f"{path} exists; pass --force to overwrite it")
-    try:
-        doc = make_mission(args.mission, n, seed=seed, hmax=hmax)
-    except OptionError as exc:
-        flag = {"n": "--nodes", "seed": "--seed", "hmax": "--hmax"}.get(exc.option, exc.option)
-        raise OptionError(flag, exc.problem) from None
-    text = json.dumps(doc, indent=1 if n < 200 else None, allow_nan=False) + "\n"
-    write(path, text, force=args.force)
-    print(
-        f"wrote {path}: {args.mission} mission, {n} nodes, {len(doc['phases'])} phases, root {doc['root']}, seed {seed}"
-    )
-    return 0

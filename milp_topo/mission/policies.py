@@ -42,9 +42,16 @@ from .bounds import mission_lower_bound
 from .model import Mission
 from .result import BOUND_RTOL, MissionResult, replay
 
-__all__ = ["POLICIES", "run_mission", "RTOL"]
+__all__ = ["POLICIES", "POLICY_OPTIONS", "run_mission", "RTOL"]
 
 POLICIES = ("myopic", "reserve", "lookahead", "exact")
+#: The one rule for policy options: each applies to these policies only (``method`` and the
+#: method's own options to every policy that solves phases; ``exact`` enumerates).
+POLICY_OPTIONS: dict[str, tuple[str, ...]] = {
+    "method": ("myopic", "reserve", "lookahead"),
+    "fraction": ("reserve",),
+    "candidates": ("lookahead",),
+}
 #: Traffic equal within this relative tolerance is a tie (``PROBLEM.md`` section 10): the fewer hops win.
 RTOL = 1e-9
 
@@ -53,11 +60,11 @@ def run_mission(
     mission: Mission,
     *,
     policy: str = "myopic",
-    method: str = "milp",
+    method: str | None = None,
     time_limit: float | None = None,
     seed: int | None = None,
     fraction: float | None = None,
-    candidates: int = 5,
+    candidates: int | None = None,
     tie_break: bool = True,
     **options: Any,
 ) -> MissionResult:
@@ -68,16 +75,17 @@ def run_mission(
     mission : Mission
     policy : str
         One of :data:`POLICIES`.
-    method : str
-        The method of every phase's solve (``exact`` enumerates instead).
+    method : str, optional
+        The method of every phase's solve (default ``milp``); not with
+        ``exact``, which enumerates instead.
     time_limit : float, optional
         Seconds for the whole mission (shared out over the phases).
     seed : int, optional
         Passed to every solve.
     fraction : float, optional
         ``reserve``: the share of the energy left that a phase may spend, in ``(0, 1]``.
-    candidates : int
-        ``lookahead``: the most Pareto points tried per phase (``>= 1``).
+    candidates : int, optional
+        ``lookahead``: the most Pareto points tried per phase (``>= 1``, default 5).
     tie_break : bool
         With an exact ``method``, re-solve with one hop fewer in all while the
         traffic stays equal (within :data:`RTOL`), so that no hop is spent for
@@ -93,7 +101,9 @@ def run_mission(
     Raises
     ------
     OptionError
-        On an unknown policy or method, a bad time limit, fraction or candidate count.
+        On an unknown policy or method, a bad time limit, fraction or candidate
+        count, or an option given to a policy that does not use it (one rule,
+        :data:`POLICY_OPTIONS`).
 
     Examples
     --------
@@ -109,15 +119,23 @@ def run_mission(
         raise TypeError(f"run_mission() needs a Mission (see read_mission), got {type(mission).__name__}")
     if policy not in POLICIES:
         raise OptionError("policy", f"unknown policy {policy!r} (choose from {', '.join(POLICIES)})")
-    spec = method_spec(method)
+    given = {"method": method, "fraction": fraction, "candidates": candidates}
+    given.update((k, v) for k, v in options.items())
+    for name, value in given.items():
+        users = POLICY_OPTIONS.get(name, ("myopic", "reserve", "lookahead"))
+        if value is not None and policy not in users:
+            raise OptionError(
+                name, f"applies to the {' and '.join(users)} polic{'y' if len(users) == 1 else 'ies'}, not {policy!r}"
+            )
+    spec = method_spec("milp" if method is None else method)
     limit = check_time_limit(time_limit)
     seed = check_seed(seed)
     if fraction is not None:
         ok = isinstance(fraction, int | float) and not isinstance(fraction, bool) and 0 < float(fraction) <= 1
         if not ok:
             raise OptionError("fraction", f"expected a number in (0, 1], got {fraction!r}")
-        if policy != "reserve":
-            raise OptionError("fraction", f"applies to the reserve policy, not {policy!r}")
+    if candidates is None:
+        candidates = 5
     if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 1:
         raise OptionError("candidates", f"expected an integer >= 1, got {candidates!r}")
     # The policy stops at 85% of the limit: every solve may overrun its share by its final check.

@@ -30,6 +30,7 @@ import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.figure import Figure
 
+from ..core.atomic_files import atomic_path, save_figure
 from ..core.evaluate import Evaluation, evaluate
 from ..core.picture import (
     add_legend,
@@ -146,7 +147,7 @@ def draw_frames(obj: Plan | Evaluation | Any, path: str | Path | None = None, *,
         ax.set_axis_off()
     add_legend(fig, hop=True, top=heaviest(ev.instance, trees))
     if path is not None:
-        fig.savefig(path, dpi=100)
+        save_figure(fig, path, dpi=100)  # atomically: a temporary file, then a rename
     return fig
 
 
@@ -187,5 +188,6 @@ def animate_plan(obj: Plan | Evaluation | Any, path: str | Path, *, fps: float =
     add_legend(fig, hop=True, top=heaviest(ev.instance, trees))
     anim = FuncAnimation(fig, show, frames=len(frames), blit=False, repeat=False)
     path = Path(path)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    with atomic_path(path) as tmp:  # a temporary .gif beside it, then a rename
+        anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
     return path

@@ -8,20 +8,23 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-from ...core.instance import Instance, read_instance, read_ocst, read_tree
+from ...core.files import load_json
+from ...core.instance import Instance, read_ocst, read_tree
 from ...core.solution import Solution, Status, Termination
 from ...core.tables import text_table
 from ...dispatch import check_time_limit
 from ...errors import InstanceError, OptionError
 from ...registry import METHODS, Option, method_spec
+from ..outputs import Output, check_outputs, instance_files, write_output, write_stdout
 
 __all__ = [
     "check_output",
+    "command_inputs",
+    "json_output",
     "write_atomically",
     "time_left",
     "seed_type",
@@ -93,7 +96,11 @@ def add_instance_options(p: argparse.ArgumentParser) -> None:
 
 
 def load_instance(args: argparse.Namespace) -> Instance:
-    """Read ``args.file`` in the format asked for (see :func:`add_instance_options`)."""
+    """Read ``args.file`` in the format asked for (see :func:`add_instance_options`).
+
+    Records every file read (the instance, its side files) as ``args.input_files``
+    for :func:`check_output`.
+    """
     path = Path(args.file)
     fmt = args.format
     if fmt == "auto":
@@ -103,7 +110,9 @@ def load_instance(args: argparse.Namespace) -> Instance:
         for opt in ("tree", "hmax", "budget"):
             if getattr(args, opt, None) is not None:
                 raise OptionError(f"--{opt}", "only applies to OCST files; a JSON instance carries its own")
-        return read_instance(path)
+        doc = load_json(path, "instance")
+        args.input_files = instance_files(path, doc)  # the side files are inputs too (no output may name one)
+        return Instance.from_dict(doc, source=str(path), base_dir=path.parent)
     if args.hmax is not None and args.budget is not None:
         raise OptionError("--budget", "give --hmax or --budget, not both")
     tree = None
@@ -163,37 +172,29 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", metavar="OUT", help="also write the JSON result to OUT (never an input file)")
 
 
-def check_output(args: argparse.Namespace, *inputs: str | None) -> None:
-    """Refuse, before any work, an ``-o`` that names an input file or cannot be written."""
+def command_inputs(args: argparse.Namespace, *more: str | os.PathLike[str] | None) -> list[Any]:
+    """Every file the command reads: the instance with its side files (:func:`load_instance` records
+    them), the tree files (``--tree``, ``TREE``), and ``more``."""
+    files: list[Any] = list(getattr(args, "input_files", None) or [getattr(args, "file", None)])
+    files += [getattr(args, "tree", None), getattr(args, "tree_file", None), *more]
+    return [f for f in files if f]
+
+
+def json_output(args: argparse.Namespace) -> Output | None:
+    """The ``-o`` output, if given."""
     out = getattr(args, "output", None)
-    if not out:
-        return
-    target = Path(out)
-    for given in inputs:
-        if given and Path(given).exists() and target.exists() and os.path.samefile(given, target):
-            raise OptionError("-o", f"{out!r} is an input file; refusing to overwrite it")
-    if target.is_dir():
-        raise OptionError("-o", f"{out!r} is a directory")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise OptionError("-o", f"directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        raise OptionError("-o", f"cannot write {out!r}: permission denied")
+    return Output("-o", out) if out else None
 
 
-def write_atomically(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def check_output(args: argparse.Namespace, *outputs: Output | None) -> None:
+    """The one output check (:func:`milp_topo.cli.outputs.check_outputs`): ``-o`` and ``outputs``
+    against every file the command reads, and against each other."""
+    check_outputs([json_output(args), *outputs], command_inputs(args))
+
+
+def write_atomically(path: str | Path, text: str, *, flag: str = "-o") -> None:
+    """Write ``text`` to ``path`` atomically; a failure (a full disk) is one line naming ``flag``."""
+    write_output(Output(flag, str(path)), text)
 
 
 def time_left(args: argparse.Namespace) -> float | None:
@@ -225,12 +226,10 @@ def emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
     if "solve_seconds" in payload and hasattr(args, "started"):
         payload = {**payload, "total_seconds": time.perf_counter() - args.started}
     blob = json.dumps(_finite(payload), indent=1, allow_nan=False, default=str)
-    if getattr(args, "output", None):
-        try:
-            write_atomically(args.output, blob + "\n")
-        except OSError as exc:
-            raise OptionError("-o", f"cannot write {args.output!r}: {exc.strerror or exc}") from None
-    sys.stdout.write((blob if args.json else text) + "\n")
+    out = json_output(args)
+    if out is not None:
+        write_output(out, blob + "\n")
+    write_stdout((blob if args.json else text) + "\n")
 
 
 def _pct(x: float) -> str:
@@ -538,4 +537,4 @@ def emit_text_and_json(args: argparse.Namespace, payload: dict[str, Any], text: 
     """Print ``text``, or the payload as one JSON object with ``--json`` (``-o`` is the caller's)."""
     payload = {**payload, "total_seconds": time.perf_counter() - getattr(args, "started", time.perf_counter())}
     blob = json.dumps(_finite(payload), indent=1, allow_nan=False, default=str)
-    sys.stdout.write((blob if args.json else text) + "\n")
+    write_stdout((blob if args.json else text) + "\n")

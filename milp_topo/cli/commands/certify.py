@@ -43,8 +43,8 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_output(args, args.file, getattr(args, "tree", None))
     instance = load_instance(args)
+    check_output(args)  # -o against the instance, its side files and the tree file, before any solve
     left = time_left(args)  # the limit bounds the whole command: half of what is left for each method
     milp_options = verbose_options(args, "milp", {})
     with showing_progress(args, label="certify", log=bool(milp_options.get("tee"))):

@@ -50,8 +50,8 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_output(args, args.file, args.tree_file, getattr(args, "tree", None))
     instance = load_instance(args)
+    check_output(args)  # -o against the instance, its side files and the tree files
     edges, tree_root = read_tree(args.tree_file, instance)
     root = args.root if args.root is not None else (instance.root if instance.root is not None else tree_root)
     if root is None:

@@ -19,6 +19,7 @@ import argparse
 import sys
 
 from ...errors import OptionError
+from ..outputs import Output, check_outputs, write_stdout
 from ._common import positive_int, time_limit_type
 
 NAME = "experiment"
@@ -93,7 +94,9 @@ def _method_list(names: list[str]) -> list[str]:
 def configure(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("kind", choices=KINDS, help="fig1, fig2 or sweep")
-    p.add_argument("--out", required=True, metavar="FILE", help="results file, .csv or .parquet (appended to)")
+    p.add_argument(
+        "--out", metavar="FILE", help="results file, .csv or .parquet (appended to); required but with --list-methods"
+    )
     p.add_argument("--sizes", type=_int_list, metavar="N", help="sizes n, e.g. 3..15 or 16..30:2 (sweep: required)")
     p.add_argument("--hmax", type=_hmax_list, metavar="H", help="budget caps: 1,3,10 (default) or unlimited")
     p.add_argument("--instances", type=positive_int, metavar="K", help="instances per size (default 50)")
@@ -145,8 +148,12 @@ def run(args: argparse.Namespace) -> int:
     from ...experiments.run import KEY_COLUMNS, PRESETS, ExperimentError, available_methods, plan_tasks, run_experiment
 
     if args.list_methods:
-        print("\n".join(_method_list(available_methods())))
+        write_stdout("\n".join(_method_list(available_methods())) + "\n")
         return 0
+    if not args.out:
+        raise OptionError("--out", "required: the results file to write (.csv or .parquet)")
+    # The one output check (a directory, a missing folder, no permission); the file is appended to, not replaced.
+    check_outputs([Output("--out", args.out)], [])
     preset = PRESETS[args.kind]
     sizes = args.sizes if args.sizes is not None else preset["sizes"]
     if sizes is None:

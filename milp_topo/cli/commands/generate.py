@@ -27,15 +27,12 @@ Example:  milp-topo generate --traffic teams --nodes 40 --hmax 10 --seed 3 -o te
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import os
-import tempfile
-from pathlib import Path
 
 from ...core.limits import MAX_LIMIT
 from ...core.traffic import BUDGET_MODELS, TRAFFIC_KINDS, TREE_KINDS, default_tree, make_instance
 from ...errors import OptionError
+from ..outputs import Output, check_outputs, write_output, write_stdout
 
 NAME = "generate"
 HELP = "write a seeded random instance file with a traffic pattern (uniform, teams, gravity, ...)"
@@ -77,30 +74,47 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    _check_numbers(args)
+    n, seed, hmax = _check_numbers(args)
+    out = Output("-o", args.output, overwrite=args.force)
     if args.mission is not None:
-        from ...mission.generate import run_generate
-
-        return run_generate(args, _write_atomic)
+        return _run_mission(args, n, seed, hmax, out)
     if args.traffic is None:
         raise OptionError("--traffic", "required (or --mission KIND)")
-    n, seed, hmax = _check_numbers(args)
     tree = args.tree if args.tree is not None else default_tree(args.traffic)
-    path = Path(args.output)
-    if path.is_dir():
-        raise OptionError("-o", f"{path} is a directory")
-    if path.exists() and not args.force:
-        raise OptionError("-o", f"{path} exists; pass --force to overwrite it")
+    check_outputs([out], [])  # the one output check: a directory, a missing folder, an existing file without --force
     try:
         inst = make_instance(args.traffic, n, seed=seed, hmax=hmax, tree=tree, budget_model=args.budget_model)
     except OptionError as exc:
         raise OptionError(_FLAGS.get(exc.option, exc.option), exc.problem) from None
     small = n < _PRETTY_BELOW
     doc = inst.to_dict(flows_as="list" if small else "matrix")
-    text = json.dumps(doc, indent=1 if small else None, allow_nan=False) + "\n"
-    _write_atomic(path, text, force=args.force)
+    write_output(out, json.dumps(doc, indent=1 if small else None, allow_nan=False) + "\n")
     budgets = "unlimited budgets" if hmax is None else f"hmax {hmax} ({args.budget_model} budgets)"
-    print(f"wrote {path}: {args.traffic} traffic, {n} nodes, {tree} tree, root {inst.root}, {budgets}, seed {seed}")
+    write_stdout(
+        f"wrote {out.path}: {args.traffic} traffic, {n} nodes, {tree} tree, root {inst.root}, {budgets}, seed {seed}\n"
+    )
+    return 0
+
+
+def _run_mission(args: argparse.Namespace, n: int, seed: int, hmax: int | None, out: Output) -> int:
+    """``generate --mission KIND``: a seeded mission (:func:`milp_topo.mission.generate.make_mission`)."""
+    from ...mission.generate import make_mission
+
+    if args.traffic is not None:
+        raise OptionError("--traffic", "a mission's phases choose their own traffic; give --mission or --traffic")
+    if args.tree is not None or args.budget_model != "uniform":
+        raise OptionError("--tree" if args.tree is not None else "--budget-model", "does not apply to --mission")
+    check_outputs([out], [])
+    try:
+        doc = make_mission(args.mission, n, seed=seed, hmax=hmax)
+    except OptionError as exc:
+        flag = {"n": "--nodes", "seed": "--seed", "hmax": "--hmax"}.get(exc.option, exc.option)
+        raise OptionError(flag, exc.problem) from None
+    write_output(out, json.dumps(doc, indent=1 if n < _PRETTY_BELOW else None, allow_nan=False) + "\n")
+    phases = len(doc["phases"])
+    write_stdout(
+        f"wrote {out.path}: {args.mission} mission, {n} nodes, {phases} phases, root {doc['root']}, seed {seed}\n"
+    )
     return 0
 
 
@@ -140,43 +154,3 @@ def _integer(text: str, flag: str) -> int:
         if text.strip().lstrip("+-").isdigit():
             raise OptionError(flag, f"far too many digits: {_short(text)}") from None
         raise OptionError(flag, f"expected an integer, got {_short(text)!r}") from None
-
-
-def _write_atomic(path: Path, text: str, *, force: bool) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then move it into place.
-
-    Without ``force`` the move is a hard link, which fails if ``path`` appeared
-    in the meantime, so a file is never overwritten by accident.
-    """
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise OptionError("-o", f"cannot write {path}: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        if force:
-            os.replace(tmp, path)
-        else:
-            try:
-                os.link(tmp, path)
-            except FileExistsError:
-                raise OptionError("-o", f"{path} exists; pass --force to overwrite it") from None
-            except OSError:  # no hard links on this file system: check, then rename
-                if path.exists():
-                    raise OptionError("-o", f"{path} exists; pass --force to overwrite it") from None
-                os.replace(tmp, path)
-    except OSError as exc:
-        raise OptionError("-o", f"cannot write {path}: {exc.strerror or exc}") from None
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

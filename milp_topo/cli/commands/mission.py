@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
+from ..outputs import Output, instance_files, picture_errors
 from ._common import check_output, emit, positive_int, seed_type, time_left, time_limit_type
 
 NAME = "mission"
@@ -36,14 +38,23 @@ ORDER = 19
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="mission file (an instance JSON with 'phases')")
     p.add_argument("--policy", default="myopic", metavar="P", help="myopic (default), reserve, lookahead or exact")
-    p.add_argument("--method", default="milp", metavar="M", help="the method of every phase's solve (default milp)")
+    p.add_argument(
+        "--method",
+        default=None,
+        metavar="M",
+        help="myopic, reserve, lookahead: the method of every phase's solve (default milp); not with exact",
+    )
     p.add_argument("--time-limit", type=time_limit_type, metavar="S", help="seconds for the whole command")
     p.add_argument("--seed", type=seed_type, default=None, metavar="S", help="seed passed to every solve")
     p.add_argument(
         "--fraction", type=float, default=None, metavar="F", help="reserve: share of the energy left, (0, 1]"
     )
     p.add_argument(
-        "--candidates", type=positive_int, default=5, metavar="K", help="lookahead: Pareto points tried per phase"
+        "--candidates",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="lookahead: Pareto points tried per phase (default 5)",
     )
     p.add_argument("--json", action="store_true", help="print exactly one JSON object to stdout")
     p.add_argument("-o", "--output", metavar="OUT", help="also write the JSON result to OUT (never an input file)")
@@ -52,13 +63,16 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ...mission import read_mission, run_mission
+    from ...core.files import load_json
+    from ...mission import run_mission
+    from ...mission.model import mission_from_dict
 
-    check_output(args, args.file)
-    for flag in ("plot", "animate"):
-        if getattr(args, flag):
-            check_output(argparse.Namespace(output=getattr(args, flag)), args.file)
-    mission = read_mission(args.file)
+    plot = Output("--plot", args.plot, "picture") if args.plot else None
+    animate = Output("--animate", args.animate, "gif") if args.animate else None
+    doc = load_json(args.file, "mission")
+    args.input_files = instance_files(args.file, doc)  # the phases' side files are inputs too
+    check_output(args, plot, animate)  # every output checked before the mission is planned
+    mission = mission_from_dict(doc, source=str(args.file), base_dir=Path(args.file).parent)
     result = run_mission(
         mission,
         policy=args.policy,
@@ -68,14 +82,16 @@ def run(args: argparse.Namespace) -> int:
         fraction=args.fraction,
         candidates=args.candidates,
     )
-    if args.plot:
+    if plot is not None:
         from ...mission.draw import plot_policies
 
-        plot_policies([result], args.plot, title=mission.name)
-    if args.animate and result.phases:
+        with picture_errors(plot):  # written atomically: a failure keeps the old file
+            plot_policies([result], plot.path, title=mission.name)
+    if animate is not None and result.phases:
         from ...mission.draw import animate_mission
 
-        animate_mission(result, args.animate)
+        with picture_errors(animate):
+            animate_mission(result, animate.path)
     emit(args, result.to_dict(), format_mission(result))
     return 0
 

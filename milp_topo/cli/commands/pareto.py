@@ -13,10 +13,8 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import os
-from pathlib import Path
 
-from ...errors import OptionError
+from ..outputs import Output, picture_errors, picture_formats
 from ..progress_display import add_progress_options, showing_progress, verbose_options
 from ._common import (
     add_instance_options,
@@ -55,14 +53,9 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ...experiments.pareto import pareto_frontier
 
-    check_output(args, args.file, getattr(args, "tree", None))
-    if args.plot:
-        _check_plot(args.plot, [args.file, getattr(args, "tree", None)])
-        if args.output and Path(args.output).resolve() == Path(args.plot).resolve():
-            raise OptionError("--plot", f"{args.plot!r} is also the CSV of -o; give two files")
     instance = apply_limits(load_instance(args), args)
-    if args.plot:
-        _check_plot(args.plot, [_side_file(args.file)])  # the flow_matrix file the instance names, if any
+    plot = Output("--plot", args.plot, "picture") if args.plot else None
+    check_output(args, plot)  # -o and --plot against the inputs (side files included) and each other
     options = verbose_options(args, args.method, {})
     with showing_progress(args, label="pareto", log=bool(options.get("tee"))):
         frontier = pareto_frontier(instance, method=args.method, root=args.root, time_limit=time_left(args), **options)
@@ -75,50 +68,18 @@ def run(args: argparse.Namespace) -> int:
         writer.writeheader()
         writer.writerows(frontier.rows())
         write_atomically(args.output, buf.getvalue())
-    if args.plot:
+    if plot is not None:
         from ...experiments.pareto_plot import plot_frontier
 
-        plot_frontier(frontier, greedy, path=args.plot, title=instance.name)
+        with picture_errors(plot):  # written atomically: a failure keeps the old file
+            plot_frontier(frontier, greedy, path=args.plot, title=instance.name)
     emit_text_and_json(args, frontier.to_dict(), _table(frontier, instance.name))
     return 0
 
 
 def plot_formats() -> list[str]:
     """The picture formats ``--plot`` writes: matplotlib's, except ``pgf`` (which needs a LaTeX installation)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    return sorted(set(FigureCanvasAgg.get_supported_filetypes()) - {"pgf"})
-
-
-def _check_plot(plot: str, inputs: list[str | None]) -> None:
-    """Refuse, in one line and before any work, a ``--plot`` path that is no picture or would overwrite an input."""
-    target = Path(plot)
-    formats = plot_formats()
-    ext = target.suffix.lower().lstrip(".")
-    if ext not in formats:
-        got = f"extension .{ext}" if ext else "no extension"
-        raise OptionError("--plot", f"{plot!r} has {got}; the picture's format is its extension: {', '.join(formats)}")
-    for given in inputs:
-        if given and target.exists() and Path(given).exists() and os.path.samefile(given, target):
-            raise OptionError("--plot", f"{plot!r} is an input file; refusing to overwrite it")
-    if target.is_dir():
-        raise OptionError("--plot", f"{plot!r} is a directory")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise OptionError("--plot", f"directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        raise OptionError("--plot", f"cannot write {plot!r}: permission denied")
-
-
-def _side_file(path: str) -> str | None:
-    """The ``flow_matrix`` side file a JSON instance names (relative to the instance file), else ``None``."""
-    from ...core.files import load_json
-
-    if Path(path).suffix.lower() != ".json":
-        return None
-    doc = load_json(path, "instance")
-    side = doc.get("flow_matrix") if isinstance(doc, dict) else None
-    return str(Path(path).parent / side) if isinstance(side, str) else None
+    return picture_formats()
 
 
 def _table(frontier, name: str) -> str:

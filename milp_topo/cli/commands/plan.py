@@ -23,6 +23,7 @@ from ...dispatch import resolve_root, solve
 from ...errors import OptionError, SolverBug
 from ...plan import Plan, ScheduleError, build_plan, format_plan, simulate
 from ...registry import METHODS
+from ..outputs import Output, picture_errors
 from ._common import (
     add_instance_options,
     add_method_options,
@@ -75,9 +76,8 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    _check_picture_paths(args)  # before solving, which may take long
-    check_output(args, args.file, args.tree_file, getattr(args, "tree", None))
     instance = load_instance(args)
+    check_output(args, *_picture_outputs(args))  # before solving, which may take long
     header: list[tuple[str, str]] = []
     extra: dict[str, object] = {}
     if args.tree_file is not None:
@@ -145,27 +145,22 @@ def run(args: argparse.Namespace) -> int:
 _PICTURES = ("draw", "frames", "animate")
 
 
-def _check_picture_paths(args: argparse.Namespace) -> None:
-    for opt in _PICTURES:
-        out = getattr(args, opt)
-        if not out:
-            continue
-        path = Path(out)
-        if not path.parent.is_dir():
-            raise InstanceError(out, f"--{opt}", f"directory {str(path.parent)!r} does not exist")
-        if opt == "animate" and path.suffix.lower() != ".gif":
-            raise InstanceError(out, "--animate", "the animation is written as a GIF: give a .gif file")
+def _picture_outputs(args: argparse.Namespace) -> list[Output]:
+    """``--draw``, ``--frames`` (any format matplotlib writes) and ``--animate`` (a GIF), as given."""
+    return [
+        Output(f"--{opt}", getattr(args, opt), "gif" if opt == "animate" else "picture")
+        for opt in _PICTURES
+        if getattr(args, opt)
+    ]
 
 
 def _pictures(args: argparse.Namespace, plan: Plan) -> None:
-    wanted = [(opt, getattr(args, opt)) for opt in _PICTURES if getattr(args, opt)]
+    wanted = _picture_outputs(args)
     if not wanted:
         return
     from ...plan import draw  # matplotlib is imported only when a picture is asked for
 
-    writers = {"draw": draw.draw_trees, "frames": draw.draw_frames, "animate": draw.animate_plan}
-    for opt, out in wanted:
-        try:
-            writers[opt](plan, Path(out))
-        except (OSError, ValueError) as exc:
-            raise InstanceError(out, f"--{opt}", f"cannot write the picture: {exc}") from None
+    writers = {"--draw": draw.draw_trees, "--frames": draw.draw_frames, "--animate": draw.animate_plan}
+    for out in wanted:
+        with picture_errors(out):  # each written atomically: a failure keeps the old file
+            writers[out.flag](plan, Path(out.path))

@@ -15,8 +15,10 @@ repeated keys dropped but the first, each with a warning.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ...errors import OptionError
+from ..outputs import Output, check_outputs, write_stdout
 
 NAME = "report"
 HELP = "figures (PNG, SVG) and Markdown tables from experiment results"
@@ -45,10 +47,27 @@ def run(args: argparse.Namespace) -> int:
     bad = [f for f in formats if f not in ("png", "svg", "pdf")]
     if bad or not formats:
         raise OptionError("--formats", f"expected png, svg or pdf, got {args.formats!r}")
+    _check_paths(args, formats)
     with warnings_to_stderr():
         paths = write_report(
             args.results, args.out, formats=formats, command=args.command, comparison_path=args.paper_comparison
         )
-    for path in paths:
-        print(path)
+    write_stdout("".join(f"{path}\n" for path in paths))
     return 0
+
+
+#: The files ``write_report`` may write into DIR (figures in every format asked for, and the tables).
+FIGURES = ("fig1_traffic", "traffic_all_sizes", "gap_to_exact", "solve_time", "fig2_roots", "gap_to_bound")
+TABLES = ("summary.md", "gap_to_bound.md", "paper_comparison.md")
+
+
+def _check_paths(args: argparse.Namespace, formats: list[str]) -> None:
+    """The one output check: DIR, the files it may get and ``--paper-comparison``, against the results read."""
+    out = Path(args.out)
+    outputs = [Output("--out", args.out, "dir")]
+    outputs += [Output("--out", str(out / f"{name}.{ext}")) for name in FIGURES for ext in formats]
+    outputs += [Output("--out", str(out / name)) for name in TABLES if name != "paper_comparison.md"]
+    comparison = args.paper_comparison or str(out / "paper_comparison.md")
+    outputs.append(Output("--paper-comparison" if args.paper_comparison else "--out", comparison))
+    # A file whose folder does not exist yet (write_report creates it) can be no input.
+    check_outputs([o for o in outputs if o.kind == "dir" or Path(o.path).parent.is_dir()], args.results)

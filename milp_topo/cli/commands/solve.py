@@ -67,8 +67,8 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_output(args, args.file, getattr(args, "tree", None))
     instance = apply_limits(load_instance(args), args)
+    check_output(args)  # -o against the instance, its side files and the tree file, before any solve
     options = verbose_options(args, args.method, method_options(args, args.method))
     with contextlib.ExitStack() as stack:
         stack.enter_context(showing_progress(args, label="solve", log=bool(options.get("tee"))))

@@ -48,6 +48,7 @@ from typing import Any
 
 import pandas as pd
 
+from ..errors import OptionError
 from ..registry import METHODS
 from .executors import cores, progress_bar, run_dask, run_processes
 from .results import (
@@ -242,6 +243,19 @@ def run_experiment(
     path = None if out is None else Path(out)
     failures: list[tuple[Task, str]] = []
     workers = workers or cores()
+    existed = path is not None and path.exists()
+    try:
+        return _run(tasks, path, workers, scheduler, progress, wait, failures)
+    except OSError as exc:  # a full disk, a file system gone read-only: one line, no empty file left
+        if path is not None and not existed:
+            with contextlib.suppress(OSError):
+                if path.stat().st_size == 0:
+                    path.unlink()
+        raise OptionError("--out", f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+
+def _run(tasks, path, workers, scheduler, progress, wait, failures) -> pd.DataFrame:
+    """:func:`run_experiment`'s body (its caller turns a failed write into one line)."""
     with contextlib.ExitStack() as stack:
         if path is None:
             existing = _normalise(pd.DataFrame(columns=COLUMNS))

@@ -12,6 +12,7 @@ The columns, reading and locking are :mod:`milp_topo.experiments.results`'.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import os
@@ -126,8 +127,14 @@ class Sink:
     def _append(self, data: bytes) -> None:
         assert self._fd is not None
         view = memoryview(data)
-        while view:  # a regular file takes it in one write, short of a full disk
-            view = view[os.write(self._fd, view) :]
+        start = os.lseek(self._fd, 0, os.SEEK_END)
+        try:
+            while view:  # a regular file takes it in one write, short of a full disk
+                view = view[os.write(self._fd, view) :]
+        except OSError:
+            with contextlib.suppress(OSError):  # a full disk: no half row left behind
+                os.ftruncate(self._fd, start)
+            raise
 
     def add(self, row: dict[str, Any]) -> None:
         self.rows.append(row)

@@ -27,7 +27,7 @@ from .core import progress
 from .core.evaluate import evaluate
 from .core.instance import Instance, NodeId
 from .core.lower_bounds import cheap_bound, reported_bound
-from .core.result import Deadline, RawResult, Status, Termination, is_positive_seconds
+from .core.result import Deadline, RawResult, Status, Termination, TimeUp, is_positive_seconds
 from .core.solution import Solution, bound_meets, finalize, settle
 from .core.trees import root_tree
 from .errors import OptionError
@@ -178,12 +178,27 @@ def solve(
 FINAL_GRACE = 2.0  # seconds the final check may take past the method's deadline
 
 
+def _timed_out(instance: Instance, root: int) -> RawResult:
+    """The initial tree (when it meets the limits), stopped by the time limit: a method's deadline reached it."""
+    parent = instance.initial_parent(root)
+    info = {"stopped_after": "a stage that ran out of time (TimeUp)"}
+    if evaluate(instance, parent).feasible:
+        return RawResult(parent, Termination.TIME_LIMIT, info=info)
+    reason = "the time limit ran out before any tree was found, and the initial tree breaks a limit"
+    return RawResult(None, Termination.TIME_LIMIT, info=info, reason=reason)
+
+
 def _index(sol: Solution) -> int:
     return sol.instance.index[sol.root]
 
 
 def _run(fn, method: str, instance: Instance, root: int, deadline: Deadline, seed, opts, t0: float) -> Solution:
-    raw = fn(instance, root, deadline=deadline, seed=seed, **opts)
+    try:
+        raw = fn(instance, root, deadline=deadline, seed=seed, **opts)
+    except TimeUp:
+        # A method should turn its deadline into a result itself; one that lets TimeUp
+        # out still ends in a checked answer: the initial tree, stopped by the time limit.
+        raw = _timed_out(instance, root)
     check = Deadline(None if deadline.at is None else max(deadline.at, time.perf_counter()) + FINAL_GRACE)
     return finalize(instance, raw, method=method, seconds=time.perf_counter() - t0, root=root, deadline=check)
 

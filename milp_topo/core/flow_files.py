@@ -29,6 +29,8 @@ def flow_matrix_field(raw: Any, n: int, source: str, base_dir: Path) -> np.ndarr
     """The document's ``flow_matrix``: rows in node order, or the name of a ``.npy``/``.csv`` side file."""
     where = "flow_matrix"
     if isinstance(raw, str):
+        if not raw.strip():
+            raise InstanceError(source, where, f"expected a .npy or .csv file name, got {show(raw)}")
         a, note = read_matrix_file(base_dir / raw, n, source), f" (in {raw})"
     elif isinstance(raw, list):
         a, note = array_from_rows(raw, n, source, where), ""

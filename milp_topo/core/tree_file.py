@@ -54,6 +54,8 @@ def tree_from_document(
     """Validate a decoded tree document; see :func:`read_tree`."""
     if not isinstance(doc, Mapping) or ("edges" not in doc and "parent" not in doc):
         raise InstanceError(source, "<top level>", "expected a JSON object with 'edges' or 'parent'")
+    if "edges" in doc and "parent" in doc:  # two trees, maybe different: never pick one silently
+        raise InstanceError(source, "edges", "give either 'edges' or 'parent', not both")
 
     def lookup(value: Any, where: str) -> int:
         try:

@@ -234,7 +234,11 @@ def _phase(item: Any, t: int, count: int, base: Instance, skeleton: dict, source
     duration = item.get("duration", 1.0)
     if isinstance(duration, bool) or not isinstance(duration, int | float):
         raise InstanceError(source, f"{where}.duration", f"expected a positive number, got {_short(duration)}")
-    if not (math.isfinite(float(duration)) and float(duration) > 0):
+    try:
+        as_float = float(duration)
+    except OverflowError:  # an integer past the float range
+        as_float = math.inf
+    if not (math.isfinite(as_float) and as_float > 0):
         raise InstanceError(source, f"{where}.duration", f"must be positive and finite, got {_short(duration)}")
     if "flows" in item and "flow_matrix" in item:
         raise InstanceError(source, f"{where}.flow_matrix", "give either flows or flow_matrix, not both")
@@ -294,7 +298,7 @@ def _slice_of(path: Path, t: int, count: int, base: Instance, source: str, where
         raise InstanceError(
             source,
             f"{where}.flow_matrix[{i}][{i}] (in {path.name})",
-            f"flow from a node to itself must be 0, got {m[i, i]!r}",
+            f"flow from a node to itself must be 0, got {float(m[i, i])!r}",
         )
     try:
         return replace(base, flows=m).flows  # the instance's own rate rules
@@ -302,8 +306,27 @@ def _slice_of(path: Path, t: int, count: int, base: Instance, source: str, where
         raise InstanceError(source, f"{where}.flow_matrix (in {path.name}): {exc.field}", exc.problem) from None
 
 
+#: The largest weighted total accepted: sums of ``d_t T_t`` stay far from the float range's end.
+MAX_WEIGHTED_TOTAL = 1e300
+
+
 def _check_scale(mission: Mission) -> None:
-    """Every phase's flows, divided by the mission's one scale, must still be valid rates."""
+    """Every phase's flows, divided by the mission's one scale, must still be valid rates; the
+    weighted total ``sum_t d_t T_t`` of every sequence must be a finite float (in the user's units
+    and in the normalised ones): the same one-line refusal as a rate that overflows."""
+    total = 0.0
+    hops = max(mission.n - 1, 1)  # no pair is further apart than n - 1 hops
+    scale = max(mission.flow_scale, 1.0)
+    for t, phase in enumerate(mission.phases):
+        most = float(phase.flows.sum()) / mission.flow_scale * hops * scale  # T_t of any tree, at most
+        total += phase.duration * most
+        if not total <= MAX_WEIGHTED_TOTAL:
+            raise InstanceError(
+                mission.source,
+                f"phases[{t}].duration",
+                f"{_short(phase.duration)} times the phase's traffic takes the mission's weighted total past "
+                f"{MAX_WEIGHTED_TOTAL:g} (floats overflow): give the durations in a larger unit",
+            )
     for t in range(len(mission.phases)):
         try:
             mission.phase_instance(t)

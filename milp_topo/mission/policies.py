@@ -124,9 +124,9 @@ def run_mission(
     for name, value in given.items():
         users = POLICY_OPTIONS.get(name, ("myopic", "reserve", "lookahead"))
         if value is not None and policy not in users:
-            raise OptionError(
-                name, f"applies to the {' and '.join(users)} polic{'y' if len(users) == 1 else 'ies'}, not {policy!r}"
-            )
+            names = users[0] if len(users) == 1 else f"{', '.join(users[:-1])} and {users[-1]}"
+            plural = "policy" if len(users) == 1 else "policies"
+            raise OptionError(name, f"applies to the {names} {plural}, not {policy!r}")
     spec = method_spec("milp" if method is None else method)
     limit = check_time_limit(time_limit)
     seed = check_seed(seed)
@@ -138,8 +138,9 @@ def run_mission(
         candidates = 5
     if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 1:
         raise OptionError("candidates", f"expected an integer >= 1, got {candidates!r}")
-    # The policy stops at 85% of the limit: every solve may overrun its share by its final check.
-    deadline = Deadline.after(None if limit is None else 0.85 * limit)
+    # The policy stops at 85% of the limit (every solve may overrun its share by its final
+    # check), less the final replay of every phase, measured on the first phase's initial tree.
+    deadline = Deadline.after(None if limit is None else 0.85 * limit - _replay_reserve(mission, limit))
     runner = _Runner(mission, spec.name, spec.exact and tie_break, options, seed, deadline)
     if policy == "exact":
         from .exact import solve_exact
@@ -168,6 +169,13 @@ def run_mission(
         {"fraction": fraction} if policy == "reserve" else {"candidates": candidates} if policy == "lookahead" else {}
     )
     return _finish(mission, policy, spec.name, trees, reason, t0, runner, info=info, bound=bound)
+
+
+def _replay_reserve(mission: Mission, limit: float) -> float:
+    """Seconds to keep for the final replay (evaluator and simulator on every phase): at most half the limit."""
+    t = time.perf_counter()
+    replay(mission, [mission.base.initial_parent(mission.root_index)])
+    return min(1.5 * (time.perf_counter() - t) * len(mission.phases), 0.5 * limit)
 
 
 def _reserve_shares(mission: Mission, fraction: float | None) -> list[float]:
@@ -245,6 +253,13 @@ class _Runner:
         budgets = self.mission.base.budgets if budgets is None else budgets
         root = self.mission.root_index
         for t in range(t0, P):
+            if deadline.expired():
+                stay = self._stay(t, parent, budgets, spent)
+                if stay is not None:  # out of time: the phase keeps its tree (no solve, no hop)
+                    self.timed_out = True
+                    trees.append(stay.parent)
+                    parent = stay.parent
+                    continue
             cap = None
             if reserve is not None:
                 energy = sum(2 * n if b is None else b for v, b in enumerate(budgets) if v != root)
@@ -259,6 +274,12 @@ class _Runner:
             spent += got.total_hops
         return trees, None
 
+    def _stay(self, t: int, parent, budgets, spent: int) -> Evaluation | None:
+        """Phase ``t`` keeping its initial tree, when that meets the phase's limits (else ``None``)."""
+        inst = self.instance(t, parent, budgets, spent)
+        stay = evaluate(inst, inst.initial_parent(inst.root_index()))
+        return stay if stay.feasible else None
+
     def lookahead(self, k: int):
         from ..experiments.pareto import pareto_frontier
 
@@ -267,6 +288,10 @@ class _Runner:
         parent, budgets, spent = None, m.base.budgets, 0
         trees: list[np.ndarray] = []
         for t in range(P):
+            if self.deadline.expired():
+                # out of time: the later phases as myopic would plan them with none (each keeps its tree)
+                rest, why = self.rollout(t, parent, budgets, spent, self.deadline)
+                return trees + rest, why
             phase_deadline = self.deadline.share(1.0 / (P - t))
             inst = self.instance(t, parent, budgets, spent)
             if t == P - 1:
@@ -288,6 +313,8 @@ class _Runner:
                 points = [points[int(i)] for i in np.unique(np.round(np.linspace(0, len(points) - 1, k)))]
             best = None
             for j, p in enumerate(points):
+                if best is not None and phase_deadline.expired():
+                    break  # the phase's time is spent: the best candidate scored so far
                 ev = p.solution.evaluation
                 after = tuple(None if b is None else b - int(ev.movement[v]) for v, b in enumerate(budgets))
                 share = phase_deadline.share(1.0 / (len(points) - j))

@@ -75,8 +75,14 @@ class PhaseResult:
         return self.evaluation.feasible
 
     def remaining_energy(self) -> int | None:
-        """The team's energy left after the phase (sum of finite budgets; ``None`` if every budget is unlimited)."""
-        finite = [b for b in self.budgets_after if b is not None]
+        """The team's energy left after the phase: the finite budgets of every robot but the root.
+
+        The root never moves, so its budget is no energy the team can spend (the
+        reserve policy's ``E_t`` leaves it out too).  ``None`` if every other
+        robot's budget is unlimited.
+        """
+        root = self.evaluation.root_index
+        finite = [b for v, b in enumerate(self.budgets_after) if b is not None and v != root]
         return int(sum(finite)) if finite else None
 
     def to_dict(self) -> dict[str, Any]:

@@ -123,6 +123,22 @@ def load_instance(args: argparse.Namespace) -> Instance:
     return read_ocst(path, tree=tree, budgets=args.budget, hmax=args.hmax, seed=seed)
 
 
+def check_tree_root(tree_file: str, tree_root: Any, instance: Instance, root: Any, *, explicit: bool) -> None:
+    """Refuse a tree file whose root differs from the instance's (a tree of another root, never dropped silently).
+
+    An explicit ``--root`` wins: the tree is then read as the undirected tree it is.
+    """
+    if explicit or tree_root is None or root is None:
+        return
+    if instance.resolve(tree_root) != instance.resolve(root):
+        raise InstanceError(
+            tree_file,
+            "root",
+            f"the tree's root {tree_root!r} differs from the instance's root {root!r}; "
+            "pass --root to evaluate it at a root of your choice",
+        )
+
+
 def add_root_options(p: argparse.ArgumentParser) -> None:
     """``--root`` and ``--seed``."""
     p.add_argument(
@@ -479,7 +495,22 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
             raise OptionError(flag, f"applies to --method {' or '.join(takers)}, not {method!r}")
         option = takers[method]
         options[name] = (not option.default) if option.kind == "bool" else value
+    if isinstance(options.get("threads"), int):
+        from ...experiments.executors import cores
+
+        if options["threads"] > cores():  # more threads than cores only share them (and HiGHS ignores huge counts)
+            print(
+                f"milp-topo: note: --threads {_short_number(options['threads'])}: using {cores()} "
+                "(the cores this process may use)",
+                file=sys.stderr,
+            )
+            options["threads"] = cores()
     return options
+
+
+def _short_number(value: int) -> str:
+    text = str(value)
+    return text if len(text) <= 20 else f"{text[:8]}...({len(text)} digits)"
 
 
 _limit_type = integer_type(0, none_word="none")

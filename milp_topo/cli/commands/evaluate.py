@@ -23,6 +23,7 @@ from ._common import (
     add_instance_options,
     add_output_options,
     check_output,
+    check_tree_root,
     command_seconds,
     emit,
     format_solution,
@@ -56,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     root = args.root if args.root is not None else (instance.root if instance.root is not None else tree_root)
     if root is None:
         raise InstanceError(args.tree_file, "root", "neither the instance nor the tree names a root; pass --root")
+    check_tree_root(args.tree_file, tree_root, instance, root, explicit=args.root is not None)
     t0 = time.perf_counter()
     ev = evaluate(instance, edges, root=root)
     # The bound solve's final check reports (the cascade, its gap-only stages aimed at this tree's cost).

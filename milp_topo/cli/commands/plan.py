@@ -29,6 +29,7 @@ from ._common import (
     add_method_options,
     add_output_options,
     check_output,
+    check_tree_root,
     command_seconds,
     emit,
     format_solution,
@@ -91,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         if args.root is not None:
             root = resolve_root(instance, args.root, args.seed)
         elif instance.root is not None:
+            check_tree_root(args.tree_file, tree_root, instance, instance.root, explicit=False)
             root = instance.root_index()
         elif tree_root is not None:
             root = instance.resolve(tree_root)

@@ -114,6 +114,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # the machine's, not ours (a name too long, a vanished folder): one line
+        name = f" {str(exc.filename)[:80]!r}" if getattr(exc, "filename", None) else ""
+        print(f"milp-topo: error:{name} {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except SolverBug as exc:  # a solver contradicting the evaluator: never expected
         print(f"milp-topo: internal check failed: {exc}", file=sys.stderr)
         return EXIT_SOLVER_BUG

@@ -72,6 +72,10 @@ def picture_formats() -> list[str]:
     return sorted(set(FigureCanvasAgg.get_supported_filetypes()) - {"pgf"})
 
 
+def _short(path: str, limit: int = 80) -> str:
+    return path if len(path) <= limit else f"{path[:40]}...{path[-20:]} ({len(path)} characters)"
+
+
 def _same(a: Path, b: Path) -> bool:
     """Whether two paths name one file (links included); paths that do not exist are compared by name."""
     try:
@@ -79,7 +83,10 @@ def _same(a: Path, b: Path) -> bool:
             return os.path.samefile(a, b)
     except OSError:
         pass
-    return os.path.realpath(a) == os.path.realpath(b)
+    try:
+        return os.path.realpath(a) == os.path.realpath(b)
+    except (OSError, ValueError):
+        return False
 
 
 def check_outputs(outputs: Sequence[Output | None], inputs: Iterable[str | os.PathLike[str] | None]) -> None:
@@ -93,7 +100,10 @@ def check_outputs(outputs: Sequence[Output | None], inputs: Iterable[str | os.Pa
     given = [o for o in outputs if o is not None and o.path]
     read = [Path(p) for p in inputs if p]
     for out in given:
-        _check_one(out)
+        try:
+            _check_one(out)
+        except OSError as exc:  # a name too long, a loop of links, ...
+            raise OptionError(out.flag, f"cannot write {_short(out.path)!r}: {exc.strerror or exc}") from None
         target = Path(out.path)
         for path in read:
             if _same(target, path):

@@ -69,6 +69,8 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--write", action="store_true", help="write benchmarks/results/bench_best_root.md")
     p.add_argument("--sizes", type=int, nargs="*", default=[60, 100])
+    p.add_argument("--no-unlimited", action="store_true", help="only the runs with a time limit")
+    p.add_argument("--out", default="bench_best_root.md", help="file name under benchmarks/results/")
     args = p.parse_args()
     work = Path(tempfile.mkdtemp(prefix="bench_best_root_"))
     lines = [
@@ -93,6 +95,8 @@ def main() -> None:
             env={**os.environ, "PYTHONPATH": str(ROOT)},
         )
         for limit in limits:
+            if limit is None and args.no_unlimited:
+                continue
             extra = [] if limit is None else ["--time-limit", str(limit)]
             repeats = 1 if limit is None and n >= 100 else args.repeats
             now, own, base = [], [], []
@@ -109,7 +113,7 @@ def main() -> None:
             print(row, flush=True)
             lines.append(row)
     if args.write:
-        out = ROOT / "benchmarks" / "results" / "bench_best_root.md"
+        out = ROOT / "benchmarks" / "results" / args.out
         out.write_text("\n".join(lines) + "\n")
         print(f"wrote {out}")
 

@@ -116,8 +116,9 @@ def solve(
     seed : int, optional
         Seed for ``root="random"`` and for randomised methods.
     time_limit : float, optional
-        Seconds in total (for ``best``: shared out over the roots, the first
-        ones getting at least half of what is left).
+        Seconds in total (for ``best``: the instance's own root first, with
+        the time its own solve would have, then at least half of what is left
+        for each next root).
     executor : concurrent.futures.Executor, optional
         For ``root="best"``: run the roots on it (a process pool, or a Dask
         cluster's ``Client.get_executor()``); the cutoff passed to a root is the
@@ -255,9 +256,11 @@ class RootSearch:
     best tree's cost as a cutoff (methods that declare ``cutoff``: they prove the
     root cannot beat it, ``info["cut_off"]``, or return a cheaper tree), started
     from the best tree when it is feasible for that root (methods that declare
-    ``start``).  Under a limit each root gets a share of the time left
-    (:data:`FIRST_SHARE` .. :data:`LAST_SHARE`, or its even share when that is
-    more), so the first roots have time to improve and what they leave goes on.
+    ``start``).  Under a limit the instance's own root gets the time its own solve
+    would have (so the answer is at least as good), then each root a share of
+    the time left (:data:`FIRST_SHARE` .. :data:`LAST_SHARE`, or its even share
+    when that is more), so the first roots have time to improve and what they
+    leave goes on.
 
     The result's bound is the least valid bound over every root (a solved root's
     reported bound, a skipped root's skipping bound, an unreached root's best bound
@@ -290,6 +293,7 @@ class RootSearch:
         self.uses_start = "start" in spec.options and "start" not in self.options
         self.width = max(1, min(int(self.width), self.instance.n)) if self.executor is not None else 1
         self._rest: list[int] = []  # roots not yet ordered (the instance's own root goes first)
+        self._own_first = False  # the next job is the instance's own root, under a limit
 
     def run(self) -> Solution:
         """Search every root; the best tree with the least bound over the roots."""
@@ -305,6 +309,7 @@ class RootSearch:
         """The instance's own root first under a limit; the others wait for :meth:`_order_rest`."""
         own = self.instance.root_index() if self.instance.root is not None else None
         if self.deadline.limited and own is not None:
+            self._own_first = True
             self.queue = deque([own])
             self._rest = [r for r in range(self.instance.n) if r != own]
         else:
@@ -341,6 +346,9 @@ class RootSearch:
         left = self.deadline.remaining()
         if left is None:
             return None
+        if self._own_first:  # the instance's own root, first: the time a solve of it alone would have
+            self._own_first = False
+            return left if left >= MIN_ROOT_SECONDS else 0.0
         per_worker = -(-(len(self.queue) + 1 + running) // self.width)
         share = left * min(LAST_SHARE, max(FIRST_SHARE, 1.0 / per_worker))
         return share if share >= MIN_ROOT_SECONDS else 0.0

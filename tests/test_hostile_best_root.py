@@ -72,7 +72,7 @@ def test_the_instances_own_root_goes_first_under_a_limit(h60):
     assert list(search.queue) == [h60.root_index()]
     job = search._next_job()
     assert isinstance(job, RootJob) and job.root == h60.root_index()
-    assert job.seconds is not None and job.seconds >= 0.5 * 4.9  # the first root gets at least half
+    assert job.seconds is not None and job.seconds >= 4.8  # the own root: the time its own solve would have
     unlimited = RootSearch("milp", h60, Deadline.never(), None, {}, time.perf_counter())
     unlimited._order()
     bounds = [cheap_bound(h60, r).value for r in unlimited.queue]

@@ -17,7 +17,7 @@ Gomory-Hu, budget-aware) and the initial traffic ``T(Gi)`` (an upper bound);
 Gomory-Hu only up to ``--gh-limit`` (dense flows at n = 1000 take minutes).
 
 Part 3 (``--part aware``): the budget-aware bound on structured traffic
-(``core.traffic.make_instance``, seed 0) at ``--aware-sizes`` and ``--hmax``: the
+(``generators.patterns.make_instance``, seed 0) at ``--aware-sizes`` and ``--hmax``: the
 previous computation (every cut by a certified scipy max-flow, nothing skipped:
 ``SATURATED_RTOL = -1``, ``backend="scipy"``) against the current one (cuts whose
 two-hop flow meets an upper bound skipped, OR-Tools' max-flow; and the same with

@@ -1,6 +1,6 @@
 """The placement split bound (``core/bounds/placement_split.py``) against the split bound and the best known tree.
 
-Issue 18, item 2, last bullet: on hotspot and mixed traffic (``core.traffic.make_instance``,
+Issue 18, item 2, last bullet: on hotspot and mixed traffic (``generators.patterns.make_instance``,
 seed 0, h_max 10) at n = 100 and 200, the value and seconds of
 
 - the split bound (``lower_bounds.split_bound``) and the project's reported bound

@@ -47,7 +47,7 @@ PATTERNS = TRAFFIC_KINDS
 
 def structured_instance(kind: str, n: int, *, seed: int, hmax: int | None) -> tuple[Instance, str]:
     """Instance ``seed`` of pattern ``kind`` (:func:`milp_topo.generators.patterns.make_instance`), and its source."""
-    return make_instance(kind, n, seed=seed, hmax=hmax), "core.traffic"
+    return make_instance(kind, n, seed=seed, hmax=hmax), "generators.patterns"
 
 
 def _optimum(inst: Instance, key: str, args: argparse.Namespace) -> dict[str, Any]:

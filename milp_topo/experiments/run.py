@@ -48,6 +48,7 @@ from typing import Any
 
 import pandas as pd
 
+from ..errors import OptionError
 from ..registry import METHODS
 from .executors import cores, progress_bar, run_dask, run_processes
 from .results import (
@@ -242,6 +243,19 @@ def run_experiment(
     path = None if out is None else Path(out)
     failures: list[tuple[Task, str]] = []
     workers = workers or cores()
+    existed = path is not None and path.exists()
+    try:
+        return _run(tasks, path, workers, scheduler, progress, wait, failures)
+    except OSError as exc:  # a full disk, a file system gone read-only: one line, no empty file left
+        if path is not None and not existed:
+            with contextlib.suppress(OSError):
+                if path.stat().st_size == 0:
+                    path.unlink()
+        raise OptionError("--out", f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+
+def _run(tasks, path, workers, scheduler, progress, wait, failures) -> pd.DataFrame:
+    """:func:`run_experiment`'s body (its caller turns a failed write into one line)."""
     with contextlib.ExitStack() as stack:
         if path is None:
             existing = normalise(pd.DataFrame(columns=COLUMNS))
@@ -251,8 +265,6 @@ def run_experiment(
             existing = load_for_resume(path)
         done = keys_of(existing)
         todo = [t for t in tasks if t.key() not in done]
-        sink = Sink(path, existing)
-        stack.callback(sink.close)
         if not todo:
             results: Iterable[tuple[Task, dict | None, str | None]] = ()
         elif scheduler is not None:
@@ -261,6 +273,10 @@ def run_experiment(
             results = map(_guarded, todo)
         else:
             results = run_processes(_guarded, todo, workers, stack)
+        # The sink (which writes the file's header) only once the workers or the cluster are there:
+        # an address where no scheduler answers leaves no header-only file behind.
+        sink = Sink(path, existing)
+        stack.callback(sink.close)
         # The bar (and its monitor thread) starts after the worker processes exist.
         bar = stack.enter_context(progress_bar(len(todo), progress, skipped=len(tasks) - len(todo)))
         for task, row, error in results:

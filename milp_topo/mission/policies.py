@@ -42,9 +42,16 @@ from .bounds import mission_lower_bound
 from .model import Mission
 from .result import BOUND_RTOL, MissionResult, replay
 
-__all__ = ["POLICIES", "run_mission", "RTOL"]
+__all__ = ["POLICIES", "POLICY_OPTIONS", "run_mission", "RTOL"]
 
 POLICIES = ("myopic", "reserve", "lookahead", "exact")
+#: The one rule for policy options: each applies to these policies only (``method`` and the
+#: method's own options to every policy that solves phases; ``exact`` enumerates).
+POLICY_OPTIONS: dict[str, tuple[str, ...]] = {
+    "method": ("myopic", "reserve", "lookahead"),
+    "fraction": ("reserve",),
+    "candidates": ("lookahead",),
+}
 #: Traffic equal within this relative tolerance is a tie (``PROBLEM.md`` section 10): the fewer hops win.
 RTOL = 1e-9
 
@@ -53,11 +60,11 @@ def run_mission(
     mission: Mission,
     *,
     policy: str = "myopic",
-    method: str = "milp",
+    method: str | None = None,
     time_limit: float | None = None,
     seed: int | None = None,
     fraction: float | None = None,
-    candidates: int = 5,
+    candidates: int | None = None,
     tie_break: bool = True,
     **options: Any,
 ) -> MissionResult:
@@ -68,16 +75,17 @@ def run_mission(
     mission : Mission
     policy : str
         One of :data:`POLICIES`.
-    method : str
-        The method of every phase's solve (``exact`` enumerates instead).
+    method : str, optional
+        The method of every phase's solve (default ``milp``); not with
+        ``exact``, which enumerates instead.
     time_limit : float, optional
         Seconds for the whole mission (shared out over the phases).
     seed : int, optional
         Passed to every solve.
     fraction : float, optional
         ``reserve``: the share of the energy left that a phase may spend, in ``(0, 1]``.
-    candidates : int
-        ``lookahead``: the most Pareto points tried per phase (``>= 1``).
+    candidates : int, optional
+        ``lookahead``: the most Pareto points tried per phase (``>= 1``, default 5).
     tie_break : bool
         With an exact ``method``, re-solve with one hop fewer in all while the
         traffic stays equal (within :data:`RTOL`), so that no hop is spent for
@@ -93,7 +101,9 @@ def run_mission(
     Raises
     ------
     OptionError
-        On an unknown policy or method, a bad time limit, fraction or candidate count.
+        On an unknown policy or method, a bad time limit, fraction or candidate
+        count, or an option given to a policy that does not use it (one rule,
+        :data:`POLICY_OPTIONS`).
 
     Examples
     --------
@@ -109,19 +119,28 @@ def run_mission(
         raise TypeError(f"run_mission() needs a Mission (see read_mission), got {type(mission).__name__}")
     if policy not in POLICIES:
         raise OptionError("policy", f"unknown policy {policy!r} (choose from {', '.join(POLICIES)})")
-    spec = method_spec(method)
+    given = {"method": method, "fraction": fraction, "candidates": candidates}
+    given.update((k, v) for k, v in options.items())
+    for name, value in given.items():
+        users = POLICY_OPTIONS.get(name, ("myopic", "reserve", "lookahead"))
+        if value is not None and policy not in users:
+            names = users[0] if len(users) == 1 else f"{', '.join(users[:-1])} and {users[-1]}"
+            plural = "policy" if len(users) == 1 else "policies"
+            raise OptionError(name, f"applies to the {names} {plural}, not {policy!r}")
+    spec = method_spec("milp" if method is None else method)
     limit = check_time_limit(time_limit)
     seed = check_seed(seed)
     if fraction is not None:
         ok = isinstance(fraction, int | float) and not isinstance(fraction, bool) and 0 < float(fraction) <= 1
         if not ok:
             raise OptionError("fraction", f"expected a number in (0, 1], got {fraction!r}")
-        if policy != "reserve":
-            raise OptionError("fraction", f"applies to the reserve policy, not {policy!r}")
+    if candidates is None:
+        candidates = 5
     if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 1:
         raise OptionError("candidates", f"expected an integer >= 1, got {candidates!r}")
-    # The policy stops at 85% of the limit: every solve may overrun its share by its final check.
-    deadline = Deadline.after(None if limit is None else 0.85 * limit)
+    # The policy stops at 85% of the limit (every solve may overrun its share by its final
+    # check), less the final replay of every phase, measured on the first phase's initial tree.
+    deadline = Deadline.after(None if limit is None else 0.85 * limit - _replay_reserve(mission, limit))
     runner = _Runner(mission, spec.name, spec.exact and tie_break, options, seed, deadline)
     if policy == "exact":
         from .exact import solve_exact
@@ -150,6 +169,13 @@ def run_mission(
         {"fraction": fraction} if policy == "reserve" else {"candidates": candidates} if policy == "lookahead" else {}
     )
     return _finish(mission, policy, spec.name, trees, reason, t0, runner, info=info, bound=bound)
+
+
+def _replay_reserve(mission: Mission, limit: float) -> float:
+    """Seconds to keep for the final replay (evaluator and simulator on every phase): at most half the limit."""
+    t = time.perf_counter()
+    replay(mission, [mission.base.initial_parent(mission.root_index)])
+    return min(1.5 * (time.perf_counter() - t) * len(mission.phases), 0.5 * limit)
 
 
 def _reserve_shares(mission: Mission, fraction: float | None) -> list[float]:
@@ -227,6 +253,13 @@ class _Runner:
         budgets = self.mission.base.budgets if budgets is None else budgets
         root = self.mission.root_index
         for t in range(t0, P):
+            if deadline.expired():
+                stay = self._stay(t, parent, budgets, spent)
+                if stay is not None:  # out of time: the phase keeps its tree (no solve, no hop)
+                    self.timed_out = True
+                    trees.append(stay.parent)
+                    parent = stay.parent
+                    continue
             cap = None
             if reserve is not None:
                 energy = sum(2 * n if b is None else b for v, b in enumerate(budgets) if v != root)
@@ -241,6 +274,12 @@ class _Runner:
             spent += got.total_hops
         return trees, None
 
+    def _stay(self, t: int, parent, budgets, spent: int) -> Evaluation | None:
+        """Phase ``t`` keeping its initial tree, when that meets the phase's limits (else ``None``)."""
+        inst = self.instance(t, parent, budgets, spent)
+        stay = evaluate(inst, inst.initial_parent(inst.root_index()))
+        return stay if stay.feasible else None
+
     def lookahead(self, k: int):
         from ..experiments.pareto import pareto_frontier
 
@@ -249,6 +288,10 @@ class _Runner:
         parent, budgets, spent = None, m.base.budgets, 0
         trees: list[np.ndarray] = []
         for t in range(P):
+            if self.deadline.expired():
+                # out of time: the later phases as myopic would plan them with none (each keeps its tree)
+                rest, why = self.rollout(t, parent, budgets, spent, self.deadline)
+                return trees + rest, why
             phase_deadline = self.deadline.share(1.0 / (P - t))
             inst = self.instance(t, parent, budgets, spent)
             if t == P - 1:
@@ -270,6 +313,8 @@ class _Runner:
                 points = [points[int(i)] for i in np.unique(np.round(np.linspace(0, len(points) - 1, k)))]
             best = None
             for j, p in enumerate(points):
+                if best is not None and phase_deadline.expired():
+                    break  # the phase's time is spent: the best candidate scored so far
                 ev = p.solution.evaluation
                 after = tuple(None if b is None else b - int(ev.movement[v]) for v, b in enumerate(budgets))
                 share = phase_deadline.share(1.0 / (len(points) - j))

@@ -221,8 +221,18 @@ def _estimate(run: MilpRun) -> RawResult | None:
 def _prune(run: MilpRun) -> RawResult | None:
     """Drop the placements no tree cheaper than the incumbent (or the cutoff) can use."""
     upper = run.upper()
-    if np.isfinite(upper):
-        run.pruned(upper)
+    if not np.isfinite(upper):
+        return None
+    run.pruned(upper)
+    assert run.red is not None
+    if not run.red.movable:
+        # Every node forced: the model holds the initial tree alone, and every tree of cost
+        # <= upper keeps its placements.  Not within upper (a caller's cutoff below every
+        # tree): a proof that no tree is cheaper than the cutoff, not a solver failure.
+        initial = run.red.initial_parent
+        if evaluate(run.inst, initial).feasible and traffic(run.inst, initial) <= upper * (1 + CUTOFF_RTOL):
+            return run.result(initial, Termination.PROVEN, shortcut="prune_fixed_all")
+        return run.cut_off(upper)
     return None
 
 

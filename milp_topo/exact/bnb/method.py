@@ -28,8 +28,9 @@ def solve_bnb(
     or no tree meets the limits), ``time_limit`` when the deadline stopped it,
     ``node_limit`` when ``memory_limit`` did.  The JSON output carries
     ``bnb_nodes`` (the search counts), ``bnb_incumbent`` (where the returned tree
-    came from), ``bnb_memory`` (the allowance and what was stored) and, when it
-    stopped early, ``bnb_stopped`` (why).
+    came from), ``bnb_memory`` (the allowance and what was stored), ``bnb_bound`` (its
+    own proven bound, in the instance's units) and, when it stopped early,
+    ``bnb_stopped`` (why).
     """
     res = branch_and_bound(
         instance, root, deadline=deadline, heuristic=heuristic, shortcut=shortcut, memory_limit=memory_limit
@@ -40,7 +41,13 @@ def solve_bnb(
         termination = Termination.NODE_LIMIT
     else:
         termination = Termination.TIME_LIMIT
-    info = {"bnb_nodes": dict(res.counts), "bnb_incumbent": res.incumbent_source, "bnb_memory": dict(res.memory)}
+    info = {
+        "bnb_nodes": dict(res.counts),
+        "bnb_incumbent": res.incumbent_source,
+        "bnb_memory": dict(res.memory),
+        # Its own bound, apart from the shared cascade the solution layer adds (certify reports this one).
+        "bnb_bound": res.bound if math.isfinite(res.bound) else None,
+    }
     if res.stopped is not None:
         info["bnb_stopped"] = res.reason or res.stopped
     has_tree = res.parent is not None

@@ -116,7 +116,7 @@ def test_cli_json_gives_the_verdict_and_both_results(paper_example_path, capsys)
 
 
 def test_cli_disagree_exits_2_and_shows_both_trees(paper_example_path, broken_bnb, capsys):
-    assert main(["certify", str(paper_example_path)]) == 2
+    assert main(["certify", str(paper_example_path), "--workers", "1"]) == 2
     out = capsys.readouterr().out
     assert out.startswith("verdict: disagree")
     assert "--- milp: objective 1.85" in out and "--- bnb: objective 2.85" in out
@@ -124,7 +124,7 @@ def test_cli_disagree_exits_2_and_shows_both_trees(paper_example_path, broken_bn
 
 
 def test_cli_disagree_json(paper_example_path, broken_bnb, capsys):
-    assert main(["certify", str(paper_example_path), "--json"]) == 2
+    assert main(["certify", str(paper_example_path), "--json", "--workers", "1"]) == 2
     doc = json.loads(capsys.readouterr().out)
     assert doc["verdict"] == "disagree" and doc["objective"] is None
     assert doc["results"]["bnb"]["objective"] == pytest.approx(2.85)

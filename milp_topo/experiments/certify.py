@@ -44,6 +44,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -375,9 +376,14 @@ def _run_method(task: tuple) -> tuple[Solution, float]:
 
 
 def _run_at_once(tasks: dict[str, tuple]) -> dict[str, tuple[Solution, float]]:
-    """Both methods at once, each in a worker process of its own; their results by method name."""
+    """Both methods at once, each in a worker process of its own; their results by method name.
+
+    The workers are forked (fast) unless this process has already run HiGHS:
+    its C++ worker threads are invisible to :mod:`threading`, and a fork copies
+    their locks without the threads, so the child's solve would hang; then spawn.
+    """
     with contextlib.ExitStack() as stack:
-        pool = process_pool(len(tasks), stack)
+        pool = process_pool(len(tasks), stack, spawn="highspy" in sys.modules)
         futures = {pool.submit(_run_method, task): name for name, task in tasks.items()}
         done = {}
         for fut in cf.as_completed(futures):

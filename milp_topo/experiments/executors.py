@@ -57,12 +57,17 @@ def run_processes(fn: Callable[[T], R], todo: Sequence[T], workers: int, stack: 
     return (fut.result() for fut in cf.as_completed(futures))
 
 
-def process_pool(workers: int, stack: contextlib.ExitStack) -> cf.ProcessPoolExecutor:
-    """A pool of ``workers`` local processes that die with this one, stopped when ``stack`` closes."""
+def process_pool(workers: int, stack: contextlib.ExitStack, *, spawn: bool = False) -> cf.ProcessPoolExecutor:
+    """A pool of ``workers`` local processes that die with this one, stopped when ``stack`` closes.
+
+    ``spawn=True`` asks for fresh processes even where fork would do (the caller
+    knows of native threads, such as HiGHS's, that :mod:`threading` cannot see).
+    """
     # fork is fast (Pyomo is imported once) and needs no ``__main__`` guard in a
     # user's script, but is unsafe once the parent runs other threads (a Dask
     # client, for one): then spawn.
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1 else "spawn"
+    forkable = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+    method = "fork" if forkable and not spawn else "spawn"
     pool = cf.ProcessPoolExecutor(
         max_workers=max(1, workers),
         mp_context=multiprocessing.get_context(method),

@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .maxflow import max_flow_value
+from .flows import least_cut
 from .problem import Problem
 from .state import Search
+from .staybound import contracted_cut_tree
 
 __all__ = ["Placement", "CUT_MAX_UNPLACED"]
 
@@ -282,7 +283,7 @@ class Placement:
         may = share[np.ix_(u_idx, u_idx)] | np.eye(u, dtype=bool)
         allowed = may.astype(np.int64) @ weights
         ok = bits.astype(bool) & ((codes[:, None] & ~allowed[None, :]) == 0)
-        total = np.where(ok, cut_y[:, None], _INF).min(axis=0).sum()
+        total = max(np.where(ok, cut_y[:, None], _INF).min(axis=0).sum(), self._unplaced_cut_tree())
         # Placed v other than the root: Y between "must hang below v" and "may".
         v_idx = np.flatnonzero(self.placed & (np.arange(prob.n) != prob.root))
         Zv = self.Z[v_idx]
@@ -318,14 +319,25 @@ class Placement:
         for x in u_idx:
             inside = self.eye[x]
             outside = self.placed | (U & ~may[x])
-            total += max_flow_value(prob.S, inside, outside, deadline)
+            total += least_cut(prob.S, inside, outside, deadline)
+        total = max(total, self._unplaced_cut_tree())
         r = reach.astype(float)
         for v in np.flatnonzero(self.placed & (np.arange(n) != prob.root)):
             below = self.Z[v]
             can = U & ((r @ below.astype(float)) > 0)
             must = U & ((r @ (~below).astype(float)) == 0)
-            total += max_flow_value(prob.S, below | must, (self.placed & ~below) | (U & ~can), deadline)
+            total += least_cut(prob.S, below | must, (self.placed & ~below) | (U & ~can), deadline)
         return total
+
+    def _unplaced_cut_tree(self) -> float:
+        """The unplaced nodes' parent edges together: the Gomory-Hu value with the placed nodes contracted.
+
+        The placed nodes are connected in every completion and the edges among
+        them are fixed, so the others are the edges of a spanning tree of the
+        unplaced nodes plus the contracted placed set, each with all placed nodes
+        on one side (:func:`~.staybound.contracted_cut_tree`, Hu's theorem).
+        """
+        return contracted_cut_tree(self.prob.S, self.placed, self.search.deadline)
 
     # -- depth-first search
     def run(self) -> None:

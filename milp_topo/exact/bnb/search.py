@@ -55,7 +55,9 @@ from .placement import Placement
 from .polish import local_search
 from .problem import Problem
 from .state import Search
+from .staybound import split_stay_bound
 from .staysets import count_stay_sets, forced_of, iter_stay_sets
+from .staytree import stay_tree_search
 from .store import RootStore, default_memory_limit, entry_bytes, working_bytes
 
 __all__ = ["BnbResult", "branch_and_bound"]
@@ -68,6 +70,9 @@ _NARROW_PASSES = (1e-9, 1e-3, 1e-2)
 # (a bound costs milliseconds): then the heuristic may use all of it.
 _HEURISTIC_SHARE = 0.5
 _SECONDS_PER_STAY_SET = 1e-3
+# Up to this many stay sets they are listed and searched best-first (with the narrow passes);
+# above it the search branches on the stay decisions (staytree.py).
+_ENUMERATE_MAX = 2000
 
 
 @dataclass
@@ -240,10 +245,12 @@ def _solve(
         search.source = "initial"
     gh_parent = None if gh_edges is None else root_tree(n, gh_edges, root)
     if shortcut and gh_parent is not None and prob.feasible(gh_parent):
-        # The unconstrained optimum is feasible: its cost is a lower bound, so it is optimal.
+        # The unconstrained optimum is feasible: its cost is a lower bound, so it is optimal
+        # (where its own cost meets the floor: the cut tree's flows are floating point).
         search.offer(gh_parent, prob.cost(gh_parent), "gomory_hu")
-        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
-        return result(True, search.best_cost)
+        if search.cutoff() <= floor:
+            counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+            return result(True, search.best_cost)
     if working > memory_limit:
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         why = f"memory_limit {memory_limit} bytes is below the search's working memory (about {working} bytes)"
@@ -251,13 +258,31 @@ def _solve(
     must = forced_of(prob)
     if heuristic and search.best_parent is not None:
         left = deadline.remaining()
-        hopeless = left is not None and count_stay_sets(prob, must) * _SECONDS_PER_STAY_SET > left
+        many = count_stay_sets(prob, must)
+        # Hopeless: the stay sets would be listed, and cannot all be bounded in the time left.
+        hopeless = left is not None and many <= _ENUMERATE_MAX and many * _SECONDS_PER_STAY_SET > left
         share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
         p, c = local_search(prob, search.best_parent, search.best_cost, share)
         search.offer(p, c, "local_search")
 
     # One recursion level per decision: at most n candidates for each of n nodes.
     sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
+    # The edge-form bound over the stay decisions, before any stay set is listed (section 3b).
+    try:
+        root_bound = max(floor, split_stay_bound(prob, must, np.zeros(n, dtype=bool), deadline))
+    except TimeUp:
+        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+        return result(False, floor, "time_limit")
+    if root_bound >= search.cutoff():
+        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0, stay_states=1, stay_states_pruned=1)
+        return result(True, search.best_cost)
+    if count_stay_sets(prob, must) > _ENUMERATE_MAX:
+        counts.update(stay_sets=0, stay_sets_pruned=0)
+        finished, bound = stay_tree_search(prob, search, must, root_bound, counts)
+        if finished:
+            return result(True, search.best_cost)
+        return result(False, max(floor, bound), "time_limit")
+    floor = root_bound
     total = complete = infeasible = 0  # complete: the stay set is the whole tree (Gi itself)
     try:
         for k, stay in enumerate(iter_stay_sets(prob, must, deadline)):

@@ -1,0 +1,98 @@
+"""Least cuts between two node sets, for the branch-and-bound's edge-form bounds (igraph's max-flow).
+
+The bnb's bounds bound each tree edge's traffic from below by a least cut
+``lambda(A, B) = min { S(X, V - X) : A <= X, X disjoint from B }``.  By weak
+duality any flow from ``A`` to ``B`` is at most that, so every value here is a
+flow (never a cut): rounding or an early stop can only weaken the bound.
+
+Two steps, the cheap one first:
+
+1. the *two-hop flow* on the graph with ``A`` and ``B`` contracted: the direct
+   edge plus, through every free node ``w``, ``min(c(A, w), c(w, B))`` (paths
+   that share no edge, so together a flow).  When it meets the trivial cut
+   ``min(S(A, V - A), S(B, V - B))`` it is the least cut and nothing else runs;
+2. otherwise a maximum flow by python-igraph (push-relabel in C), a library the
+   MILP's path does not use for its cuts (that path uses OR-Tools,
+   ``core/min_cut.py``), so a bug in one cannot hide in both.
+
+igraph computes in floating point; its value is multiplied by ``1 - FLOW_RTOL``
+so that its rounding (of the order of ``n`` ulps of the total capacity) cannot
+put it above the true least cut.  ``FLOW_RTOL`` is far below the search's
+pruning tolerance (``1e-12``), so a bound that is exact still prunes.
+"""
+
+from __future__ import annotations
+
+import igraph
+import numpy as np
+
+from ...core.result import Deadline, TimeUp
+
+__all__ = ["least_cut", "FLOW_RTOL", "FlowCounter"]
+
+FLOW_RTOL = 1e-13
+
+
+class FlowCounter:
+    """How many least cuts were asked for, and how many needed a maximum flow."""
+
+    def __init__(self) -> None:
+        self.cuts = 0
+        self.max_flows = 0
+
+
+_COUNT = FlowCounter()
+
+
+def least_cut(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline: Deadline) -> float:
+    """A flow from the node set ``inside`` to ``outside`` in the graph ``S``: at most their least cut.
+
+    Equal to the least cut up to ``FLOW_RTOL`` (relative), below it never.
+    Raises :class:`~milp_topo.core.result.TimeUp` once ``deadline`` has passed
+    (checked before a maximum flow).
+
+    Examples
+    --------
+    >>> S = np.array([[0.0, 2.0, 0.0], [2.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+    >>> least_cut(S, np.array([True, False, False]), np.array([False, False, True]), Deadline.never())
+    1.0
+    """
+    _COUNT.cuts += 1
+    free = np.flatnonzero(~inside & ~outside)
+    a_row = S[inside].sum(axis=0)
+    b_row = S[outside].sum(axis=0)
+    direct = float(a_row[outside].sum())
+    if len(free) == 0:
+        return direct
+    ca = a_row[free]
+    cb = b_row[free]
+    two_hop = direct + float(np.minimum(ca, cb).sum())
+    sub = S[np.ix_(free, free)]
+    # The trivial cuts X = A and X = V - B in the contracted graph.
+    trivial = direct + min(float(ca.sum()), float(cb.sum()))
+    if two_hop >= trivial:
+        return two_hop
+    if deadline.expired():
+        raise TimeUp
+    _COUNT.max_flows += 1
+    k = len(free)
+    iu, ju = np.nonzero(np.triu(sub, 1) > 0)
+    src, snk = k, k + 1
+    ia = np.flatnonzero(ca > 0)
+    ib = np.flatnonzero(cb > 0)
+    edges = np.concatenate(
+        [
+            np.column_stack([iu, ju]),
+            np.column_stack([np.full(len(ia), src), ia]),
+            np.column_stack([ib, np.full(len(ib), snk)]),
+        ]
+    )
+    caps = np.concatenate([sub[iu, ju], ca[ia], cb[ib]])
+    graph = igraph.Graph(n=k + 2, edges=edges, directed=False)
+    flow = graph.maxflow_value(src, snk, capacity=caps.tolist())
+    return direct + max(two_hop - direct, float(flow) * (1.0 - FLOW_RTOL))
+
+
+def counts() -> dict[str, int]:
+    """The least cuts asked for and the maximum flows run, since the process started."""
+    return {"cuts": _COUNT.cuts, "max_flows": _COUNT.max_flows}

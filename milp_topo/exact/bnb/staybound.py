@@ -1,0 +1,205 @@
+"""The edge-form bound over stay decisions: a bound on every tree whose stay set is only partly known.
+
+``models/bnb.md`` section 3b.  A *stay state* says of each node that it stays
+(``stay``, closed under ``Gi`` parents), moves (``move``, closed under ``Gi``
+children), or is not decided yet.  Every tree of the state has a non-moving set
+``N`` with ``stay <= N`` and ``N`` disjoint from ``move``.
+
+The *home* of a node in a tree is itself when it stays and its anchor when it
+moves.  Its possible homes ``C(u)``: itself if it may stay, and every node ``a``
+that may stay, lies outside ``u``'s ``Gi`` subtree, and is near enough for
+eq. 5 with the least depth below it (``max(1, d_Gi(u, a) - 1) <= h'(u)``, ``h'``
+the budget capped by the team budget; ``a = pi(u)`` needs depth 2, one hop).
+
+``T(Gf) = sum over non-root v of S(sub(v), V - sub(v))``, one term per tree edge
+(the edge to ``v``'s parent).  Each term is bounded by a least cut:
+
+- ``v`` stays (``v`` in ``stay``): ``u`` is below ``v`` iff its home is in ``v``'s
+  ``Gi`` subtree (``N`` is a subtree of ``Gi`` whose tree edges are ``Gi``'s, and a
+  moving node hangs below its anchor through moving nodes only).  So
+  ``sub(v)`` holds every ``u`` with ``C(u)`` inside that subtree and no ``u``
+  with ``C(u)`` outside it;
+- ``v`` not in ``stay``: ``sub(v)`` holds ``v`` and no node of ``stay`` (``stay`` is
+  closed under ``Gi`` parents, and a moving ``v`` is below nothing that stays
+  ... of its own); a node ``y`` below ``v`` has its home in ``v``'s ``Gi``
+  subtree (``v`` stays) or equal to ``v``'s anchor (``v`` moves), so no ``y`` whose
+  ``C(y)`` misses both ``C(v)`` and, if ``v`` may stay, ``v``'s ``Gi`` subtree.
+
+The sum over the terms is a lower bound on every tree of the state; with
+``stay`` the forced set and nothing decided it bounds the whole problem.
+"""
+
+from __future__ import annotations
+
+import igraph
+import numpy as np
+
+from ...core.result import Deadline, TimeUp
+from .flows import FLOW_RTOL, least_cut
+from .problem import Problem
+
+__all__ = ["homes", "stay_bound"]
+
+_INF = np.inf
+
+
+def homes(prob: Problem, stay: np.ndarray, move: np.ndarray) -> np.ndarray:
+    """``C[u, a]``: ``a`` may be ``u``'s home (itself if it stays, else its anchor) in a tree of the state."""
+    n = prob.n
+    hcap = np.minimum(prob.h, prob.hops)
+    least = np.maximum(prob.dgi - 1, 1)  # least movement with anchor a: depth 1 (2 below pi(u))
+    C = (~move)[None, :] & ~prob.gi_desc & (least <= hcap[:, None]) & (prob.cap >= 1)[None, :]
+    C[stay] = False
+    eye = np.eye(n, dtype=bool)
+    C |= eye & (~move)[:, None]  # itself, if it may stay
+    C[stay] = eye[stay]
+    C[prob.root] = eye[prob.root]
+    return C
+
+
+def stay_bound(
+    prob: Problem, stay: np.ndarray, move: np.ndarray, deadline: Deadline, S: np.ndarray | None = None
+) -> float:
+    """A lower bound on the traffic (under ``S``, default the problem's) of every tree of the stay state.
+
+    ``inf`` when some node has no possible home (no tree of the state meets eq. 5).
+    """
+    S = prob.S if S is None else S
+    n = prob.n
+    C = homes(prob, stay, move)
+    if not C.any(axis=1).all():
+        return _INF
+    Cf = C.astype(float)
+    size = Cf.sum(axis=1)
+    total = 0.0
+    fixed = np.flatnonzero(stay & (np.arange(n) != prob.root))
+    if len(fixed):
+        below = prob.gi_desc[fixed].astype(float)  # [v, a]
+        cnt = Cf @ below.T  # [u, v]: possible homes of u inside v's Gi subtree
+        inside = cnt >= size[:, None]
+        outside = cnt <= 0
+        for i in range(len(fixed)):
+            total += least_cut(S, inside[:, i], outside[:, i], deadline)
+    free = np.flatnonzero(~stay)
+    if len(free):
+        total += max(_node_cuts(prob, S, C, Cf, stay, move, free, deadline), contracted_cut_tree(S, stay, deadline))
+    return total
+
+
+def contracted_cut_tree(S: np.ndarray, stay: np.ndarray, deadline: Deadline) -> float:
+    """The Gomory-Hu value of ``S`` with ``stay`` contracted to one node: a bound on the edges not fixed by ``stay``.
+
+    ``stay`` is connected in every tree of the state (its ``Gi`` edges are tree
+    edges), so the tree with ``stay`` contracted is a spanning tree of the other
+    nodes and one more; its edges are exactly the edges not inside ``stay``, each
+    with all of ``stay`` on one side, so its traffic under the contracted
+    requirements equals theirs under ``S``, and by Hu's theorem it is at least
+    the Gomory-Hu value of the contracted requirements.
+    """
+    free = np.flatnonzero(~stay)
+    sub = np.zeros((len(free) + 1, len(free) + 1))
+    sub[:-1, :-1] = S[np.ix_(free, free)]
+    sub[-1, :-1] = sub[:-1, -1] = S[stay][:, free].sum(axis=0)
+    return cut_tree_value(sub, deadline)
+
+
+def cut_tree_value(S: np.ndarray, deadline: Deadline) -> float:
+    """The Gomory-Hu value of ``S`` (python-igraph's Gusfield tree), at most the true one (``FLOW_RTOL``)."""
+    k = len(S)
+    if k < 2:
+        return 0.0
+    if deadline.expired():
+        raise TimeUp
+    iu, ju = np.nonzero(np.triu(S, 1) > 0)
+    if len(iu) == 0:
+        return 0.0
+    graph = igraph.Graph(n=k, edges=np.column_stack([iu, ju]), directed=False)
+    tree = graph.gomory_hu_tree(capacity=S[iu, ju].tolist())
+    return float(sum(tree.es["flow"])) * (1.0 - FLOW_RTOL)
+
+
+def _node_cuts(
+    prob: Problem,
+    S: np.ndarray,
+    C: np.ndarray,
+    Cf: np.ndarray,
+    stay: np.ndarray,
+    move: np.ndarray,
+    free: np.ndarray,
+    deadline: Deadline,
+) -> float:
+    """The edges not fixed by ``stay``, one least cut per node outside ``stay`` (its parent edge)."""
+    n = prob.n
+    total = 0.0
+    if len(free):
+        may_stay = ~move
+        P = C | (prob.gi_desc & may_stay[:, None])  # [u, a]: where homes of nodes below u lie
+        overlap = (Cf @ P.astype(float).T) > 0  # [y, u]: y's home may be where u's subtree's homes are
+        for u in free:
+            inside = np.zeros(n, dtype=bool)
+            inside[u] = True
+            outside = stay | ~overlap[:, u]
+            outside[u] = False
+            total += least_cut(S, inside, outside, deadline)
+    return total
+
+
+def pair_distances(prob: Problem, C: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """A least tree distance for each pair ``(a, b)`` of ``pairs`` over every tree of the state.
+
+    With homes ``alpha != beta`` the path runs ``a ... alpha ... beta ... b``
+    (both homes stay; a moving node hangs at least one below its anchor), so
+    ``d >= d_Gi(alpha, beta) + [a moves] + [b moves]``; with one home, ``d >= 1``.
+    """
+    out = np.empty(len(pairs))
+    eye = np.arange(prob.n)
+    for i, (a, b) in enumerate(pairs):
+        ca = np.flatnonzero(C[a])
+        cb = np.flatnonzero(C[b])
+        d = prob.dgi[np.ix_(ca, cb)] + (ca != eye[a])[:, None] + (cb != eye[b])[None, :]
+        d = np.where(ca[:, None] == cb[None, :], 1, d)
+        out[i] = d.min()
+    return out
+
+
+# The split bound's trials: heavy pairs (at least this share of the largest requirement) kept
+# apart by the state, charged this share of their requirement at their least distance.
+_SPLIT_HEAVY = (0.1, 0.02)
+_SPLIT_SHARES = (1.0, 0.5)
+
+
+def split_stay_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, deadline: Deadline) -> float:
+    """:func:`stay_bound`, or better: heavy far pairs by their least distance, the rest by the cuts.
+
+    ``T`` is linear in the requirements: for ``S = S1 + S2``, both non-negative,
+    ``T_S = T_S1 + T_S2`` on every tree.  ``S1`` holds a share ``t`` of the heavy
+    pairs that every tree of the state keeps ``L >= 2`` apart
+    (:func:`pair_distances`), bounded by ``sum S1 L``; ``S2`` gets
+    :func:`stay_bound`.  The cut bound charges such a pair about one edge though
+    it spans ``L``; the distance bound alone charges the light rest as if the
+    tree were a star.  The largest over a few splits is returned.
+    """
+    best = stay_bound(prob, stay, move, deadline)
+    if not np.isfinite(best):
+        return best
+    S = prob.S
+    top = float(S.max())
+    if top <= 0:
+        return best
+    C = homes(prob, stay, move)
+    for heavy in _SPLIT_HEAVY:
+        iu, ju = np.nonzero(np.triu(S >= heavy * top, 1))
+        if len(iu) == 0 or len(iu) > 4 * prob.n:
+            continue
+        L = pair_distances(prob, C, np.column_stack([iu, ju]))
+        far = L >= 2
+        if not far.any():
+            continue
+        iu, ju, L = iu[far], ju[far], L[far]
+        for t in _SPLIT_SHARES:
+            S1 = np.zeros_like(S)
+            S1[iu, ju] = t * S[iu, ju]
+            S1[ju, iu] = S1[iu, ju]
+            value = float((S1[iu, ju] * L).sum()) + stay_bound(prob, stay, move, deadline, S - S1)
+            best = max(best, value)
+    return best

@@ -51,6 +51,7 @@ from ...core.instance import Instance
 from ...core.result import NEVER, Deadline, TimeUp
 from ...core.trees import root_tree
 from .cuttree import gomory_hu_edges
+from .descent import descend
 from .placement import Placement
 from .polish import local_search
 from .problem import Problem
@@ -73,6 +74,9 @@ _SECONDS_PER_STAY_SET = 1e-3
 # Up to this many stay sets they are listed and searched best-first (with the narrow passes);
 # above it the search branches on the stay decisions (staytree.py).
 _ENUMERATE_MAX = 2000
+# After the numpy descent (subtree moves), the one-tree-at-a-time local search (which also moves
+# single nodes) runs up to this size.
+_SLOW_DESCENT_MAX = 60
 
 
 @dataclass
@@ -262,7 +266,9 @@ def _solve(
         # Hopeless: the stay sets would be listed, and cannot all be bounded in the time left.
         hopeless = left is not None and many <= _ENUMERATE_MAX and many * _SECONDS_PER_STAY_SET > left
         share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
-        p, c = local_search(prob, search.best_parent, search.best_cost, share)
+        p, c = descend(prob, search.best_parent, search.best_cost, share)
+        if n <= _SLOW_DESCENT_MAX:  # one tree at a time: O(n^4) a sweep
+            p, c = local_search(prob, p, c, share)
         search.offer(p, c, "local_search")
 
     # One recursion level per decision: at most n candidates for each of n nodes.

@@ -220,7 +220,8 @@ def test_bnb_imports_only_the_core_it_may_certify_with():
                     "heapq",
                     "math",
                     "collections",
-                    "networkx",  # its own Gomory-Hu tree (cuttree.py), not the MILP's core.bounds
+                    "networkx",
+                    "igraph",  # its own Gomory-Hu tree and max-flows (cuttree.py, flows.py), not OR-Tools
                 }, (module.__name__, name)
 
 
@@ -455,7 +456,9 @@ def test_the_bnbs_own_cut_tree_agrees_with_the_milps(seed):
 
 
 def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():
-    inst = paper_instance(40, 1, 10)
+    from milp_topo.core.traffic import make_instance
+
+    inst = make_instance("hotspot", 100, seed=0, hmax=3)  # a 0.2% gap at the root: minutes of search
     sol = solve(inst, method="bnb", time_limit=0.5)
     assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
     check_tree(inst, sol)

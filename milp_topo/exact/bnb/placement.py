@@ -249,6 +249,10 @@ class Placement:
         if (first < 0).any():
             return _INF  # an unplaced node cannot be adjacent to anyone
         mandatory = first.sum()
+        if prob.limited:
+            # Degree limits: a node has at most cap - (its fixed links) unknown neighbours (section 3).
+            room = np.where(P, prob.cap - self.deg, prob.cap)
+            save = np.where(np.arange(n)[None, :] < room[:, None], save, -1.0)
         pool = np.concatenate([save[u_idx, 1:].ravel(), save[np.flatnonzero(opened)].ravel()])
         units = len(u_idx)  # 2|U| unknown edge ends, |U| of them already taken above
         pool = pool[pool > 0]

@@ -50,6 +50,7 @@ import numpy as np
 from ...core.instance import Instance
 from ...core.result import NEVER, Deadline, TimeUp
 from ...core.trees import root_tree
+from .counting import counting_bound
 from .cuttree import gomory_hu_edges
 from .descent import descend
 from .placement import Placement
@@ -244,6 +245,14 @@ def _solve(
         zero = work.label(int(np.flatnonzero(prob.cap < 1)[0]))
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         return result(True, _INF, reason=f"node {zero!r} has degree limit 0, but every node of a tree has a link")
+    if prob.cap.min() < n - 1:
+        # Degree limits: the counting bound (section 3c) is a floor of its own.
+        counted = counting_bound(prob.S, prob.cap)
+        if not np.isfinite(counted):
+            counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+            why = "with these degree limits some node cannot be within reach of every other in a tree"
+            return result(True, _INF, reason=why)
+        floor = max(floor, counted)
     if prob.feasible(prob.pi):
         search.offer(prob.pi, prob.cost(prob.pi), "initial")
         search.source = "initial"

@@ -25,7 +25,7 @@ from milp_topo.core.result import Deadline, Status, Termination, TimeUp
 from milp_topo.core.trees import is_rooted_tree, prufer_to_edges, root_tree
 from milp_topo.errors import OptionError
 from milp_topo.exact.bnb import branch_and_bound, forced_stay, stay_sets
-from milp_topo.exact.bnb.maxflow import max_flow_value
+from milp_topo.exact.bnb.flows import least_cut
 from milp_topo.exact.bnb.placement import Placement
 from milp_topo.exact.bnb.problem import Problem
 from milp_topo.exact.bnb.state import Search
@@ -304,7 +304,7 @@ def test_property_fact3_raising_a_budget_never_raises_the_optimum(inst, data):
 
 
 # ------------------------------------------------------- the edge-form bound
-def test_max_flow_value_equals_the_least_cut():
+def test_least_cut_equals_the_least_cut_and_never_exceeds_it():
     rng = np.random.default_rng(3)
     for _ in range(60):
         n = int(rng.integers(3, 9))
@@ -322,7 +322,9 @@ def test_max_flow_value_equals_the_least_cut():
             for bits in itertools.product([False, True], repeat=len(free))
             for x in [src | np.isin(np.arange(n), free[np.array(bits, dtype=bool)])]
         )
-        assert max_flow_value(S, src, snk, Deadline.never()) == pytest.approx(least, rel=1e-12, abs=1e-12)
+        value = least_cut(S, src, snk, Deadline.never())
+        assert value == pytest.approx(least, rel=1e-12, abs=1e-12)
+        assert value <= least * (1 + 1e-15) + 1e-300  # a flow: never above the cut
 
 
 def test_cut_bound_by_enumeration_and_by_flows_agree(monkeypatch):

@@ -175,6 +175,13 @@ def main(argv: list[str] | None = None) -> int:
                         r = rows[f"{which}/{key}"]
                         print(f"{which:6} {key:22} {r['wall']:7.1f} s  {r.get('verdict', r.get('error', 'killed'))}")
                         sys.stdout.flush()
+    if STORE.exists() and not args.no_write:  # another column may have written since: keep its rows
+        again = json.loads(STORE.read_text())
+        mine = {k: v for k, v in rows.items() if k.split("/")[0] in {w for w, _ in columns}}
+        again["rows"].update(mine)
+        again["limits"].update(limits)
+        again.setdefault("runs", [])
+        stored, rows, limits = again, again["rows"], again["limits"]
     stored["runs"].append({"started": started, "which": args.which, "time_limit": args.time_limit})
     lines = [
         "# `certify` before and now (`benchmarks/bench_certify.py`)",

@@ -423,12 +423,13 @@ def test_an_expired_deadline_stops_the_stay_set_enumeration():
 
 
 def test_an_expired_deadline_stops_a_max_flow():
-    S = np.ones((6, 6)) - np.eye(6)
-    src = np.arange(6) == 0
-    snk = np.arange(6) == 5
+    # Two-hop flow 2 < trivial cut 4: a maximum flow is needed, and the deadline stops it.
+    S = np.array([[0, 3, 1, 0], [3, 0, 1, 1], [1, 1, 0, 3], [0, 1, 3, 0]], dtype=float)
+    src = np.arange(4) == 0
+    snk = np.arange(4) == 3
     with pytest.raises(TimeUp):
-        max_flow_value(S, src, snk, expired())
-    assert max_flow_value(S, src, snk, Deadline.never()) == pytest.approx(5.0)
+        least_cut(S, src, snk, expired())
+    assert least_cut(S, src, snk, Deadline.never()) == pytest.approx(3.0)
 
 
 def test_an_expired_deadline_returns_at_once_with_the_initial_tree_and_the_floor():

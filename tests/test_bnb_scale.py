@@ -61,7 +61,9 @@ def stay_states(prob, must, rng, count):
     return out
 
 
-CASES = [(gen, n, h, seed) for n in (4, 5, 6) for h in (1, 2, 3, None) for gen in ("paper", "sparse") for seed in (0, 1)]
+CASES = [
+    (gen, n, h, seed) for n in (4, 5, 6) for h in (1, 2, 3, None) for gen in ("paper", "sparse") for seed in (0, 1)
+]
 
 
 def make(gen, n, h, seed):

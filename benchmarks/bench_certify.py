@@ -133,6 +133,43 @@ def _table(rows: dict, limit_of: dict) -> list[str]:
     return lines
 
 
+def _text(rows: dict, limits: dict, args: argparse.Namespace) -> str:
+    lines = [
+        "# `certify` before and now (`benchmarks/bench_certify.py`)",
+        "",
+        "One instance a cell (`milp-topo generate --traffic T --nodes N --hmax H --seed 0`), one",
+        "`milp-topo certify FILE --time-limit L --json` in a fresh process per column, whole-command",
+        f"wall seconds on the shared 2-core machine. before = `{args.baseline}` (main when this work",
+        "started: the methods one after the other, half the limit each); now = this tree (the",
+        "two methods at once, `--workers 2`, each with the whole limit less its reserve). A method's",
+        "cell says whether its own search proved the optimum, its seconds, and when it did not, the gap",
+        "to its own bound (now only: before reported no own bound).",
+        "",
+        *_table(rows, limits),
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _write(stored: dict, rows: dict, limits: dict, columns: list, args: argparse.Namespace, final: bool = False):
+    """Merge this run's rows into the store (another column may have written since) and write the table."""
+    if STORE.exists():
+        again = json.loads(STORE.read_text())
+        mine = {k: v for k, v in rows.items() if k.split("/")[0] in {w for w, _ in columns}}
+        again["rows"].update(mine)
+        again["limits"].update(limits)
+        again.setdefault("runs", [])
+        stored, rows, limits = again, again["rows"], again["limits"]
+    if final:
+        stored["runs"].append(
+            {"which": args.which, "time_limit": args.time_limit, "ended": time.strftime("%Y-%m-%d %H:%M")}
+        )
+    if not args.no_write:
+        STORE.write_text(json.dumps(stored, indent=1, sort_keys=True))
+        (RESULTS / "bench_certify.md").write_text(_text(rows, limits, args))
+    return stored, rows, limits
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--patterns", nargs="+", default=["uniform", "hotspot"])
@@ -156,7 +193,6 @@ def main(argv: list[str] | None = None) -> int:
             columns.append(("before", base))
         if args.which in ("now", "both"):
             columns.append(("now", ROOT))
-        started = time.strftime("%Y-%m-%d %H:%M")
         for pattern in args.patterns:
             for n in args.sizes:
                 for h in args.hmax:
@@ -175,33 +211,10 @@ def main(argv: list[str] | None = None) -> int:
                         r = rows[f"{which}/{key}"]
                         print(f"{which:6} {key:22} {r['wall']:7.1f} s  {r.get('verdict', r.get('error', 'killed'))}")
                         sys.stdout.flush()
-    if STORE.exists() and not args.no_write:  # another column may have written since: keep its rows
-        again = json.loads(STORE.read_text())
-        mine = {k: v for k, v in rows.items() if k.split("/")[0] in {w for w, _ in columns}}
-        again["rows"].update(mine)
-        again["limits"].update(limits)
-        again.setdefault("runs", [])
-        stored, rows, limits = again, again["rows"], again["limits"]
-    stored["runs"].append({"started": started, "which": args.which, "time_limit": args.time_limit})
-    lines = [
-        "# `certify` before and now (`benchmarks/bench_certify.py`)",
-        "",
-        "One instance a cell (`milp-topo generate --traffic T --nodes N --hmax H --seed 0`), one",
-        "`milp-topo certify FILE --time-limit L --json` in a fresh process per column, whole-command",
-        f"wall seconds on the shared 2-core machine. before = `{args.baseline}` (main when this work",
-        "started: the methods one after the other, half the limit each); now = this tree (the",
-        "two methods at once, `--workers 2`, each with the whole limit less its reserve). A method's",
-        "cell says whether its own search proved the optimum, its seconds, and when it did not, the gap",
-        "to its own bound (now only: before reported no own bound).",
-        "",
-        *_table(rows, limits),
-        "",
-    ]
-    text = "\n".join(lines)
-    print(text)
-    if not args.no_write:
-        STORE.write_text(json.dumps(stored, indent=1, sort_keys=True))
-        (RESULTS / "bench_certify.md").write_text(text)
+                        if not args.no_write:  # after every cell: a stopped run keeps what it measured
+                            _write(stored, rows, limits, columns, args)
+    stored, rows, limits = _write(stored, rows, limits, columns, args, final=True)
+    print((RESULTS / "bench_certify.md").read_text() if not args.no_write else _text(rows, limits, args))
     return 0
 
 

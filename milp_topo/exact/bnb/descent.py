@@ -113,3 +113,52 @@ def descend(prob: Problem, parent: np.ndarray, cost: float, deadline: Deadline) 
                 stays, anchor, kdep, moved = tree_facts(prob, parent)
                 degree = np.bincount(parent[parent >= 0], minlength=n) + (np.arange(n) != prob.root)
     return parent, prob.cost(parent)
+
+
+def cut_tree_start(prob: Problem, must: np.ndarray) -> np.ndarray | None:
+    """A start tree from the bound's own picture: the forced nodes stay, the rest hang as a contracted cut tree.
+
+    The Gomory-Hu tree of the requirements with ``must`` contracted to one node
+    (the structure that section 3b's bound charges), rooted at that node; each of
+    its subtrees hanging from the contracted node is hung under the node of
+    ``must`` that its movements allow and that its requirements to ``must``
+    prefer.  ``None`` when some subtree fits under no such node (or the tree
+    breaks a limit); the caller keeps its incumbent then.
+    """
+    import igraph
+
+    n = prob.n
+    free = np.flatnonzero(~must)
+    k = len(free)
+    if k == 0:
+        return None
+    sub = np.zeros((k + 1, k + 1))
+    sub[:k, :k] = prob.S[np.ix_(free, free)]
+    sub[k, :k] = sub[:k, k] = prob.S[must][:, free].sum(axis=0)
+    iu, ju = np.nonzero(np.triu(sub, 1) > 0)
+    graph = igraph.Graph(n=k + 1, edges=np.column_stack([iu, ju]), directed=False)
+    tree = graph.gomory_hu_tree(capacity=sub[iu, ju].tolist())
+    order, _, up = tree.bfs(k)
+    parent = np.where(must, prob.pi, -1)
+    depth = np.zeros(k + 1, dtype=np.int64)
+    top = np.full(k + 1, -1)  # the subtree of the contracted node each free node is in
+    for i in order[1:]:
+        p = up[i]
+        depth[i] = 1 if p == k else depth[p] + 1
+        top[i] = i if p == k else top[p]
+        if p != k:
+            parent[free[i]] = free[p]
+    stays = np.flatnonzero(must)
+    for t in np.flatnonzero(up[:k] == k) if k else []:
+        members = np.flatnonzero(top[:k] == t)
+        xs = free[members]
+        s_x = prob.S[xs][:, stays].sum(axis=0)
+        price = prob.dgi[np.ix_(stays, stays)] @ s_x  # [a]: the subtree's traffic to the stays, hung at a
+        moves = prob.dgi[np.ix_(xs, stays)] + depth[members][:, None] - 2  # [x, a]
+        ok = (moves <= prob.h[xs][:, None]).all(axis=0) & (prob.cap[stays] >= 1)
+        if not ok.any():
+            return None
+        parent[free[t]] = stays[np.flatnonzero(ok)[np.argmin(price[ok])]]
+    if (parent[np.arange(n) != prob.root] < 0).any() or not prob.feasible(parent):
+        return None
+    return parent

@@ -52,7 +52,7 @@ from ...core.result import NEVER, Deadline, TimeUp
 from ...core.trees import root_tree
 from .counting import counting_bound
 from .cuttree import gomory_hu_edges
-from .descent import descend
+from .descent import cut_tree_start, descend
 from .placement import Placement
 from .polish import local_search
 from .problem import Problem
@@ -275,6 +275,10 @@ def _solve(
         # Hopeless: the stay sets would be listed, and cannot all be bounded in the time left.
         hopeless = left is not None and many <= _ENUMERATE_MAX and many * _SECONDS_PER_STAY_SET > left
         share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
+        start = cut_tree_start(prob, must)
+        if start is not None:
+            q, c = descend(prob, start, prob.cost(start), share)
+            search.offer(q, c, "local_search")
         p, c = descend(prob, search.best_parent, search.best_cost, share)
         if n <= _SLOW_DESCENT_MAX:  # one tree at a time: O(n^4) a sweep
             p, c = local_search(prob, p, c, share)

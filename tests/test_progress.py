@@ -329,7 +329,7 @@ def test_the_display_leaves_stdout_unchanged(paper_example_path, tmp_path):
 @pytest.mark.parametrize(
     "args, expected",
     [
-        (["certify"], " s | bnb 2/2 | "),  # the second method runs last
+        (["certify", "--workers", "1"], " s | bnb 2/2 | "),  # one after the other: the second runs last
         (["pareto", "--method", "greedy"], " s | greedy point "),
     ],
     ids=["certify", "pareto"],

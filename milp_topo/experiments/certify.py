@@ -387,8 +387,10 @@ def _run_at_once(tasks: dict[str, tuple]) -> dict[str, tuple[Solution, float]]:
         futures = {pool.submit(_run_method, task): name for name, task in tasks.items()}
         done = {}
         for fut in cf.as_completed(futures):
-            done[futures[fut]] = fut.result()
-            progress.update(note=f"{futures[fut]} done, waiting for the other")
+            name = futures[fut]
+            done[name] = fut.result()
+            left = [other for other in tasks if other not in done]
+            progress.update(note=f"{name} done, waiting for {left[0]}" if left else "both done, comparing")
     return done
 
 

@@ -115,50 +115,56 @@ def descend(prob: Problem, parent: np.ndarray, cost: float, deadline: Deadline) 
     return parent, prob.cost(parent)
 
 
-def cut_tree_start(prob: Problem, must: np.ndarray) -> np.ndarray | None:
-    """A start tree from the bound's own picture: the forced nodes stay, the rest hang as a contracted cut tree.
+def greedy_start(prob: Problem, must: np.ndarray) -> np.ndarray | None:
+    """A start tree by cheapest insertion: the forced nodes stay, the others join one at a time.
 
-    The Gomory-Hu tree of the requirements with ``must`` contracted to one node
-    (the structure that section 3b's bound charges), rooted at that node; each of
-    its subtrees hanging from the contracted node is hung under the node of
-    ``must`` that its movements allow and that its requirements to ``must``
-    prefer.  ``None`` when some subtree fits under no such node (or the tree
-    breaks a limit); the caller keeps its incumbent then.
+    In ``Gi`` breadth-first order (a node's ``Gi`` parent is in the tree before it),
+    each node is hung under the node of the tree so far that adds the least traffic
+    to it (``sum_y S(x, y) (d(w, y) + 1)``, one matrix-vector product) among those
+    its budget (eq. 5, with the anchor and depth it would get), a free link and the
+    team budget allow.  The status of a node in the tree is fixed by its ancestors,
+    which are all in before it, so each check is exact.  ``None`` when some node
+    fits nowhere (the caller keeps its incumbent).
     """
-    import igraph
-
     n = prob.n
-    free = np.flatnonzero(~must)
-    k = len(free)
-    if k == 0:
-        return None
-    sub = np.zeros((k + 1, k + 1))
-    sub[:k, :k] = prob.S[np.ix_(free, free)]
-    sub[k, :k] = sub[:k, k] = prob.S[must][:, free].sum(axis=0)
-    iu, ju = np.nonzero(np.triu(sub, 1) > 0)
-    graph = igraph.Graph(n=k + 1, edges=np.column_stack([iu, ju]), directed=False)
-    tree = graph.gomory_hu_tree(capacity=sub[iu, ju].tolist())
-    order, _, up = tree.bfs(k)
+    inside = must.copy()
     parent = np.where(must, prob.pi, -1)
-    depth = np.zeros(k + 1, dtype=np.int64)
-    top = np.full(k + 1, -1)  # the subtree of the contracted node each free node is in
-    for i in order[1:]:
-        p = up[i]
-        depth[i] = 1 if p == k else depth[p] + 1
-        top[i] = i if p == k else top[p]
-        if p != k:
-            parent[free[i]] = free[p]
-    stays = np.flatnonzero(must)
-    for t in np.flatnonzero(up[:k] == k) if k else []:
-        members = np.flatnonzero(top[:k] == t)
-        xs = free[members]
-        s_x = prob.S[xs][:, stays].sum(axis=0)
-        price = prob.dgi[np.ix_(stays, stays)] @ s_x  # [a]: the subtree's traffic to the stays, hung at a
-        moves = prob.dgi[np.ix_(xs, stays)] + depth[members][:, None] - 2  # [x, a]
-        ok = (moves <= prob.h[xs][:, None]).all(axis=0) & (prob.cap[stays] >= 1)
+    # Distances among the nodes in the tree so far (the forced ones: their Gi distances).
+    D = np.full((n, n), n, dtype=np.int64)
+    idx = np.flatnonzero(must)
+    D[np.ix_(idx, idx)] = prob.dgi[np.ix_(idx, idx)]
+    stays = must.copy()
+    anchor = np.arange(n)
+    kdep = np.zeros(n, dtype=np.int64)
+    degree = np.zeros(n, dtype=np.int64)
+    inner = idx[idx != prob.root]
+    np.add.at(degree, inner, 1)
+    np.add.at(degree, prob.pi[inner], 1)
+    moved = 0
+    for x in prob.gi_order:
+        if inside[x]:
+            continue
+        cand = np.flatnonzero(inside)
+        a = np.where(stays[cand], cand, anchor[cand])
+        k = np.where(stays[cand], 0, kdep[cand]) + 1
+        stays_here = stays[cand] & (cand == prob.pi[x])  # back under its Gi parent, which stays: x stays
+        m = np.where(stays_here, 0, prob.dgi[x, a] + k - 2)
+        ok = (m <= prob.h[x]) & (moved + m <= prob.hops) & (degree[cand] < prob.cap[cand])
         if not ok.any():
             return None
-        parent[free[t]] = stays[np.flatnonzero(ok)[np.argmin(price[ok])]]
-    if (parent[np.arange(n) != prob.root] < 0).any() or not prob.feasible(parent):
-        return None
-    return parent
+        add = D[np.ix_(cand, cand)] @ prob.S[x, cand]
+        best = int(np.flatnonzero(ok)[np.argmin(add[ok])])
+        w = int(cand[best])
+        parent[x] = w
+        D[x, cand] = D[w, cand] + 1
+        D[cand, x] = D[x, cand]
+        D[x, x] = 0
+        inside[x] = True
+        degree[w] += 1
+        degree[x] += 1
+        if stays_here[best]:
+            stays[x] = True
+        else:
+            anchor[x], kdep[x] = a[best], k[best]
+            moved += int(m[best])
+    return parent if prob.feasible(parent) else None

@@ -52,7 +52,7 @@ from ...core.result import NEVER, Deadline, TimeUp
 from ...core.trees import root_tree
 from .counting import counting_bound
 from .cuttree import gomory_hu_edges
-from .descent import cut_tree_start, descend
+from .descent import descend, greedy_start
 from .placement import Placement
 from .polish import local_search
 from .problem import Problem
@@ -275,7 +275,7 @@ def _solve(
         # Hopeless: the stay sets would be listed, and cannot all be bounded in the time left.
         hopeless = left is not None and many <= _ENUMERATE_MAX and many * _SECONDS_PER_STAY_SET > left
         share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
-        start = cut_tree_start(prob, must)
+        start = greedy_start(prob, must)
         if start is not None:
             q, c = descend(prob, start, prob.cost(start), share)
             search.offer(q, c, "local_search")

@@ -297,10 +297,21 @@ def _solve(
         return result(True, search.best_cost)
     if count_stay_sets(prob, must) > _ENUMERATE_MAX:
         counts.update(stay_sets=0, stay_sets_pruned=0)
-        finished, bound = stay_tree_search(prob, search, must, root_bound, counts)
-        if finished:
-            return result(True, search.best_cost)
-        return result(False, max(floor, bound), "time_limit")
+        # Narrow passes first, as for the listed stay sets below: only states within a small
+        # factor of the root bound, where the optimum's path often is; the last pass is the proof.
+        passes = 0
+        for ceiling in [*(root_bound * (1.0 + d) for d in _NARROW_PASSES), _INF]:
+            if ceiling < _INF and ceiling >= search.cutoff():
+                continue
+            passes += 1
+            counts["passes"] = passes
+            search.ceiling = ceiling
+            finished, bound = stay_tree_search(prob, search, must, root_bound, counts)
+            if not finished:
+                search.ceiling = _INF
+                return result(False, max(floor, min(bound, ceiling)), "time_limit")
+        search.ceiling = _INF
+        return result(True, search.best_cost)
     floor = root_bound
     total = complete = infeasible = 0  # complete: the stay set is the whole tree (Gi itself)
     try:

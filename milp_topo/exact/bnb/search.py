@@ -57,7 +57,7 @@ from .placement import Placement
 from .polish import local_search
 from .problem import Problem
 from .state import Search
-from .staybound import split_stay_bound
+from .staybound import split_stay_detail
 from .staysets import count_stay_sets, forced_of, iter_stay_sets
 from .staytree import stay_tree_search
 from .store import RootStore, default_memory_limit, entry_bytes, working_bytes
@@ -275,20 +275,23 @@ def _solve(
         # Hopeless: the stay sets would be listed, and cannot all be bounded in the time left.
         hopeless = left is not None and many <= _ENUMERATE_MAX and many * _SECONDS_PER_STAY_SET > left
         share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
-        start = greedy_start(prob, must)
-        if start is not None:
-            q, c = descend(prob, start, prob.cost(start), share)
-            search.offer(q, c, "local_search")
-        p, c = descend(prob, search.best_parent, search.best_cost, share)
-        if n <= _SLOW_DESCENT_MAX:  # one tree at a time: O(n^4) a sweep
-            p, c = local_search(prob, p, c, share)
-        search.offer(p, c, "local_search")
+        # Two starts, each descended: the incumbent (Gi, when it meets the limits) and cheapest insertion.
+        starts = [(search.best_parent, search.best_cost)]
+        built = greedy_start(prob, must)
+        if built is not None:
+            starts.append((built, prob.cost(built)))
+        for start, cost in starts:
+            p, c = descend(prob, start, cost, share)
+            if n <= _SLOW_DESCENT_MAX:  # one tree at a time: O(n^4) a sweep
+                p, c = local_search(prob, p, c, share)
+            search.offer(p, c, "local_search")
 
     # One recursion level per decision: at most n candidates for each of n nodes.
     sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
     # The edge-form bound over the stay decisions, before any stay set is listed (section 3b).
     try:
-        root_bound = max(floor, split_stay_bound(prob, must, np.zeros(n, dtype=bool), deadline))
+        value, root_split = split_stay_detail(prob, must, np.zeros(n, dtype=bool), deadline)
+        root_bound = max(floor, value)
     except TimeUp:
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         return result(False, floor, "time_limit")
@@ -297,20 +300,13 @@ def _solve(
         return result(True, search.best_cost)
     if count_stay_sets(prob, must) > _ENUMERATE_MAX:
         counts.update(stay_sets=0, stay_sets_pruned=0)
-        # Narrow passes first, as for the listed stay sets below: only states within a small
-        # factor of the root bound, where the optimum's path often is; the last pass is the proof.
-        passes = 0
-        for ceiling in [*(root_bound * (1.0 + d) for d in _NARROW_PASSES), _INF]:
-            if ceiling < _INF and ceiling >= search.cutoff():
-                continue
-            passes += 1
-            counts["passes"] = passes
-            search.ceiling = ceiling
-            finished, bound = stay_tree_search(prob, search, must, root_bound, counts)
-            if not finished:
-                search.ceiling = _INF
-                return result(False, max(floor, min(bound, ceiling)), "time_limit")
-        search.ceiling = _INF
+        # One pass (narrow passes first, as for the listed stay sets, searched the tree twice where
+        # the descent's tree was already optimal: hotspot n = 50, h 10, 83 states and no proof in
+        # 60 s against 43 states and a proof in 4.5 s).
+        counts["passes"] = 1
+        finished, bound = stay_tree_search(prob, search, must, root_bound, counts, root_split)
+        if not finished:
+            return result(False, max(floor, bound), "time_limit")
         return result(True, search.best_cost)
     floor = root_bound
     total = complete = infeasible = 0  # complete: the stay set is the whole tree (Gi itself)

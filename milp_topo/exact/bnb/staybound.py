@@ -168,7 +168,9 @@ _SPLIT_HEAVY = (0.1, 0.02)
 _SPLIT_SHARES = (1.0, 0.5)
 
 
-def split_stay_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, deadline: Deadline) -> float:
+def split_stay_bound(
+    prob: Problem, stay: np.ndarray, move: np.ndarray, deadline: Deadline, only: tuple | None = None
+) -> float:
     """:func:`stay_bound`, or better: heavy far pairs by their least distance, the rest by the cuts.
 
     ``T`` is linear in the requirements: for ``S = S1 + S2``, both non-negative,
@@ -179,15 +181,32 @@ def split_stay_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, deadline
     it spans ``L``; the distance bound alone charges the light rest as if the
     tree were a star.  The largest over a few splits is returned.
     """
-    best = stay_bound(prob, stay, move, deadline)
-    if not np.isfinite(best):
-        return best
+    return split_stay_detail(prob, stay, move, deadline, only)[0]
+
+
+def split_stay_detail(
+    prob: Problem, stay: np.ndarray, move: np.ndarray, deadline: Deadline, only: tuple | None = None
+) -> tuple[float, tuple | None]:
+    """:func:`split_stay_bound` and the split that gave it (``None``: no split, ``(heavy, t)`` otherwise).
+
+    ``only`` tries that one split alone (``(None, None)``: none), as a child state
+    does with its parent's best: every split gives a valid bound, so trying fewer
+    only weakens it, and the best split changes little from a state to its child.
+    """
+    if only is None or only[0] is None:
+        best, which = stay_bound(prob, stay, move, deadline), None
+        if only is not None:
+            return best, which
+    else:
+        best, which = -_INF, None
+    if not np.isfinite(best) and only is None:
+        return best, which
     S = prob.S
     top = float(S.max())
     if top <= 0:
-        return best
+        return max(best, 0.0), which
     C = homes(prob, stay, move)
-    for heavy in _SPLIT_HEAVY:
+    for heavy in _SPLIT_HEAVY if only is None else (only[0],):
         iu, ju = np.nonzero(np.triu(S >= heavy * top, 1))
         if len(iu) == 0 or len(iu) > 4 * prob.n:
             continue
@@ -196,10 +215,13 @@ def split_stay_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, deadline
         if not far.any():
             continue
         iu, ju, L = iu[far], ju[far], L[far]
-        for t in _SPLIT_SHARES:
+        for t in _SPLIT_SHARES if only is None else (only[1],):
             S1 = np.zeros_like(S)
             S1[iu, ju] = t * S[iu, ju]
             S1[ju, iu] = S1[iu, ju]
             value = float((S1[iu, ju] * L).sum()) + stay_bound(prob, stay, move, deadline, S - S1)
-            best = max(best, value)
-    return best
+            if value > best:
+                best, which = value, (heavy, t)
+    if not np.isfinite(best) or best == -_INF:
+        return stay_bound(prob, stay, move, deadline), None
+    return best, which

@@ -27,7 +27,7 @@ from ...core.result import Deadline, TimeUp
 from .placement import Placement
 from .problem import Problem
 from .state import Search
-from .staybound import split_stay_bound
+from .staybound import split_stay_detail
 
 __all__ = ["StayState", "stay_tree_search"]
 
@@ -42,6 +42,7 @@ class StayState:
     move: np.ndarray
     moved: int
     bound: float
+    split: tuple | None = None  # the split of the requirements that gave the bound (staybound)
 
 
 def _children(prob: Problem, state: StayState, u: int, must: np.ndarray) -> list[StayState]:
@@ -53,18 +54,23 @@ def _children(prob: Problem, state: StayState, u: int, must: np.ndarray) -> list
     if stay_degree + 1 <= prob.cap[p] and prob.cap[u] >= 1:
         stay = state.stay.copy()
         stay[u] = True
-        out.append(StayState(stay, state.move, state.moved, state.bound))
+        out.append(StayState(stay, state.move, state.moved, state.bound, state.split))
     if not must[u]:
         sub = prob.gi_desc[u]
         least = int(np.maximum(prob.dgi[sub, p] - 1, 1).sum())
         if state.moved + least <= prob.hops:
             move = state.move | sub
-            out.append(StayState(state.stay, move, state.moved + least, state.bound))
+            out.append(StayState(state.stay, move, state.moved + least, state.bound, state.split))
     return out
 
 
 def stay_tree_search(
-    prob: Problem, search: Search, must: np.ndarray, root_bound: float, counts: dict[str, int]
+    prob: Problem,
+    search: Search,
+    must: np.ndarray,
+    root_bound: float,
+    counts: dict[str, int],
+    root_split: tuple | None = None,
 ) -> tuple[bool, float]:
     """Search every stay state below the root state (``must`` stays, nothing moves yet).
 
@@ -76,7 +82,7 @@ def stay_tree_search(
     """
     deadline: Deadline = search.deadline
     n = prob.n
-    stack = [StayState(must.copy(), np.zeros(n, dtype=bool), 0, root_bound)]
+    stack = [StayState(must.copy(), np.zeros(n, dtype=bool), 0, root_bound, root_split)]
     counts.setdefault("stay_states", 1)
     counts.setdefault("stay_states_pruned", 0)
     counts.setdefault("stay_sets_searched", 0)
@@ -104,7 +110,10 @@ def stay_tree_search(
                 counts["stay_states"] += 1
                 if deadline.expired():
                     raise TimeUp
-                kid.bound = max(state.bound, split_stay_bound(prob, kid.stay, kid.move, deadline))
+                # Every split: trying only the parent's best one halved the cost of a state but
+                # doubled the states on hotspot n = 50 (85 against 43).
+                value, kid.split = split_stay_detail(prob, kid.stay, kid.move, deadline)
+                kid.bound = max(state.bound, value)
         except TimeUp:
             pending = search.pending_bound() if search.stack else state.bound
             rest = [s.bound for s in stack]

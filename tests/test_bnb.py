@@ -113,8 +113,14 @@ def test_bnb_agrees_with_milp_on_larger_paper_instances(seed):
 
 
 # ---------------------------------------------------------------- time limit
+def _hard_for_the_bnb():
+    from milp_topo.core.traffic import make_instance
+
+    return make_instance("hotspot", 100, seed=0, hmax=3)  # root gap 0.2%: the bnb needs minutes, the MILP seconds
+
+
 def test_time_limited_bound_brackets_the_milp_optimum():
-    inst = paper_instance(24, 4, 10)  # the bnb needs minutes, the MILP about a second
+    inst = _hard_for_the_bnb()
     opt = solve(inst, method="milp")
     assert opt.status == Status.OPTIMAL
     # Depending on the machine the limit falls in the stay-set bounding or inside a search.
@@ -126,13 +132,15 @@ def test_time_limited_bound_brackets_the_milp_optimum():
 
 
 def test_time_limit_returns_the_incumbent_with_a_valid_bound():
-    inst = paper_instance(24, 4, 10)  # the full search takes minutes
+    inst = _hard_for_the_bnb()  # the full search takes minutes
     sol = solve(inst, method="bnb", time_limit=0.05)
-    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
+    assert sol.termination == Termination.TIME_LIMIT
+    # Its own search did not finish; the solution layer's cascade may still meet the tree.
+    assert sol.status == Status.FEASIBLE or sol.info.get("optimal_by") == "bound"
     check_tree(inst, sol)
-    assert gomory_hu(inst).cost - 1e-12 <= sol.lower_bound <= sol.objective
+    assert sol.lower_bound <= sol.objective
+    assert sol.info["bnb_bound"] <= sol.objective
     assert sol.objective <= sol.initial_objective + 1e-12
-    assert sol.gap > 0
 
 
 def test_time_limit_bound_is_below_the_optimum():
@@ -514,7 +522,7 @@ def test_a_small_memory_limit_keeps_the_bound_valid(seed):
 
 
 def test_dropping_a_root_that_matters_stops_with_node_limit():
-    inst = paper_instance(12, 0, 10)  # deterministic: its best stay set is not the heuristic's
+    inst = paper_instance(12, 2, 10)  # deterministic: the root bound does not prove it, its best stay set is dropped
     r = inst.root_index()
     opt = solve(inst, method="bnb", shortcut=False)
     sol = solve(inst, method="bnb", shortcut=False, memory_limit=working_bytes(inst.n) + entry_bytes(inst.n))

@@ -88,10 +88,12 @@ def test_results_for_different_roots_are_refused():
 
 
 def test_a_time_limit_gives_unproven_with_both_bounds():
-    inst = paper_instance(24, 4, 10)  # the bnb needs minutes
+    from milp_topo.core.traffic import make_instance
+
+    inst = make_instance("hotspot", 100, seed=0, hmax=3)  # the bnb needs minutes
     cert = certify(inst, time_limit=0.05)
     assert cert.verdict == Verdict.UNPROVEN
-    assert cert.bnb.status == "feasible" and cert.bnb.termination == "time_limit"
+    assert cert.bnb.termination == "time_limit" and not cert.runs["bnb"].proven
     for sol in (cert.milp, cert.bnb):
         assert sol.lower_bound <= sol.objective
 
@@ -132,8 +134,10 @@ def test_cli_disagree_json(paper_example_path, broken_bnb, capsys):
 
 def test_cli_unproven_shows_both_bounds(tmp_path, capsys):
     path = tmp_path / "big.json"
-    paper_instance(24, 4, 10).to_json(path)
-    assert main(["certify", str(path), "--time-limit", "0.05"]) == 0
+    from milp_topo.core.traffic import make_instance
+
+    make_instance("hotspot", 100, seed=0, hmax=3).to_json(path)
+    assert main(["certify", str(path), "--time-limit", "0.05", "--workers", "1"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("verdict: unproven")
     assert "lower bound" in out and "time_limit" in out

@@ -277,7 +277,7 @@ def _solve(
         share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
         # Two starts, each descended: the incumbent (Gi, when it meets the limits) and cheapest insertion.
         starts = [(search.best_parent, search.best_cost)]
-        built = greedy_start(prob, must)
+        built = None if share.expired() else greedy_start(prob, must)
         if built is not None:
             starts.append((built, prob.cost(built)))
         for start, cost in starts:

@@ -6,7 +6,9 @@ the MILP's path takes its Gomory-Hu tree, cut row and bounds from
 max-flow), while this module asks :meth:`igraph.Graph.gomory_hu_tree`, a separate,
 well-kept implementation in C (push-relabel max-flows).  It replaced networkx's
 pure-Python tree, which the search dropped above 60 nodes: igraph's takes about
-0.03 s at ``n = 50`` and 1-6 s at ``n = 200`` on dense flows.
+0.03 s at ``n = 50``, 0.6 s at ``n = 100`` and 1-6 s at ``n = 200`` on dense flows
+(it cannot be stopped midway), so the search asks for it up to ``n = 100`` and
+above that takes its floor from its stay-state bound (``models/bnb.md`` section 3b).
 
 References
 ----------

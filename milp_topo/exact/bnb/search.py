@@ -75,6 +75,8 @@ _SECONDS_PER_STAY_SET = 1e-3
 # Up to this many stay sets they are listed and searched best-first (with the narrow passes);
 # above it the search branches on the stay decisions (staytree.py).
 _ENUMERATE_MAX = 2000
+# The Gomory-Hu floor and shortcut up to this size (see branch_and_bound).
+_CUT_TREE_MAX_N = 100
 # After the numpy descent (subtree moves), the one-tree-at-a-time local search (which also moves
 # single nodes) runs up to this size.
 _SLOW_DESCENT_MAX = 60
@@ -190,7 +192,11 @@ def branch_and_bound(
     # tree costs about n^3 (minutes on dense flows at n = 1000): it gets at most a third of
     # the time, and past that the search goes on without the shortcut and with floor 0.
     # Its own cut tree (networkx), not the MILP's (core.bounds): certify's two proofs share no bound.
-    gh_edges, gh_cost = gomory_hu_edges(work.sym_flows, deadline.share(1 / 3))
+    # Above _CUT_TREE_MAX_N the root's stay-state bound (section 3b) is the floor instead: the whole
+    # cut tree costs 1-6 s at n = 200 on dense flows (18 s on a loaded machine) and cannot be stopped.
+    gh_edges, gh_cost = (None, 0.0)
+    if work.n <= _CUT_TREE_MAX_N:
+        gh_edges, gh_cost = gomory_hu_edges(work.sym_flows, deadline.share(1 / 3))
     res = _solve(work, root, deadline, gh_edges, gh_cost, heuristic, shortcut, memory_limit)
     res.cost *= scale
     res.bound *= scale
@@ -290,7 +296,7 @@ def _solve(
     sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
     # The edge-form bound over the stay decisions, before any stay set is listed (section 3b).
     try:
-        value, root_split = split_stay_detail(prob, must, np.zeros(n, dtype=bool), deadline)
+        value, root_split = split_stay_detail(prob, must, np.zeros(n, dtype=bool), deadline, target=search.cutoff())
         root_bound = max(floor, value)
     except TimeUp:
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)

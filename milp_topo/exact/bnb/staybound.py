@@ -185,9 +185,17 @@ def split_stay_bound(
 
 
 def split_stay_detail(
-    prob: Problem, stay: np.ndarray, move: np.ndarray, deadline: Deadline, only: tuple | None = None
+    prob: Problem,
+    stay: np.ndarray,
+    move: np.ndarray,
+    deadline: Deadline,
+    only: tuple | None = None,
+    target: float = _INF,
 ) -> tuple[float, tuple | None]:
     """:func:`split_stay_bound` and the split that gave it (``None``: no split, ``(heavy, t)`` otherwise).
+
+    Stops trying splits once the bound reaches ``target`` (the search's cutoff:
+    the state is pruned whatever the rest would add).
 
     ``only`` tries that one split alone (``(None, None)``: none), as a child state
     does with its parent's best: every split gives a valid bound, so trying fewer
@@ -199,7 +207,7 @@ def split_stay_detail(
             return best, which
     else:
         best, which = -_INF, None
-    if not np.isfinite(best) and only is None:
+    if (not np.isfinite(best) or best >= target) and only is None:
         return best, which
     S = prob.S
     top = float(S.max())
@@ -222,6 +230,8 @@ def split_stay_detail(
             value = float((S1[iu, ju] * L).sum()) + stay_bound(prob, stay, move, deadline, S - S1)
             if value > best:
                 best, which = value, (heavy, t)
+            if best >= target:
+                return best, which
     if not np.isfinite(best) or best == -_INF:
         return stay_bound(prob, stay, move, deadline), None
     return best, which

@@ -112,7 +112,7 @@ def stay_tree_search(
                     raise TimeUp
                 # Every split: trying only the parent's best one halved the cost of a state but
                 # doubled the states on hotspot n = 50 (85 against 43).
-                value, kid.split = split_stay_detail(prob, kid.stay, kid.move, deadline)
+                value, kid.split = split_stay_detail(prob, kid.stay, kid.move, deadline, target=search.cutoff())
                 kid.bound = max(state.bound, value)
         except TimeUp:
             pending = search.pending_bound() if search.stack else state.bound

@@ -25,12 +25,14 @@ def counting_bound(S: np.ndarray, cap: np.ndarray) -> float:
 
     Examples
     --------
-    A path is forced by limits of 2: the middle node's two partners at distance 1,
-    the ends see each other at distance 2 at least.
+    Three nodes with two links each may all see both partners at distance 1 as far
+    as one row can tell (the path costs 4); with one link each no tree exists.
 
     >>> S = np.ones((3, 3)) - np.eye(3)
     >>> counting_bound(S, np.array([2, 2, 2]))
-    4.0
+    3.0
+    >>> counting_bound(S, np.array([1, 1, 1]))
+    inf
     """
     n = len(S)
     if n < 2:

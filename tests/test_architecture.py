@@ -313,12 +313,16 @@ def _closure(start: str) -> set[str]:
 
 @pytest.mark.parametrize("certifier", ["milp_topo.exact.bnb", "milp_topo.exact.bruteforce"])
 def test_the_certifiers_are_independent_of_the_milp_and_the_heuristics(certifier):
-    """bnb and brute force certify the MILP: they share neither its code nor the heuristics' tree-state helper."""
+    """bnb and brute force certify the MILP: they share neither its code, its bounds, nor the heuristics' state."""
     reach = set()
     for m in [m for m in MODULES if m == certifier or m.startswith(certifier + ".")]:
         reach |= _closure(m)
     forbidden = [
-        m for m in reach if m.startswith(("milp_topo.exact.milp", "milp_topo.heuristics", "milp_topo.core.tree.state"))
+        m
+        for m in reach
+        if m.startswith(
+            ("milp_topo.exact.milp", "milp_topo.heuristics", "milp_topo.core.tree.state", "milp_topo.core.bounds")
+        )
     ]
     assert not forbidden, forbidden
 

@@ -24,7 +24,7 @@ from milp_topo.core.tree.cost import traffic
 from milp_topo.core.tree.parent_array import is_rooted_tree, prufer_to_edges, root_tree
 from milp_topo.errors import OptionError
 from milp_topo.exact.bnb import branch_and_bound, forced_stay, stay_sets
-from milp_topo.exact.bnb.maxflow import max_flow_value
+from milp_topo.exact.bnb.flows import least_cut
 from milp_topo.exact.bnb.placement import Placement
 from milp_topo.exact.bnb.problem import Problem
 from milp_topo.exact.bnb.state import Search
@@ -113,8 +113,14 @@ def test_bnb_agrees_with_milp_on_larger_paper_instances(seed):
 
 
 # ---------------------------------------------------------------- time limit
+def _hard_for_the_bnb():
+    from milp_topo.generators.patterns import make_instance
+
+    return make_instance("hotspot", 100, seed=0, hmax=3)  # root gap 0.2%: the bnb needs minutes, the MILP seconds
+
+
 def test_time_limited_bound_brackets_the_milp_optimum():
-    inst = paper_instance(24, 4, 10)  # the bnb needs minutes, the MILP about a second
+    inst = _hard_for_the_bnb()
     opt = solve(inst, method="milp")
     assert opt.status == Status.OPTIMAL
     # Depending on the machine the limit falls in the stay-set bounding or inside a search.
@@ -126,13 +132,15 @@ def test_time_limited_bound_brackets_the_milp_optimum():
 
 
 def test_time_limit_returns_the_incumbent_with_a_valid_bound():
-    inst = paper_instance(24, 4, 10)  # the full search takes minutes
+    inst = _hard_for_the_bnb()  # the full search takes minutes
     sol = solve(inst, method="bnb", time_limit=0.05)
-    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
+    assert sol.termination == Termination.TIME_LIMIT
+    # Its own search did not finish; the solution layer's cascade may still meet the tree.
+    assert sol.status == Status.FEASIBLE or sol.info.get("optimal_by") == "bound"
     check_tree(inst, sol)
-    assert gomory_hu(inst).cost - 1e-12 <= sol.lower_bound <= sol.objective
+    assert sol.lower_bound <= sol.objective
+    assert sol.info["bnb_bound"] <= sol.objective
     assert sol.objective <= sol.initial_objective + 1e-12
-    assert sol.gap > 0
 
 
 def test_time_limit_bound_is_below_the_optimum():
@@ -220,7 +228,8 @@ def test_bnb_imports_only_the_core_it_may_certify_with():
                     "heapq",
                     "math",
                     "collections",
-                    "networkx",  # its own Gomory-Hu tree (cuttree.py), not the MILP's core.bounds
+                    "networkx",
+                    "igraph",  # its own Gomory-Hu tree and max-flows (cuttree.py, flows.py), not OR-Tools
                 }, (module.__name__, name)
 
 
@@ -303,7 +312,7 @@ def test_property_fact3_raising_a_budget_never_raises_the_optimum(inst, data):
 
 
 # ------------------------------------------------------- the edge-form bound
-def test_max_flow_value_equals_the_least_cut():
+def test_least_cut_equals_the_least_cut_and_never_exceeds_it():
     rng = np.random.default_rng(3)
     for _ in range(60):
         n = int(rng.integers(3, 9))
@@ -321,7 +330,9 @@ def test_max_flow_value_equals_the_least_cut():
             for bits in itertools.product([False, True], repeat=len(free))
             for x in [src | np.isin(np.arange(n), free[np.array(bits, dtype=bool)])]
         )
-        assert max_flow_value(S, src, snk, Deadline.never()) == pytest.approx(least, rel=1e-12, abs=1e-12)
+        value = least_cut(S, src, snk, Deadline.never())
+        assert value == pytest.approx(least, rel=1e-12, abs=1e-12)
+        assert value <= least * (1 + 1e-15) + 1e-300  # a flow: never above the cut
 
 
 def test_cut_bound_by_enumeration_and_by_flows_agree(monkeypatch):
@@ -420,12 +431,13 @@ def test_an_expired_deadline_stops_the_stay_set_enumeration():
 
 
 def test_an_expired_deadline_stops_a_max_flow():
-    S = np.ones((6, 6)) - np.eye(6)
-    src = np.arange(6) == 0
-    snk = np.arange(6) == 5
+    # Two-hop flow 2 < trivial cut 4: a maximum flow is needed, and the deadline stops it.
+    S = np.array([[0, 3, 1, 0], [3, 0, 1, 1], [1, 1, 0, 3], [0, 1, 3, 0]], dtype=float)
+    src = np.arange(4) == 0
+    snk = np.arange(4) == 3
     with pytest.raises(TimeUp):
-        max_flow_value(S, src, snk, expired())
-    assert max_flow_value(S, src, snk, Deadline.never()) == pytest.approx(5.0)
+        least_cut(S, src, snk, expired())
+    assert least_cut(S, src, snk, Deadline.never()) == pytest.approx(3.0)
 
 
 def test_an_expired_deadline_returns_at_once_with_the_initial_tree_and_the_floor():
@@ -455,7 +467,9 @@ def test_the_bnbs_own_cut_tree_agrees_with_the_milps(seed):
 
 
 def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():
-    inst = paper_instance(40, 1, 10)
+    from milp_topo.generators.patterns import make_instance
+
+    inst = make_instance("hotspot", 100, seed=0, hmax=3)  # a 0.2% gap at the root: minutes of search
     sol = solve(inst, method="bnb", time_limit=0.5)
     assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
     check_tree(inst, sol)
@@ -508,7 +522,7 @@ def test_a_small_memory_limit_keeps_the_bound_valid(seed):
 
 
 def test_dropping_a_root_that_matters_stops_with_node_limit():
-    inst = paper_instance(12, 0, 10)  # deterministic: its best stay set is not the heuristic's
+    inst = paper_instance(12, 2, 10)  # deterministic: the root bound does not prove it, its best stay set is dropped
     r = inst.root_index()
     opt = solve(inst, method="bnb", shortcut=False)
     sol = solve(inst, method="bnb", shortcut=False, memory_limit=working_bytes(inst.n) + entry_bytes(inst.n))

@@ -50,12 +50,16 @@ import numpy as np
 from ...core.contract.result import NEVER, Deadline, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.parent_array import root_tree
+from .counting import counting_bound
 from .cuttree import gomory_hu_edges
+from .descent import descend, greedy_start
 from .placement import Placement
 from .polish import local_search
 from .problem import Problem
 from .state import Search
+from .staybound import split_stay_detail
 from .staysets import count_stay_sets, forced_of, iter_stay_sets
+from .staytree import stay_tree_search
 from .store import RootStore, default_memory_limit, entry_bytes, working_bytes
 
 __all__ = ["BnbResult", "branch_and_bound"]
@@ -68,6 +72,14 @@ _NARROW_PASSES = (1e-9, 1e-3, 1e-2)
 # (a bound costs milliseconds): then the heuristic may use all of it.
 _HEURISTIC_SHARE = 0.5
 _SECONDS_PER_STAY_SET = 1e-3
+# Up to this many stay sets they are listed and searched best-first (with the narrow passes);
+# above it the search branches on the stay decisions (staytree.py).
+_ENUMERATE_MAX = 2000
+# The Gomory-Hu floor and shortcut up to this size (see branch_and_bound).
+_CUT_TREE_MAX_N = 100
+# After the numpy descent (subtree moves), the one-tree-at-a-time local search (which also moves
+# single nodes) runs up to this size.
+_SLOW_DESCENT_MAX = 60
 
 
 @dataclass
@@ -180,7 +192,11 @@ def branch_and_bound(
     # tree costs about n^3 (minutes on dense flows at n = 1000): it gets at most a third of
     # the time, and past that the search goes on without the shortcut and with floor 0.
     # Its own cut tree (networkx), not the MILP's (core.bounds): certify's two proofs share no bound.
-    gh_edges, gh_cost = gomory_hu_edges(work.sym_flows, deadline.share(1 / 3))
+    # Above _CUT_TREE_MAX_N the root's stay-state bound (section 3b) is the floor instead: the whole
+    # cut tree costs 1-6 s at n = 200 on dense flows (18 s on a loaded machine) and cannot be stopped.
+    gh_edges, gh_cost = (None, 0.0)
+    if work.n <= _CUT_TREE_MAX_N:
+        gh_edges, gh_cost = gomory_hu_edges(work.sym_flows, deadline.share(1 / 3))
     res = _solve(work, root, deadline, gh_edges, gh_cost, heuristic, shortcut, memory_limit)
     res.cost *= scale
     res.bound *= scale
@@ -235,15 +251,25 @@ def _solve(
         zero = work.label(int(np.flatnonzero(prob.cap < 1)[0]))
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         return result(True, _INF, reason=f"node {zero!r} has degree limit 0, but every node of a tree has a link")
+    if prob.cap.min() < n - 1:
+        # Degree limits: the counting bound (section 3c) is a floor of its own.
+        counted = counting_bound(prob.S, prob.cap)
+        if not np.isfinite(counted):
+            counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+            why = "with these degree limits some node cannot be within reach of every other in a tree"
+            return result(True, _INF, reason=why)
+        floor = max(floor, counted)
     if prob.feasible(prob.pi):
         search.offer(prob.pi, prob.cost(prob.pi), "initial")
         search.source = "initial"
     gh_parent = None if gh_edges is None else root_tree(n, gh_edges, root)
     if shortcut and gh_parent is not None and prob.feasible(gh_parent):
-        # The unconstrained optimum is feasible: its cost is a lower bound, so it is optimal.
+        # The unconstrained optimum is feasible: its cost is a lower bound, so it is optimal
+        # (where its own cost meets the floor: the cut tree's flows are floating point).
         search.offer(gh_parent, prob.cost(gh_parent), "gomory_hu")
-        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
-        return result(True, search.best_cost)
+        if search.cutoff() <= floor:
+            counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+            return result(True, search.best_cost)
     if working > memory_limit:
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         why = f"memory_limit {memory_limit} bytes is below the search's working memory (about {working} bytes)"
@@ -251,13 +277,44 @@ def _solve(
     must = forced_of(prob)
     if heuristic and search.best_parent is not None:
         left = deadline.remaining()
-        hopeless = left is not None and count_stay_sets(prob, must) * _SECONDS_PER_STAY_SET > left
+        many = count_stay_sets(prob, must)
+        # Hopeless: the stay sets would be listed, and cannot all be bounded in the time left.
+        hopeless = left is not None and many <= _ENUMERATE_MAX and many * _SECONDS_PER_STAY_SET > left
         share = deadline if hopeless else deadline.share(_HEURISTIC_SHARE)
-        p, c = local_search(prob, search.best_parent, search.best_cost, share)
-        search.offer(p, c, "local_search")
+        # Two starts, each descended: the incumbent (Gi, when it meets the limits) and cheapest insertion.
+        starts = [(search.best_parent, search.best_cost)]
+        built = None if share.expired() else greedy_start(prob, must)
+        if built is not None:
+            starts.append((built, prob.cost(built)))
+        for start, cost in starts:
+            p, c = descend(prob, start, cost, share)
+            if n <= _SLOW_DESCENT_MAX:  # one tree at a time: O(n^4) a sweep
+                p, c = local_search(prob, p, c, share)
+            search.offer(p, c, "local_search")
 
     # One recursion level per decision: at most n candidates for each of n nodes.
     sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
+    # The edge-form bound over the stay decisions, before any stay set is listed (section 3b).
+    try:
+        value, root_split = split_stay_detail(prob, must, np.zeros(n, dtype=bool), deadline, target=search.cutoff())
+        root_bound = max(floor, value)
+    except TimeUp:
+        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+        return result(False, floor, "time_limit")
+    if root_bound >= search.cutoff():
+        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0, stay_states=1, stay_states_pruned=1)
+        return result(True, search.best_cost)
+    if count_stay_sets(prob, must) > _ENUMERATE_MAX:
+        counts.update(stay_sets=0, stay_sets_pruned=0)
+        # One pass (narrow passes first, as for the listed stay sets, searched the tree twice where
+        # the descent's tree was already optimal: hotspot n = 50, h 10, 83 states and no proof in
+        # 60 s against 43 states and a proof in 4.5 s).
+        counts["passes"] = 1
+        finished, bound = stay_tree_search(prob, search, must, root_bound, counts, root_split)
+        if not finished:
+            return result(False, max(floor, bound), "time_limit")
+        return result(True, search.best_cost)
+    floor = root_bound
     total = complete = infeasible = 0  # complete: the stay set is the whole tree (Gi itself)
     try:
         for k, stay in enumerate(iter_stay_sets(prob, must, deadline)):

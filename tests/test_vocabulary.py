@@ -23,6 +23,7 @@ from milp_topo.core.bounds.cascade import BOUNDS
 from milp_topo.core.contract.result import Status, Termination
 from milp_topo.core.contract.solution import settle
 from milp_topo.core.tree.evaluate import evaluate
+from milp_topo.registry import METHODS
 
 ROOT = Path(__file__).resolve().parents[1]
 # "status time_limit", "status `bound`", ...: statuses that are now terminations or reference rows.
@@ -93,15 +94,45 @@ def test_status_tables_name_every_status_and_termination(path, heading):
     assert "optimal_by" in rows[0][1]  # optimal with any termination: by a bound
 
 
+def _listed(text: str, before: str, after: str) -> list[str]:
+    """The comma-separated words between ``before`` and ``after`` in ``text`` (whitespace folded)."""
+    flat = " ".join(text.split())
+    m = re.search(re.escape(before) + r"(.*?)" + re.escape(after), flat)
+    assert m, (before, after)
+    return [w.strip() for w in m.group(1).split(",")]
+
+
+def _option_help(command: str, flag: str) -> str:
+    """The help text of one option of one command, as argparse holds it."""
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    action = next(a for a in sub.choices[command]._actions if flag in a.option_strings)
+    return action.help
+
+
 def test_solve_help_names_every_word_and_no_stale_one():
+    """The description's two lists are exactly the enums; ``--method`` lists exactly the registry.
+
+    The words are read from where the help says them (the sentence naming the
+    statuses, the ``--method`` option's "one of ..." list), not searched anywhere
+    in the text: "milp" or "best" appear in every help text whatever it lists.
+    """
     helps = command_helps()
-    for word in [*Status, *Termination]:
-        assert str(word) in helps["solve"], word
+    statuses = _listed(helps["solve"], "The status says what was found (", ")")
+    terminations = _listed(helps["solve"], "the termination why the method stopped (", ")")
+    assert statuses == [str(s) for s in Status]
+    assert terminations == [str(t) for t in Termination]
     for name, text in helps.items():
         assert not STALE.search(" ".join(text.split())), (name, STALE.search(" ".join(text.split())))
-    for method in ("milp", "bnb", "brute", "greedy", "paper-bnb", "local", "lns"):
-        assert method in helps["solve"] and method in helps["plan"]
-    assert "random" in helps["plan"] and "best" in helps["plan"]
+    public = {"milp", "bnb", "brute", "greedy", "paper-bnb", "local", "lns"}
+    for command, after in (("solve", " (default milp):"), ("plan", " (default milp; not with TREE)")):
+        listed = _listed(_option_help(command, "--method"), "one of ", after)
+        assert listed == list(METHODS) and public <= set(listed), (command, listed)
+        root = " ".join(_option_help(command, "--root").split())
+        assert "'random' (seeded)" in root and "'best' (" in root, (command, root)
+    summaries = " ".join(_option_help("solve", "--method").split())
+    for method, spec in METHODS.items():
+        assert f"{method}: {' '.join(spec.summary.split())}" in summaries, method
 
 
 @pytest.mark.parametrize("page", ["README.md", "models/architecture.md", "models/experiments.md"])
@@ -195,8 +226,23 @@ def test_experiment_rows_use_the_words():
 
 
 def test_best_root_on_a_met_bound_is_optimal(paper_example_path):
+    """``root="best"`` on the paper example: every root is settled by a bound that meets a tree.
+
+    Local search proves nothing itself: root A's tree (1.85) is optimal because
+    its bound meets it, and the other five roots are skipped by their bounds.  The
+    combined result must count A's bound-proven tree as settled, so it is
+    ``optimal`` with gap 0 and termination ``proven`` (never ``time_limit``: no
+    limit was given), the bound met (1.85).
+    """
     sol = solve(read_instance(paper_example_path), method="local", root="best")
-    assert sol.status == Status.OPTIMAL or sol.gap > 0
+    assert sol.objective == pytest.approx(1.85, rel=1e-12)
+    assert sol.lower_bound == pytest.approx(sol.objective, rel=1e-9) and sol.gap == 0
+    assert sol.status == Status.OPTIMAL and sol.termination == Termination.PROVEN
+    assert sol.info["optimal_by"] == "bound" and sol.info["roots"]["per_root"] == {
+        "A": {"objective": pytest.approx(1.85), "status": "optimal"}
+    }
+    roots = sol.info["roots"]
+    assert roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] == 6 and roots["not_reached"] == 0
 
 
 def test_evaluate_takes_solves_time_limit(capsys, paper_example_path, paper_final_path):

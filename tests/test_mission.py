@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+import time
 
 import numpy as np
 import pytest
 
 import milp_topo as mt
 from milp_topo.cli.main import main
+from milp_topo.core.tolerances import PROOF_RTOL
+from milp_topo.dispatch import FINAL_GRACE
 from milp_topo.errors import InstanceError, OptionError
 from milp_topo.mission import POLICIES, mission_from_dict, read_mission, replay, run_mission
 from milp_topo.mission.exact import solve_exact
@@ -177,14 +180,28 @@ def test_replay_carries_the_budgets_over():
 
 @pytest.mark.parametrize("seed", range(3))
 def test_every_policy_is_feasible_phase_by_phase(seed):
+    """Every policy's sequence passes the independent re-check, and none beats the exact optimum.
+
+    On these three missions the exact enumeration proves an optimum, so a feasible
+    sequence exists; the tree of staying put is feasible in every phase of them,
+    so every policy gives a full sequence.  Each run is re-checked, none is skipped
+    (a policy wrongly answering ``infeasible`` would otherwise check nothing), and
+    each total is at least the exact optimum, each bound at most it.
+    """
     rng = np.random.default_rng(100 + seed)
     m = mission_from_dict(random_doc(rng, int(rng.integers(5, 7)), 3, limits=True))
-    for policy, method in [(p, "milp") for p in POLICIES] + [("myopic", "greedy"), ("lookahead", "local")]:
-        r = run_mission(m, policy=policy, method=method, candidates=3)
-        if str(r.status) == "infeasible":
-            assert policy != "exact" or str(r.termination) == "proven"
-            continue
+    runs = [(p, "milp") for p in POLICIES] + [("myopic", "greedy"), ("lookahead", "local")]
+    results = {run: run_mission(m, policy=run[0], method=run[1], candidates=3) for run in runs}
+    exact = results["exact", "milp"]
+    assert (str(exact.status), str(exact.termination)) == ("optimal", "proven")
+    checked = 0
+    for (policy, method), r in results.items():
+        assert str(r.status) in ("optimal", "feasible"), (policy, method, str(r.status), r.reason)
         check_sequence(m, r)
+        assert r.total >= exact.total * (1 - PROOF_RTOL), (policy, method, r.total, exact.total)
+        assert r.lower_bound <= exact.total * (1 + PROOF_RTOL), (policy, method, r.lower_bound, exact.total)
+        checked += 1
+    assert checked == len(runs) == 6
 
 
 def test_a_one_phase_mission_equals_solve():
@@ -350,10 +367,22 @@ def test_generated_missions_match_the_schema():
 
 
 def test_the_time_limit_bounds_the_whole_run():
+    """A 2 s limit on missions that take longer without one (lookahead: ~18 s): the wall time, measured here.
+
+    The time is the test's own clock around the call, not the result's
+    self-reported ``seconds``.  The allowance past the limit is the final check's
+    grace (``dispatch.FINAL_GRACE``, 2 s): the policies stop at 85% of the limit.
+    Each run must say that the limit stopped it, so the limit is shown to bind.
+    """
     m = mission_from_dict(make_mission("shifting-hotspot", 30, seed=1, hmax=3))
+    limit = 2.0
     for policy in ("myopic", "lookahead"):
-        r = run_mission(m, policy=policy, method="milp", time_limit=2.0)
-        assert r.seconds < 2.0 + 8.0, (policy, r.seconds)  # the final checks may run a little past it
+        t0 = time.perf_counter()
+        r = run_mission(m, policy=policy, method="milp", time_limit=limit)
+        wall = time.perf_counter() - t0
+        assert str(r.termination) == "time_limit", (policy, str(r.termination))
+        assert wall < limit + FINAL_GRACE, (policy, wall)
+        assert r.seconds <= wall, (policy, r.seconds, wall)
         check_sequence(m, r)
     got = solve_exact(mission_from_dict(make_mission("shifting-hotspot", 7, seed=0, hmax=3)), deadline=_expired())
     assert not got.proven and got.timed_out and len(got.trees) == 4  # the enumeration's myopic pass, never optimal
@@ -383,11 +412,33 @@ def test_generate_mission_errors(tmp_path, capsys, argv, message):
 
 
 def test_exact_past_its_work_limit_says_so():
+    """Past its work limit the enumeration proves nothing: ``optimal`` here only by a bound that is checked.
+
+    The mission's bound is ``d_1 LB_1 + sum_t d_t GH_t`` (``mission/bounds.py``); each
+    part is checked against the phase's optimum found by enumeration (phase 1 with
+    its budgets, later phases over every tree), and their weighted sum must be the
+    reported bound, which must meet the total for ``optimal``.
+    """
     doc = make_mission("explore-converge-split", 7, seed=0, hmax=None)  # unlimited: 16,807 states after phase 1
     m = mission_from_dict(doc)
     r = run_mission(m, policy="exact", method="greedy")
-    assert str(r.termination) == "node_limit" and str(r.status) in ("feasible", "optimal")
-    assert r.info.get("optimal_by") == "bound" or str(r.status) == "feasible"  # never optimal by the enumeration
+    assert str(r.termination) == "node_limit" and r.info["stopped"] == "node_limit"
+    assert str(r.status) in ("feasible", "optimal")
+    parts = r.info["bound_parts"]
+    assert [p["phase"] for p in parts] == [p.name for p in m.phases]
+    for t, part in enumerate(parts):
+        if t == 0:
+            inst = m.phase_instance(0, max_total_hops=m.team_cap(0, 0), normalized=False)
+        else:  # any initial tree and any budget: the unconstrained optimum
+            inst = m.phase_instance(t, budgets=[None] * m.base.n, normalized=False)
+        best = mt.solve(inst, method="brute").objective
+        assert part["bound"] <= best * (1 + PROOF_RTOL), (part, best)
+    weighted = sum(phase.duration * part["bound"] for phase, part in zip(m.phases, parts, strict=True))
+    assert r.lower_bound == pytest.approx(min(weighted, r.total), rel=1e-12)
+    if str(r.status) == "optimal":  # never by the enumeration: by this bound, which meets the total
+        assert r.info["optimal_by"] == "bound" and weighted >= r.total * (1 - PROOF_RTOL)
+    else:
+        assert "optimal_by" not in r.info and weighted < r.total * (1 - PROOF_RTOL)
     check_sequence(m, r)
 
 

@@ -23,7 +23,7 @@ from milp_topo.core.instance.instance import Instance, InstanceError, read_insta
 from milp_topo.core.tolerances import SAME_TRAFFIC_RTOL
 from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.core.tree.neutral import changed_nodes, undo_neutral_moves
-from milp_topo.core.tree.parent_array import is_rooted_tree, random_tree_edges
+from milp_topo.core.tree.parent_array import is_rooted_tree, prufer_to_edges, random_tree_edges, root_tree
 from milp_topo.core.tree.state import TreeState
 from milp_topo.generators.paper_instances import random_instance
 
@@ -41,18 +41,32 @@ def same_traffic(a: float, b: float) -> bool:
 
 
 def test_paper_example_with_degree_limit_two_moves_nobody(paper_example_path, search):
+    """With degree limit 2 the initial tree (2.85) is optimal: the pass takes every optimal tree back to it.
+
+    ``solve``'s tree has been through the pass already (the solution layer runs
+    it), so a pass run on it has nothing to do.  The pass is checked instead on
+    the trees it has to clean: every feasible tree of traffic 2.85 that moves
+    someone, by enumeration of all 6^4 labelled trees.
+    """
     inst = read_instance(paper_example_path).with_limits(default_max_degree=2)
     sol = solve(inst, method="milp")
-    ev = sol.evaluation
-    assert ev.cost == pytest.approx(ev.initial_cost, rel=1e-12)  # 2.85 either way
-    tree, info = undo_neutral_moves(inst, ev.parent, ev.root_index)
-    after = evaluate(inst, tree)
-    assert after.moving == [] and after.total_hops == 0
-    assert after.feasible and same_traffic(after.cost, ev.cost)
-    assert info["hops_after"] == 0 and info["hops_before"] == ev.total_hops
+    assert sol.objective == pytest.approx(2.85, rel=1e-12) and sol.evaluation.total_hops == 0
+    moving = []
+    for seq in itertools.product(range(inst.n), repeat=inst.n - 2):
+        parent = root_tree(inst.n, prufer_to_edges(list(seq), inst.n), 0)
+        ev = evaluate(inst, parent)
+        if ev.feasible and same_traffic(ev.cost, sol.objective) and ev.total_hops > 0:
+            moving.append(ev)
+    assert len(moving) >= 1
+    for ev in moving:
+        tree, info = undo_neutral_moves(inst, ev.parent, 0)
+        after = evaluate(inst, tree)
+        assert after.moving == [] and after.total_hops == 0, ev.parent
+        assert after.feasible and same_traffic(after.cost, ev.cost)
+        assert info["hops_after"] == 0 and info["hops_before"] == ev.total_hops > 0
     # The tree the MILP returned before the pass existed: D and E swapped below B (2 hops).
     swapped = np.array([-1, 0, 0, 4, 1, 2])
-    assert evaluate(inst, swapped).total_hops == 2 and evaluate(inst, swapped).feasible
+    assert any(np.array_equal(ev.parent, swapped) for ev in moving)
     tree, info = undo_neutral_moves(inst, swapped, 0)
     assert evaluate(inst, tree).total_hops == 0
     assert info["search"] == "initial" and sorted(info["undone"]) == ["D", "E"]
@@ -322,14 +336,43 @@ def test_a_parent_array_of_another_root_is_an_error(paper_example_path):
 
 
 @pytest.mark.parametrize("method", ["milp", "bnb", "brute", "local", "lns"])
-def test_no_method_moves_a_robot_for_nothing_on_the_paper_example_with_degree_2(method, paper_example_path):
-    """Issue 19: with --max-degree 2 the initial tree's 2.85 is optimal; whichever method runs, nobody moves."""
+def test_no_method_moves_a_robot_for_nothing_on_the_paper_example_with_degree_2(
+    method, paper_example_path, monkeypatch
+):
+    """Issue 19: with --max-degree 2 the initial tree's 2.85 is optimal; whichever method runs, nobody moves.
+
+    Each method finds the initial tree itself here, so its own run cannot show
+    that the solution layer cleans a tree.  The method is then run again with its
+    optimal tree swapped for another optimum that moves D and E for nothing (what
+    HiGHS once returned): ``solve`` must still print a tree that moves nobody.
+    """
+    import dataclasses
+
     from milp_topo import read_instance, solve
+    from milp_topo.registry import MethodSpec
 
     inst = read_instance(paper_example_path).with_limits(default_max_degree=2)
     sol = solve(inst, method=method, time_limit=20)
     assert sol.objective == pytest.approx(2.85, rel=1e-9)
-    assert sol.evaluation.total_hops == 0 and "neutral" in sol.info
+    assert sol.evaluation.total_hops == 0 and sol.info["neutral"]["hops_after"] == 0
+
+    swapped = np.array([-1, 0, 0, 4, 1, 2])  # D below E, E below B: 2 hops, traffic 2.85
+    real_load = MethodSpec.load
+
+    def load_moving(spec):
+        fn = real_load(spec)
+
+        def moving(instance, root, **kwargs):
+            raw = fn(instance, root, **kwargs)
+            assert same_traffic(evaluate(instance, raw.parent).cost, evaluate(instance, swapped).cost)
+            return dataclasses.replace(raw, parent=swapped.copy())
+
+        return moving
+
+    monkeypatch.setattr(MethodSpec, "load", load_moving)
+    sol = solve(inst, method=method, time_limit=20)
+    assert sol.objective == pytest.approx(2.85, rel=1e-9) and sol.evaluation.total_hops == 0
+    assert sol.info["neutral"]["hops_before"] == 2 and sorted(sol.info["neutral"]["undone"]) == ["D", "E"]
 
 
 def test_the_pass_runs_on_a_heuristic_tree_too(paper_example_path):

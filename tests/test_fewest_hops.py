@@ -125,8 +125,16 @@ def test_paper_example_with_degree_limit_two_needs_no_move(paper_example_path):
 
 
 def test_the_traffic_row_is_relative_to_the_unit():
-    base = case(3)
+    """The same fewest hops at every unit, on an instance where the traffic row decides them.
+
+    Case 7 (n = 7) builds a model (nobody is fixed) and needs 9 hops by
+    enumeration: with a traffic row in the wrong unit the stage would find the
+    initial tree's 0 hops (row too loose) or no tree (row too tight).
+    """
+    base = case(7)
     root = base.root_index()
+    expected = fewest_hops_by_enumeration(base, root, solve(base, method="brute").objective)
+    assert expected > 0
     hops = set()
     for scale in (1e-9, 1.0, 1e9):
         inst = Instance.create(
@@ -135,10 +143,15 @@ def test_the_traffic_row_is_relative_to_the_unit():
             flows=base.flows * scale,
             budgets=dict(zip(base.nodes, base.budgets, strict=True)),
             root=base.root,
+            max_degree=list(base.max_degree),
+            max_total_hops=base.max_total_hops,
         )
         opt = solve(inst, method="brute").objective
-        hops.add(fewest_hops_stage(inst, root, opt, deadline=Deadline.never()).total_hops)
-    assert len(hops) == 1
+        stage = fewest_hops_stage(inst, root, opt, deadline=Deadline.never())
+        assert stage.proven and stage.termination != "fixed", (scale, stage.termination)
+        assert evaluate(inst, stage.parent).cost <= opt * (1 + SAME_TRAFFIC_RTOL), scale
+        hops.add(stage.total_hops)
+    assert hops == {expected}
 
 
 def test_an_optimum_below_the_true_one_is_an_error():
@@ -161,18 +174,38 @@ def test_a_start_that_is_not_optimal_is_an_error():
         fewest_hops(inst, root, opt, deadline=Deadline.never(), start=initial)
 
 
-def test_an_expired_deadline_keeps_the_start_or_raises():
+def test_an_expired_deadline_keeps_the_start_or_raises(monkeypatch):
+    """Each place the stage can run out of time keeps the start, or raises ``TimeUp`` without one.
+
+    An expired deadline stops the presolve; with the presolve let through, the
+    fits-in-time check; with that let through too, HiGHS.  Each branch is shown
+    taken by the termination it reports.
+    """
+    import milp_topo.exact.milp.fewest_hops as stage_module
+
     inst = case(7)
     root = inst.root_index()
     brute = solve(inst, method="brute")
+    start = brute.evaluation.parent
     gone = Deadline(0.0)
-    stage = fewest_hops_stage(inst, root, brute.objective, deadline=gone, start=brute.evaluation.parent)
-    ev = evaluate(inst, stage.parent)
-    assert ev.feasible and ev.cost <= brute.objective * (1 + SAME_TRAFFIC_RTOL)
-    assert stage.total_hops <= brute.evaluation.total_hops
-    if not stage.proven:
+
+    def stops_in(termination: str) -> None:
+        stage = fewest_hops_stage(inst, root, brute.objective, deadline=gone, start=start)
+        assert not stage.proven and stage.termination.startswith(termination), stage.termination
+        assert np.array_equal(stage.parent, start) and stage.total_hops == brute.evaluation.total_hops
         with pytest.raises(TimeUp):
             fewest_hops_stage(inst, root, brute.objective, deadline=gone)
+
+    stops_in("presolve stopped by the time limit")
+    real_reduce = stage_module.reduce
+
+    def reduce_in_time(*args, deadline, **kwargs):
+        return real_reduce(*args, deadline=Deadline.never(), **kwargs)
+
+    monkeypatch.setattr(stage_module, "reduce", reduce_in_time)
+    stops_in("model not built: ")
+    monkeypatch.setattr(stage_module, "misfit", lambda *args, **kwargs: None)
+    stops_in("Time limit reached")
 
 
 def test_every_node_forced_to_stay_gives_the_initial_tree():

@@ -96,7 +96,7 @@ def _check_against_the_evaluator(inst, red, form, cols) -> None:
     unit = inst.normalized
     n = unit.n
     matrix = sp.csr_matrix((form.value, form.index, form.start), shape=(form.num_rows, form.num_cols))
-    index = {name: [i for (c, i) in cols if c == name] for name in ("anc", "dsep", "msep")}
+    index = {name: [i for (c, i) in cols if c == name] for name in {c for c, _ in cols}}  # every component's
     best = np.inf
     feasible = 0
     for seq in itertools.product(range(n), repeat=n - 2):

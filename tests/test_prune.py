@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import time
 from pathlib import Path
 
 import numpy as np
@@ -285,6 +286,13 @@ def test_fixed_parents_are_refused():
 
 
 def test_deadline_is_a_deadline_and_stops_in_time():
+    """An expired deadline raises at once; a short one stops the pruning soon after it passes.
+
+    The time is the test's own clock: at n = 100 the whole pruning takes about
+    1-2.5 s here, and with a 0.1 s deadline it must stop (``TimeUp`` from the
+    final derivation) within half a second of the deadline and in under half the
+    whole time.
+    """
     inst = paper_instance(8, 1, 10).normalized
     red = reduce(inst, inst.root_index(), deadline=Deadline.never())
     with pytest.raises(TimeUp):
@@ -293,12 +301,33 @@ def test_deadline_is_a_deadline_and_stops_in_time():
         reduce(inst, inst.root_index(), deadline=Deadline.after(0.0))
     assert prune(red, inst, 10.0, deadline=Deadline.after(60.0)).anchors == prune(red, inst, 10.0).anchors
 
+    from milp_topo import solve
+
+    big = make_instance("hotspot", 100, seed=0, hmax=10)
+    root = big.root_index()
+    unit = big.normalized
+    red = reduce(unit, root)
+    upper = solve(big, method="greedy").objective / big.flow_scale
+    t0 = time.perf_counter()
+    whole = prune(red, unit, upper)
+    whole_seconds = time.perf_counter() - t0
+    assert whole.stats["pruned_anchor_pairs"] > 0
+    limit = 0.1
+    t0 = time.perf_counter()
+    with pytest.raises(TimeUp):
+        prune(red, unit, upper, deadline=Deadline.after(limit))
+    took = time.perf_counter() - t0
+    assert took < limit + 0.5 and took < 0.5 * whole_seconds, (took, whole_seconds)
+
 
 def test_units_do_not_change_what_is_pruned():
+    """The same placements pruned at every unit of the rates, and some are: a pruning that removes
+    nothing would give the same (empty) removals at every unit."""
     base = make_instance("teams", 20, seed=2, hmax=10)
     root = base.root_index()
     best, _, _ = _solve_on(base, root, reduce(base.normalized, root))
     kept = None
+    pruned = set()
     for scale in (1e-6, 1.0, 1e6):
         inst = dataclasses.replace(base, flows=base.flows * scale)
         red = reduce(inst, root)
@@ -306,6 +335,9 @@ def test_units_do_not_change_what_is_pruned():
         sets = {v: sorted(a) for v, a in pr.anchors.items()}
         kept = sets if kept is None else kept
         assert sets == kept
+        pruned.add(tuple(sorted((k, v) for k, v in pr.stats.items() if k.startswith("pruned_"))))
+    assert len(pruned) == 1
+    assert dict(next(iter(pruned)))["pruned_anchor_pairs"] > 0
 
 
 @pytest.mark.parametrize(
@@ -416,10 +448,17 @@ def test_shared_budget_aware_set_up_gives_the_per_call_bounds(kind, n, seed, hma
             assert got == pytest.approx(want, rel=1e-12, abs=1e-12), (v, bool(aware.forced[v]))
 
 
-@pytest.mark.parametrize(("kind", "n", "seed"), [("hotspot", 40, 0), ("mixed", 40, 1), ("teams", 30, 2)])
+@pytest.mark.parametrize(("kind", "n", "seed"), [("hotspot", 40, 0), ("mixed", 40, 3), ("teams", 40, 2)])
 def test_prune_with_the_shared_node_rows_equals_prune_with_per_call_rows(kind, n, seed, monkeypatch):
     """The whole pruning is unchanged by the shared/incremental node rows: same Reductions as with
-    one full budget-aware call per node (the code before the shared set-up)."""
+    one full budget-aware call per node (the code before the shared set-up).
+
+    On these instances the node rows prune placements that the bounds computed once keep
+    (against ``row_bounds=0``), so a wrong node row changes the result; the per-call
+    version is shown taken once per node row.  (mixed n = 40 seed 1 and teams n = 30
+    seed 2, the cases before, prune exactly as much without the node rows: there the
+    comparison could not fail.)
+    """
     from milp_topo import solve
     from milp_topo.core.bounds.cascade import reported_bound
     from milp_topo.exact.milp import prune as prune_module
@@ -433,14 +472,18 @@ def test_prune_with_the_shared_node_rows_equals_prune_with_per_call_rows(kind, n
     red = reduce(unit, root)
     # a slightly lower U so that the node rows have something to prune
     fast = prune(red, unit, upper * 0.999)
+    without_rows = prune(red, unit, upper * 0.999, row_bounds=0)
+    assert fast.stats["pruned_anchor_pairs"] > without_rows.stats["pruned_anchor_pairs"]
+    calls = []
 
     def per_call(self, rest, v):
+        calls.append(v)
         R = (self.S - self.S1 if self.table is not None else self.S - self.row_heavy) / self.instance.flow_scale
         return _per_call_row(self.instance, self.red.root, R, v)[0]
 
     monkeypatch.setattr(prune_module._PlacementBounds, "_aware_without", per_call)
     slow = prune(red, unit, upper * 0.999)
-    assert fast.stats["prune_row_bounds"] > 0
+    assert len(calls) == fast.stats["prune_row_bounds"] > 0
     assert fast.stats == slow.stats
     assert fast.anchors == slow.anchors and fast.level_cap == slow.level_cap
     assert np.array_equal(fast.forced, slow.forced) and fast.parents == slow.parents

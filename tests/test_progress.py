@@ -134,18 +134,63 @@ def test_reporting_nests_and_puts_the_outer_display_back():
 
 
 def test_concurrent_updates_are_safe():
-    def worker(k):
-        for i in range(2000):
-            progress.update(f"stage {k}", best=float(i), bound=float(i) / 2)
+    """Updates and reads hold the reporter's lock, so no state is ever half written; the best is the least.
 
-    with progress.reporting(lambda state: state.gap, interval=0.001):
-        threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        state = progress.snapshot()
-    assert state.best == 0.0 and state.bound == 999.5
+    Races are rare in a run (the threads would have to switch inside an update),
+    so the lock is checked directly: while the test holds it, an update from
+    another thread must wait and write nothing, and a read must wait too.  Then
+    four threads update at once (switching every microsecond): every state drawn
+    or read names one update's (thread, step) in its stage, bound and note, and the
+    best is the least cost any thread reported.
+    """
+    with progress.reporting(lambda state: None, interval=None):
+        reporter = progress._active
+        wrote, got = threading.Event(), threading.Event()
+        with reporter.lock:
+            writer = threading.Thread(target=lambda: (progress.update("w", best=1.0, bound=0.5, note="n"), wrote.set()))
+            getter = threading.Thread(target=lambda: (progress.snapshot(), got.set()))
+            writer.start()
+            getter.start()
+            assert not wrote.wait(0.2) and not got.wait(0.05)  # both wait for the lock
+            assert (reporter.stage, reporter.best, reporter.bound, reporter.note) == (None, None, None, None)
+        writer.join(5)
+        getter.join(5)
+        assert wrote.is_set() and got.is_set()
+        assert progress.snapshot().stage == "w"
+
+    steps = 3000
+    seen: list[ProgressState] = []
+    costs = {k: [float((7919 * (k * steps + i)) % 100_003) + 1.0 for i in range(steps)] for k in range(4)}
+
+    def worker(k):
+        for i in range(steps):
+            progress.update(f"stage {k}", best=costs[k][i], bound=float(k * steps + i), note=f"{k}:{i}")
+
+    def read() -> None:
+        while any(t.is_alive() for t in threads):
+            seen.append(progress.snapshot())
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        with progress.reporting(seen.append, interval=0.0005):
+            threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
+            reader = threading.Thread(target=read)
+            for t in threads:
+                t.start()
+            reader.start()
+            for t in threads:
+                t.join()
+            reader.join()
+            final = progress.snapshot()
+    finally:
+        sys.setswitchinterval(old)
+    states = [s for s in seen if s is not None and s.stage is not None]
+    assert len(states) > 100, len(states)
+    for state in states:
+        k, i = (int(x) for x in state.note.split(":"))
+        assert (state.stage, state.bound) == (f"stage {k}", float(k * steps + i)), state
+    assert final.best == min(min(c) for c in costs.values())
 
 
 # --- the line's text and the flags ---------------------------------------------------------

@@ -64,9 +64,25 @@ def test_the_sample_output_is_what_the_first_command_prints():
 
 
 def test_the_mask_hides_only_seconds():
+    """Every digit of the sample changes the masked text, but the two numbers of seconds on the time line.
+
+    The seconds are found here from the time line's own format, not by the mask's
+    pattern: a mask hiding every number (the traffic, the labels, the hops) fails.
+    """
     script = _sample_script()
     block = script.readme_block(README)
     assert script.mask(block.replace("optimal", "feasible")) != script.mask(block)
+    at = block.index("\ntime ") + 1
+    line = block[at : block.index("\n", at)]
+    m = re.fullmatch(r"time\s+(\d+\.\d\d) s \(whole command; solve (\d+\.\d\d) s\)", line)
+    assert m, line
+    seconds = {at + k for g in (1, 2) for k in range(m.start(g), m.end(g)) if line[k].isdigit()}
+    digits = [k for k, c in enumerate(block) if c.isdigit()]
+    assert len(digits) > 30 and seconds <= set(digits)
+    for k in digits:
+        changed = block[:k] + ("7" if block[k] != "7" else "3") + block[k + 1 :]
+        hidden = script.mask(changed) == script.mask(block)
+        assert hidden == (k in seconds), (k, block[max(0, k - 20) : k + 5])
 
 
 @pytest.mark.parametrize("command", sorted(_commands()))

@@ -299,9 +299,22 @@ def test_nodes_with_too_many_placements_are_left_to_their_least_distance(seed, m
     root = inst.root_index()
     _, opt, _ = brute_force(inst, root)
     full = placement_split_bound(inst, root)
+    built = []
+
+    class Recorded(strong.Coupled):
+        """The bound's placement model, kept so that the test sees which nodes it left to ``L``."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            built.append(self)
+
+    monkeypatch.setattr(strong, "Coupled", Recorded)
     monkeypatch.setattr(strong, "_MAX_PLACEMENTS", 6)
-    assert any(p is None for p in placements(inst, root, limit=6))
+    over = {u for u, p in enumerate(placements(inst, root, limit=6)) if p is None}
+    assert over
     loose = placement_split_detail(inst, root)
+    # the patched limit is the one the bound used: exactly those nodes were left to L
+    assert len(built) == 1 and set(built[0].loose.tolist()) == over
     assert loose.exact and loose.value <= opt * (1 + RTOL)
     assert loose.value >= split_bound(inst, root)[0] * (1 - 1e-12)
     assert full <= opt * (1 + RTOL)

@@ -13,11 +13,16 @@ Build: ``python -m sphinx -W --keep-going -b html docs docs/_build/html``.
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import re
 import shutil
 import sys
 import types
+import typing
 from pathlib import Path
+
+from sphinx.ext import autosummary as _autosummary
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -64,6 +69,30 @@ _sync("notebooks/*.ipynb", "notebooks")
 
 import milp_topo  # noqa: E402  (after the path is set)
 
+_sphinx_import_by_name = _autosummary._import_by_name
+
+
+def _module_first(name: str, grouped_exception: bool = True):
+    """Autosummary's import, but a submodule is the module even where its package re-exports its namesake.
+
+    ``milp_topo.plan`` exports the function ``simulate`` of ``milp_topo.plan.simulate``
+    (and ``milp_topo.cli`` the function ``main``): autosummary reads the name as the
+    package's attribute first, and documented the function under the module's name,
+    leaving the module's other functions out.  Hooked here because autosummary has no
+    option for it (Sphinx 9: ``sphinx.ext.autosummary._import_by_name``).
+    """
+    if name.startswith("milp_topo."):
+        try:
+            spec = importlib.util.find_spec(name)
+        except (ImportError, ValueError):
+            spec = None
+        if spec is not None:
+            return importlib.import_module(name), None, name
+    return _sphinx_import_by_name(name, grouped_exception)
+
+
+_autosummary._import_by_name = _module_first
+
 # ``python -m milp_topo`` runs the command line when imported; the API scan must not run it.
 sys.modules.setdefault("milp_topo.__main__", types.ModuleType("milp_topo.__main__"))
 
@@ -102,13 +131,62 @@ autoclass_content = "class"
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 napoleon_use_rtype = False
+# Types in the numpydoc sections are parsed by napoleon ("int, optional", "{'a', 'b'}",
+# "mapping of int to float"), each name a cross-reference; the informal names numpydoc
+# allows stand for the classes they mean.
+napoleon_preprocess_types = True
+napoleon_type_aliases = {
+    "callable": ":class:`~collections.abc.Callable`",
+    "sequence": ":class:`~collections.abc.Sequence`",
+    "sequences": ":class:`~collections.abc.Sequence`",
+    "mapping": ":class:`~collections.abc.Mapping`",
+    "iterable": ":class:`~collections.abc.Iterable`",
+    "iterables": ":class:`~collections.abc.Iterable`",
+    "iterator": ":class:`~collections.abc.Iterator`",
+    "path": ":class:`~pathlib.Path`",
+    "array": ":class:`~numpy.ndarray`",
+    "array_like": ":class:`~numpy.typing.ArrayLike`",
+    "node id": ":data:`~milp_topo.core.instance.checks.NodeId`",
+}
 
 html_theme = "furo"
 html_title = f"milp_topo {release}"
 
-# Warnings are errors in the test build (-W).  Scoped exceptions, each with its reason:
+# Warnings are errors in the test build (-W), and every cross-reference must resolve.
+nitpicky = True
 suppress_warnings: list[str] = []
 nitpick_ignore: list[tuple[str, str]] = []
+# The one scoped exception: names in other projects.  The site and its test build
+# offline (this machine has no network, so no intersphinx inventories), and then a
+# reference to numpy's ``ndarray`` or Python's ``pathlib.Path`` has nothing to point
+# at.  Only these packages' names are let through; a name of the package's own that
+# does not resolve is still an error.
+_EXTERNAL = (
+    "argparse",
+    "collections",
+    "concurrent",
+    "contextlib",
+    "dataclasses",
+    "distributed",
+    "enum",
+    "highspy",
+    "igraph",
+    "matplotlib",
+    "networkx",
+    "numpy",
+    "pandas",
+    "pathlib",
+    "pyomo",
+    "scipy",
+)
+# Annotations kept as strings (``from __future__ import annotations``, imports only for
+# type checking) keep the short names these packages are imported under.
+_SHORT = ("np", "pd", "nx", "pyo")
+nitpick_ignore_regex = [
+    (r"py:.*", rf"({'|'.join(_EXTERNAL)})(\..+)?"),
+    (r"py:.*", rf"({'|'.join(_SHORT)})\..+"),
+    (r"py:class", r"Path"),  # pathlib's, in annotations and docstrings
+]
 
 _REFERENCE = re.compile(r"^(\s*)\.\. \[(\w+)\]\s+(.*)$")
 
@@ -146,5 +224,70 @@ def _process_docstring(app, what, name, obj, options, lines) -> None:
     _plain_references(lines)
 
 
+def _documented_as(env, target: str, reftype: str) -> str | None:
+    """The one documented name that ``target`` means, or ``None`` (none, or more than one).
+
+    Two ways a correct reference misses Sphinx's exact lookup:
+
+    - a name the package re-exports (``milp_topo.solve``, ``milp_topo.METHODS``,
+      ``milp_topo.exact.milp.build_model``): documented once, where it is defined;
+      the reference is resolved to the documented name that is the same object;
+    - a short name (``Instance``, ``Deadline``, ``simulate.simulate``): in a
+      docstring's types, in a signature whose annotations name a class imported only
+      for type checking, or in the text of a module that imports it.  Resolved as
+      Sphinx resolves ``.name`` (a unique documented name ending in it).
+
+    A name matching nothing, or more than one object, stays unresolved: an error.
+    """
+    domain = env.get_domain("py")
+    head, _, name = target.rpartition(".")
+    if head.startswith("milp_topo"):
+        try:
+            obj = getattr(importlib.import_module(head), name)
+        except (ImportError, AttributeError):
+            return None
+        same = [full for full in domain.objects if full.endswith("." + name) and _object(full) is obj]
+        return same[0] if len(same) == 1 else None
+    matches = domain.find_obj(env, None, None, target, reftype, 1)
+    if not matches and reftype == "class":  # as Sphinx does: a type alias is documented as data
+        matches = domain.find_obj(env, None, None, target, "data", 1)
+    return matches[0][0] if len(matches) == 1 else None
+
+
+def _object(full: str):
+    """The Python object of a documented dotted name (``None`` if it cannot be imported)."""
+    parts = full.split(".")
+    for cut in range(len(parts) - 1, 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for attr in parts[cut:]:
+            obj = getattr(obj, attr, None)
+        return obj
+    return None
+
+
+def _missing_reference(app, env, node, contnode):
+    """Resolve a re-exported or short name of the package (:func:`_documented_as`); else leave it.
+
+    A type variable of the package (``T`` in ``Callable[[T], R]``) has no page of
+    its own: its name is shown as text.
+    """
+    if node.get("refdomain") != "py":
+        return None
+    if node["reftarget"].startswith("milp_topo.") and isinstance(_object(node["reftarget"]), typing.TypeVar):
+        return contnode
+    full = _documented_as(env, node["reftarget"], node["reftype"])
+    if full is None:
+        return None
+    entry = env.get_domain("py").objects[full]
+    title = contnode.astext()
+    from sphinx.util.nodes import make_refnode
+
+    return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, title)
+
+
 def setup(app):
     app.connect("autodoc-process-docstring", _process_docstring)
+    app.connect("missing-reference", _missing_reference)

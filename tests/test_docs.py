@@ -1,8 +1,11 @@
-"""The documentation site builds with no warning (issue 19, item 5).
+"""The documentation site builds with no warning (issue 19, item 5), every cross-reference resolved.
 
 One Sphinx build (``-W --keep-going``: every warning is an error, all of them
-reported) into a temporary folder, in a subprocess so that the build's imports
+reported; ``-n``: nitpicky, so a reference to a name that is not documented, as
+``:func:`milp_topo.local.best_start``` was after the move to ``heuristics/``, is a
+warning too) into a temporary folder, in a subprocess so that the build's imports
 and ``sys.argv`` stay its own.  The notebooks are rendered, never executed.
+``docs/conf.py`` lets through only names of other projects (no intersphinx offline).
 
 The test builds with Sphinx's own ``alabaster`` theme instead of the site's
 ``furo``: every warning comes from reading the sources and resolving their
@@ -30,6 +33,7 @@ def test_the_site_builds_without_a_warning(tmp_path):
             "-D",
             "html_theme=alabaster",
             "-W",
+            "-n",
             "--keep-going",
             "-q",
             "-b",
@@ -55,6 +59,16 @@ def test_the_site_builds_without_a_warning(tmp_path):
     assert notebooks and all((out / "notebooks" / f"{stem}.html").is_file() for stem in notebooks)
     evaluate_page = (out / "api" / "generated" / "milp_topo.core.tree.evaluate.html").read_text(encoding="utf-8")
     assert "milp_topo.core.tree.evaluate.evaluate" in evaluate_page and "Parameters" in evaluate_page
+    # a module its package shadows with a same-named function is still documented as the module
+    simulate_page = (out / "api" / "generated" / "milp_topo.plan.simulate.html").read_text(encoding="utf-8")
+    assert (
+        'id="milp_topo.plan.simulate.replay"' in simulate_page
+        and 'id="module-milp_topo.plan.simulate"' in simulate_page
+    )
+    # module constants with a doc comment have entries of their own (``:data:`` references need them)
+    assert 'id="milp_topo.core.tolerances.PROOF_RTOL"' in (
+        out / "api" / "generated" / "milp_topo.core.tolerances.html"
+    ).read_text(encoding="utf-8")
     # every module of the package has its page (autosummary, recursive)
     modules = {
         ".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")

@@ -41,7 +41,7 @@ class Option:
     the method itself, documented in ``help``).  ``default`` is the method
     function's own default (a test checks that they agree) and ``help`` its
     one-line description: both are shown by the CLI, whose flags are made from
-    these entries (:mod:`milp_topo.cli.commands._common`): every option but a
+    these entries (``milp_topo.cli.commands._common``): every option but a
     ``mapping`` or ``any`` one gets a flag ``--name`` (a bool that defaults to
     true: ``--no-name``).
     """
@@ -237,6 +237,7 @@ class _Methods(Mapping[str, MethodSpec]):
         return f"METHODS({', '.join(self._specs)})"
 
 
+#: Every method by name, in the order the help lists them (read-only).
 METHODS: Mapping[str, MethodSpec] = _Methods(_TABLE)
 
 

@@ -29,7 +29,7 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER_BUG = 3
 
-# name -> (module under milp_topo.cli.commands, one-line help), in the order of --help.
+#: name -> (module under milp_topo.cli.commands, one-line help), in the order of --help.
 COMMANDS: dict[str, tuple[str, str]] = {
     "solve": ("solve", "find the best feasible final tree (default: exact MILP)"),
     "evaluate": ("evaluate", "check a given final tree: traffic, moves, limit violations"),

@@ -96,7 +96,7 @@ class ProgressLine:
 
     Parameters
     ----------
-    stream : file
+    stream : typing.TextIO
         Where to draw (a terminal).
     label : str
         Shown before the state (the command's name).
@@ -186,7 +186,7 @@ def showing_progress(
         The command's name, shown at the start of the line.
     log : bool
         Whether HiGHS will print its log (the options carry ``tee=True``).
-    stream : file, optional
+    stream : typing.TextIO, optional
         Where to draw (default ``sys.stderr``).
     """
     stream = sys.stderr if stream is None else stream

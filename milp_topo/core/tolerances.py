@@ -83,7 +83,7 @@ SEARCH_RTOL = 1e-12
 #: for the cut to be certified minimal (Gomory-Hu trees, budget-aware cuts).
 MAX_FLOW_RTOL = 1e-12
 
-#: A cut's value is a float sum and may come out this much low: the flow still missing
+#: A cut's value is a float sum and may come out this much low.  The flow still missing
 #: after a round of the scaled max-flow (:class:`~milp_topo.core.bounds.min_cut.FlowNetwork`)
 #: is inflated by it, so the next round never asks for less than the truth.
 CUT_SUM_SLACK = 1e-9

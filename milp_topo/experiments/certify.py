@@ -47,7 +47,7 @@ from ..dispatch import resolve_root, solve
 __all__ = ["Verdict", "Certificate", "certify", "compare", "CERTIFY_RTOL"]
 
 CERTIFY_RTOL = 1e-9
-#: The MILP as certify runs it: the model alone, with none of the shared code's bounds
+#: The MILP as certify runs it, the model alone, with none of the shared code's bounds
 #: (no bound-first shortcut, no Gomory-Hu row, no pruning by bounds), so that the two
 #: proofs share no bound, reduction or shortcut (the bnb has its own; tests/test_certify.py).
 MILP_ALONE = {"shortcut": False, "gomory_hu_cut": False, "prune": False}
@@ -117,7 +117,7 @@ def _close(a: float, b: float, rtol: float) -> bool:
 def compare(instance: Instance, milp: Solution, bnb: Solution, *, rtol: float = CERTIFY_RTOL) -> Certificate:
     """The verdict on two results for the same instance and root.
 
-    Each tree is evaluated again (:func:`~milp_topo.evaluate.evaluate`) so that
+    Each tree is evaluated again (:func:`~milp_topo.core.tree.evaluate.evaluate`) so that
     the verdict rests on the evaluator alone, not on what a method reported.
 
     Raises

@@ -50,6 +50,7 @@ __all__ = [
     "warnings_to_stderr",
 ]
 
+#: The columns of a results file, in order.
 COLUMNS = [
     "n",
     "h_max",
@@ -75,8 +76,8 @@ COLUMNS = [
     "traffic",
     "kind",
 ]
-# Columns a results file written before they existed may lack, with the value they mean
-# (``kind`` is derived from the method: see :func:`normalise`).
+#: Columns a results file written before they existed may lack, with the value they mean
+#: (``kind`` is derived from the method, see :func:`normalise`).
 LATER_COLUMNS = {"termination": "", "traffic": "uniform"}
 
 
@@ -93,7 +94,7 @@ class RowKind(StrEnum):
 
 # The pseudo-methods: their rows are references, not solves.
 REFERENCE_METHODS = ("initial", "gomory-hu")
-# One row per key: a rerun skips the keys already in the file.
+#: One row per key, so a rerun skips the keys already in the file.
 KEY_COLUMNS = [
     "n",
     "h_max",

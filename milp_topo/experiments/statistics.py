@@ -36,8 +36,8 @@ __all__ = [
     "gap_to_bound",
 ]
 
-# Methods that prove optimality (their proven rows are the optimum), from the
-# registry in its order; the first one present is "the exact" curve.
+#: Methods that prove optimality (their proven rows are the optimum), from the
+#: registry in its order; the first one present is "the exact" curve.
 EXACT_METHODS = exact_methods()
 
 _ORDER = ("initial", "greedy", "paper-bnb", "local", "milp", "bnb", "brute", "gomory-hu")

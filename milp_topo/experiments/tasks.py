@@ -46,15 +46,15 @@ __all__ = [
 # (a lower bound, not a feasible tree).  Their rows have kind "reference" and no
 # status (see :data:`~milp_topo.experiments.results.COLUMNS`).
 PSEUDO_METHODS = REFERENCE_METHODS
-# Fig. 1's columns: the initial tree, the registry's experiment methods
-# (:attr:`~milp_topo.registry.MethodSpec.experiment`), the Gomory-Hu floor.
+#: Fig. 1's columns, the initial tree, the registry's experiment methods
+#: (:attr:`~milp_topo.registry.MethodSpec.experiment`) and the Gomory-Hu floor.
 DEFAULT_METHODS = ("initial", *experiment_methods(), "gomory-hu")
 BUDGET_MODELS = ("uniform", "max")
 
-# The paper's two experiments (PROBLEM.md section 8); ``sweep`` takes everything
-# from the command line.
-# The CLI's default time limit (60 s per solve) keeps the paper's factorial B&B from
-# running for hours at n >= 10; a stopped solve is a ``time_limit`` row with its gap.
+#: The paper's two experiments (PROBLEM.md section 8); ``sweep`` takes everything
+#: from the command line.
+#: The CLI's default time limit (60 s per solve) keeps the paper's factorial B&B from
+#: running for hours at n >= 10; a stopped solve is a ``time_limit`` row with its gap.
 PRESETS: dict[str, dict[str, Any]] = {
     "fig1": {"sizes": list(range(3, 16)), "hmax": [1, 3, 10], "instances": 50, "roots": None, "time_limit": 60.0},
     "fig2": {"sizes": [5], "hmax": [1, 3, 10], "instances": 50, "roots": 5, "time_limit": 60.0},

@@ -28,7 +28,7 @@ from .results import COLUMNS, ResultsWarning, normalise, parse_line, read_result
 
 __all__ = ["FSYNC_INTERVAL", "Sink", "load_for_resume"]
 
-FSYNC_INTERVAL = 1.0  # seconds between fsyncs of a CSV results file
+FSYNC_INTERVAL = 1.0  #: seconds between fsyncs of a CSV results file
 
 
 def load_for_resume(path: Path) -> pd.DataFrame:

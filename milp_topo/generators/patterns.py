@@ -12,7 +12,7 @@ Randomness comes in fixed streams, so that one ingredient never shifts another:
   The Pruefer sequence is drawn whatever the tree, so every tree and every
   pattern of one ``(n, seed)`` share the root;
 - every other ingredient has its own stream ``default_rng([n, seed, 0x74726166, k])``
-  (``k`` in :data:`_STREAM`): the positions (shared by the ``geometric`` tree and
+  (``k`` in ``_STREAM``): the positions (shared by the ``geometric`` tree and
   the ``gravity`` flows), the recursive tree, and each pattern's own parameters;
 - the budgets come from the paper's stream ``default_rng([n, seed, hmax])``.
 
@@ -41,7 +41,9 @@ from ..errors import OptionError
 
 __all__ = ["TRAFFIC_KINDS", "TREE_KINDS", "BUDGET_MODELS", "default_tree", "make_instance"]
 
+#: The traffic patterns :func:`make_instance` draws.
 TRAFFIC_KINDS = ("uniform", "convergecast", "hotspot", "teams", "gravity", "mixed")
+#: The initial trees :func:`default_tree` draws.
 TREE_KINDS = ("uniform", "recursive", "geometric")
 BUDGET_MODELS = ("uniform", "max")
 

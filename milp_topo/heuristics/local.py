@@ -12,7 +12,7 @@ it improves the tree until no move of these kinds improves it:
   (:meth:`~milp_topo.core.tree.state.TreeState.move_deltas`).  A pass visits
   every node and applies its best improving move at once;
 - **hub move**: several children of one node hang below one other node at
-  once (:func:`_best_hub_move`; only the edges on the path between the old and
+  once (``_best_hub_move``; only the edges on the path between the old and
   the new hub change their traffic, and one minimum cut picks the best set of
   children), tried when no subtree move improves;
 - **parent swap**: two nodes, neither above the other, exchange parents
@@ -99,7 +99,7 @@ def local_search(
     swaps : bool
         Also try parent swaps when no subtree move improves.
     hubs : bool
-        Also try hub moves (:func:`_best_hub_move`) when no subtree move
+        Also try hub moves (``_best_hub_move``) when no subtree move
         improves (before the swaps).
     progress_scale : float, optional
         Turns ``instance``'s costs into the user's units for the progress line

@@ -53,7 +53,7 @@ from ..exact.milp.standard_form import StandardForm
 
 __all__ = ["SubModel", "SUB_SETTINGS", "affected", "build_submodel", "solve_submodel"]
 
-#: HiGHS's settings for every sub-solve: one thread (a seeded search repeats) and no
+#: HiGHS's settings for every sub-solve, one thread (a seeded search repeats) and no
 #: presolve, which removes little from a restricted model and, measured on teams n = 40
 #: with 20 free nodes, took 2.8 s of a 3.7 s solve (without it the solve takes 1.7 s).
 SUB_SETTINGS = MilpSettings(threads=1, options=MappingProxyType({"presolve": "off"}))

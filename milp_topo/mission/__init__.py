@@ -1,7 +1,7 @@
 """A mission of phases whose traffic changes, with movement energy that carries over (``PROBLEM.md`` section 10).
 
 - :mod:`.model`: :class:`Mission`, :class:`Phase`, :func:`read_mission` (validation);
-- :mod:`.result`: :func:`replay` (each phase checked by the one evaluator and the
+- :mod:`.result`: :func:`~milp_topo.mission.result.replay` (each phase checked by the one evaluator and the
   simulator), :class:`MissionResult`;
 - :mod:`.policies`: :func:`run_mission` with ``myopic``, ``reserve``, ``lookahead``, ``exact``;
 - :mod:`.exact`: the dynamic program over (tree, energy left) and the tests' brute force;

@@ -52,7 +52,7 @@ class Phase:
         ``f_t``, in the user's units (``n x n``, zero diagonal, read-only).
     max_total_hops : int or None
         The phase's own team budget (section 9), for this phase alone.
-    max_degree : tuple of (int or None)
+    max_degree : tuple of int or None
         The degree limits that apply in this phase (the mission's, overridden
         by the phase's own).
     """
@@ -114,7 +114,7 @@ class Mission:
 
     @cached_property
     def flow_scale(self) -> float:
-        """One magnitude for the whole mission: the largest requirement ``f_t(u,v) + f_t(v,u)`` of any phase.
+        """One magnitude for the whole mission, the largest requirement ``f_t(u,v) + f_t(v,u)`` of any phase.
 
         Every phase is solved on its flows divided by this one number, so no
         answer depends on the unit of the rates and the phases keep their
@@ -138,7 +138,7 @@ class Mission:
         ----------
         t : int
             The phase (0-based).
-        initial : list of (int, int) or numpy.ndarray, optional
+        initial : list of tuple of int or numpy.ndarray, optional
             ``G_{t-1}``; default ``Gi``.
         budgets : sequence, optional
             ``h_t(v)`` in node order; default the mission's ``h(v)``.

@@ -44,6 +44,7 @@ from .result import BOUND_RTOL, MissionResult, replay
 
 __all__ = ["POLICIES", "run_mission", "RTOL"]
 
+#: The policies of :func:`run_mission`, by name.
 POLICIES = ("myopic", "reserve", "lookahead", "exact")
 #: Traffic equal within this relative tolerance is a tie (``PROBLEM.md`` section 10): the fewer hops win.
 RTOL = 1e-9

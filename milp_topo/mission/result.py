@@ -45,10 +45,14 @@ class PhaseResult:
         normalised unit: use :attr:`traffic` for the user's).
     plan : Plan
         The reconfiguration ``G_{t-1} -> G_t``, replayed by the simulator.
-    traffic, initial_traffic : float
-        ``T_{f_t}(G_t)`` and ``T_{f_t}(G_{t-1})`` in the user's units.
-    budgets_before, budgets_after : tuple of (int or None)
-        ``h_t(v)`` and ``h_{t+1}(v)`` in node order (``None``: unlimited).
+    traffic : float
+        ``T_{f_t}(G_t)`` in the user's units.
+    initial_traffic : float
+        ``T_{f_t}(G_{t-1})`` in the user's units.
+    budgets_before : tuple of int or None
+        ``h_t(v)`` in node order (``None``: unlimited).
+    budgets_after : tuple of int or None
+        ``h_{t+1}(v)`` in node order (``None``: unlimited).
     """
 
     name: str

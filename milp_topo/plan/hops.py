@@ -22,6 +22,7 @@ __all__ = ["ROUND_RULE", "Hop", "Move", "ScheduleError", "NoTreeError", "rounds_
 
 Label = tuple[int, ...]
 
+#: The rule of a round, in the words the plans and ``plan --json`` print.
 ROUND_RULE = (
     "each hop is checked against the state at the start of its round (the node is a leaf linked to "
     "'from', and 'to' is a neighbour of 'from'); no node hops twice in a round and no hop's 'from' or "

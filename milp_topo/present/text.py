@@ -42,7 +42,7 @@ __all__ = [
 
 MAX_DRAWN_NODES = 60  # above this, the HTML form says so instead of drawing the trees
 MAX_SVG_BYTES = 400_000  # an inline drawing larger than this is left out, with a note
-MAX_FIGURE_INCHES = 9.0  # the inline drawing is scaled down to at most this width
+MAX_FIGURE_INCHES = 9.0  #: the inline drawing is scaled down to at most this width
 
 
 def number(value: float | None) -> str:

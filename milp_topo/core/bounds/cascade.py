@@ -125,7 +125,7 @@ def _placement_split(inst: Instance, root: int, deadline: Deadline) -> tuple[flo
     return found.value, found.exact
 
 
-#: The cascade, in the order it runs: the cheap bounds, then the budget-aware bound
+#: The cascade, in the order it runs.  The cheap bounds, then the budget-aware bound
 #: (where budgets bind it is both stronger and cheaper than Gomory-Hu: n = 1000,
 #: h_max = 1, seconds against minutes), then the split bound, then Gomory-Hu.
 BOUNDS: tuple[BoundStage, ...] = (

@@ -44,7 +44,7 @@ class GomoryHu:
 
     Attributes
     ----------
-    edges : list of (int, int)
+    edges : list of tuple of int
         Tree edges as node indices.
     cost : float
         Its aggregate traffic: the unconstrained optimum.
@@ -152,8 +152,8 @@ _BUILD_SECONDS_PER_EDGE = 2e-7
 _CUT_SECONDS_PER_EDGE = 5e-8
 
 
-GIVE_UP_AFTER = 3  # cuts timed before gusfield_cut_tree projects the rest
-GIVE_UP_FACTOR = 2.0  # ... and gives up when the projection exceeds this many times the time left
+GIVE_UP_AFTER = 3  #: cuts timed before gusfield_cut_tree projects the rest
+GIVE_UP_FACTOR = 2.0  #: ... and gives up when the projection exceeds this many times the time left
 
 
 def optimistic_seconds(n: int, edges: int) -> float:

@@ -49,7 +49,7 @@ from ..tolerances import CUT_SUM_SLACK
 
 __all__ = ["FlowNetwork", "available_backends", "SMALL_NETWORK"]
 
-SMALL_NETWORK = 16  # "auto" uses the pure-Python max-flow up to this many nodes
+SMALL_NETWORK = 16  #: "auto" uses the pure-Python max-flow up to this many nodes
 
 _SCIPY_UNITS = 30  # arcs, residuals and flow value < 2^30: scipy's int32 cannot overflow
 _IGRAPH_UNITS = 50  # integer-valued doubles below 2^53 add exactly

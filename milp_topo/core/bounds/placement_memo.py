@@ -23,7 +23,7 @@ class PlacementTable:
     value : float
         The bound with ``multipliers``, in normalised units (:attr:`Instance.normalized`).
     multipliers : numpy.ndarray
-        ``t``, one entry per group of :func:`_pair_groups`.
+        ``t``, one entry per group of :func:`~milp_topo.core.bounds.placement_split.pair_groups`.
     lower : dict of int to numpy.ndarray, or None
         ``lower[v][i]``: a lower bound, in normalised units, on the cost of every feasible
         tree that puts ``v`` at its ``i``-th placement of :func:`placements`

@@ -48,7 +48,7 @@ __all__ = [
 #: The far pairs (``L >= 2``) fall in bands at these quantiles of their flows, one multiplier
 #: each (:func:`pair_groups`); the split bound's 0.999, 0.99 and 0.95 are among them.
 FAR_QUANTILES = (0.999, 0.995, 0.99, 0.98, 0.95)
-NEAR_QUANTILE = 0.99  # the near pairs (L = 1) above this quantile of their flows: one more group
+NEAR_QUANTILE = 0.99  #: one more group, the near pairs (L = 1) above this quantile of their flows
 _GOLDEN_STEPS = 5  # golden-section steps per multiplier that gains (7 evaluations)
 _PROBE = 0.02  # the first step of a line search
 _SWEEPS = 1  # line searches per group

@@ -17,7 +17,8 @@ from .distance import least_distances
 __all__ = ["SPLIT_QUANTILES", "split_bound"]
 
 
-SPLIT_QUANTILES = (0.999, 0.99, 0.95)  # split_bound: the heaviest far pairs, by these quantiles of their flows
+#: The heaviest far pairs of :func:`split_bound`, by these quantiles of their flows.
+SPLIT_QUANTILES = (0.999, 0.99, 0.95)
 
 
 def split_bound(instance: Instance, root: int, *, deadline: Deadline = NEVER) -> tuple[float, bool]:

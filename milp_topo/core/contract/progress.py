@@ -211,8 +211,8 @@ def reporting(display: Display | Callable[[ProgressState], None], *, interval: f
 
     Parameters
     ----------
-    display : callable or object with ``show(state)``
-        What draws the state.
+    display : callable or Display
+        What draws the state: a function of it, or any object with ``show(state)``.
     interval : float or None, optional
         Seconds between draws (default 0.25, about 4 Hz); ``None`` draws only at the
         end (for tests).

@@ -116,6 +116,7 @@ class Deadline:
 
     @classmethod
     def never(cls) -> Deadline:
+        """The deadline that never passes (as :data:`NEVER`)."""
         return cls(None)
 
     @classmethod
@@ -125,6 +126,7 @@ class Deadline:
 
     @property
     def limited(self) -> bool:
+        """Whether there is a limit at all."""
         return self.at is not None
 
     def remaining(self) -> float | None:
@@ -132,6 +134,7 @@ class Deadline:
         return None if self.at is None else max(self.at - time.perf_counter(), 0.0)
 
     def expired(self) -> bool:
+        """Whether the deadline has passed (never, without a limit)."""
         return self.at is not None and time.perf_counter() >= self.at
 
     def check(self) -> None:
@@ -153,7 +156,7 @@ class Deadline:
 
 
 NEVER = Deadline.never()
-"""The deadline that never passes: the default of every function that takes a :class:`Deadline`."""
+"""The deadline that never passes, the default of every function that takes a :class:`Deadline`."""
 
 
 def is_positive_seconds(value: Any) -> bool:

@@ -2,7 +2,7 @@
 
 Like Pyomo's newer results API, a :class:`Solution` keeps *why it stopped*
 (:class:`Termination`) apart from *what it has* (:class:`Status`), and carries the
-incumbent's :class:`~milp_topo.evaluate.Evaluation` (the one evaluator's verdict),
+incumbent's :class:`~milp_topo.core.tree.evaluate.Evaluation` (the one evaluator's verdict),
 the best proven lower bound and the gap.  Nothing is called optimal that was not
 proven.
 """

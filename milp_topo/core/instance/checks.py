@@ -37,6 +37,7 @@ __all__ = [
     "frozen",
 ]
 
+#: A node id as the user names it, a string or an integer.
 NodeId = str | int
 #: Marks an argument left out (``None`` is a value: "no limit").
 UNCHANGED: Any = object()
@@ -77,9 +78,10 @@ def is_integral(value: Any) -> bool:
 
 
 def node_index(nodes: Sequence[Any], source: str) -> dict[str, int]:
-    """The rule for node ids: strings or integers, at most :data:`MAX_NODES`, no two with one string form.
+    """The rule for node ids: strings or integers, at most ``MAX_NODES``, no two with one string form.
 
-    Returns the index by string form (JSON object keys name nodes so).
+    Returns the index by string form (JSON object keys name nodes so);
+    ``MAX_NODES`` is :data:`milp_topo.core.instance.limits.MAX_NODES`.
     """
     n = len(nodes)
     if n > MAX_NODES:

@@ -90,18 +90,18 @@ class Instance:
     ----------
     nodes : tuple
         The user's node ids (``str`` or ``int``), in file order.
-    edges : tuple of (int, int)
+    edges : tuple of tuple of int
         The initial tree ``Gi`` as index pairs.
     flows : numpy.ndarray
         ``flows[u, v]`` is the rate ``f(u, v)`` from ``u`` to ``v`` (zero diagonal).
-    budgets : tuple of (int or None)
+    budgets : tuple of int or None
         Hop budget ``h(v)`` per node; ``None`` is unlimited.
     root : node id or None
         The root, if the instance fixes one.
     max_total_hops : int or None
         Team movement budget ``H_total``: ``sum m(v) <= H_total`` (``PROBLEM.md``
         section 9); ``None``: no team budget.
-    max_degree : tuple of (int or None)
+    max_degree : tuple of int or None
         Degree limit ``deg_max(v)`` per node index (neighbours in ``Gf``);
         ``None``: no limit.
     memo : InstanceMemo
@@ -394,7 +394,7 @@ class Instance:
 
     @cached_property
     def flow_scale(self) -> float:
-        """A positive magnitude of the flows: the largest symmetric requirement (1.0 when all are zero).
+        """The largest symmetric requirement, a positive magnitude of the flows (1.0 when all are zero).
 
         Methods solve :meth:`normalized` (flows divided by this) so that no
         tolerance meets the user's unit, and scale values back by it.

@@ -29,7 +29,7 @@ __all__ = [
 
 SCHEMA_PATH = Path(__file__).parents[2] / "schema" / "instance.schema.json"
 
-#: The smallest positive rate accepted: the smallest normal double (``2.2e-308``).
+#: The smallest positive rate accepted, the smallest normal double (``2.2e-308``).
 #: Subnormal rates have fewer significant bits than any other rate, so scaling
 #: them (see :attr:`~milp_topo.core.instance.instance.Instance.normalized`) would change their value.
 SMALLEST_RATE = sys.float_info.min
@@ -37,10 +37,10 @@ SMALLEST_RATE = sys.float_info.min
 #: rate: ``1 / SMALLEST_RATE`` (``4.5e307``), so that every rate divided by
 #: ``max S`` is still a normal double.
 MAX_RATE_RATIO = 1.0 / SMALLEST_RATE
-#: Largest integer budget or limit: ``2**53``, the last integer every solver's
+#: Largest integer budget or limit, ``2**53``, the last integer every solver's
 #: double holds exactly (use ``null`` for "no limit").
 MAX_LIMIT = 2**53
-#: Largest team accepted: every method holds a few ``n x n`` matrices (flows, the
+#: Largest team accepted.  Every method holds a few ``n x n`` matrices (flows, the
 #: symmetric requirement, Gi's distances, ancestor matrices), 200 MB each at
 #: ``n = 5000``; past that the 24 GB machines this is built for would not hold them.
 MAX_NODES = 5000

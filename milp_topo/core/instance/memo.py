@@ -59,8 +59,9 @@ class InstanceMemo:
     strong_bound : dict of int to LowerBound
         The finished gap-only stages' bound (:attr:`~milp_topo.core.bounds.cascade.BoundStage.gap_only`),
         per root index.
-    partial_bound : dict of int to (LowerBound, float or None)
-        A bound a deadline cut short, with the seconds it had, per root index; returned again
+    partial_bound : dict of int to tuple
+        A bound a deadline cut short (a ``(LowerBound, seconds)`` pair: the seconds it had,
+        ``None`` for none), per root index; returned again
         to a call with at most twice that time.
     placement_split : dict of int to PlacementTable
         The placement split bound's best multipliers and, once asked for, its per-placement

@@ -38,6 +38,14 @@ def read_tree(path: str | Path, instance: _Nodes) -> tuple[list[tuple[NodeId, No
     and the root the file names (``root`` key or the
     ``parent`` entry that is ``null``), or ``None``; both in the user's node ids.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The tree file.
+    instance : Instance
+        The instance whose node ids the file names (only its ``nodes``, ``n`` and
+        ``resolve`` are used).
+
     Raises
     ------
     InstanceError
@@ -51,7 +59,17 @@ def read_tree(path: str | Path, instance: _Nodes) -> tuple[list[tuple[NodeId, No
 def tree_from_document(
     doc: Any, instance: _Nodes, *, source: str = "<tree>"
 ) -> tuple[list[tuple[NodeId, NodeId]], NodeId | None]:
-    """Validate a decoded tree document; see :func:`read_tree`."""
+    """Validate a decoded tree document; see :func:`read_tree`.
+
+    Parameters
+    ----------
+    doc : object
+        The decoded JSON document.
+    instance : Instance
+        As for :func:`read_tree`.
+    source : str
+        The name errors give the document.
+    """
     if not isinstance(doc, Mapping) or ("edges" not in doc and "parent" not in doc):
         raise InstanceError(source, "<top level>", "expected a JSON object with 'edges' or 'parent'")
 

@@ -91,7 +91,7 @@ class Violation:
 def prefix_labels(parent: np.ndarray, nodes: Sequence[Any]) -> list[Label]:
     """Prefix labels of a rooted tree: root ``(0,)``, children suffixed ``1, 2, ...``.
 
-    Children are numbered in order of node id (:func:`~milp_topo.instance.node_sort_key`).
+    Children are numbered in order of node id (:func:`~milp_topo.core.instance.checks.node_sort_key`).
     """
     children = children_lists(parent)
     labels: list[Label] = [()] * len(parent)
@@ -338,7 +338,7 @@ def evaluate(instance: Instance, tree: Any, *, root: int | Any | None = None) ->
     Parameters
     ----------
     instance : Instance
-    tree : array, mapping, edge list or networkx.Graph
+    tree : array, mapping, list of tuple or networkx.Graph
         The final tree ``Gf`` (any form :func:`as_parent` accepts).
     root : node id, optional
         The root.  Default: a parent array's own root (its ``-1`` entry), else

@@ -112,7 +112,7 @@ class TreeState:
     # ------------------------------------------------------------ facts
     @cached_property
     def z(self) -> np.ndarray:
-        """Ancestor matrix: ``z[w, b]`` iff ``w`` is an ancestor of ``b`` or ``b`` itself."""
+        """The ancestor matrix, ``z[w, b]`` iff ``w`` is an ancestor of ``b`` or ``b`` itself."""
         return ancestor_matrix(self.parent, self.order)
 
     @cached_property

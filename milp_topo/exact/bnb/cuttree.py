@@ -23,7 +23,7 @@ from ...core.contract.result import Deadline
 
 __all__ = ["MAX_NODES", "gomory_hu_edges"]
 
-MAX_NODES = 60  # above this the pure-Python cut tree costs more than the search it would help
+MAX_NODES = 60  #: above this the pure-Python cut tree costs more than the search it would help
 
 
 def gomory_hu_edges(sym: np.ndarray, deadline: Deadline) -> tuple[list[tuple[int, int]] | None, float]:

@@ -1,7 +1,7 @@
 """A native branch-and-bound for the rooted constrained problem (eq. 6), independent of the MILP.
 
 The search is written in plain Python with numpy and shares nothing with the
-MILP (:mod:`milp_topo.milp`, :mod:`milp_topo.presolve`) beyond the instance and
+MILP (:mod:`milp_topo.exact.milp`, :mod:`milp_topo.exact.milp.presolve`) beyond the instance and
 the evaluator, so that a modelling error in one exact method cannot hide in both
 (``milp-topo certify`` runs the two side by side).  The search, the bounds and
 the proofs that they are valid are written out in ``models/bnb.md``.

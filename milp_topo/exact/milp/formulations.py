@@ -128,6 +128,7 @@ def _lazy(module: str, name: str) -> Callable[..., Any]:
     return call
 
 
+#: The MILP formulations by name (``models/milp_formulations.md``).
 FORMULATIONS: dict[str, Formulation] = {
     "anchor": Formulation(
         "anchor",
@@ -147,4 +148,5 @@ FORMULATIONS: dict[str, Formulation] = {
         heuristic_start=False,
     ),
 }
+#: The formulation of method ``milp`` and of :func:`~milp_topo.exact.milp.model.build_model` by default.
 DEFAULT_FORMULATION = "anchor"

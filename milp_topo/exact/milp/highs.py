@@ -38,7 +38,7 @@ DEFAULT_SETTINGS = MilpSettings()
 
 __all__ = ["HighsResult", "solve_model", "solve_standard_form"]
 
-MIN_SECONDS = 0.01  # the least time limit handed to HiGHS (a deadline already past still gets a try)
+MIN_SECONDS = 0.01  #: the least time limit handed to HiGHS (a deadline already past still gets a try)
 RESOLVE_MIN_SECONDS = 0.05  # an unproven vector that disagrees is re-solved only with at least this much left
 
 
@@ -139,7 +139,7 @@ def solve_standard_form(
         ``random_seed`` and further HiGHS options by name (e.g. ``{"presolve":
         "off"}``), applied last, over the exact gaps, the limits and
         :data:`DEFAULT_OPTIONS`.
-    start : mapping int -> float, optional
+    start : mapping of int to float, optional
         Column values of a MIP start (a partial start is completed by HiGHS).
     cutoff : float, optional
         Look only for solutions whose objective is below this (HiGHS's
@@ -207,12 +207,12 @@ def _highs_lp(form: StandardForm) -> Any:
     return lp
 
 
-# HiGHS's light presolve (``presolve_mode`` 2) instead of its full one.  On the pruned
-# anchor models its full presolve spent nearly all of HiGHS's time probing binaries
-# (mixed n = 200: 44 s of 48 s), and the root node closed the gap either way; light
-# presolve: HiGHS's median 0.31x (default path) and 0.56x (the MILP alone), no answer
-# changed, and the same gaps where it branches until a time limit
-# (benchmarks/bench_highs_options.py, benchmarks/results/bench_highs_options.md).
+#: HiGHS's light presolve (``presolve_mode`` 2) instead of its full one.  On the pruned
+#: anchor models its full presolve spent nearly all of HiGHS's time probing binaries
+#: (mixed n = 200: 44 s of 48 s), and the root node closed the gap either way; light
+#: presolve: HiGHS's median 0.31x (default path) and 0.56x (the MILP alone), no answer
+#: changed, and the same gaps where it branches until a time limit
+#: (benchmarks/bench_highs_options.py, benchmarks/results/bench_highs_options.md).
 DEFAULT_OPTIONS: Mapping[str, Any] = {"presolve_mode": 2}
 
 

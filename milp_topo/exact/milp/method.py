@@ -94,8 +94,8 @@ def solve_milp(
         A feasible tree to start HiGHS from, or how to get one: ``"initial"``
         (the initial tree, when it meets every limit) or ``"heuristic"`` (the
         best of the initial tree, the repaired Gomory-Hu tree and the paper's
-        greedy, improved by subtree and hub moves: :func:`milp_topo.local.best_start`,
-        :func:`milp_topo.local.local_search`), kept only if it meets every
+        greedy, improved by subtree and hub moves: :func:`milp_topo.heuristics.local.best_start`,
+        :func:`milp_topo.heuristics.local.local_search`), kept only if it meets every
         limit.  It is the incumbent: the MIP start, the objective cutoff and the
         pruning's upper bound.  Default: ``"heuristic"`` (``"initial"`` for
         ``ancestor``, its behaviour as first measured, and with ``shortcut=False``).
@@ -276,7 +276,7 @@ def _highs(run: MilpRun) -> RawResult:
     return _outcome(run, res, cutoff)
 
 
-#: The policy, in the order it runs when there is a time limit: the presolve's size
+#: The policy, in the order it runs when there is a time limit.  The presolve's size
 #: estimate decides how much of the time the heuristic start may take, so it comes
 #: before the start.  Without one the bound comes before the presolve, whose sets only
 #: the model needs (measured: 0.07-0.13 s at n = 200-300, where the whole command

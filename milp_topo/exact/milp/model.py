@@ -60,7 +60,7 @@ def build_model(
         :data:`~.formulations.DEFAULT_FORMULATION`, ``"anchor"``; see
         ``models/milp_formulations.md`` and ``models/rooted_milp.md``).
     presolve : bool
-        Apply the budget reductions of :mod:`milp_topo.presolve` before building.
+        Apply the budget reductions of :mod:`milp_topo.exact.milp.presolve` before building.
     gomory_hu_cut : bool
         Add ``traffic >= GH`` (PROBLEM.md fact 2) as a constraint.
     start : numpy.ndarray, optional
@@ -77,7 +77,7 @@ def build_model(
     reductions : Reductions, optional
         Candidate sets already computed by :func:`~.presolve.reduce` for this
         instance and root (with the same ``presolve`` setting).
-    fixed_parents : mapping int -> int, optional
+    fixed_parents : mapping of int to int, optional
         Node index -> the parent index it must keep: the model of that
         restriction (:func:`~.presolve.reduce`; the large-neighbourhood search
         re-solves the other nodes).  A ``start`` must then respect it; without

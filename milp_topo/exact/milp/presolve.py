@@ -44,12 +44,12 @@ class Reductions:
         Nodes that are non-moving in every feasible tree (the root, budget-0
         nodes, nodes with a descendant too weak to follow them, and the ``Gi``
         ancestors of all of these).
-    anchors : dict int -> list of int
+    anchors : dict of int to list of int
         For each movable node ``v``: the nodes that can be its anchor (not in
         ``v``'s ``Gi`` subtree, within ``h(v) + 1`` hops of ``v`` in ``Gi``).
-    level_cap : dict (int, int) -> int
-        ``L(v, w) = h(v) + 2 - d_Gi(v, w)``: the deepest ``v`` may sit below
-        anchor ``w`` (eq. 5).
+    level_cap : dict of tuple to int
+        ``L(v, w) = h(v) + 2 - d_Gi(v, w)`` per pair ``(v, w)``: the deepest ``v``
+        may sit below anchor ``w`` (eq. 5).
     parents : list of list of int
         Candidate ``Gf`` parents of each non-root node.
     ancestors : list of set of int
@@ -108,7 +108,7 @@ def reduce(
     possible anchor and parent is kept (the unreduced model, for comparison).
     ``fixed_parents`` (node index -> parent index) restricts the problem: each
     such node keeps that ``Gf`` parent, and the forced set, anchors and every
-    relation derived from them shrink accordingly (see :func:`_restrict`; used
+    relation derived from them shrink accordingly (see ``_restrict``; used
     by the large-neighbourhood search to re-solve a neighbourhood).
 
     With a team budget ``H`` (``instance.max_total_hops``) two more reductions

@@ -434,7 +434,7 @@ def placement_distances(
 
     The bound is the least over the cases that remain, and at least ``Lb[v, x]``
     (the distance bound's pair bound, valid in every feasible tree).  When no case
-    remains it is :data:`_IMPOSSIBLE`.  With ``stay=True`` the "placement" is ``v``
+    remains it is ``_IMPOSSIBLE``.  With ``stay=True`` the "placement" is ``v``
     staying (``A = [v]``, ``l = 0``): the same cases with ``w = v``, no node forced
     to move.
     """

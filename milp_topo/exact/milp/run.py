@@ -82,7 +82,7 @@ class MilpRun:
         return None if cutoff is None else float(cutoff) / self.scale
 
     def misfit(self) -> Misfit | None:
-        """Why the model of the settings' formulation on :attr:`red` will not fit what is left, or ``None``."""
+        """Why the model of the settings' formulation on ``red`` will not fit what is left, or ``None``."""
         assert self.red is not None
         s = self.settings
         return misfit(self.red, s.formulation, self.deadline, s.memory_limit, cpu_share=self.cpu_share())
@@ -105,7 +105,7 @@ class MilpRun:
     # --- the stages' work ---------------------------------------------------------------
 
     def presolved(self) -> RawResult | None:
-        """The budget reductions into :attr:`red`, or the result they prove (no tree, only the initial one)."""
+        """The budget reductions into ``red``, or the result they prove (no tree, only the initial one)."""
         inst, deadline = self.inst, self.deadline
         try:
             red = reduce(inst, self.root, enabled=self.settings.presolve, deadline=deadline)
@@ -192,7 +192,7 @@ class MilpRun:
         return min(upper, cut) if cut is not None else upper
 
     def pruned(self, upper: float) -> None:
-        """:attr:`red` without the placements no tree of cost at most ``upper`` uses (the model-size lever)."""
+        """``red`` without the placements no tree of cost at most ``upper`` uses (the model-size lever)."""
         from .prune import prune
 
         assert self.red is not None

@@ -122,7 +122,7 @@ class MilpSettings:
 
     @property
     def start_choice(self) -> Any:
-        """The MIP start: as given, or the formulation's default (the heuristic start, bound first)."""
+        """The MIP start as given, or the formulation's default (the heuristic start, bound first)."""
         if self.start is not None:
             return self.start
         return "heuristic" if FORMULATIONS[self.formulation].heuristic_start and self.shortcut else "initial"

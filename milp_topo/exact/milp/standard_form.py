@@ -68,7 +68,7 @@ SMALL_MODEL_ROWS = 10_000
 
 
 def pyomo_standard_form(model: pyo.ConcreteModel, *, walk: bool | None = None) -> StandardForm:
-    """The model's standard form; ``walk`` (default: small model and scipy not yet loaded) picks :func:`_walk_rows`.
+    """The model's standard form; ``walk`` (default: small model and scipy not yet loaded) picks ``_walk_rows``.
 
     Raises :class:`pyomo.common.errors.InfeasibleConstraintException` for a row
     without variables that cannot hold, both ways.

@@ -26,6 +26,7 @@ from .working import WorkingTree, improves, limit_mask, traffic_within
 
 __all__ = ["BOUNDS", "BranchAndBoundResult", "paper_branch_and_bound"]
 
+#: Algorithm 3's bounds, as written in the paper or the corrected valid one.
 BOUNDS = ("paper", "corrected")
 
 

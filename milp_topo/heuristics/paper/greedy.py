@@ -33,7 +33,7 @@ class GreedyResult:
         Its aggregate traffic, from the incremental sums (evaluated in full when
         :attr:`blocked`).
     sets : MovingSets
-    attach_order : tuple of (int, int)
+    attach_order : tuple of tuple of int
         The ``(node, parent)`` attachments in the order made.
     cost_evaluations : int
         ``(node, parent)`` pairs whose traffic was evaluated: ``|unplaced| x
@@ -45,6 +45,8 @@ class GreedyResult:
         Why ``PROBLEM.md`` section 9's limits stopped the greedy; then the
         remaining ``A_M`` nodes hang below their nearest ``G'`` ancestors and
         ``P_M`` is placed without the limits, so :attr:`parent` may break them.
+    timed_out : bool
+        The deadline stopped the attachments; the rest hang below ``G'`` as in ``Gi``.
     """
 
     parent: np.ndarray

@@ -34,7 +34,8 @@ __all__ = [
 ]
 
 #: Rows the Pyomo build makes per second of CPU (anchor, paper instances, h_max 10),
-#: used only to decide whether a model can be built in the time left at all.
+#: used to decide whether a model can be built in the time left at all (:func:`misfit`)
+#: and as the method ``lns``'s first guess of its build speed.
 BUILD_ROWS_PER_CPU_SECOND = 30_000.0
 #: The same rate as seconds per row (the search ``lns`` starts from it and learns its own).
 BUILD_SECONDS_PER_ROW = 1.0 / BUILD_ROWS_PER_CPU_SECOND

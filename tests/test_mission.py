@@ -367,20 +367,23 @@ def test_generated_missions_match_the_schema():
 
 
 def test_the_time_limit_bounds_the_whole_run():
-    """A 2 s limit on missions that take longer without one (lookahead: ~18 s): the wall time, measured here.
+    """A 2 s limit, measured on the test's own clock: lookahead takes 12-20 s without one here.
 
-    The time is the test's own clock around the call, not the result's
-    self-reported ``seconds``.  The allowance past the limit is the final check's
-    grace (``dispatch.FINAL_GRACE``, 2 s): the policies stop at 85% of the limit.
-    Each run must say that the limit stopped it, so the limit is shown to bind.
+    The time is the test's clock around the call, not the result's self-reported
+    ``seconds``.  The allowance past the limit is the final check's grace
+    (``dispatch.FINAL_GRACE``, 2 s): the policies stop at 85% of the limit.  The
+    lookahead run must say that the limit stopped it, so the limit is shown to bind
+    (myopic takes about a second either way: whether a phase's share stops one of its
+    solves depends on the machine's load).
     """
-    m = mission_from_dict(make_mission("shifting-hotspot", 30, seed=1, hmax=3))
+    m = mission_from_dict(make_mission("shifting-hotspot", 50, seed=1, hmax=3))
     limit = 2.0
     for policy in ("myopic", "lookahead"):
         t0 = time.perf_counter()
         r = run_mission(m, policy=policy, method="milp", time_limit=limit)
         wall = time.perf_counter() - t0
-        assert str(r.termination) == "time_limit", (policy, str(r.termination))
+        if policy == "lookahead":
+            assert str(r.termination) == "time_limit", (policy, str(r.termination))
         assert wall < limit + FINAL_GRACE, (policy, wall)
         assert r.seconds <= wall, (policy, r.seconds, wall)
         check_sequence(m, r)

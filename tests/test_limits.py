@@ -124,3 +124,13 @@ def test_a_bare_integer_degree_limit_names_the_argument_to_use():
     inst = paper_instance(5, 0, 3)
     with pytest.raises(InstanceError, match="default_max_degree"):
         inst.with_limits(max_degree=2)
+
+
+def test_the_frontier_stops_cleanly_when_the_limit_runs_out_between_two_reads(monkeypatch):
+    """``expired()`` false and then ``remaining()`` 0.0 (the deadline passes between the two
+    reads) once reached ``solve(time_limit=0.0)``, an OptionError out of a mission's lookahead."""
+    from milp_topo.core.contract.result import Deadline
+
+    monkeypatch.setattr(Deadline, "expired", lambda self: False)
+    frontier = pareto_frontier(paper_instance(8, 0, 3), time_limit=1e-9)
+    assert not frontier.complete and frontier.points == ()

@@ -133,7 +133,8 @@ def pareto_frontier(
     solves = 0
     complete = True
     while True:
-        if deadline.expired():
+        left = deadline.remaining()  # read once: expired() then remaining() may straddle the deadline
+        if left is not None and left <= 0:
             complete = False
             break
         # each point has fewer hops than the last: budgets budget, ..., 0 are left at most
@@ -143,7 +144,7 @@ def pareto_frontier(
             instance.with_limits(max_total_hops=budget),
             method=method,
             root=root,
-            time_limit=deadline.remaining(),
+            time_limit=left,
             **options,
         )
         solves += 1

@@ -471,7 +471,10 @@ def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():
 
     inst = make_instance("hotspot", 100, seed=0, hmax=3)  # a 0.2% gap at the root: minutes of search
     sol = solve(inst, method="bnb", time_limit=0.5)
-    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
+    assert sol.termination == Termination.TIME_LIMIT
+    # the bnb's own search is cut short; the package's final bound may still prove the
+    # tree it had (its local-search incumbent is this instance's optimum)
+    assert sol.status == Status.FEASIBLE or sol.lower_bound >= sol.objective * (1 - 1e-9)
     check_tree(inst, sol)
     assert sol.objective <= sol.initial_objective
     assert "bnb_stopped" in sol.info

@@ -174,10 +174,12 @@ _EXTERNAL = (
     "matplotlib",
     "networkx",
     "numpy",
+    "os",
     "pandas",
     "pathlib",
     "pyomo",
     "scipy",
+    "threading",
 )
 # Annotations kept as strings (``from __future__ import annotations``, imports only for
 # type checking) keep the short names these packages are imported under.
@@ -214,6 +216,11 @@ def _plain_references(lines: list[str]) -> None:
         indent = None
         out.append(re.sub(r"\[(\w+)\]_", r"[\1]", line))
     lines[:] = out
+
+
+def _public_bases(app, name, obj, options, bases: list) -> None:
+    """A class's private bases (``errors._Picklable``, a mixin) are not shown: nothing documents them."""
+    bases[:] = [b for b in bases if not getattr(b, "__name__", "").startswith("_")]
 
 
 def _process_docstring(app, what, name, obj, options, lines) -> None:
@@ -291,3 +298,4 @@ def _missing_reference(app, env, node, contnode):
 def setup(app):
     app.connect("autodoc-process-docstring", _process_docstring)
     app.connect("missing-reference", _missing_reference)
+    app.connect("autodoc-process-bases", _public_bases)

@@ -6,7 +6,7 @@ stays connected throughout (Navaravong et al.), solved exactly by a Pyomo MILP
 with HiGHS.
 
 The public API: :class:`Instance` and the readers, :func:`evaluate` (the one
-evaluator), :func:`solve` (every method of :data:`METHODS`), :func:`build_model`
+evaluator), :func:`solve` (every method of :data:`~milp_topo.registry.METHODS`), :func:`build_model`
 (the MILP, to extend) and :func:`solution_from_model` (a checked solution from a
 model solved by any Pyomo solver).  The layers are described in
 ``models/architecture.md``.

@@ -39,7 +39,7 @@ T = TypeVar("T")
 R = TypeVar("R")
 #: Seconds to reach a Dask scheduler (less when the time limit leaves less).
 DASK_CONNECT_SECONDS = 20.0
-#: Seconds a scheduler has to send its handshake: a Dask server writes it as soon as it accepts.
+#: The seconds a scheduler has to send its handshake (a Dask server writes it as soon as it accepts).
 HANDSHAKE_SECONDS = 3.0
 #: A Dask handshake is a few hundred bytes; its first 8 bytes are its length (little-endian).
 _MAX_HANDSHAKE_BYTES = 1 << 24

@@ -46,7 +46,7 @@ __all__ = ["POLICIES", "POLICY_OPTIONS", "run_mission", "RTOL"]
 
 #: The policies of :func:`run_mission`, by name.
 POLICIES = ("myopic", "reserve", "lookahead", "exact")
-#: The one rule for policy options: each applies to these policies only (``method`` and the
+#: The policies each option applies to, the one rule for policy options (``method`` and the
 #: method's own options to every policy that solves phases; ``exact`` enumerates).
 POLICY_OPTIONS: dict[str, tuple[str, ...]] = {
     "method": ("myopic", "reserve", "lookahead"),

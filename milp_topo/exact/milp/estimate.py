@@ -104,7 +104,7 @@ class Misfit:
 
     @property
     def reason(self) -> str:
-        """One line: the model's size and what it would need against what is left."""
+        """The model's size and what it would need against what is left, in one line."""
         return str(self.estimate["reason"])
 
 

@@ -32,6 +32,7 @@ from milp_topo.exact.bnb.staysets import count_stay_sets, enumerate_stay_sets, f
 from milp_topo.exact.bnb.store import RootStore, default_memory_limit, entry_bytes, working_bytes
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.generators.paper_instances import paper_instance, random_instance
+from tests.cases import make_case
 
 SMALL = [
     (gen, n, h, seed)
@@ -43,9 +44,7 @@ SMALL = [
 
 
 def make(gen: str, n: int, h: int | None, seed: int) -> Instance:
-    if gen == "paper":
-        return paper_instance(n, seed, h)
-    return random_instance(n, seed, hmax=h, density=0.35, integer_rates=True, unlimited_share=0.15)
+    return make_case(gen, n, h, seed)
 
 
 def check_tree(inst: Instance, sol) -> None:

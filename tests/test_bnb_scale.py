@@ -14,6 +14,7 @@ import pytest
 
 from milp_topo import evaluate, solve
 from milp_topo.core.contract.result import Deadline
+from milp_topo.core.instance.instance import Instance
 from milp_topo.core.tree.parent_array import prufer_to_edges, root_tree
 from milp_topo.exact.bnb import flows, staybound
 from milp_topo.exact.bnb.counting import counting_bound
@@ -24,6 +25,7 @@ from milp_topo.exact.bnb.staysets import forced_of
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.experiments.certify import Verdict, certify
 from milp_topo.generators.paper_instances import paper_instance, random_instance
+from tests.cases import make_case
 
 NEVER = Deadline.never()
 
@@ -66,10 +68,8 @@ CASES = [
 ]
 
 
-def make(gen, n, h, seed):
-    if gen == "paper":
-        return paper_instance(n, seed, h)
-    return random_instance(n, seed, hmax=h, density=0.4, integer_rates=True, unlimited_share=0.2)
+def make(gen: str, n: int, h: int | None, seed: int) -> Instance:
+    return make_case(gen, n, h, seed, density=0.4, unlimited_share=0.2)
 
 
 @pytest.mark.parametrize(("gen", "n", "h", "seed"), CASES)

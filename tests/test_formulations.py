@@ -24,7 +24,8 @@ from milp_topo.exact.milp import (
     solution_from_model,
     solve_model,
 )
-from milp_topo.generators.paper_instances import paper_instance, random_instance
+from milp_topo.generators.paper_instances import paper_instance
+from tests.cases import make_case
 
 
 def solve_milp(inst, r, *, time_limit=None, **options):
@@ -32,10 +33,8 @@ def solve_milp(inst, r, *, time_limit=None, **options):
     return solve(inst, method="milp", root=inst.nodes[r], time_limit=time_limit, **options)
 
 
-def make(gen: str, n: int, h: int | None, seed: int):
-    if gen == "paper":
-        return paper_instance(n, seed, h)
-    return random_instance(n, seed, hmax=h, density=0.35, integer_rates=True, unlimited_share=0.15)
+def make(gen: str, n: int, h: int | None, seed: int) -> Instance:
+    return make_case(gen, n, h, seed)
 
 
 CASES = [

@@ -17,8 +17,9 @@ from milp_topo.core.instance.instance import Instance
 from milp_topo.core.tree.evaluate import traffic
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.exact.milp import build_model, model_tree, solution_from_model, solve_milp, solve_model
-from milp_topo.generators.paper_instances import paper_instance, random_instance
+from milp_topo.generators.paper_instances import paper_instance
 from milp_topo.generators.patterns import make_instance
+from tests.cases import make_case
 
 from .conftest import ROOT
 
@@ -31,10 +32,8 @@ SMALL = [
 ]
 
 
-def make(gen: str, n: int, h: int | None, seed: int):
-    if gen == "paper":
-        return paper_instance(n, seed, h)
-    return random_instance(n, seed, hmax=h, density=0.35, integer_rates=True, unlimited_share=0.15)
+def make(gen: str, n: int, h: int | None, seed: int) -> Instance:
+    return make_case(gen, n, h, seed)
 
 
 @pytest.mark.parametrize(("gen", "n", "h", "seed"), SMALL)

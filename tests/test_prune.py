@@ -20,6 +20,7 @@ import pytest
 
 from milp_topo import read_instance
 from milp_topo.core.contract.result import Deadline, TimeUp
+from milp_topo.core.instance.instance import Instance
 from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.core.tree.parent_array import prufer_to_edges, root_tree
 from milp_topo.exact.bruteforce import brute_force
@@ -29,6 +30,7 @@ from milp_topo.exact.milp.presolve import reduce
 from milp_topo.exact.milp.prune import PRUNE_RTOL, placement_distances, prune
 from milp_topo.generators.paper_instances import paper_instance, random_instance
 from milp_topo.generators.patterns import make_instance
+from tests.cases import make_case
 
 ROOT = Path(__file__).resolve().parents[1]
 KNOWN = sorted((ROOT / "instances" / "known_optima").glob("*.json"))
@@ -108,10 +110,8 @@ ENUM = (
 )
 
 
-def _make(gen, n, h, seed):
-    if gen == "paper":
-        return paper_instance(n, seed, h)
-    return random_instance(n, seed, hmax=h, density=0.4, integer_rates=True, unlimited_share=0.2)
+def _make(gen: str, n: int, h: int | None, seed: int) -> Instance:
+    return make_case(gen, n, h, seed, density=0.4, unlimited_share=0.2)
 
 
 @pytest.mark.parametrize(("gen", "n", "h", "seed"), ENUM)

@@ -75,6 +75,17 @@ def test_no_gomory_hu_tree_where_the_budget_aware_bound_proves_the_tree():
     assert "gomory_hu" in sol.info["stage_seconds"] and sol.unconstrained_optimum > 0
 
 
+def test_local_search_computes_the_gomory_hu_tree_by_the_same_rule():
+    """Issue 25: ``local``'s start computed the Gomory-Hu tree everywhere (80% of its time at
+    n = 500, h_max 10, and then it could not be repaired); now by the milp policy's rule."""
+    inst = make_instance("uniform", 150, seed=0, hmax=10)
+    sol = solve(inst, method="local")
+    assert "gomory_hu_repaired" not in sol.info["local"]["start_costs"]
+    assert inst.memo.gomory_hu is None and inst.normalized.memo.gomory_hu is None
+    free = make_instance("uniform", 150, seed=0, hmax=None)  # its tree may be the answer: computed
+    assert "gomory_hu_repaired" in solve(free, method="local").info["local"]["start_costs"]
+
+
 def test_the_shortcut_fires_only_when_the_bound_meets_the_tree():
     proven = make_instance("uniform", 40, seed=0, hmax=10)  # the budget-aware bound meets local's tree
     sol = solve(proven)

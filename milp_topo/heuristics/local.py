@@ -486,13 +486,15 @@ def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadl
 
 
 def best_start(
-    instance: Instance, root: int, *, greedy: bool = True, gomory_hu: bool = True, deadline: Deadline = NEVER
+    instance: Instance, root: int, *, greedy: bool = True, gomory_hu: bool | None = None, deadline: Deadline = NEVER
 ) -> tuple[np.ndarray, str, dict[str, float]]:
     """The cheapest feasible start among the initial tree, the repaired Gomory-Hu tree and the greedy.
 
     ``gomory_hu=False``: the Gomory-Hu tree only if it is already known (kept on the
     instance), never computed here (``n - 1`` maximum flows: at n = 1000 minutes,
-    where the greedy takes seconds).
+    where the greedy takes seconds); ``None`` (the default): also computed where the
+    package's one rule says it is worth it
+    (:func:`~milp_topo.core.bounds.gomory_hu.worth_computing_first`).
 
     Every candidate must meet every limit (budgets, and the degree limits and
     team budget of ``PROBLEM.md`` section 9); one that does not is repaired
@@ -507,6 +509,10 @@ def best_start(
         and neither it nor the others could be repaired).
     """
     from ..core.bounds.gomory_hu import gomory_hu as cut_tree
+    from ..core.bounds.gomory_hu import worth_computing_first
+
+    if gomory_hu is None:
+        gomory_hu = worth_computing_first(instance, root)
 
     work = instance.normalized
     initial = instance.initial_parent(root)

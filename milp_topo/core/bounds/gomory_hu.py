@@ -26,6 +26,10 @@ from ..tolerances import MAX_FLOW_RTOL
 from .min_cut import FlowNetwork
 
 __all__ = [
+    "GOMORY_HU_CHEAP_SECONDS",
+    "GOMORY_HU_SECONDS_PER_CUBE",
+    "gomory_hu_seconds",
+    "worth_computing_first",
     "GomoryHu",
     "gomory_hu",
     "gomory_hu_of",
@@ -154,6 +158,39 @@ _CUT_SECONDS_PER_EDGE = 5e-8
 
 GIVE_UP_AFTER = 3  #: cuts timed before gusfield_cut_tree projects the rest
 GIVE_UP_FACTOR = 2.0  #: ... and gives up when the projection exceeds this many times the time left
+
+
+#: Seconds of the Gomory-Hu tree per ``n**3`` (``n - 1`` dense maximum flows) on one
+#: core: n = 1000 took 96-106 s on an idle 2-core machine (issue 25's measurement);
+#: n = 100-500 took 1.7e-7-2.9e-7 s per n^3 on a machine loaded five times over.
+GOMORY_HU_SECONDS_PER_CUBE = 1e-7
+#: Below this estimate the Gomory-Hu tree is computed first whatever the budgets (its
+#: value, row and repaired tree cost next to nothing; about n = 100).
+GOMORY_HU_CHEAP_SECONDS = 0.1
+
+
+def gomory_hu_seconds(n: int) -> float:
+    """The estimated seconds of the Gomory-Hu tree of ``n`` nodes."""
+    return GOMORY_HU_SECONDS_PER_CUBE * float(n) ** 3
+
+
+def worth_computing_first(instance: Instance, root: int) -> bool:
+    """Whether a method computes the Gomory-Hu tree before it knows it needs it: the one rule.
+
+    Where it may well be the answer: its tree is optimal when it meets every limit,
+    which it can only do when no node but the root is forced to stay
+    (:func:`~milp_topo.core.bounds.nonmoving.forced_nonmoving`) and there are no
+    limits of ``PROBLEM.md`` section 9; or where it costs next to nothing (below
+    :data:`GOMORY_HU_CHEAP_SECONDS`).  Elsewhere the budget-aware bound, at a
+    hundredth of its cost where budgets bind, proves most trees (n = 1000, h_max 10:
+    2 s against minutes), and a repaired Gomory-Hu tree is seldom the best start (at
+    n = 500, h_max 10 it could not be repaired, after 80% of ``local``'s time).
+    """
+    from .nonmoving import forced_nonmoving
+
+    if gomory_hu_seconds(instance.n) <= GOMORY_HU_CHEAP_SECONDS:
+        return True
+    return not instance.has_limits and int(forced_nonmoving(instance, root).sum()) <= 1
 
 
 def optimistic_seconds(n: int, edges: int) -> float:

@@ -31,9 +31,6 @@ __all__ = [
     "MEMORY_SHARE",
     "rates_of",
     "build_seconds",
-    "GOMORY_HU_SECONDS_PER_CUBE",
-    "GOMORY_HU_CHEAP_SECONDS",
-    "gomory_hu_seconds",
     "Misfit",
     "estimated_bytes",
     "misfit",
@@ -79,20 +76,6 @@ BUILD_SECONDS_PER_ROW = 1.0 / PYOMO.rows_per_cpu_second
 MEMORY_SHARE = 0.5
 #: A model is built only if its estimated build time is at most this share of the time left.
 BUILD_TIME_SHARE = 0.8
-
-
-#: Seconds of the Gomory-Hu tree per ``n**3`` (``n - 1`` dense maximum flows) on one
-#: core: n = 1000 took 96-106 s on an idle 2-core machine (issue 25's measurement);
-#: n = 100-500 took 1.7e-7-2.9e-7 s per n^3 on a machine loaded five times over.
-GOMORY_HU_SECONDS_PER_CUBE = 1e-7
-#: Below this estimate the Gomory-Hu tree is computed first whatever the budgets (its
-#: value, row and repaired tree cost next to nothing; about n = 100).
-GOMORY_HU_CHEAP_SECONDS = 0.1
-
-
-def gomory_hu_seconds(n: int) -> float:
-    """The estimated seconds of the Gomory-Hu tree of ``n`` nodes."""
-    return GOMORY_HU_SECONDS_PER_CUBE * float(n) ** 3
 
 
 @dataclass(frozen=True)

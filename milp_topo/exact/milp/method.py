@@ -20,8 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ...core.bounds.gomory_hu import gomory_hu_of
-from ...core.bounds.nonmoving import forced_nonmoving
+from ...core.bounds.gomory_hu import gomory_hu_of, worth_computing_first
 from ...core.contract import progress
 from ...core.contract.result import Deadline, RawResult, Termination
 from ...core.instance.instance import Instance
@@ -29,7 +28,6 @@ from ...core.tolerances import CUTOFF_RTOL, agrees
 from ...core.tree.evaluate import evaluate, traffic
 from ...core.tree.parent_array import root_tree
 from ...errors import SolverBug
-from .estimate import GOMORY_HU_CHEAP_SECONDS, gomory_hu_seconds
 from .formulations import DEFAULT_FORMULATION, FORMULATIONS
 from .highs import HighsResult
 from .run import MilpRun
@@ -291,23 +289,17 @@ def _highs(run: MilpRun) -> RawResult:
 
 
 def _gomory_hu_first(run: MilpRun) -> bool:
-    """Whether the Gomory-Hu tree comes first: where it may well be the answer, or costs next to nothing.
+    """Whether the Gomory-Hu tree comes first: the package's one rule
+    (:func:`~milp_topo.core.bounds.gomory_hu.worth_computing_first`).
 
-    Its tree is optimal when it meets every limit, which it can only do when no node
-    but the root is forced to stay and there are no limits of ``PROBLEM.md`` section
-    9; and below :data:`~.estimate.GOMORY_HU_CHEAP_SECONDS` its value and row come for
-    free.  Elsewhere the budget-aware bound, at a hundredth of its cost where budgets
-    bind, proves most trees first (n = 1000, h_max 10: 2 s against minutes), and the
-    Gomory-Hu tree is computed only for a model that will be built (the stage
+    Elsewhere it is computed only for a model that will be built (the stage
     ``gomory_hu_row``).  The MILP alone (``shortcut=False``) computes it first for its
     row, as before.
     """
     s = run.settings
     if not s.shortcut:
         return s.gomory_hu_cut
-    if gomory_hu_seconds(run.inst.n) <= GOMORY_HU_CHEAP_SECONDS:
-        return True
-    return not run.inst.has_limits and int(forced_nonmoving(run.inst, run.root).sum()) <= 1
+    return worth_computing_first(run.inst, run.root)
 
 
 #: The policy's stages; :func:`stages` gives the order they run in.  Each is timed

@@ -144,7 +144,7 @@ def test_the_policy_option_rule_in_the_cli(tmp_path, capsys):
     path = tmp_path / "m.json"
     path.write_text(json.dumps({**BASE, "phases": [{"flows": FLOW}]}))
     assert main(["mission", str(path), "--policy", "exact", "--method", "greedy"]) == 2
-    assert "method: applies to the myopic, reserve and lookahead policies" in capsys.readouterr().err
+    assert "method: applies to the myopic, reserve, lookahead and rolling policies" in capsys.readouterr().err
     assert main(["mission", str(path), "--policy", "myopic", "--candidates", "3"]) == 2
     assert "candidates: applies to the lookahead policy" in capsys.readouterr().err
     assert main(["mission", str(path), "--policy", "lookahead", "--candidates", "3"]) == 0

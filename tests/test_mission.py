@@ -14,6 +14,7 @@ from milp_topo.errors import InstanceError, OptionError
 from milp_topo.mission import POLICIES, mission_from_dict, read_mission, replay, run_mission
 from milp_topo.mission.exact import solve_exact
 from milp_topo.mission.generate import make_mission
+from milp_topo.mission.policies import SOLVING_POLICIES
 
 
 def random_doc(
@@ -215,12 +216,14 @@ def test_exact_is_never_worse_than_a_policy(seed):
     rng = np.random.default_rng(200 + seed)
     m = mission_from_dict(random_doc(rng, int(rng.integers(4, 7)), 3, hmax=2, limits=seed % 2 == 1))
     exact = run_mission(m, policy="exact")
-    for policy in ("myopic", "reserve", "lookahead"):
+    for policy in ("myopic", "reserve", "lookahead", "rolling", "dp"):
         r = run_mission(m, policy=policy, **_options(policy, candidates=3))
         if str(exact.status) == "infeasible":
             assert str(r.status) == "infeasible"
             continue
         assert exact.total <= r.total * (1 + 1e-9), policy
+        if policy == "dp":  # two independent exact methods agree
+            assert math.isclose(exact.total, r.total, rel_tol=1e-9) and str(r.status) == "optimal"
         assert r.lower_bound <= exact.total * (1 + 1e-9)  # the bound is valid
 
 
@@ -233,7 +236,7 @@ def test_no_policy_depends_on_the_unit_of_the_rates(factor):
         p["flow_matrix"] = (np.array(p["flow_matrix"]) * factor).tolist()
     m, s = mission_from_dict(doc), mission_from_dict(scaled)
     for policy in POLICIES:
-        for method in ("milp", "greedy") if policy != "exact" else ("milp",):
+        for method in ("milp", "greedy") if policy in SOLVING_POLICIES else ("milp",):
             a = run_mission(m, policy=policy, **_options(policy, method=method, candidates=3))
             b = run_mission(s, policy=policy, **_options(policy, method=method, candidates=3))
             assert math.isclose(b.total, a.total * factor, rel_tol=1e-9), (policy, method)
@@ -392,7 +395,7 @@ def test_generate_mission_errors(tmp_path, capsys, argv, message):
 def test_exact_past_its_work_limit_says_so():
     doc = make_mission("explore-converge-split", 7, seed=0, hmax=None)  # unlimited: 16,807 states after phase 1
     m = mission_from_dict(doc)
-    r = run_mission(m, policy="exact")
+    r = run_mission(m, policy="dp")
     assert str(r.termination) == "node_limit" and str(r.status) in ("feasible", "optimal")
     assert r.info.get("optimal_by") == "bound" or str(r.status) == "feasible"  # never optimal by the enumeration
     check_sequence(m, r)

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..core.contract.result import NEVER, Deadline
+from ..core.tolerances import SAME_TRAFFIC_RTOL
 from ..errors import OptionError
 from .model import Mission
 
@@ -54,7 +55,7 @@ MAX_STATES = 200_000
 #: At most this many (state, tree) pairs examined in one phase (about 2 us each in the inner loop).
 MAX_TRANSITIONS = 5_000_000
 _UNLIMITED = 1 << 40  # energy of a node without a budget: never runs out
-_RTOL = 1e-9
+_RTOL = SAME_TRAFFIC_RTOL  # sequences whose traffic is this close tie: the fewer hops win
 
 
 @dataclass

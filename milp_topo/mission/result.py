@@ -25,10 +25,7 @@ from ..core.tree.evaluate import Evaluation, evaluate
 from ..plan import Plan, build_plan, simulate
 from .model import Mission
 
-__all__ = ["PhaseResult", "MissionResult", "replay", "BOUND_RTOL"]
-
-#: A bound within this relative distance of the total proves the sequence optimal (as for ``solve``).
-BOUND_RTOL = 1e-9
+__all__ = ["PhaseResult", "MissionResult", "replay"]
 
 
 @dataclass(frozen=True, eq=False)

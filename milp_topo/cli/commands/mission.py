@@ -11,14 +11,23 @@ Policies:
   reserve    each phase spends at most a fraction of the energy left
              (--fraction F, or the phase's share of the remaining durations)
   lookahead  each phase's tree chosen among its traffic/total-hops Pareto points,
-             scored by rolling the later phases forward with myopic
-  exact      the optimum over all tree sequences (n <= 7), proven by enumeration
+             scored by its traffic plus the bound of the later phases from the
+             energy it leaves
+  rolling    the next --window K phases solved together by the joint MILP, the
+             first of them kept, then the window moves on
+  exact      the optimum over all tree sequences by the joint MILP (any n),
+             proven when HiGHS proves it; under a time limit the best sequence
+             found and HiGHS's bound
+  dp         the optimum by the dynamic program over (tree, energy left),
+             n <= 7: the ground truth the joint MILP is checked against
 
 Every result reports the per-phase traffic, hops, remaining energy, the total, a
 lower bound on the mission's optimum and the gap; the status is optimal only
-when proven.
+when proven.  The bound is each phase's optimum from the initial tree with the
+whole energy (valid by the triangle inequality on movement, models/mission.md);
+--bound-window K solves runs of K phases together for a stronger one.
 
-Example:  milp-topo mission mission.json --policy lookahead --plot policies.png
+Example:  milp-topo mission mission.json --policy exact --plot policies.png
 """
 
 from __future__ import annotations
@@ -31,18 +40,20 @@ from ..outputs import Output, instance_files, picture_errors
 from ._common import check_output, emit, positive_int, seed_type, time_left, time_limit_type
 
 NAME = "mission"
-HELP = "plan a mission of phases with energy that carries over (myopic, reserve, lookahead, exact)"
+HELP = "plan a mission of phases with energy that carries over (myopic, reserve, lookahead, rolling, exact, dp)"
 ORDER = 19
 
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="mission file (an instance JSON with 'phases')")
-    p.add_argument("--policy", default="myopic", metavar="P", help="myopic (default), reserve, lookahead or exact")
+    p.add_argument(
+        "--policy", default="myopic", metavar="P", help="myopic (default), reserve, lookahead, rolling, exact or dp"
+    )
     p.add_argument(
         "--method",
         default=None,
         metavar="M",
-        help="myopic, reserve, lookahead: the method of every phase's solve (default milp); not with exact",
+        help="myopic, reserve, lookahead, rolling: the method of every phase's solve (default milp)",
     )
     p.add_argument("--time-limit", type=time_limit_type, metavar="S", help="seconds for the whole command")
     p.add_argument("--seed", type=seed_type, default=None, metavar="S", help="seed passed to every solve")
@@ -55,6 +66,21 @@ def configure(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="K",
         help="lookahead: Pareto points tried per phase (default 5)",
+    )
+    p.add_argument(
+        "--window",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="rolling: phases solved together by the joint MILP (default 2)",
+    )
+    p.add_argument(
+        "--bound-window",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="myopic, reserve, lookahead, rolling: phases per run of the lower bound (default 1: each phase alone;"
+        " more: runs solved by the joint MILP)",
     )
     p.add_argument("--json", action="store_true", help="print exactly one JSON object to stdout")
     p.add_argument("-o", "--output", metavar="OUT", help="also write the JSON result to OUT (never an input file)")
@@ -81,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         fraction=args.fraction,
         candidates=args.candidates,
+        window=args.window,
+        bound_window=args.bound_window,
     )
     if plot is not None:
         from ...mission.draw import plot_policies

@@ -160,11 +160,17 @@ def main(argv: list[str] | None = None) -> int:
         mine = [r for r in rows if r["path"] == path and r["estimated_rows"] >= 10_000]
         if not mine:
             continue
-        rate = statistics.median(r["estimated_rows_per_cpu_second"] for r in mine)
-        per_nnz = max(r["bytes_per_estimated_nonzero"] for r in mine)
+        rate = min(r["estimated_rows_per_cpu_second"] for r in mine)
+        median = statistics.median(r["estimated_rows_per_cpu_second"] for r in mine)
+        big = [r for r in mine if r["estimated_nonzeros"] >= 1_000_000] or mine
+        per_nnz = max(r["bytes_per_estimated_nonzero"] for r in big)
+        fixed = max(0.0, *(r["peak_bytes"] - per_nnz * r["estimated_nonzeros"] for r in mine))
         lines.append(
-            f"- `{path}` path: median {rate:.0f} estimated rows per CPU second, at most {per_nnz:.0f} bytes "
-            f"per estimated nonzero (cells with at least 10 000 estimated rows)."
+            f"- `{path}` path: at least {rate:.0f} estimated rows per CPU second (median {median:.0f}); peak memory "
+            f"at most {fixed / 1e6:.0f} MB + {per_nnz:.0f} bytes per estimated nonzero (cells with at least "
+            "10 000 estimated rows; the per-nonzero part from those with a million or more).  These are the "
+            "constants of `milp_topo/exact/milp/estimate.py` (`DIRECT`, `PYOMO`): the slowest cell's rate and the "
+            "largest memory, so that on every measured cell the estimate errs long and high."
         )
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines[-3:]))

@@ -180,6 +180,8 @@ def test_a_workers_error_is_one_line_with_exit_2(tmp_path):
 _IDLE_POOL = """
 import contextlib, os, signal, sys, time
 from milp_topo.experiments.executors import process_pool
+# as at a terminal: a test runner's process may pass on SIGINT ignored, which a child inherits
+signal.signal(signal.SIGINT, signal.default_int_handler)
 with contextlib.ExitStack() as stack:
     pool = process_pool(2, stack)
     list(pool.map(abs, [1, 2, 3, 4]))  # the workers exist, and now wait for work

@@ -48,17 +48,17 @@ from ..core.instance.instance import Instance
 from ..core.tree.evaluate import Evaluation
 from ..core.tree.parent_array import ancestor_matrix, bfs_order, children_lists, tree_distance_matrix
 from ..exact.milp.highs import HighsResult, solve_standard_form
+from ..exact.milp.rows import Lin, combine
 from ..exact.milp.settings import MilpSettings
 from ..exact.milp.standard_form import StandardForm
 
 __all__ = ["SubModel", "SUB_SETTINGS", "affected", "build_submodel", "solve_submodel"]
 
-#: HiGHS's settings for every sub-solve: one thread (a seeded search repeats) and no
+#: HiGHS's settings for every sub-solve, one thread (a seeded search repeats) and no
 #: presolve, which removes little from a restricted model and, measured on teams n = 40
 #: with 20 free nodes, took 2.8 s of a 3.7 s solve (without it the solve takes 1.7 s).
 SUB_SETTINGS = MilpSettings(threads=1, options=MappingProxyType({"presolve": "off"}))
 
-Lin = tuple[float, dict[int, float]]
 _ZERO: Lin = (0.0, {})
 _INF = float("inf")
 
@@ -156,16 +156,6 @@ class SubModel:
             if values[j] > 0.5:
                 out[a] = u
         return out
-
-
-def _lin(*parts: tuple[float, Lin]) -> Lin:
-    const = 0.0
-    terms: dict[int, float] = {}
-    for scale, (c, t) in parts:
-        const += scale * c
-        for j, v in t.items():
-            terms[j] = terms.get(j, 0.0) + scale * v
-    return const, terms
 
 
 def _var(j: int) -> Lin:
@@ -334,9 +324,9 @@ class _Builder:
                 j = m.col(0.0, 1.0, integer=True)
                 m.start[j] = 1.0 if nonmoving[v] else 0.0
                 nm[v] = _var(j)
-                m.row(-_INF, _lin((1, nm[v]), (-1, xg)), 0.0)
-                m.row(-_INF, _lin((1, nm[v]), (-1, ng)), 0.0)
-                m.row(-1.0, _lin((1, nm[v]), (-1, xg), (-1, ng)), _INF)
+                m.row(-_INF, combine((1, nm[v]), (-1, xg)), 0.0)
+                m.row(-_INF, combine((1, nm[v]), (-1, ng)), 0.0)
+                m.row(-1.0, combine((1, nm[v]), (-1, xg), (-1, ng)), _INF)
         self.nm = nm
 
     def cap(self, a: int, c: int) -> float:
@@ -375,10 +365,10 @@ class _Builder:
                 u = int(self.p[a])
                 y[a] = dict(y[u])
                 if u in self.cls:
-                    y[a][self.cls[u]] = _lin((1, y[u].get(self.cls[u], _ZERO)), (1, nm[u]), (-1, nm[a]))
-                lev[a], lev_ub[a] = _lin((1, lev[u]), (1, _const(1.0)), (-1, nm[a])), lev_ub[u] + 1
+                    y[a][self.cls[u]] = combine((1, y[u].get(self.cls[u], _ZERO)), (1, nm[u]), (-1, nm[a]))
+                lev[a], lev_ub[a] = combine((1, lev[u]), (1, _const(1.0)), (-1, nm[a])), lev_ub[u] + 1
         for a in A:  # per-node budget (eq. 5 with fact 4): lev(a) <= L(a, alpha(a))
-            m.row(-_INF, _lin((1, lev[a]), *[(-self.cap(a, c), f) for c, f in y[a].items()]), 0.0)
+            m.row(-_INF, combine((1, lev[a]), *[(-self.cap(a, c), f) for c, f in y[a].items()]), 0.0)
         self.y, self.lev, self.lev_ub = y, lev, lev_ub
 
     def paths(self) -> None:
@@ -411,7 +401,7 @@ class _Builder:
                     out[v].append(j)
                     (into[u] if in_a[u] else into_u[u]).append(j)
                     if capacity[1]:
-                        m.row(-_INF, _lin((1, _var(j)), (-1, capacity)), 0.0)
+                        m.row(-_INF, combine((1, _var(j)), (-1, capacity)), 0.0)
             for v in nodes:
                 rhs = 1.0 if v == f else 0.0
                 m.row(rhs, (0.0, {**{j: 1.0 for j in out[v]}, **{j: -1.0 for j in into[v]}}), rhs)
@@ -429,23 +419,23 @@ class _Builder:
         """Each free node's anchor and level from its parent: below ``U``, or below another affected node."""
         m, y, nm, lev, x = self.m, self.y, self.nm, self.lev, self.x
         for a in self.frees:
-            m.row(1.0, _lin(*[(1, f) for f in y[a].values()], (1, nm[a])), 1.0)
+            m.row(1.0, combine(*[(1, f) for f in y[a].values()], (1, nm[a])), 1.0)
             for t in self.cand_u[a]:
                 xt = _var(x[t, a])
-                m.row(0.0, _lin((1, y[a][self.cls[int(self.alpha[t])]]), (-1, xt), (1, nm[a])), _INF)
+                m.row(0.0, combine((1, y[a][self.cls[int(self.alpha[t])]]), (-1, xt), (1, nm[a])), _INF)
                 lt = float(self.level[t] + 1)
-                m.row(0.0, _lin((1, lev[a]), (-lt, xt), (lt, nm[a])), _INF)
+                m.row(0.0, combine((1, lev[a]), (-lt, xt), (lt, nm[a])), _INF)
             for u in self.cand_a[a]:
                 xu = _var(x[u, a])
                 big_l = self.lev_ub[u] + 1.0
                 # lev(a) >= lev(u) + 1 when u is its parent and a moves
-                m.row(1.0 - big_l, _lin((1, lev[a]), (-1, lev[u]), (-big_l, xu), (big_l, nm[a])), _INF)
+                m.row(1.0 - big_l, combine((1, lev[a]), (-1, lev[u]), (-big_l, xu), (big_l, nm[a])), _INF)
                 if u in self.cls:  # a moving child of a staying u is anchored at u
-                    m.row(-1.0, _lin((1, y[a][self.cls[u]]), (-1, xu), (-1, nm[u]), (1, nm[a])), _INF)
+                    m.row(-1.0, combine((1, y[a][self.cls[u]]), (-1, xu), (-1, nm[u]), (1, nm[a])), _INF)
                 for c, yc in y[a].items():  # ... of a moving u inherits u's anchor
                     yu = y[u].get(c, _ZERO)
                     if yu[1] or yu[0]:
-                        m.row(-1.0, _lin((1, yc), (-1, yu), (-1, xu)), _INF)
+                        m.row(-1.0, combine((1, yc), (-1, yu), (-1, xu)), _INF)
 
     def limits(self) -> None:
         """The team budget and the degree limits (``PROBLEM.md`` section 9)."""
@@ -455,7 +445,7 @@ class _Builder:
             for a in self.A:
                 parts += [(float(self.dgi[a, self.members[c][0]]), f) for c, f in self.y[a].items()]
                 parts += [(1, self.lev[a]), (1, _const(-2.0)), (2, self.nm[a])]
-            m.row(-_INF, _lin(*parts), float(self.team))
+            m.row(-_INF, combine(*parts), float(self.team))
         if instance.has_degree_limits:
             caps = instance.degree_caps()
             kids: dict[int, list[int]] = {}
@@ -499,8 +489,8 @@ class _Builder:
                 return
             j = m.col(0.0, _INF)
             add(weight, _var(j))
-            m.row(0.0, _lin((1, _var(j)), (-1, form)), _INF)
-            m.row(0.0, _lin((1, _var(j)), (1, form)), _INF)
+            m.row(0.0, combine((1, _var(j)), (-1, form)), _INF)
+            m.row(0.0, combine((1, _var(j)), (1, form)), _INF)
 
         heads: dict[tuple[int, int], float] = {}
         for i, a in enumerate(A):
@@ -508,12 +498,12 @@ class _Builder:
                 s = float(S[a, b])
                 if s <= 0:
                     continue
-                add(s, _lin((1, _const(1.0)), (-1, z[b].get(a, _ZERO))))
-                add(s, _lin((1, _const(1.0)), (-1, z[a].get(b, _ZERO))))
+                add(s, combine((1, _const(1.0)), (-1, z[b].get(a, _ZERO))))
+                add(s, combine((1, _const(1.0)), (-1, z[a].get(b, _ZERO))))
                 for w in A:
                     if w in (a, b):
                         continue
-                    diff = _lin((1, z[a].get(w, _ZERO)), (-1, z[b].get(w, _ZERO)))
+                    diff = combine((1, z[a].get(w, _ZERO)), (-1, z[b].get(w, _ZERO)))
                     diff = (diff[0], {j: c for j, c in diff[1].items() if c != 0.0})
                     sep(diff, s)
                 fa, fb = self.head[a], self.head[b]
@@ -533,7 +523,7 @@ class _Builder:
             for (fa, fb), s in heads.items():
                 for g, cnt in zip(groups, counts, strict=True):
                     on = [T[q] for q in np.flatnonzero(g)]
-                    form = _lin(*[(1, att[fa][t]) for t in on], *[(-1, att[fb][t]) for t in on])
+                    form = combine(*[(1, att[fa][t]) for t in on], *[(-1, att[fb][t]) for t in on])
                     sep(form, s * float(cnt))
         m.offset = const
         for j, c in cost.items():

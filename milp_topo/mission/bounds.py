@@ -93,6 +93,10 @@ def mission_lower_bound(
 ) -> tuple[float, list[dict[str, Any]], list[float]]:
     """The mission's bound in the user's units, its parts, and each phase's own bound (normalised).
 
+    The parts: one per phase (``phase``, ``bound``: its traffic bound in the user's unit,
+    ``source``), then one per run of the window bound that raised the sum (``phases``,
+    ``weighted_bound``: the run's bound on ``sum d_t T_t``, ``source``).
+
     ``window``: phases per run of the window bound (1: the phase bound alone); runs
     of two or more phases are solved by the joint MILP within ``deadline`` (each keeps
     the larger of its dual bound and its phases' bounds).  ``inf`` when some phase
@@ -103,7 +107,7 @@ def mission_lower_bound(
     d = mission.durations
     share = deadline.share(0.5) if window > 1 else deadline
     lbs, sources = relaxed_phase_bounds(mission, runner, share)
-    parts = [{"phase": mission.phases[t].name, "bound": lbs[t] * scale * d[t], "source": sources[t]} for t in range(P)]
+    parts = [{"phase": mission.phases[t].name, "bound": lbs[t] * scale, "source": sources[t]} for t in range(P)]
     if any(math.isinf(b) for b in lbs):
         return math.inf, parts, lbs
     total = float(np.dot(d, lbs))
@@ -125,8 +129,8 @@ def mission_lower_bound(
                 total += got.bound - own
                 parts.append(
                     {
-                        "phase": f"{mission.phases[s].name} .. {mission.phases[e - 1].name}",
-                        "bound": got.bound * scale,
+                        "phases": [p.name for p in mission.phases[s:e]],
+                        "weighted_bound": got.bound * scale,
                         "source": f"joint MILP over {e - s} phases ({'optimum' if got.proven else 'bound'})",
                     }
                 )

@@ -44,6 +44,7 @@ from .runner import PhaseRunner
 
 __all__ = ["POLICIES", "POLICY_OPTIONS", "SOLVING_POLICIES", "run_mission"]
 
+#: The policies of :func:`run_mission`, by name.
 POLICIES = ("myopic", "reserve", "lookahead", "rolling", "exact", "dp")
 #: The policies that solve phases one at a time with ``method`` (and take the method's options).
 SOLVING_POLICIES = ("myopic", "reserve", "lookahead", "rolling")

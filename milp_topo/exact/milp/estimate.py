@@ -51,7 +51,8 @@ class BuildRates:
     Attributes
     ----------
     rows_per_cpu_second : float
-        Estimated rows built per second of CPU (the median of the measured cells).
+        Estimated rows built per second of CPU (the slowest measured cell's, so the
+        estimate errs long).
     bytes_fixed, bytes_per_nonzero : float
         Peak memory as a fixed part plus a part per estimated nonzero (the largest
         measured, so the estimate errs high).
@@ -62,10 +63,16 @@ class BuildRates:
     bytes_per_nonzero: float
 
 
-#: The rows straight to HiGHS's matrix (``anchor``).
-DIRECT = BuildRates(rows_per_cpu_second=30_000.0, bytes_fixed=25e6, bytes_per_nonzero=650.0)
-#: Pyomo objects, compiled to the standard form (``ancestor``, the search ``lns``).
-PYOMO = BuildRates(rows_per_cpu_second=30_000.0, bytes_fixed=25e6, bytes_per_nonzero=650.0)
+#: The rows straight to HiGHS's matrix (``anchor``): measured 120 000-129 000 estimated rows
+#: per CPU second on uniform, hotspot and mixed traffic at n = 40-200 (239 000 on teams n = 200,
+#: whose estimate is loose), peak 70 MB + 145-181 bytes per estimated nonzero
+#: (``benchmarks/results/bench_estimate.md``; the Pyomo path's 30 000 rows per second had
+#: refused models of 138 000 estimated rows that build in 0.6 s).
+DIRECT = BuildRates(rows_per_cpu_second=120_000.0, bytes_fixed=70e6, bytes_per_nonzero=181.0)
+#: Pyomo objects, compiled to the standard form (``ancestor``, the search ``lns``): 40 600 at
+#: n = 40 and 87 000-91 000 at n = 100 estimated rows per CPU second, 135 MB + 142 bytes per
+#: estimated nonzero.
+PYOMO = BuildRates(rows_per_cpu_second=40_000.0, bytes_fixed=135e6, bytes_per_nonzero=142.0)
 #: The Pyomo rate as seconds per estimated row (the search ``lns`` starts from it and learns its own).
 BUILD_SECONDS_PER_ROW = 1.0 / PYOMO.rows_per_cpu_second
 #: Without a ``memory_limit``, a model may take this share of the memory available.

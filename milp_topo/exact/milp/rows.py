@@ -28,17 +28,34 @@ import numpy as np
 
 from .standard_form import StandardForm
 
-__all__ = ["Key", "Lin", "Rows", "Component", "Assembly", "InfeasibleRow", "add", "add_rows"]
+__all__ = ["Key", "Lin", "Rows", "Component", "Assembly", "InfeasibleRow", "add", "combine", "add_rows"]
 
-# A linear form: (constant, {key: coefficient}), a key being (component name, index).
+# A linear form: (constant, {key: coefficient}).  A model's key is (component name, index);
+# the search's sub-models key their columns by number (matheuristics/submodel.py).
 Key = tuple[str, Any]
-Lin = tuple[float, dict[Key, float]]
+Lin = tuple[float, dict[Any, float]]
 
 
 def add(acc: dict[Any, float], terms: dict[Any, float], scale: float = 1.0) -> None:
     """``acc += scale * terms``, key by key."""
     for v, c in terms.items():
         acc[v] = acc.get(v, 0.0) + scale * c
+
+
+def combine(*parts: tuple[float, Lin]) -> Lin:
+    """``sum scale * form`` over ``(scale, form)`` pairs: one linear form.
+
+    Examples
+    --------
+    >>> combine((1.0, (1.0, {"x": 2.0})), (-1.0, (0.5, {"x": 1.0, "y": 1.0})))
+    (0.5, {'x': 1.0, 'y': -1.0})
+    """
+    const = 0.0
+    terms: dict[Any, float] = {}
+    for scale, (c, t) in parts:
+        const += scale * c
+        add(terms, t, scale)
+    return const, terms
 
 
 class Rows:

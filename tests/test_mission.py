@@ -210,7 +210,9 @@ def test_every_policy_is_feasible_phase_by_phase(seed):
         assert r.total >= exact.total * (1 - PROOF_RTOL), (policy, method, r.total, exact.total)
         assert r.lower_bound <= exact.total * (1 + PROOF_RTOL), (policy, method, r.lower_bound, exact.total)
         checked += 1
-    assert checked == len(runs) == 6
+    assert checked == len(runs) == len(POLICIES) + 2
+    dp = results["dp", "milp"]  # the enumeration and the joint MILP, two independent proofs, agree
+    assert str(dp.status) == "optimal" and math.isclose(dp.total, exact.total, rel_tol=PROOF_RTOL)
 
 
 def test_a_one_phase_mission_equals_solve():

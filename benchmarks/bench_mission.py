@@ -1,62 +1,74 @@
-"""Mission policies against each other and against the exact optimum (issue 20).
+"""Mission policies against each other, the exact optimum and the mission's bound (issues 20 and 27).
 
 Missions from ``milp_topo.mission.generate`` (explore-converge-split: 3 phases;
-shifting-hotspot: 4 or 5 phases) at n = 6 (where the exact dynamic program gives
-the mission's optimum), 40 and 200 (where only the mission's lower bound is
-known).  For each mission and policy: the total (sum of duration x traffic), the
-team's hops, the status, the gap to the exact optimum where it is known and to
-the lower bound everywhere, and the wall time.
+shifting-hotspot: 4 phases at n <= 15, 3 above), budgets ``h ~ U{0..3}`` (``U{0..4}``
+at n = 6, as in issue 20's table).  Every policy (myopic, reserve, lookahead,
+rolling, exact; dp where it enumerates) on every mission, phases solved by
+``milp``.  References:
 
-    python benchmarks/bench_mission.py            # writes benchmarks/results/bench_mission.md
-    python benchmarks/bench_mission.py --quick    # n = 6 only
+- n = 6, 7: the dynamic program's optimum (``dp``, the ground truth);
+- n = 12, 15: the joint MILP's optimum (``exact``), proven where it says so;
+- n = 40, 200: the best lower bound any run reported (the phase bound, or the joint
+  MILP's dual bound under its limit).
+
+For each mission and policy: the total, the team's hops, the status, the excess over
+the reference optimum (where one is proven), the gap to the best bound, the run's own
+reported gap, and the wall time (a shared, loaded 2-core machine: times are
+indicative).  The groups can run in separate processes (``--group``) and are merged
+into one table (``--write``): each group's rows are kept in ``results/bench_mission_GROUP.json``.
+
+    python benchmarks/bench_mission.py --group small    # n = 6, 7
+    python benchmarks/bench_mission.py --group mid      # n = 12, 15
+    python benchmarks/bench_mission.py --group large    # n = 40, 200
+    python benchmarks/bench_mission.py --write          # benchmarks/results/bench_mission.md
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import platform
+import statistics
 import time
 from pathlib import Path
 
+from milp_topo.core.tolerances import PROOF_RTOL
 from milp_topo.mission import mission_from_dict, run_mission
 from milp_topo.mission.generate import make_mission
 
-OUT = Path(__file__).parent / "results" / "bench_mission.md"
+RESULTS = Path(__file__).parent / "results"
+OUT = RESULTS / "bench_mission.md"
 
-# (n, method of every phase's solve, hmax, seeds, time limit per policy run in s)
-SIZES = [(6, "milp", 4, (0, 1, 2, 3), None), (40, "greedy", 3, (0, 1), 120.0), (200, "greedy", 3, (0,), 240.0)]
-KINDS = [("explore-converge-split", 3), ("shifting-hotspot", 4), ("shifting-hotspot", 5)]
+#: group -> (n, hmax, seeds, time limit per policy run in s)
+GROUPS: dict[str, list[tuple[int, int, tuple[int, ...], float | None]]] = {
+    "small": [(6, 4, (0, 1, 2, 3), None), (7, 3, (0, 1), None)],
+    "mid": [(12, 3, (0, 1), 300.0), (15, 3, (0, 1), 300.0)],
+    "large": [(40, 3, (0,), 90.0), (200, 3, (0,), 150.0)],
+}
+POLICIES = ("myopic", "reserve", "lookahead", "rolling", "exact", "dp")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="n = 6 only")
-    ap.add_argument("--out", type=Path, default=OUT)
-    args = ap.parse_args()
+def kinds(n: int) -> list[tuple[str, int]]:
+    return [("explore-converge-split", 3), ("shifting-hotspot", 4 if n <= 15 else 3)]
+
+
+def run_group(group: str) -> list[dict]:
     rows = []
-    for n, method, hmax, seeds, limit in SIZES[:1] if args.quick else SIZES:
-        for kind, phases in KINDS:
-            if n == 200 and phases == 5:
-                continue
+    for n, hmax, seeds, limit in GROUPS[group]:
+        for kind, phases in kinds(n):
             for seed in seeds:
                 mission = mission_from_dict(make_mission(kind, n, seed=seed, hmax=hmax, phases=phases))
-                policies = ["myopic", "reserve", "lookahead"] + (["exact"] if n <= 7 else [])
-                results = {}
-                for policy in policies:
-                    t0 = time.perf_counter()
+                for policy in POLICIES:
+                    if policy == "dp" and n > 7:
+                        continue
                     extra = {"candidates": 4} if policy == "lookahead" else {}
-                    if policy != "exact":
-                        extra["method"] = method
+                    t0 = time.perf_counter()
                     r = run_mission(mission, policy=policy, time_limit=limit, **extra)
-                    results[policy] = (r, time.perf_counter() - t0)
-                    print(f"n={n} {kind} P={phases} seed={seed} {policy}: {r.total:.6g} ({r.status})", flush=True)
-                exact = results.get("exact", (None,))[0]
-                best_lb = max(r.lower_bound for r, _ in results.values())
-                for policy, (r, seconds) in results.items():
-                    vs_exact = (r.total - exact.total) / exact.total if exact is not None else math.nan
+                    seconds = time.perf_counter() - t0
                     rows.append(
                         {
+                            "group": group,
                             "n": n,
                             "mission": kind,
                             "phases": phases,
@@ -64,67 +76,142 @@ def main() -> None:
                             "policy": policy,
                             "method": r.method,
                             "total": r.total,
+                            "bound": r.lower_bound,
                             "hops": r.total_hops,
                             "status": str(r.status),
-                            "vs_exact": vs_exact,
-                            "gap_to_bound": (r.total - best_lb) / r.total if r.total else 0.0,
+                            "termination": str(r.termination),
                             "seconds": seconds,
-                            "own_bound": r.lower_bound,
-                            "exact_total": exact.total if exact is not None else math.nan,
+                            "limit": limit,
                         }
                     )
-    write(rows, args.out)
+                    print(
+                        f"n={n} {kind} P={phases} seed={seed} {policy}: {r.total:.6g} bound {r.lower_bound:.6g} "
+                        f"({r.status}, {r.termination}) {seconds:.1f} s",
+                        flush=True,
+                    )
+    return rows
 
 
-def write(rows, path: Path) -> None:
+def write(rows: list[dict], path: Path) -> None:
+    by_mission: dict[tuple, list[dict]] = {}
+    for r in rows:
+        by_mission.setdefault((r["n"], r["mission"], r["phases"], r["seed"]), []).append(r)
+    for group in by_mission.values():
+        proven = [r for r in group if r["policy"] in ("dp", "exact") and r["status"] == "optimal"]
+        ref = min((r["total"] for r in proven), default=math.nan)
+        best_bound = max(r["bound"] for r in group)
+        for r in group:
+            r["vs_opt"] = (r["total"] - ref) / ref if ref and not math.isnan(ref) else math.nan
+            r["gap_best"] = (r["total"] - best_bound) / r["total"] if r["total"] else 0.0
+            r["gap_own"] = (r["total"] - r["bound"]) / r["total"] if r["total"] else 0.0
+            r["bound_below_opt"] = (ref - r["bound"]) / ref if ref and not math.isnan(ref) else math.nan
     lines = [
-        "# Mission policies: myopic, reserve, lookahead and exact",
+        "# Mission policies: myopic, reserve, lookahead, rolling, exact (joint MILP) and dp",
         "",
-        f"`python benchmarks/bench_mission.py` on {platform.processor() or platform.machine()}, "
-        f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}; shared 2-core machine, so the times "
-        "are indicative only.",
+        f"`python benchmarks/bench_mission.py --group small|mid|large` then `--write`, on "
+        f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+        f"{time.strftime('%Y-%m-%d')}; a shared, loaded 2-core machine (the groups ran side by side), so the "
+        "times are indicative only.",
         "",
         "Missions from `milp-topo generate --mission KIND` (seeded; `models/mission.md`): explore-converge-split "
-        "(uniform, convergecast, teams; durations 1, 3, 2) and shifting-hotspot (4 or 5 phases of duration 1). "
-        "Budgets h(v) ~ U{0..hmax} for the whole mission. `vs exact` is the policy's excess over the mission's "
-        "exact optimum (the dynamic program, n = 6); `gap to bound` is its excess over the best lower bound "
-        "of the mission (the exact optimum where it is known, else d_1 x phase 1's bound with the whole "
-        "energy + the later phases' Gomory-Hu values).",
+        "(uniform, convergecast, teams; durations 1, 3, 2) and shifting-hotspot (4 phases of duration 1 at "
+        "n <= 15, 3 at n = 40 and 200). Budgets h(v) ~ U{0..4} at n = 6, U{0..3} elsewhere, for the whole "
+        "mission. Phases solved by `milp`; lookahead with 4 candidates, rolling with windows of 2. "
+        "`vs opt`: the excess over the mission's proven optimum (dp at n <= 7, the joint MILP where it "
+        "proved it); `gap best`: the excess over the best bound any run of the mission reported; `own gap`: "
+        "the run's own reported gap; `limit`: the run's time limit (s).",
         "",
-        "| n | mission | phases | seed | policy | method | total | hops | status | vs exact | gap to bound | s |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| n | mission | P | seed | policy | total | hops | status | vs opt | gap best | own gap | s | limit |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
-        vs = "" if math.isnan(r["vs_exact"]) else f"{100 * r['vs_exact']:.2f}%"
+        vs = "" if math.isnan(r["vs_opt"]) else f"{100 * r['vs_opt']:.2f}%"
+        lim = "" if r["limit"] is None else f"{r['limit']:.0f}"
         lines.append(
-            f"| {r['n']} | {r['mission']} | {r['phases']} | {r['seed']} | {r['policy']} | {r['method']} | "
-            f"{r['total']:.6g} | {r['hops']} | {r['status']} | {vs} | {100 * r['gap_to_bound']:.2f}% | "
-            f"{r['seconds']:.1f} |"
+            f"| {r['n']} | {r['mission']} | {r['phases']} | {r['seed']} | {r['policy']} | {r['total']:.6g} | "
+            f"{r['hops']} | {r['status']} ({r['termination']}) | {vs} | {100 * r['gap_best']:.2f}% | "
+            f"{100 * r['gap_own']:.2f}% | {r['seconds']:.1f} | {lim} |"
         )
-    lines += ["", "Mean excess over the exact optimum at n = 6, per policy:", ""]
-    for policy in ("myopic", "reserve", "lookahead", "exact"):
-        vals = [r["vs_exact"] for r in rows if r["policy"] == policy and not math.isnan(r["vs_exact"])]
-        if vals:
-            worst = max(vals)
-            lines.append(
-                f"- {policy}: mean {100 * sum(vals) / len(vals):.2f}%, worst {100 * worst:.2f}%, "
-                f"optimal on {sum(v <= 1e-9 for v in vals)} of {len(vals)}"
-            )
-    weak = [
-        (r["exact_total"] - r["own_bound"]) / r["exact_total"]
-        for r in rows
-        if r["policy"] == "myopic" and not math.isnan(r["exact_total"])
-    ]
-    if weak:
-        lines += [
-            "",
-            "How far the mission's lower bound (the one reported where no exact optimum is known) lies below the "
-            f"exact optimum at n = 6: mean {100 * sum(weak) / len(weak):.1f}%, worst {100 * max(weak):.1f}%. "
-            "Its later phases use the Gomory-Hu value, which ignores the energy left, so the gaps to the bound "
-            "at n = 40 and 200 are mostly the bound's weakness, not the policies' (models/mission.md).",
-        ]
+    lines += ["", "## Summary", ""]
+    for ns, label in (((6, 7), "n = 6-7, vs dp"), ((12, 15), "n = 12-15, vs the joint MILP"), ((40, 200), "")):
+        sel = [r for r in rows if r["n"] in ns]
+        if not sel:
+            continue
+        if label:
+            lines.append(f"Excess over the proven optimum, {label} (missions where one is proven):")
+            lines.append("")
+            for policy in POLICIES:
+                vals = [r["vs_opt"] for r in sel if r["policy"] == policy and not math.isnan(r["vs_opt"])]
+                if vals:
+                    lines.append(
+                        f"- {policy}: mean {100 * statistics.fmean(vals):.2f}%, worst {100 * max(vals):.2f}%, "
+                        f"within 1e-9 of it on {sum(v <= 1e-9 for v in vals)} of {len(vals)}"
+                    )
+            best = _best_policy(sel, "vs_opt")
+            if best:
+                lines.append(
+                    f"- best heuristic policy per mission (myopic, reserve, lookahead, rolling): mean "
+                    f"{100 * statistics.fmean(best):.2f}%, worst {100 * max(best):.2f}% over {len(best)} missions"
+                )
+            below = [
+                r["bound_below_opt"] for r in sel if r["policy"] == "myopic" and not math.isnan(r["bound_below_opt"])
+            ]
+            if below:
+                lines.append(
+                    f"- the phase bound (myopic's reported bound) below the optimum: mean "
+                    f"{100 * statistics.fmean(below):.2f}%, worst {100 * max(below):.2f}%; above it on "
+                    f"{sum(b < -PROOF_RTOL for b in below)} (must be 0)"
+                )
+            lines.append("")
+    big = [r for r in rows if r["n"] in (40, 200)]
+    if big:
+        lines.append("Gap of the best heuristic policy to the best bound at n = 40 and 200:")
+        lines.append("")
+        for n in (40, 200):
+            for (nn, kind, _phases, seed), group in sorted(by_mission.items()):
+                if nn != n:
+                    continue
+                heur = [r for r in group if r["policy"] in ("myopic", "reserve", "lookahead", "rolling")]
+                if heur:
+                    b = min(heur, key=lambda r: r["total"])
+                    lines.append(f"- n = {n} {kind} seed {seed}: {b['policy']} {100 * b['gap_best']:.2f}%")
+        lines.append("")
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")
+
+
+def _best_policy(rows: list[dict], key: str) -> list[float]:
+    out = []
+    missions = {(r["n"], r["mission"], r["phases"], r["seed"]) for r in rows}
+    for m in sorted(missions):
+        vals = [
+            r[key]
+            for r in rows
+            if (r["n"], r["mission"], r["phases"], r["seed"]) == m
+            and r["policy"] in ("myopic", "reserve", "lookahead", "rolling")
+            and not math.isnan(r[key])
+        ]
+        if vals:
+            out.append(min(vals))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--group", choices=sorted(GROUPS), action="append", help="run these groups (repeatable)")
+    ap.add_argument("--write", action="store_true", help="merge the groups' rows into the table")
+    ap.add_argument("--out", type=Path, default=OUT)
+    args = ap.parse_args()
+    for group in args.group or []:
+        rows = run_group(group)
+        (RESULTS / f"bench_mission_{group}.json").write_text(json.dumps(rows, indent=1))
+    if args.write or not args.group:
+        rows = []
+        for group in GROUPS:
+            part = RESULTS / f"bench_mission_{group}.json"
+            if part.exists():
+                rows += json.loads(part.read_text())
+        write(rows, args.out)
 
 
 if __name__ == "__main__":

@@ -400,6 +400,14 @@ def test_the_time_limit_bounds_the_whole_run():
         assert wall < limit + FINAL_GRACE, (policy, wall)
         assert r.seconds <= wall, (policy, r.seconds, wall)
         check_sequence(m, r)
+    for policy in ("exact", "rolling"):  # the joint MILP's build and HiGHS within the limit too
+        t0 = time.perf_counter()
+        r = run_mission(m, policy=policy, time_limit=limit)
+        wall = time.perf_counter() - t0
+        assert wall < limit + FINAL_GRACE, (policy, wall)
+        assert str(r.status) == "feasible" and str(r.termination) == "time_limit", (policy, str(r.status))
+        assert r.lower_bound < r.total
+        check_sequence(m, r)
     got = solve_exact(mission_from_dict(make_mission("shifting-hotspot", 7, seed=0, hmax=3)), deadline=_expired())
     assert not got.proven and got.timed_out and len(got.trees) == 4  # the enumeration's myopic pass, never optimal
 

@@ -60,7 +60,7 @@ def _many(phases: int) -> dict:
     }
 
 
-@pytest.mark.parametrize("policy", ["myopic", "reserve", "lookahead"])
+@pytest.mark.parametrize("policy", ["myopic", "reserve", "lookahead", "rolling", "exact"])
 def test_many_phases_end_within_the_limit(policy):
     mission = mission_from_dict(_many(300))
     t = time.perf_counter()

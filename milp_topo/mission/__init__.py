@@ -3,9 +3,11 @@
 - :mod:`.model`: :class:`Mission`, :class:`Phase`, :func:`read_mission` (validation);
 - :mod:`.result`: :func:`~milp_topo.mission.result.replay` (each phase checked by the one evaluator and the
   simulator), :class:`MissionResult`;
-- :mod:`.policies`: :func:`run_mission` with ``myopic``, ``reserve``, ``lookahead``, ``exact``;
-- :mod:`.exact`: the dynamic program over (tree, energy left) and the tests' brute force;
-- :mod:`.bounds`: the mission's lower bound;
+- :mod:`.policies`: :func:`run_mission` with ``myopic``, ``reserve``, ``lookahead``, ``rolling``, ``exact``
+  and ``dp``; :mod:`.runner`: the phase solves; :mod:`.lookahead`, :mod:`.rolling`: two of the policies;
+- :mod:`.exact`: the dynamic program over (tree, energy left) (``dp``) and the tests' brute force;
+- :mod:`.joint`, :mod:`.coupling`, :mod:`.window`: the joint MILP over the phases of a window (``exact``);
+- :mod:`.bounds`: the mission's lower bounds;
 - :mod:`.generate`: seeded missions; :mod:`.draw`: the plot and the animation.
 """
 

@@ -75,10 +75,17 @@ def phase_bound(window: Window, runner: PhaseRunner, deadline: Deadline) -> tupl
 
 
 def relaxed_phase_bounds(mission: Mission, runner: PhaseRunner, deadline: Deadline) -> tuple[list[float], list[str]]:
-    """Each phase's bound from ``Gi`` with the whole energy (at least its Gomory-Hu value), normalised."""
+    """Each phase's bound from ``Gi`` with the whole energy (at least its Gomory-Hu value), normalised.
+
+    Once ``deadline`` has passed, the phases left get their Gomory-Hu value alone (no solve).
+    """
     P = len(mission.phases)
     values, sources = [], []
     for t in range(P):
+        if deadline.expired():
+            values.append(phase_floor(mission, t, runner.floors))
+            sources.append("gomory-hu (out of time)")
+            continue
         value, source = phase_bound(Window.relaxed(mission, t, t + 1), runner, deadline.share(1.0 / (P - t)))
         floor = phase_floor(mission, t, runner.floors)
         if floor > value:
@@ -147,6 +154,9 @@ def rest_bound(runner: PhaseRunner, t0: int, parent, budgets, spent: int, deadli
     P = len(m.phases)
     total = 0.0
     for t in range(t0, P):
+        if deadline.expired():  # out of time: the Gomory-Hu value alone, valid from every state
+            total += m.phases[t].duration * phase_floor(m, t, runner.floors)
+            continue
         w = Window.of_state(m, t, t + 1, parent, budgets, spent)
         w = Window(m, t, t + 1, w.start, w.budgets, w.team_left, first_cap=t == t0)
         value, _ = phase_bound(w, runner, deadline.share(1.0 / (P - t)))

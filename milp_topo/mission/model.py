@@ -306,7 +306,7 @@ def _slice_of(path: Path, t: int, count: int, base: Instance, source: str, where
         raise InstanceError(source, f"{where}.flow_matrix (in {path.name}): {exc.field}", exc.problem) from None
 
 
-#: The largest weighted total accepted: sums of ``d_t T_t`` stay far from the float range's end.
+#: The largest weighted total accepted (sums of ``d_t T_t`` stay far from the float range's end).
 MAX_WEIGHTED_TOTAL = 1e300
 
 

@@ -48,7 +48,7 @@ __all__ = ["POLICIES", "POLICY_OPTIONS", "SOLVING_POLICIES", "run_mission"]
 POLICIES = ("myopic", "reserve", "lookahead", "rolling", "exact", "dp")
 #: The policies that solve phases one at a time with ``method`` (and take the method's options).
 SOLVING_POLICIES = ("myopic", "reserve", "lookahead", "rolling")
-#: The one rule for policy options: each applies to these policies only (``method`` and the
+#: The one rule for policy options, each applying to these policies only (``method`` and the
 #: method's own options to every policy that solves phases; ``exact`` and ``dp`` plan the whole mission).
 POLICY_OPTIONS: dict[str, tuple[str, ...]] = {
     "method": SOLVING_POLICIES,

@@ -71,7 +71,7 @@ def plan_rolling(runner: PhaseRunner, k: int, settings: Any) -> tuple[list[np.nd
 def _start(
     runner: PhaseRunner, t: int, e: int, parent, budgets, spent: int, carry: Sequence[np.ndarray], deadline: Deadline
 ) -> list[np.ndarray] | None:
-    """A feasible sequence of the window ``t .. e - 1``: the carried trees, then myopic trees to its end."""
+    """A feasible sequence of the window ``t`` to ``e - 1``: the carried trees, then myopic trees to its end."""
     m = runner.mission
     seq = [np.asarray(x) for x in carry[: e - t]]
     p, b, s = parent, budgets, spent

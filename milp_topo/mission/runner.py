@@ -118,7 +118,7 @@ class PhaseRunner:
     def rollout(
         self, t0: int, parent, budgets, spent: int, deadline: Deadline, *, reserve=None, stop: int | None = None
     ) -> tuple[list[np.ndarray], str | None]:
-        """Trees for phases ``t0 .. stop - 1`` (default: to the end) chosen one by one.
+        """Trees for phases ``t0`` to ``stop - 1`` (default: to the end) chosen one by one.
 
         ``reserve``: per-phase shares of the team's energy left (the ``reserve`` policy).
         Out of time, a phase keeps its tree when that meets its limits.  Returns the

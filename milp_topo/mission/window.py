@@ -1,4 +1,4 @@
-"""A window of a mission: phases ``first .. last - 1`` planned together from one known state.
+"""A window of a mission, its phases ``first`` to ``last - 1`` planned together from one known state.
 
 Every method that plans or bounds several phases at once works on a :class:`Window`:
 the joint MILP (:mod:`milp_topo.mission.joint`), the rolling-horizon policy (a window
@@ -35,7 +35,7 @@ __all__ = ["Window", "after_move"]
 
 @dataclass(frozen=True, eq=False)
 class Window:
-    """Phases ``first .. last - 1`` of ``mission``, started from ``start`` with ``budgets`` and ``team_left``.
+    """Phases ``first`` to ``last - 1`` of ``mission``, started from ``start`` with ``budgets`` and ``team_left``.
 
     Attributes
     ----------
@@ -44,7 +44,7 @@ class Window:
         The window's phases (0-based, ``last`` excluded; ``0 <= first < last <= P``).
     start : numpy.ndarray
         The tree before phase ``first`` (a parent array of node indices rooted at the root).
-    budgets : tuple of (int or None)
+    budgets : tuple of int or None
         Each robot's energy at the start (``None``: unlimited).
     team_left : int or None
         The mission's team energy left (``None``: the mission has none).

@@ -45,24 +45,34 @@ GROUPS: dict[str, list[tuple[int, int, tuple[int, ...], float | None]]] = {
     "small": [(6, 4, (0, 1, 2, 3), None), (7, 3, (0, 1), None)],
     "mid": [(12, 3, (0, 1), 300.0), (15, 3, (0, 1), 300.0)],
     "large": [(40, 3, (0,), 90.0), (200, 3, (0,), 150.0)],
+    # issue 27's targets for the exact method: n = 12 in 60 s, n = 20 in 600 s, 3 phases, h ~ U{0..3}
+    "targets": [(12, 3, (2, 3, 4), 60.0), (20, 3, (0, 1, 2), 600.0)],
 }
-POLICIES = ("myopic", "reserve", "lookahead", "rolling", "exact", "dp")
+POLICIES = ("myopic", "reserve", "lookahead", "rolling", "rolling-3", "exact", "dp")
+#: The heuristic policies (the rows compared with the optimum and the bound); ``rolling-3``: windows of 3.
+HEURISTICS = ("myopic", "reserve", "lookahead", "rolling", "rolling-3")
 
 
-def kinds(n: int) -> list[tuple[str, int]]:
+def kinds(n: int, group: str) -> list[tuple[str, int]]:
+    if group == "targets":
+        return [("explore-converge-split", 3), ("shifting-hotspot", 3)]
     return [("explore-converge-split", 3), ("shifting-hotspot", 4 if n <= 15 else 3)]
 
 
 def run_group(group: str) -> list[dict]:
     rows = []
     for n, hmax, seeds, limit in GROUPS[group]:
-        for kind, phases in kinds(n):
+        for kind, phases in kinds(n, group):
             for seed in seeds:
                 mission = mission_from_dict(make_mission(kind, n, seed=seed, hmax=hmax, phases=phases))
-                for policy in POLICIES:
-                    if policy == "dp" and n > 7:
+                for label in POLICIES:
+                    if (label == "dp" and n > 7) or (group == "targets" and label != "exact"):
                         continue
-                    extra = {"candidates": 4} if policy == "lookahead" else {}
+                    policy, extra = label, {}
+                    if label == "lookahead":
+                        extra = {"candidates": 4}
+                    elif label == "rolling-3":
+                        policy, extra = "rolling", {"window": 3}
                     t0 = time.perf_counter()
                     r = run_mission(mission, policy=policy, time_limit=limit, **extra)
                     seconds = time.perf_counter() - t0
@@ -73,7 +83,7 @@ def run_group(group: str) -> list[dict]:
                             "mission": kind,
                             "phases": phases,
                             "seed": seed,
-                            "policy": policy,
+                            "policy": label,
                             "method": r.method,
                             "total": r.total,
                             "bound": r.lower_bound,
@@ -85,7 +95,7 @@ def run_group(group: str) -> list[dict]:
                         }
                     )
                     print(
-                        f"n={n} {kind} P={phases} seed={seed} {policy}: {r.total:.6g} bound {r.lower_bound:.6g} "
+                        f"n={n} {kind} P={phases} seed={seed} {label}: {r.total:.6g} bound {r.lower_bound:.6g} "
                         f"({r.status}, {r.termination}) {seconds:.1f} s",
                         flush=True,
                     )
@@ -103,6 +113,9 @@ def write(rows: list[dict], path: Path) -> None:
         for r in group:
             r["vs_opt"] = (r["total"] - ref) / ref if ref and not math.isnan(ref) else math.nan
             r["gap_best"] = (r["total"] - best_bound) / r["total"] if r["total"] else 0.0
+            for key in ("vs_opt", "gap_best"):  # the same sequence's total computed twice: equal within rounding
+                if abs(r[key]) <= PROOF_RTOL:
+                    r[key] = 0.0
             r["gap_own"] = (r["total"] - r["bound"]) / r["total"] if r["total"] else 0.0
             r["bound_below_opt"] = (ref - r["bound"]) / ref if ref and not math.isnan(ref) else math.nan
     lines = [
@@ -116,7 +129,8 @@ def write(rows: list[dict], path: Path) -> None:
         "Missions from `milp-topo generate --mission KIND` (seeded; `models/mission.md`): explore-converge-split "
         "(uniform, convergecast, teams; durations 1, 3, 2) and shifting-hotspot (4 phases of duration 1 at "
         "n <= 15, 3 at n = 40 and 200). Budgets h(v) ~ U{0..4} at n = 6, U{0..3} elsewhere, for the whole "
-        "mission. Phases solved by `milp`; lookahead with 4 candidates, rolling with windows of 2. "
+        "mission. Phases solved by `milp`; lookahead with 4 candidates, rolling with windows of 2 (the default) "
+        "and of 3 (`rolling-3`). "
         "`vs opt`: the excess over the mission's proven optimum (dp at n <= 7, the joint MILP where it "
         "proved it); `gap best`: the excess over the best bound any run of the mission reported; `own gap`: "
         "the run's own reported gap; `limit`: the run's time limit (s).",
@@ -133,8 +147,13 @@ def write(rows: list[dict], path: Path) -> None:
             f"{100 * r['gap_own']:.2f}% | {r['seconds']:.1f} | {lim} |"
         )
     lines += ["", "## Summary", ""]
-    for ns, label in (((6, 7), "n = 6-7, vs dp"), ((12, 15), "n = 12-15, vs the joint MILP"), ((40, 200), "")):
-        sel = [r for r in rows if r["n"] in ns]
+    sections = (
+        ((6, 7), "n = 6-7, vs dp (the joint MILP's where dp stops at its work limit)"),
+        ((12, 15), "n = 12-15, vs the joint MILP"),
+        ((40, 200), ""),
+    )
+    for ns, label in sections:
+        sel = [r for r in rows if r["n"] in ns and r["group"] != "targets"]
         if not sel:
             continue
         if label:
@@ -150,7 +169,7 @@ def write(rows: list[dict], path: Path) -> None:
             best = _best_policy(sel, "vs_opt")
             if best:
                 lines.append(
-                    f"- best heuristic policy per mission (myopic, reserve, lookahead, rolling): mean "
+                    f"- best heuristic policy per mission ({', '.join(HEURISTICS)}): mean "
                     f"{100 * statistics.fmean(best):.2f}%, worst {100 * max(best):.2f}% over {len(best)} missions"
                 )
             below = [
@@ -165,17 +184,40 @@ def write(rows: list[dict], path: Path) -> None:
             lines.append("")
     big = [r for r in rows if r["n"] in (40, 200)]
     if big:
-        lines.append("Gap of the best heuristic policy to the best bound at n = 40 and 200:")
+        lines.append(
+            "Gap of the best heuristic policy to the best bound at n = 40 and 200 (and its own reported gap, to "
+            "the phase bound it computes itself):"
+        )
         lines.append("")
         for n in (40, 200):
             for (nn, kind, _phases, seed), group in sorted(by_mission.items()):
                 if nn != n:
                     continue
-                heur = [r for r in group if r["policy"] in ("myopic", "reserve", "lookahead", "rolling")]
+                heur = [r for r in group if r["policy"] in HEURISTICS]
                 if heur:
                     b = min(heur, key=lambda r: r["total"])
-                    lines.append(f"- n = {n} {kind} seed {seed}: {b['policy']} {100 * b['gap_best']:.2f}%")
+                    lines.append(
+                        f"- n = {n} {kind} seed {seed}: {b['policy']} {100 * max(b['gap_best'], 0.0):.2f}% "
+                        f"(own gap {100 * b['gap_own']:.2f}%)"
+                    )
         lines.append("")
+    lines.append(
+        "The exact method (the joint MILP over all phases) and dp, per group and n: proven, and seconds (median, "
+        "max); the `targets` group is issue 27's (3 phases, h ~ U{0..3}; n = 12 within 60 s, n = 20 within 600 s):"
+    )
+    lines.append("")
+    for policy in ("exact", "dp"):
+        for group, n in sorted({(r["group"], r["n"]) for r in rows}, key=lambda gn: (gn[0] == "targets", gn[1])):
+            sel = [r for r in rows if r["n"] == n and r["group"] == group and r["policy"] == policy]
+            if sel:
+                secs = [r["seconds"] for r in sel]
+                proven = sum(r["termination"] == "proven" for r in sel)
+                gaps = max(r["gap_own"] for r in sel)
+                lines.append(
+                    f"- {policy}, {group}, n = {n}: proven {proven} of {len(sel)} (largest own gap "
+                    f"{100 * gaps:.2f}%), {statistics.median(secs):.1f} s median, {max(secs):.1f} s max"
+                )
+    lines.append("")
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")
 
@@ -188,7 +230,7 @@ def _best_policy(rows: list[dict], key: str) -> list[float]:
             r[key]
             for r in rows
             if (r["n"], r["mission"], r["phases"], r["seed"]) == m
-            and r["policy"] in ("myopic", "reserve", "lookahead", "rolling")
+            and r["policy"] in HEURISTICS
             and not math.isnan(r[key])
         ]
         if vals:

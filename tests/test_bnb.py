@@ -32,6 +32,7 @@ from milp_topo.exact.bnb.staysets import count_stay_sets, enumerate_stay_sets, f
 from milp_topo.exact.bnb.store import RootStore, default_memory_limit, entry_bytes, working_bytes
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.generators.paper_instances import paper_instance, random_instance
+from tests.cases import make_case
 
 SMALL = [
     (gen, n, h, seed)
@@ -43,9 +44,7 @@ SMALL = [
 
 
 def make(gen: str, n: int, h: int | None, seed: int) -> Instance:
-    if gen == "paper":
-        return paper_instance(n, seed, h)
-    return random_instance(n, seed, hmax=h, density=0.35, integer_rates=True, unlimited_share=0.15)
+    return make_case(gen, n, h, seed)
 
 
 def check_tree(inst: Instance, sol) -> None:
@@ -471,7 +470,10 @@ def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():
 
     inst = make_instance("hotspot", 100, seed=0, hmax=3)  # a 0.2% gap at the root: minutes of search
     sol = solve(inst, method="bnb", time_limit=0.5)
-    assert sol.termination == Termination.TIME_LIMIT and sol.status == Status.FEASIBLE
+    assert sol.termination == Termination.TIME_LIMIT
+    # the bnb's own search is cut short; the package's final bound may still prove the
+    # tree it had (its local-search incumbent is this instance's optimum)
+    assert sol.status == Status.FEASIBLE or sol.lower_bound >= sol.objective * (1 - 1e-9)
     check_tree(inst, sol)
     assert sol.objective <= sol.initial_objective
     assert "bnb_stopped" in sol.info

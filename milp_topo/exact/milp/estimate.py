@@ -31,9 +31,6 @@ __all__ = [
     "MEMORY_SHARE",
     "rates_of",
     "build_seconds",
-    "GOMORY_HU_SECONDS_PER_CUBE",
-    "GOMORY_HU_CHEAP_SECONDS",
-    "gomory_hu_seconds",
     "Misfit",
     "estimated_bytes",
     "misfit",
@@ -81,20 +78,6 @@ MEMORY_SHARE = 0.5
 BUILD_TIME_SHARE = 0.8
 
 
-#: Seconds of the Gomory-Hu tree per ``n**3`` (``n - 1`` dense maximum flows) on one
-#: core: n = 1000 took 96-106 s on an idle 2-core machine (issue 25's measurement);
-#: n = 100-500 took 1.7e-7-2.9e-7 s per n^3 on a machine loaded five times over.
-GOMORY_HU_SECONDS_PER_CUBE = 1e-7
-#: Below this estimate the Gomory-Hu tree is computed first whatever the budgets (its
-#: value, row and repaired tree cost next to nothing; about n = 100).
-GOMORY_HU_CHEAP_SECONDS = 0.1
-
-
-def gomory_hu_seconds(n: int) -> float:
-    """The estimated seconds of the Gomory-Hu tree of ``n`` nodes."""
-    return GOMORY_HU_SECONDS_PER_CUBE * float(n) ** 3
-
-
 @dataclass(frozen=True)
 class Misfit:
     """Why a model will not be built: ``kind`` is ``"time"`` or ``"memory"``; ``estimate`` the numbers, in words too."""
@@ -104,7 +87,7 @@ class Misfit:
 
     @property
     def reason(self) -> str:
-        """One line: the model's size and what it would need against what is left."""
+        """The model's size and what it would need against what is left, in one line."""
         return str(self.estimate["reason"])
 
 

@@ -18,8 +18,9 @@ energy** ``h`` (and the mission's team energy; phase ``t``'s own team budget onl
   :mod:`milp_topo.mission.joint`, or its dual bound) bounds its part.  One run of all
   phases is the mission itself.
 
-Each is at least the one before; ``models/mission.md`` also shows why Lagrangian
-multipliers on the shared energy add nothing to the phase bound.
+The window bound is at least the phase bound (a run's part is raised only where the
+joint MILP's bound is higher).  Lagrangian multipliers on the shared energy are not
+implemented (``models/mission.md``).
 
 :func:`rest_bound` is the phase bound of the phases still to come from a state (a
 tree and the energy left): the value ``lookahead`` gives the energy it keeps.

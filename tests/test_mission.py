@@ -17,6 +17,8 @@ from milp_topo.errors import InstanceError, OptionError
 from milp_topo.mission import POLICIES, mission_from_dict, read_mission, replay, run_mission
 from milp_topo.mission.exact import solve_exact
 from milp_topo.mission.generate import make_mission
+from milp_topo.mission.policies import SOLVING_POLICIES
+from milp_topo.mission.window import Window
 
 
 def random_doc(
@@ -208,7 +210,9 @@ def test_every_policy_is_feasible_phase_by_phase(seed):
         assert r.total >= exact.total * (1 - PROOF_RTOL), (policy, method, r.total, exact.total)
         assert r.lower_bound <= exact.total * (1 + PROOF_RTOL), (policy, method, r.lower_bound, exact.total)
         checked += 1
-    assert checked == len(runs) == 6
+    assert checked == len(runs) == len(POLICIES) + 2
+    dp = results["dp", "milp"]  # the enumeration and the joint MILP, two independent proofs, agree
+    assert str(dp.status) == "optimal" and math.isclose(dp.total, exact.total, rel_tol=PROOF_RTOL)
 
 
 def test_a_one_phase_mission_equals_solve():
@@ -232,12 +236,14 @@ def test_exact_is_never_worse_than_a_policy(seed):
     rng = np.random.default_rng(200 + seed)
     m = mission_from_dict(random_doc(rng, int(rng.integers(4, 7)), 3, hmax=2, limits=seed % 2 == 1))
     exact = run_mission(m, policy="exact")
-    for policy in ("myopic", "reserve", "lookahead"):
+    for policy in ("myopic", "reserve", "lookahead", "rolling", "dp"):
         r = run_mission(m, policy=policy, **_options(policy, candidates=3))
         if str(exact.status) == "infeasible":
             assert str(r.status) == "infeasible"
             continue
         assert exact.total <= r.total * (1 + 1e-9), policy
+        if policy == "dp":  # two independent exact methods agree
+            assert math.isclose(exact.total, r.total, rel_tol=1e-9) and str(r.status) == "optimal"
         assert r.lower_bound <= exact.total * (1 + 1e-9)  # the bound is valid
 
 
@@ -250,7 +256,7 @@ def test_no_policy_depends_on_the_unit_of_the_rates(factor):
         p["flow_matrix"] = (np.array(p["flow_matrix"]) * factor).tolist()
     m, s = mission_from_dict(doc), mission_from_dict(scaled)
     for policy in POLICIES:
-        for method in ("milp", "greedy") if policy != "exact" else ("milp",):
+        for method in ("milp", "greedy") if policy in SOLVING_POLICIES else ("milp",):
             a = run_mission(m, policy=policy, **_options(policy, method=method, candidates=3))
             b = run_mission(s, policy=policy, **_options(policy, method=method, candidates=3))
             assert math.isclose(b.total, a.total * factor, rel_tol=1e-9), (policy, method)
@@ -394,6 +400,14 @@ def test_the_time_limit_bounds_the_whole_run():
         assert wall < limit + FINAL_GRACE, (policy, wall)
         assert r.seconds <= wall, (policy, r.seconds, wall)
         check_sequence(m, r)
+    for policy in ("exact", "rolling"):  # the joint MILP's build and HiGHS within the limit too
+        t0 = time.perf_counter()
+        r = run_mission(m, policy=policy, time_limit=limit)
+        wall = time.perf_counter() - t0
+        assert wall < limit + FINAL_GRACE, (policy, wall)
+        assert str(r.status) == "feasible" and str(r.termination) == "time_limit", (policy, str(r.status))
+        assert r.lower_bound < r.total
+        check_sequence(m, r)
     got = solve_exact(mission_from_dict(make_mission("shifting-hotspot", 7, seed=0, hmax=3)), deadline=_expired())
     assert not got.proven and got.timed_out and len(got.trees) == 4  # the enumeration's myopic pass, never optimal
 
@@ -424,24 +438,22 @@ def test_generate_mission_errors(tmp_path, capsys, argv, message):
 def test_exact_past_its_work_limit_says_so():
     """Past its work limit the enumeration proves nothing: ``optimal`` here only by a bound that is checked.
 
-    The mission's bound is ``d_1 LB_1 + sum_t d_t GH_t`` (``mission/bounds.py``); each
-    part is checked against the phase's optimum found by enumeration (phase 1 with
-    its budgets, later phases over every tree), and their weighted sum must be the
+    The mission's bound is ``sum_t d_t LB_t`` (``mission/bounds.py``); each part is
+    checked against the phase's optimum found by enumeration from ``Gi`` with the
+    whole energy, and their weighted sum must be the
     reported bound, which must meet the total for ``optimal``.
     """
     doc = make_mission("explore-converge-split", 7, seed=0, hmax=None)  # unlimited: 16,807 states after phase 1
     m = mission_from_dict(doc)
-    r = run_mission(m, policy="exact")
+    r = run_mission(m, policy="dp")
     assert str(r.termination) == "node_limit" and r.info["stopped"] == "node_limit"
     assert str(r.status) in ("feasible", "optimal")
     parts = r.info["bound_parts"]
     assert [p["phase"] for p in parts] == [p.name for p in m.phases]
     for t, part in enumerate(parts):
-        if t == 0:
-            inst = m.phase_instance(0, max_total_hops=m.team_cap(0, 0), normalized=False)
-        else:  # any initial tree and any budget: the unconstrained optimum
-            inst = m.phase_instance(t, budgets=[None] * m.base.n, normalized=False)
-        best = mt.solve(inst, method="brute").objective
+        # each phase from Gi with the whole energy (phase 1 with its own team cap): the triangle inequality
+        inst = Window.relaxed(m, t, t + 1).instance(0)
+        best = mt.solve(inst, method="brute").objective * m.flow_scale
         assert part["bound"] <= best * (1 + PROOF_RTOL), (part, best)
     weighted = sum(phase.duration * part["bound"] for phase, part in zip(m.phases, parts, strict=True))
     assert r.lower_bound == pytest.approx(min(weighted, r.total), rel=1e-12)

@@ -178,7 +178,8 @@ def test_an_expired_deadline_keeps_the_start_or_raises(monkeypatch):
     """Each place the stage can run out of time keeps the start, or raises ``TimeUp`` without one.
 
     An expired deadline stops the presolve; with the presolve let through, the
-    fits-in-time check; with that let through too, HiGHS.  Each branch is shown
+    pruning by the proven traffic; with that let through, the fits-in-time check;
+    with that let through too, HiGHS.  Each branch is shown
     taken by the termination it reports.
     """
     import milp_topo.exact.milp.fewest_hops as stage_module
@@ -203,6 +204,13 @@ def test_an_expired_deadline_keeps_the_start_or_raises(monkeypatch):
         return real_reduce(*args, deadline=Deadline.never(), **kwargs)
 
     monkeypatch.setattr(stage_module, "reduce", reduce_in_time)
+    stops_in("pruning stopped by the time limit")
+    real_prune = stage_module.prune
+
+    def prune_in_time(*args, deadline, **kwargs):
+        return real_prune(*args, deadline=Deadline.never(), **kwargs)
+
+    monkeypatch.setattr(stage_module, "prune", prune_in_time)
     stops_in("model not built: ")
     monkeypatch.setattr(stage_module, "misfit", lambda *args, **kwargs: None)
     stops_in("Time limit reached")

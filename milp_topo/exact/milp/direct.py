@@ -20,11 +20,11 @@ from ...core.instance.instance import Instance
 from .formulations import FORMULATIONS, checked_start
 from .highs import HighsResult, solve_standard_form
 from .presolve import Reductions
-from .rows import InfeasibleRow, Key
+from .rows import Assembly, InfeasibleRow, Key
 from .settings import MilpSettings
 from .standard_form import StandardForm
 
-__all__ = ["DirectModel", "build_direct", "solve_direct"]
+__all__ = ["DirectModel", "build_direct", "direct_model", "solve_direct"]
 
 
 @dataclass(frozen=True)
@@ -71,8 +71,18 @@ def build_direct(
         If ``start`` breaks a limit or uses an arc the reductions removed (as
         :func:`~.model.set_start`).
     """
-    spec = FORMULATIONS[formulation]
-    asm = spec.assemble(instance, red, gomory_hu_cut=gomory_hu_cut)
+    asm = FORMULATIONS[formulation].assemble(instance, red, gomory_hu_cut=gomory_hu_cut)
+    return direct_model(asm, instance, red, formulation=formulation, start=start)
+
+
+def direct_model(
+    asm: Assembly, instance: Instance, red: Reductions, *, formulation: str, start: np.ndarray | None
+) -> DirectModel:
+    """An assembly of ``formulation`` on ``red`` (rows or objective possibly changed) as a :class:`DirectModel`.
+
+    What :func:`build_direct` does after assembling; the fewest-hops stage
+    (:mod:`.fewest_hops_direct`) hands in its own objective and rows.
+    """
     try:
         form, cols = asm.standard_form()
     except InfeasibleRow:
@@ -81,7 +91,7 @@ def build_direct(
     if start is not None:
         ev, arcs = checked_start(instance, red, start)
         keyed: dict[Key, float] = {("parent", arc): float(x) for arc, x in arcs.items()}
-        keyed.update(spec.start_values(red, ev, {c.name: c.index for c in asm.components}))
+        keyed.update(FORMULATIONS[formulation].start_values(red, ev, {c.name: c.index for c in asm.components}))
         values = {cols[k]: float(x) for k, x in keyed.items() if form.integer[cols[k]]}
     return DirectModel(form, cols, red, values)
 

@@ -4,11 +4,24 @@
 relative :data:`~milp_topo.core.tolerances.SAME_TRAFFIC_RTOL`), the one with the fewest
 total hops ``sum_v m(v)``.
 Given the optimum ``T*`` (from any exact method), this stage builds the same model
-as the method ``milp`` (:func:`~.model.build_model`, on the normalised instance, in
-the settings' formulation), replaces its objective by the total movement and adds
-the row ``traffic <= T* (1 + SAME_TRAFFIC_RTOL)``, then solves it with HiGHS
-(:func:`~.model.solve_built`, with the settings' threads, log, HiGHS options and
-memory allowance).
+as the method ``milp`` (on the normalised instance, in the settings' formulation),
+replaces its objective by the total movement and adds the row ``traffic <= T* (1 +
+SAME_TRAFFIC_RTOL)``, then solves it with HiGHS (with the settings' threads, log,
+HiGHS options and memory allowance).  Three things make it cost about what the
+first stage costs (``models/milp_formulations.md``, "Fewest hops"):
+
+- *pruning by the proven traffic*: before building, :func:`~.prune.prune` drops every
+  placement no feasible tree of traffic at most ``T* (1 + SAME_TRAFFIC_RTOL)`` can
+  use, with the package's placement bounds (every such tree keeps all its
+  placements, so the optimum is unchanged); where the bound proved ``T*``, little but
+  the optimal trees' placements is left (uniform n = 200, h_max 10: 241 of 3850
+  anchor pairs, 9 000 rows instead of 850 000).  Skipped with ``shortcut`` or
+  ``prune`` off (the MILP alone);
+- *no Pyomo*: a formulation that assembles its rows is built as HiGHS's matrix
+  (:mod:`.fewest_hops_direct`); the others go through :func:`~.model.build_model`;
+- *the start*: the caller's tree (method ``milp`` hands in the cost-neutral pass's,
+  :func:`~milp_topo.core.tree.neutral.undo_neutral_moves`) is HiGHS's MIP start and
+  the answer kept when time runs out.
 
 The movement is linear in the model's variables (eq. 5 with fact 4, as the team
 budget row of :mod:`milp_topo.exact.milp.limits` writes it): for a movable ``v``,
@@ -32,11 +45,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyomo.environ as pyo
-from pyomo.core.expr.numeric_expr import LinearExpression
 
 from ...core.contract.result import Deadline, TimeUp
 from ...core.instance.instance import Instance
@@ -44,9 +55,15 @@ from ...core.tolerances import SAME_TRAFFIC_RTOL
 from ...core.tree.evaluate import evaluate
 from ...errors import MilpTopoError, OptionError, SolverBug
 from .estimate import misfit
-from .model import build_model, solve_built
-from .presolve import reduce
+from .fewest_hops_direct import hops_form
+from .formulations import FORMULATIONS
+from .presolve import Reductions, reduce
+from .prune import prune
 from .settings import MilpSettings
+
+if TYPE_CHECKING:
+    import pyomo.environ as pyo
+    from pyomo.core.expr.numeric_expr import LinearExpression
 
 __all__ = ["NoTreeAtOptimum", "FewestHops", "fewest_hops", "fewest_hops_stage", "hops_expression"]
 
@@ -96,21 +113,20 @@ def hops_expression(model: pyo.ConcreteModel) -> LinearExpression:
     Examples
     --------
     >>> from milp_topo.core.instance.instance import read_instance
+    >>> from milp_topo.exact.milp.model import build_model
     >>> m = build_model(read_instance("instances/paper_example.json"))
     >>> pyo.value(hops_expression(m))  # the start: the initial tree
     0.0
     """
-    red = model.reductions
-    dist = model.instance.gi_distances
-    coefs: list[float] = []
-    variables: list[Any] = []
-    for v in red.movable:
-        for w in red.anchors[v]:
-            coefs.append(float(dist[v, w]))
-            variables.append(model.anchor[v, w])
-        coefs += [1.0, 2.0]
-        variables += [model.level[v], model.nonmoving[v]]
-    return LinearExpression(constant=-2.0 * len(red.movable), linear_coefs=coefs, linear_vars=variables)
+    from pyomo.core.expr.numeric_expr import LinearExpression
+
+    const, terms = hops_form(model.reductions, model.instance.gi_distances)
+    keys = list(terms)
+    return LinearExpression(
+        constant=const,
+        linear_coefs=[terms[k] for k in keys],
+        linear_vars=[getattr(model, name)[index] for name, index in keys],
+    )
 
 
 def fewest_hops(
@@ -201,52 +217,59 @@ def fewest_hops_stage(
                 f"expected a feasible tree rooted at index {root} of traffic at most {limit!r}, got {ev.cost!r}",
             )
         start_hops = ev.total_hops
+    info: dict[str, Any] = {"cuts": 0, "stage_seconds": {}}
+    clock = [time.perf_counter()]
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        info["stage_seconds"][name] = info["stage_seconds"].get(name, 0.0) + now - clock[0]
+        clock[0] = now
+
+    def stopped(status: str, bound: float | None = None) -> FewestHops:
+        """The start, unproven (the time ran out or no model fits), or TimeUp without one."""
+        if start is None:
+            raise TimeUp
+        return FewestHops(start, False, int(start_hops), bound, status, time.perf_counter() - t0, info)
+
     try:
         red = reduce(instance.normalized, root, enabled=settings.presolve, deadline=deadline)
     except TimeUp:
-        if start is None:
-            raise
-        return FewestHops(
-            start, False, int(start_hops), None, "presolve stopped by the time limit", time.perf_counter() - t0
-        )
+        return stopped("presolve stopped by the time limit")
+    lap("presolve")
     if red.infeasible is not None:
         raise NoTreeAtOptimum(f"fewest hops: no tree meets the limits: {red.infeasible}")
+    if red.movable and settings.prune and settings.shortcut:
+        # Every tree of traffic <= limit keeps its placements (prune's guarantee), so the
+        # model below has the same optimum; the MILP alone (shortcut=False) skips this.
+        try:
+            red = prune(red, instance.normalized, limit / instance.flow_scale, deadline=deadline)
+        except TimeUp:
+            return stopped("pruning stopped by the time limit")
+        info["prune"] = {k: int(v) for k, v in red.stats.items() if k.startswith("prune")}
+        lap("prune")
     if not red.movable:
         ev = evaluate(instance, red.initial_parent)
         if not ev.feasible or ev.cost > limit:
+            if "prune_rounds" in red.stats:  # the pruning left nothing within the limit but the initial tree
+                raise NoTreeAtOptimum(
+                    f"fewest hops: no feasible tree has traffic within {SAME_TRAFFIC_RTOL} of {optimum!r}"
+                )
             raise NoTreeAtOptimum(
                 f"fewest hops: {optimum!r} is below the traffic of the only candidate tree, {ev.cost!r}"
             )
-        return FewestHops(red.initial_parent, True, 0, 0.0, "fixed", time.perf_counter() - t0)
+        return FewestHops(red.initial_parent, True, 0, 0.0, "fixed", time.perf_counter() - t0, info)
 
     why = misfit(red, settings.formulation, deadline, settings.memory_limit)
     if why is not None:  # a model that would not fit is never built: the first stage's tree stays
-        if start is None:
-            raise TimeUp
-        status = f"model not built: {why.reason}"
-        return FewestHops(start, False, int(start_hops), None, status, time.perf_counter() - t0)
-    model = build_model(
-        instance,
-        root,
-        formulation=settings.formulation,
-        gomory_hu_cut=False,
-        start=start,
-        normalize=True,
-        reductions=red,
-    )
-    model.obj.deactivate()
-    model.hops = pyo.Expression(expr=hops_expression(model))
-    model.traffic_at_optimum = pyo.Constraint(expr=model.traffic <= limit / model.flow_scale)
-    model.fewest_hops = pyo.Objective(expr=model.hops, sense=pyo.minimize)
-    model.no_good = pyo.ConstraintList()
-    info: dict[str, Any] = {
-        "model_size": {"rows": model.nconstraints(), "columns": model.nvariables()},
-        "cuts": 0,
-    }
+        return stopped(f"model not built: {why.reason}")
+    model = _model(instance, red, settings, limit, start)
+    info["model_size"] = model.size()
+    lap("build")
 
     while True:
         # The bridge re-solves when HiGHS's vector contradicts its objective (exact/milp/highs.py).
-        res = solve_built(model, deadline=deadline, settings=settings)
+        res = model.solve(deadline=deadline, settings=settings)
+        lap("highs")
         if res.tree is not None:
             tree = res.tree
             ev = evaluate(instance, tree)
@@ -257,7 +280,7 @@ def fewest_hops_stage(
                 if info["cuts"] >= _MAX_CUTS or deadline.expired():
                     break
                 info["cuts"] += 1
-                _cut_off(model, tree)
+                model.cut_off(tree)
                 continue
             if res.proven:
                 return FewestHops(
@@ -270,18 +293,70 @@ def fewest_hops_stage(
                 f"fewest hops: no feasible tree has traffic within {SAME_TRAFFIC_RTOL} of {optimum!r}"
             )
         break
-
-    if start is None:
-        raise TimeUp
-    return FewestHops(start, False, int(start_hops), res.bound, res.status, time.perf_counter() - t0, info)
+    return stopped(res.status, res.bound)
 
 
 class NoTreeAtOptimum(MilpTopoError):
     """No feasible tree has the traffic the fewest-hops stage was given (it is below the optimum)."""
 
 
+def _model(instance: Instance, red: Reductions, settings: MilpSettings, limit: float, start: np.ndarray | None) -> Any:
+    """The fewest-hops model on ``red``: straight to HiGHS's matrix when the formulation assembles its rows, else Pyomo.
+
+    Either has ``solve(deadline=, settings=)``, ``cut_off(tree)`` and ``size()``.
+    """
+    norm_limit = limit / instance.flow_scale
+    if FORMULATIONS[settings.formulation].assemble is not None:
+        from .fewest_hops_direct import build_hops_model
+
+        return build_hops_model(
+            instance.normalized, red, formulation=settings.formulation, limit=norm_limit, start=start
+        )
+    return _PyomoHops(instance, red, settings, norm_limit, start)
+
+
+class _PyomoHops:
+    """The fewest-hops model as a Pyomo model (formulations without :attr:`~.formulations.Formulation.assemble`)."""
+
+    def __init__(
+        self, instance: Instance, red: Reductions, settings: MilpSettings, limit: float, start: np.ndarray | None
+    ) -> None:
+        import pyomo.environ as pyo
+
+        from .model import build_model
+
+        model = build_model(
+            instance,
+            red.root,
+            formulation=settings.formulation,
+            gomory_hu_cut=False,
+            start=start,
+            normalize=True,
+            reductions=red,
+        )
+        model.obj.deactivate()
+        model.hops = pyo.Expression(expr=hops_expression(model))
+        model.traffic_at_optimum = pyo.Constraint(expr=model.traffic <= limit)
+        model.fewest_hops = pyo.Objective(expr=model.hops, sense=pyo.minimize)
+        model.no_good = pyo.ConstraintList()
+        self.model = model
+
+    def size(self) -> dict[str, int]:
+        return {"rows": self.model.nconstraints(), "columns": self.model.nvariables()}
+
+    def solve(self, *, deadline: Deadline, settings: MilpSettings) -> Any:
+        from .model import solve_built
+
+        return solve_built(self.model, deadline=deadline, settings=settings)
+
+    def cut_off(self, tree: np.ndarray) -> None:
+        _cut_off(self.model, tree)
+
+
 def _cut_off(model: pyo.ConcreteModel, tree: np.ndarray) -> None:
     """Exclude the tree ``tree`` from the model: not every movable node keeps its parent in it."""
+    from pyomo.core.expr.numeric_expr import LinearExpression
+
     red = model.reductions
     arcs = [model.parent[int(tree[v]), v] for v in red.movable]
     model.no_good.add(LinearExpression(constant=0.0, linear_coefs=[1.0] * len(arcs), linear_vars=arcs) <= len(arcs) - 1)

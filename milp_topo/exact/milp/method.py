@@ -14,6 +14,7 @@ bounds and objectives are scaled back by :attr:`Instance.flow_scale`.
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -399,21 +400,27 @@ def _fewest_hops(run: MilpRun, raw: RawResult) -> RawResult:
     if raw.parent is None or raw.termination != Termination.PROVEN:
         info = {**raw.info, "fewest_hops": {"applied": False, "reason": "the traffic is not proven optimal"}}
         return dataclasses.replace(raw, info=info)
+    from ...core.tree.neutral import undo_neutral_moves
     from .fewest_hops import fewest_hops_stage
 
     instance = run.instance
     progress.update("fewest hops")
     optimum = traffic(instance, raw.parent)
-    stage = fewest_hops_stage(
-        instance, run.root, optimum, deadline=run.deadline, start=raw.parent, settings=run.settings
-    )
+    # The cost-neutral pass's tree (same traffic, fewer hops) is the MIP start and the fallback.
+    t0 = time.perf_counter()
+    start, neutral = undo_neutral_moves(instance, raw.parent, run.root, deadline=run.deadline)
+    neutral_seconds = time.perf_counter() - t0
+    stage = fewest_hops_stage(instance, run.root, optimum, deadline=run.deadline, start=start, settings=run.settings)
     record = {
         "applied": True,
         "proven": stage.proven,
-        "hops_before": int(evaluate(instance, raw.parent).total_hops),
+        "hops_before": int(neutral["hops_before"]),
+        "hops_start": int(neutral["hops_after"]),
         "hops_after": int(stage.total_hops),
         "hops_bound": stage.hops_bound,
+        "termination": stage.termination,
         "seconds": stage.seconds,
+        "stage_seconds": {"neutral": neutral_seconds, **stage.info.get("stage_seconds", {})},
     }
     return dataclasses.replace(raw, parent=stage.parent, objective=None, info={**raw.info, "fewest_hops": record})
 

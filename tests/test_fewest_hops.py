@@ -21,6 +21,7 @@ from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.core.tree.parent_array import prufer_to_edges
 from milp_topo.errors import OptionError
 from milp_topo.exact.milp.fewest_hops import NoTreeAtOptimum, fewest_hops, fewest_hops_stage
+from milp_topo.exact.milp.settings import MilpSettings
 from milp_topo.generators.paper_instances import paper_instance, random_instance
 
 
@@ -205,12 +206,12 @@ def test_an_expired_deadline_keeps_the_start_or_raises(monkeypatch):
 
     monkeypatch.setattr(stage_module, "reduce", reduce_in_time)
     stops_in("pruning stopped by the time limit")
-    real_prune = stage_module.prune
+    real_prune = stage_module.prune_keeping_bounds
 
     def prune_in_time(*args, deadline, **kwargs):
         return real_prune(*args, deadline=Deadline.never(), **kwargs)
 
-    monkeypatch.setattr(stage_module, "prune", prune_in_time)
+    monkeypatch.setattr(stage_module, "prune_keeping_bounds", prune_in_time)
     stops_in("model not built: ")
     monkeypatch.setattr(stage_module, "misfit", lambda *args, **kwargs: None)
     stops_in("Time limit reached")
@@ -222,3 +223,72 @@ def test_every_node_forced_to_stay_gives_the_initial_tree():
     opt = evaluate(inst, inst.initial_parent(root)).cost
     stage = fewest_hops_stage(inst, root, opt, deadline=Deadline.never())
     assert np.array_equal(stage.parent, inst.initial_parent(root)) and stage.proven and stage.termination == "fixed"
+
+
+def _hops_bound(inst: Instance, root: int, optimum: float) -> int | None:
+    """The stage's lower bound on the movement (None: the pruning left nothing to bound)."""
+    from milp_topo.exact.milp.hops_bound import least_hops
+    from milp_topo.exact.milp.presolve import reduce
+    from milp_topo.exact.milp.prune import PRUNE_RTOL, prune_keeping_bounds
+
+    norm = inst.normalized
+    limit = optimum * (1 + SAME_TRAFFIC_RTOL) / inst.flow_scale
+    red, bounds = prune_keeping_bounds(reduce(norm, root), norm, limit)
+    if bounds is None or not red.movable:
+        return None
+    return least_hops(bounds, red, limit * (1 + PRUNE_RTOL))[0]
+
+
+def test_the_hops_bound_never_exceeds_the_fewest_hops_by_enumeration():
+    """models/milp_formulations.md, "Fewest hops": valid on the 30 enumerated cases, and tight on some."""
+    tight = 0
+    for k in range(30):
+        inst = case(k)
+        root = inst.root_index()
+        optimum = solve(inst, method="brute").objective
+        expected = fewest_hops_by_enumeration(inst, root, optimum)
+        bound = _hops_bound(inst, root, optimum)
+        if bound is None:
+            continue
+        assert bound <= expected, (k, bound, expected)
+        tight += 0 < bound == expected
+    assert tight >= 5, tight  # 12 of the 30 (seeded): the bound alone proves them
+
+
+def test_the_hops_bound_proves_a_uniform_instance_without_a_model():
+    """Where the first stage's bound is tight (uniform, h 10), the start is proven with no model built."""
+    from milp_topo.generators.patterns import make_instance
+
+    inst = make_instance("uniform", 30, seed=0, hmax=10)
+    res = solve(inst, fewest_hops=True)
+    record = res.info["fewest_hops"]
+    assert res.status == "optimal" and record["applied"] and record["proven"], record
+    assert record["termination"] == "hops bound" and record["hops_after"] == res.evaluation.total_hops
+    # the MILP alone (no pruning, no hop bound) agrees
+    alone = fewest_hops_stage(
+        inst,
+        inst.root_index(),
+        res.objective,
+        deadline=Deadline.never(),
+        settings=MilpSettings(prune=False),
+    )
+    assert alone.proven and alone.total_hops == record["hops_after"] and alone.termination == "Optimal"
+
+
+@pytest.mark.parametrize("k", range(5))
+def test_the_pruned_stage_agrees_with_the_milp_alone_at_mid_size(k):
+    """n = 10-14 (beyond enumeration): the default stage (pruning, hop bound, neutral start) and the MILP alone."""
+    n = 10 + k
+    inst = random_instance(n, 100 + k, hmax=[2, 3, None][k % 3], density=0.4, integer_rates=True)
+    if k % 2:
+        inst = inst.with_limits(default_max_degree=4)
+    first = solve(inst, fewest_hops=True)
+    assert first.status == "optimal", k
+    record = first.info["fewest_hops"]
+    assert record["applied"] and record["proven"], (k, record)
+    alone = fewest_hops_stage(
+        inst, inst.root_index(), first.objective, deadline=Deadline.never(), settings=MilpSettings(prune=False)
+    )
+    assert alone.proven and "prune" not in alone.info, k
+    assert record["hops_after"] == alone.total_hops == first.evaluation.total_hops, (k, record, alone.total_hops)
+    assert evaluate(inst, alone.parent).cost <= first.objective * (1 + SAME_TRAFFIC_RTOL)

@@ -57,8 +57,9 @@ from ...errors import MilpTopoError, OptionError, SolverBug
 from .estimate import misfit
 from .fewest_hops_direct import hops_form
 from .formulations import FORMULATIONS
+from .hops_bound import least_hops
 from .presolve import Reductions, reduce
-from .prune import prune
+from .prune import PRUNE_RTOL, prune_keeping_bounds
 from .settings import MilpSettings
 
 if TYPE_CHECKING:
@@ -241,12 +242,22 @@ def fewest_hops_stage(
     if red.movable and settings.prune and settings.shortcut:
         # Every tree of traffic <= limit keeps its placements (prune's guarantee), so the
         # model below has the same optimum; the MILP alone (shortcut=False) skips this.
+        norm_limit = limit / instance.flow_scale
         try:
-            red = prune(red, instance.normalized, limit / instance.flow_scale, deadline=deadline)
+            red, bounds = prune_keeping_bounds(red, instance.normalized, norm_limit, deadline=deadline)
         except TimeUp:
             return stopped("pruning stopped by the time limit")
         info["prune"] = {k: int(v) for k, v in red.stats.items() if k.startswith("prune")}
         lap("prune")
+        if bounds is not None and red.movable and not deadline.expired():
+            # prune keeps every tree of traffic <= norm_limit (1 + PRUNE_RTOL): the bound's threshold
+            hops_lb, must_move = least_hops(bounds, red, norm_limit * (1.0 + PRUNE_RTOL))
+            info["hops_lower_bound"], info["must_move"] = hops_lb, must_move
+            lap("hops_bound")
+            if start_hops is not None and hops_lb >= start_hops:
+                return FewestHops(
+                    start, True, int(start_hops), float(start_hops), "hops bound", time.perf_counter() - t0, info
+                )
     if not red.movable:
         ev = evaluate(instance, red.initial_parent)
         if not ev.feasible or ev.cost > limit:

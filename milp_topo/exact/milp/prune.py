@@ -64,7 +64,7 @@ from ...core.instance.instance import Instance
 from ...core.tree.parent_array import ancestor_matrix
 from .presolve import Reductions, candidate_ancestors, candidate_parents, fixed_degrees, moving_relations
 
-__all__ = ["prune", "PRUNE_RTOL"]
+__all__ = ["prune", "prune_keeping_bounds", "PRUNE_RTOL"]
 
 PRUNE_RTOL = 1e-9  # a placement is dropped only when its bound exceeds U by this much, relative
 _MAX_ROUNDS = 6  # rounds of the cheap bounds on the shrunken sets (each may tighten the next)
@@ -142,12 +142,38 @@ def prune(
     >>> small.stats["anchor_pairs"] <= red.stats["anchor_pairs"], small.stats["pruned_anchor_pairs"] >= 0
     (True, True)
     """
+    return prune_keeping_bounds(
+        reductions,
+        instance,
+        upper_bound,
+        rtol=rtol,
+        row_bounds=row_bounds,
+        placement_bounds=placement_bounds,
+        deadline=deadline,
+    )[0]
+
+
+def prune_keeping_bounds(
+    reductions: Reductions,
+    instance: Instance,
+    upper_bound: float,
+    *,
+    rtol: float = PRUNE_RTOL,
+    row_bounds: int | None = None,
+    placement_bounds: bool = True,
+    deadline: Deadline = NEVER,
+) -> tuple[Reductions, _PlacementBounds | None]:
+    """:func:`prune`, and the placement bounds it computed (``None`` when it pruned nothing) for further use.
+
+    The fewest-hops stage bounds the movement with them (:mod:`.hops_bound`).
+    """
     if "fixed_parents" in reductions.stats:
         raise ValueError("prune: reductions restricted by fixed_parents are not supported")
     if not np.isfinite(upper_bound) or not reductions.movable:
-        return _rebuilt(
+        rebuilt = _rebuilt(
             reductions, instance, reductions.forced, reductions.anchors, reductions.level_cap, 0, 0, deadline
         )
+        return rebuilt, None
     threshold = float(upper_bound) + rtol * abs(float(upper_bound))
     pb = _PlacementBounds(
         instance, reductions, row_bounds=row_bounds, placement_bounds=placement_bounds, deadline=deadline
@@ -161,7 +187,7 @@ def prune(
         changed = pb.round(forced, anchors, cap, threshold)
         if not changed:
             break
-    return _rebuilt(reductions, instance, forced, anchors, cap, rounds, pb.rows_done, deadline)
+    return _rebuilt(reductions, instance, forced, anchors, cap, rounds, pb.rows_done, deadline), pb
 
 
 class _PlacementBounds:
@@ -287,14 +313,7 @@ class _PlacementBounds:
 
     def round(self, forced: np.ndarray, anchors: dict[int, list[int]], cap: dict, threshold: float) -> bool:
         """One pass over every placement with the current sets; shrinks them in place. True if anything changed."""
-        n = len(forced)
-        inA = np.zeros((n, n), dtype=bool)  # inA[w, x]: w a candidate anchor of movable x
-        CAP = np.zeros((n, n), dtype=np.int64)  # CAP[w, x] = level_cap[x, w]
-        for x, a in anchors.items():
-            if not forced[x]:
-                inA[a, x] = True
-                CAP[a, x] = [cap[x, w] for w in a]
-        E = _nearest_other_anchor(self.D, anchors, forced)
+        inA, CAP, E = self.sets(forced, anchors, cap)
         movable = [v for v in anchors if not forced[v]]
         if not self.rows_tried:
             self.rows_tried = True
@@ -331,6 +350,17 @@ class _PlacementBounds:
             if not new_a:
                 _force(v, forced, anchors, cap, self.red.initial_parent)
         return changed
+
+    def sets(self, forced: np.ndarray, anchors: dict[int, list[int]], cap: dict) -> tuple[np.ndarray, ...]:
+        """``(inA, CAP, E)`` of the sets: candidate anchors, their level caps (by ``[w, x]``), nearest other anchors."""
+        n = len(forced)
+        inA = np.zeros((n, n), dtype=bool)  # inA[w, x]: w a candidate anchor of movable x
+        CAP = np.zeros((n, n), dtype=np.int64)  # CAP[w, x] = level_cap[x, w]
+        for x, a in anchors.items():
+            if not forced[x]:
+                inA[a, x] = True
+                CAP[a, x] = [cap[x, w] for w in a]
+        return inA, CAP, _nearest_other_anchor(self.D, anchors, forced)
 
     def _rows(self, movable, forced, inA, CAP, E, anchors, cap, threshold: float) -> None:
         """Compute the node-row bases, the nodes whose placements' row bounds vary most first.

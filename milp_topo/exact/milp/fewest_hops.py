@@ -114,6 +114,7 @@ def hops_expression(model: pyo.ConcreteModel) -> LinearExpression:
     Examples
     --------
     >>> from milp_topo.core.instance.instance import read_instance
+    >>> import pyomo.environ as pyo
     >>> from milp_topo.exact.milp.model import build_model
     >>> m = build_model(read_instance("instances/paper_example.json"))
     >>> pyo.value(hops_expression(m))  # the start: the initial tree
@@ -251,7 +252,7 @@ def fewest_hops_stage(
         lap("prune")
         if bounds is not None and red.movable and not deadline.expired():
             # prune keeps every tree of traffic <= norm_limit (1 + PRUNE_RTOL): the bound's threshold
-            hops_lb, must_move = least_hops(bounds, red, norm_limit * (1.0 + PRUNE_RTOL))
+            hops_lb, must_move = least_hops(bounds, red, norm_limit * (1.0 + PRUNE_RTOL), deadline=deadline)
             info["hops_lower_bound"], info["must_move"] = hops_lb, must_move
             lap("hops_bound")
             if start_hops is not None and hops_lb >= start_hops:

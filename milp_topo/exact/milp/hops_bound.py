@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...core.contract.result import NEVER, Deadline
 from ...errors import SolverBug
 from .presolve import Reductions
 from .prune import _IMPOSSIBLE, placement_distances
@@ -34,7 +35,7 @@ from .prune import _IMPOSSIBLE, placement_distances
 __all__ = ["least_hops"]
 
 
-def least_hops(bounds: object, red: Reductions, threshold: float) -> tuple[int, int]:
+def least_hops(bounds: object, red: Reductions, threshold: float, *, deadline: Deadline = NEVER) -> tuple[int, int]:
     """``(bound, must_move)``: a lower bound on the total movement of every tree of traffic ``<= threshold``.
 
     Parameters
@@ -45,6 +46,9 @@ def least_hops(bounds: object, red: Reductions, threshold: float) -> tuple[int, 
         The pruned sets (every tree of traffic at most ``threshold`` is in them).
     threshold : float
         The traffic (normalised units, as the pruning's) the trees stay within.
+    deadline : Deadline, optional
+        Checked between nodes; once it passes, the nodes not yet examined count 0
+        (a smaller sum, still a lower bound).
 
     Returns
     -------
@@ -64,6 +68,8 @@ def least_hops(bounds: object, red: Reductions, threshold: float) -> tuple[int, 
     inA, CAP, E = pb.sets(forced, anchors, cap)  # type: ignore[attr-defined]
     must = np.zeros(len(forced), dtype=bool)
     for v in red.movable:
+        if deadline.expired():
+            break
         if _stay_bound(pb, v, forced, inA, CAP, E) > threshold:
             must[v] = True
     zi = pb.zi  # type: ignore[attr-defined]  # zi[a, x]: a is a Gi ancestor-or-self of x
@@ -72,6 +78,8 @@ def least_hops(bounds: object, red: Reductions, threshold: float) -> tuple[int, 
     D = pb.D  # type: ignore[attr-defined]
     total = 0
     for v in np.flatnonzero(must).tolist():
+        if deadline.expired():
+            break
         lb, _ = pb._bounds(v, forced, inA, CAP, E, anchors[v], cap)  # type: ignore[attr-defined]
         best = None
         for i, w in enumerate(anchors[v]):

@@ -91,8 +91,11 @@ def solve_milp(
     fewest_hops : bool
         Then, among the trees of optimal traffic (relative 1e-9), the one with the
         fewest total hops, by a second MILP
-        (:func:`~milp_topo.exact.milp.fewest_hops.fewest_hops_stage`); only after a
-        proven optimum (else ``info["fewest_hops"]`` says why not).
+        (:func:`~milp_topo.exact.milp.fewest_hops.fewest_hops_stage`: from the
+        cost-neutral pass's tree, on the placements the proven traffic leaves, and no
+        model at all when the bound on the movement meets that tree); only after a
+        proven optimum.  ``info["fewest_hops"]`` says whether it was applied (or why
+        not), whether its hops are proven, their bound and how the stage ended.
     start : numpy.ndarray or {"initial", "heuristic"}, optional
         A feasible tree to start HiGHS from, or how to get one: ``"initial"``
         (the initial tree, when it meets every limit) or ``"heuristic"`` (the

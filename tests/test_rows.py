@@ -39,6 +39,8 @@ def _cases():
     yield "paper n=14 h=10 team 6", paper_instance(14, 2, 10).with_limits(max_total_hops=6)
     yield "paper n=9 h=10 degree 3", paper_instance(9, 3, 10).with_limits(default_max_degree=3)
     yield "hotspot n=25 h=10", make_instance("hotspot", 25, seed=4, hmax=10)
+    # the placement rows of degree limits (exact/milp/degree_rows.py) in both forms
+    yield "uniform n=16 h=10 degree 3", make_instance("uniform", 16, seed=0, hmax=10).with_limits(default_max_degree=3)
 
 
 def _rows_by_key(form, keys):

@@ -17,6 +17,7 @@ import pyomo.environ as pyo
 
 from ...core.instance import Instance
 from ...core.trees import ancestor_matrix, depths
+from .candidate_sets import ModelSets
 from .limits import add_limit_rows
 from .presolve import Reductions
 
@@ -31,17 +32,10 @@ def build_ancestor_model(
     ``gomory_hu_cut``: the right-hand side of the row ``traffic >= GH`` in the
     units of ``instance``'s flows (no row if ``None``).
     """
-    r = red.root
-    pi = red.initial_parent
-    zi = ancestor_matrix(pi)
-    S = instance.sym_flows
-    movable = red.movable
-    is_mov = ~red.forced
-    anchors = red.anchors
-    cap = red.level_cap
-    parents = red.parents
+    sets = ModelSets.of(instance, red)
+    r, pi, zi, S, is_mov, lmax = sets.root, sets.pi, sets.zi, sets.S, sets.is_mov, sets.lmax
+    movable, anchors, cap, parents = sets.movable, sets.anchors, sets.cap, sets.parents
     cand_anc = red.ancestors
-    lmax = {v: max(cap[v, w] for w in anchors[v]) for v in movable}
 
     m = pyo.ConcreteModel(name=f"milp_topo[{instance.name}]")
     m.instance = instance

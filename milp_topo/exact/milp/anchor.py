@@ -29,6 +29,8 @@ import numpy as np
 
 from ...core.instance import Instance
 from ...core.trees import ancestor_matrix, depths
+from .candidate_sets import ModelSets
+from .degree_rows import add_degree_rows, place_start_values
 from .limits import limit_rows
 from .presolve import Reductions
 from .rows import Assembly, Key, Lin, Rows
@@ -68,66 +70,94 @@ def build_anchor_model(instance: Instance, red: Reductions, *, gomory_hu_cut: fl
 
 
 def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float | None = None) -> Assembly:
-    """The anchor formulation's variables and rows on keys (:class:`~.rows.Assembly`), limits included."""
-    n = instance.n
-    r = red.root
-    pi = red.initial_parent
-    zi = ancestor_matrix(pi)
-    S = instance.sym_flows
-    movable = red.movable
-    is_mov = ~red.forced
-    A = red.anchors
-    cap = red.level_cap
-    P = red.parents
-    MP = red.moving_parents
-    Q = red.moving_ancestors
-    lmax = {v: max(cap[v, w] for w in A[v]) for v in movable}
+    """The anchor formulation's variables and rows on keys (:class:`~.rows.Assembly`), limits included.
 
+    One function per row family of ``models/milp_formulations.md`` section 3: the tree
+    and ``N`` (rows 1-2), the anchors (3), the levels and budgets (4), the moving
+    ancestors (5), the traffic with its separation rows (6-7); then the Gomory-Hu row
+    (8), the limits of ``PROBLEM.md`` section 9 (:mod:`.limits`) and, with degree
+    limits, the placement rows that make the LP feel them (:mod:`.degree_rows`).
+    """
+    s = ModelSets.of(instance, red)
     asm = Assembly()
+    _variables(asm, s, red)
+    forms = _Forms(s, red)
+    asm.rows += [*_tree_rows(s, forms), _anchor_rows(s, red, forms), _level_rows(s, red), _anc_rows(s, red, forms)]
+    const, lin = _traffic(asm, instance, s, red, forms)
+    asm.objective = (const, lin)
+    if gomory_hu_cut is not None:
+        cut = Rows("gomory_hu", scalar=True)
+        cut.add(float(gomory_hu_cut), const, dict(lin), None)
+        asm.rows.append(cut)
+    asm.rows += limit_rows(instance, red)
+    add_degree_rows(asm, instance, red)
+    return asm
+
+
+def _variables(asm: Assembly, s: ModelSets, red: Reductions) -> None:
+    """``parent``, ``nonmoving``, ``anchor`` (binaries), ``level`` and ``anc`` over the candidate sets."""
+    movable, P, A, Q = s.movable, s.parents, s.anchors, red.moving_ancestors
     asm.var("parent", [(u, v) for v in movable for u in P[v]], binary=True)
     asm.var("nonmoving", list(movable), binary=True)
     asm.var("anchor", [(v, w) for v in movable for w in A[v]], binary=True)
-    asm.var("level", list(movable), lower=0.0, upper=[float(lmax[v]) for v in movable])
+    asm.var("level", list(movable), lower=0.0, upper=[float(s.lmax[v]) for v in movable])
     asm.var("anc", [(w, v) for v in movable for w in sorted(Q[v])])
-    x = _Keys("parent")
-    nmv, y, lev, manc = _Keys("nonmoving"), _Keys("anchor"), _Keys("level"), _Keys("anc")
 
-    def nm(v: int) -> Lin:
-        return (0.0, {nmv[v]: 1.0}) if is_mov[v] else (1.0, {})
 
-    def mu(w: int, v: int) -> Lin:
+class _Forms:
+    """The linear forms the rows share: ``nm(v)`` and ``mu(w, v)`` (``models/milp_formulations.md`` section 3)."""
+
+    def __init__(self, s: ModelSets, red: Reductions) -> None:
+        self.is_mov = s.is_mov
+        self.Q = red.moving_ancestors
+
+    def nm(self, v: int) -> Lin:
+        """``nonmoving[v]``, or the constant 1 for a forced node."""
+        return (0.0, {_NM[v]: 1.0}) if self.is_mov[v] else (1.0, {})
+
+    def mu(self, w: int, v: int) -> Lin:
         """``M_w(v)``: ``w`` is a moving ancestor-or-self of ``v`` (0 if impossible)."""
-        if not is_mov[v] or not is_mov[w]:
+        if not self.is_mov[v] or not self.is_mov[w]:
             return (0.0, {})
         if w == v:
-            return (1.0, {nmv[v]: -1.0})
-        if w in Q[v]:
-            return (0.0, {manc[w, v]: 1.0})
+            return (1.0, {_NM[v]: -1.0})
+        if w in self.Q[v]:
+            return (0.0, {_ANC[w, v]: 1.0})
         return (0.0, {})
 
-    # --- the tree and the non-moving set N --------------------------------------
+
+_X, _NM, _Y, _LEV, _ANC = (_Keys(name) for name in ("parent", "nonmoving", "anchor", "level", "anc"))
+
+
+def _tree_rows(s: ModelSets, forms: _Forms) -> list[Rows]:
+    """Rows 1-2: one parent each, and ``N`` exactly (a node stays iff it keeps its Gi parent and that parent stays)."""
     one_parent, nm_rows = Rows("one_parent"), Rows("nm_def")
-    for v in movable:
-        one_parent.eq(0.0, {x[u, v]: 1.0 for u in P[v]}, 1.0)
-        p = int(pi[v])
+    x, nmv = _X, _NM
+    for v in s.movable:
+        one_parent.eq(0.0, {x[u, v]: 1.0 for u in s.parents[v]}, 1.0)
+        p = int(s.pi[v])
         nm_rows.le(0.0, {nmv[v]: 1.0, x[p, v]: -1.0})  # stays => keeps its Gi parent
-        if is_mov[p]:
+        if s.is_mov[p]:
             nm_rows.le(0.0, {nmv[v]: 1.0, nmv[p]: -1.0})  # ... and that parent stays
             nm_rows.ge(1.0, {nmv[v]: 1.0, x[p, v]: -1.0, nmv[p]: -1.0})
         else:
             nm_rows.ge(0.0, {nmv[v]: 1.0, x[p, v]: -1.0})
-    asm.rows += [one_parent, nm_rows]
+    return [one_parent, nm_rows]
 
-    # --- anchors ------------------------------------------------------------------
+
+def _anchor_rows(s: ModelSets, red: Reductions, forms: _Forms) -> Rows:
+    """Row 3: one ``alpha(v)`` each, passed down moving chains, and only at a node that stays."""
+    x, nmv, y = _X, _NM, _Y
+    P, A, MP, is_mov = s.parents, s.anchors, red.moving_parents, s.is_mov
     anchor_rows = Rows("anchor_def")
-    for v in movable:
+    for v in s.movable:
         aset = set(A[v])
         mp = set(MP[v])
         anchor_rows.eq(0.0, {**{y[v, w]: 1.0 for w in A[v]}, nmv[v]: 1.0}, 1.0)  # one alpha(v)
         for u in P[v]:
             if u in aset:
                 # a moving v whose parent u stays is anchored at u
-                const, t = nm(u)
+                const, t = forms.nm(u)
                 terms = {y[v, u]: 1.0, x[u, v]: -1.0, nmv[v]: 1.0}
                 _add(terms, t, -1.0)
                 anchor_rows.ge(1.0 - const, terms)
@@ -156,11 +186,15 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
                 if w in A[u]:
                     terms[x[u, v]] = terms.get(x[u, v], 0.0) - 1.0
             anchor_rows.le(0.0, terms)
-    asm.rows.append(anchor_rows)
+    return anchor_rows
 
-    # --- levels and budgets (eq. 5 with fact 4) ----------------------------------------
+
+def _level_rows(s: ModelSets, red: Reductions) -> Rows:
+    """Row 4: levels and budgets (eq. 5 with fact 4), the count of moving ancestors, MTZ along moving chains."""
+    x, nmv, y, lev, manc = _X, _NM, _Y, _LEV, _ANC
+    A, cap, MP, Q = s.anchors, s.cap, red.moving_parents, red.moving_ancestors
     level_rows = Rows("level_def")
-    for v in movable:
+    for v in s.movable:
         level_rows.ge(0.0, {lev[v]: 1.0, nmv[v]: 1.0}, 1.0)  # a moving node is at level >= 1
         # budget: lev(v) <= L(v, alpha(v)); 0 if v stays (the anchors are one-hot)
         level_rows.le(0.0, {lev[v]: 1.0, **{y[v, w]: -float(cap[v, w]) for w in A[v]}})
@@ -171,16 +205,20 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
         level_rows.eq(-1.0, terms)
         for u in MP[v]:
             # MTZ along moving chains (keeps them acyclic)
-            big = float(lmax[u] + 1)
+            big = float(s.lmax[u] + 1)
             terms = {lev[v]: 1.0, lev[u]: -1.0, x[u, v]: -big}
-            if u == pi[v]:
+            if u == s.pi[v]:
                 terms[nmv[v]] = 1.0
             level_rows.ge(big - 1.0, terms)
-    asm.rows.append(level_rows)
+    return level_rows
 
-    # --- moving ancestors: M_w(v) = M_w(parent(v)), M_w(w) = 1 - nonmoving[w] ----------
+
+def _anc_rows(s: ModelSets, red: Reductions, forms: _Forms) -> Rows:
+    """Row 5: ``M_w(v) = M_w(parent(v))``, ``M_w(w) = 1 - nonmoving[w]``, antisymmetry."""
+    x, nmv, manc = _X, _NM, _ANC
+    MP, Q = red.moving_parents, red.moving_ancestors
     anc_rows = Rows("anc_def")
-    for v in movable:
+    for v in s.movable:
         for w in sorted(Q[v]):
             mv = manc[w, v]
             anc_rows.le(0.0, {mv: 1.0, nmv[v]: 1.0}, 1.0)
@@ -190,7 +228,7 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
                 if u != w and w not in Q[u]:
                     continue
                 via[x[u, v]] = -1.0
-                c_u, t_u = mu(w, u)
+                c_u, t_u = forms.mu(w, u)
                 # mv <= mu(w,u) + 1 - x[u,v]   and   mv >= mu(w,u) + x[u,v] - 1
                 up = {mv: 1.0, x[u, v]: 1.0}
                 _add(up, t_u, -1.0)
@@ -201,9 +239,15 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
             anc_rows.le(0.0, {mv: 1.0, **via})  # some parent of v has w above or is w
             if v in Q[w] and w < v:
                 anc_rows.le(0.0, {mv: 1.0, manc[v, w]: 1.0}, 1.0)
-    asm.rows.append(anc_rows)
+    return anc_rows
 
-    # --- traffic -----------------------------------------------------------------
+
+def _traffic(
+    asm: Assembly, instance: Instance, s: ModelSets, red: Reductions, forms: _Forms
+) -> tuple[float, dict[Any, float]]:
+    """Rows 6-7: the objective ``sum S d`` as a constant and linear terms; adds ``dsep``, ``msep`` and their rows."""
+    n, r, zi, S, is_mov, A, Q = s.n, s.root, s.zi, s.S, s.is_mov, s.anchors, red.moving_ancestors
+    y, nmv = _Y, _NM
     gi_edges = [c for c in range(n) if c != r]
     alpha_cands = {v: ([v] + A[v]) if is_mov[v] else [v] for v in range(n)}
 
@@ -221,6 +265,7 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
 
     gcache: dict[int, dict[int, Lin | int]] = {v: {c: g(c, v) for c in gi_edges} for v in range(n)}
     mcand = {v: (set(Q[v]) | {v}) if is_mov[v] else set() for v in range(n)}
+    mu = forms.mu
 
     const = 0.0
     lin: dict[Any, float] = defaultdict(float)
@@ -302,21 +347,14 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
             sep_rows.ge(dc, {s_var: 1.0, **diff})
             lin[s_var] += float(S[a, b])
     asm.rows.append(sep_rows)
-
-    asm.objective = (const, dict(lin))
-    if gomory_hu_cut is not None:
-        cut = Rows("gomory_hu", scalar=True)
-        cut.add(float(gomory_hu_cut), const, dict(lin), None)
-        asm.rows.append(cut)
-    asm.rows += limit_rows(instance, red)
-    return asm
+    return const, dict(lin)
 
 
 def anchor_start_values(red: Reductions, ev: Any, index: dict[str, list[Any]]) -> dict[Key, float]:
     """The value of every variable but the parent arcs at the evaluated tree ``ev``, on keys.
 
     ``index`` gives the indices of the components ``anc``, ``dsep`` and ``msep``
-    (they depend on the flows, not only on ``red``).
+    (they depend on the flows, not only on ``red``) and, with degree limits, ``place``.
     """
     values: dict[Key, float] = {}
     parent = ev.parent
@@ -342,11 +380,13 @@ def anchor_start_values(red: Reductions, ev: Any, index: dict[str, list[Any]]) -
         values[("dsep", (c, a, b))] = abs(int(zi[c, alpha[a]]) - int(zi[c, alpha[b]]))
     for w, a, b in index["msep"]:
         values[("msep", (w, a, b))] = abs(moving_anc(w, a) - moving_anc(w, b))
+    values.update(place_start_values(red, ev, depth, index.get("place", [])))
     return values
 
 
 def load_anchor_start(model: Any, ev: Any) -> None:
     """Set every variable of an anchor model but the parent arcs to the values of the evaluated tree ``ev``."""
-    index = {name: list(getattr(model, name).keys()) for name in ("anc", "dsep", "msep")}
+    names = ("anc", "dsep", "msep", "place")
+    index = {name: list(getattr(model, name).keys()) for name in names if hasattr(model, name)}
     for (name, i), value in anchor_start_values(model.reductions, ev, index).items():
         getattr(model, name)[i].set_value(value)

@@ -483,7 +483,8 @@ def test_the_cascade_walks_the_table(monkeypatch):
     inst = _structured("hotspot", 40, 0, 10)
     root = inst.root_index()
     full = reported_bound(inst, root)
-    order = ["max_spanning_tree", "distance", "budget_aware", "split", "gomory_hu", "placement_split"]
+    order = ["max_spanning_tree", "distance", "budget_aware", "split", "degree_counting", "gomory_hu"]
+    order.append("placement_split")
     assert [stage.source for stage in lb.BOUNDS] == order
     short = tuple(stage for stage in lb.BOUNDS if stage.source not in ("budget_aware", "split", "placement_split"))
     monkeypatch.setattr(lb, "BOUNDS", short)

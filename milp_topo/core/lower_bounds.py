@@ -12,6 +12,10 @@ table :data:`BOUNDS` lists them in the order :func:`reported_bound` walks them:
   problem with the forced nodes contracted; anytime;
 - :func:`~milp_topo.core.split_bound.split_bound`: the distance bound on the heaviest
   far pairs plus the budget-aware bound on the rest; anytime;
+- :func:`~milp_topo.core.degree_bound.degree_counting_bound`: with degree limits, each
+  robot's row of requirements at the distances so few links allow (``k (c - 1)^(j - 1)``
+  robots at ``j`` hops), over the degree sequences of a tree; anytime
+  (``models/degree_limits.md``);
 - the Gomory-Hu value (:func:`milp_topo.core.bounds.gomory_hu`), which ignores the
   budgets; all or nothing;
 - :func:`~milp_topo.core.strong_bounds.placement_split_bound`: every heavy robot placed
@@ -36,6 +40,7 @@ from typing import Literal
 
 from .bounds import gomory_hu
 from .budget_bound import budget_aware_bound, partial_budget_aware_bound
+from .degree_bound import degree_counting_bound
 from .distance_bounds import distance_bound, max_spanning_tree_bound
 from .instance import Instance
 from .nonmoving import forced_nonmoving
@@ -138,6 +143,14 @@ BOUNDS: tuple[BoundStage, ...] = (
     ),
     BoundStage(
         "split", lambda inst, root, deadline: split_bound(inst, root, deadline=deadline), "timed", "anytime", 1e-12
+    ),
+    # Degree limits (nothing to compute without them): O(n^2 d log n), 0.01-0.1 s at n = 20-100.
+    BoundStage(
+        "degree_counting",
+        lambda inst, root, deadline: degree_counting_bound(inst, root, deadline=deadline),
+        "timed",
+        "anytime",
+        1e-12,
     ),
     BoundStage(
         "gomory_hu",

@@ -44,6 +44,7 @@ from ..core.instance import Instance
 from ..core.result import NEVER, Deadline, RawResult, Termination, TimeUp
 from ..core.trees import root_tree
 from ..core.treestate import TreeState
+from .degree_moves import best_freeing_move
 from .paper.greedy import greedy_tree
 from .repair import feasible_or_repaired, repair
 
@@ -70,6 +71,7 @@ class LocalResult:
     seconds: float
     stopped_by_time: bool
     hub_moves: int = 0
+    freeing_moves: int = 0
 
 
 def local_search(
@@ -119,7 +121,7 @@ def local_search(
         raise ValueError("local_search needs a feasible start tree")
     start_cost = state.cost
     rng = np.random.default_rng(seed)
-    n_moves = n_swaps = n_hubs = 0
+    n_moves = n_swaps = n_hubs = n_freeing = 0
     timed_out = False
     # state.cost is the normalised instance's: times its flow scale, instance's units; times progress_scale, the user's
     to_user = instance.flow_scale * (1.0 if progress_scale is None else progress_scale)
@@ -158,6 +160,11 @@ def local_search(
                 continue
             if late:
                 timed_out = True
+        if mats is not None and not timed_out and work.has_degree_limits:  # make room at a full robot
+            freed = best_freeing_move(state, mats)
+            if freed is not None:
+                state, n_freeing = freed, n_freeing + 1
+                continue
         break
     scale = instance.flow_scale
     return LocalResult(
@@ -168,6 +175,7 @@ def local_search(
         moves=n_moves,
         swaps=n_swaps,
         hub_moves=n_hubs,
+        freeing_moves=n_freeing,
         seconds=time.perf_counter() - t0,
         stopped_by_time=timed_out,
     )

@@ -1,0 +1,199 @@
+"""A lower bound that knows the degree limits: few robots can be near any robot.
+
+Every bound before this one in :data:`~milp_topo.core.lower_bounds.BOUNDS` is a bound
+of the problem *without* degree limits (``models/bounds.md``): with unit edge
+lengths the cut bounds charge a heavy pair about one edge, as if any robot could hold
+every link.  With degree limits a robot ``v`` of degree ``k`` has ``k`` robots at one
+hop, at most ``k (c - 1)`` at two, ``k (c - 1)^2`` at three (``c`` the largest limit of
+the others), so its row of requirements, heaviest first, must reach far.
+
+:func:`degree_counting_bound`: for every robot ``v`` and every degree ``k`` it may have,
+``f_v(k)``, the least ``sum_x S[v, x] delta_x`` over distances ``delta_x >= L(v, x)``
+(the budgets' least distances, ``models/bounds.md`` 1b; exact between two robots that
+stay) with at most ``N_j = k (c - 1)^(j - 1)`` robots at each distance ``j``; then the
+least ``sum_v f_v(k_v)`` over the degree sequences of a tree (``sum_v k_v = 2 (n - 1)``,
+each ``k_v`` between its fixed part and its limit), by dynamic programming.  Half of it
+bounds the traffic: ``T = 1/2 sum_v sum_x S[v, x] d(v, x)``.
+
+The proof is in ``models/degree_limits.md`` section 2 and in :func:`degree_counting_bound`'s
+docstring.  It is the strongest bound of the table when every tree is nearly a path
+(``d = 2``: uniform traffic n = 20, h_max 10: 416.5 against the cascade's 262.0,
+normalised) and below the cut bounds when the limits leave room (``d >= 3``, where the
+placement rows of the model, ``exact/milp/degree_rows.py``, do the work).
+
+References
+----------
+.. [1] ``PROBLEM.md`` section 9 (degree limits); section 3 (non-moving set).
+.. [2] A. Veremyev, M. Goubko, "Mixed-integer approaches to constrained optimum
+   communication spanning tree problem" (2021): distance-based formulations of this
+   problem with vertex-degree limits; the counting argument is the one their
+   distance variables obey.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .distance_bounds import least_distances
+from .instance import Instance
+from .nonmoving import forced_nonmoving
+from .result import NEVER, Deadline
+
+__all__ = ["degree_counting_bound", "row_counting_bound", "level_capacities"]
+
+
+def level_capacities(k: int, branch: int, n: int) -> np.ndarray:
+    """``N_j`` for ``j = 1..n-1``: at most ``k (branch - 1)^(j - 1)`` robots at distance ``j`` (capped at ``n``).
+
+    ``k``: the robot's degree; ``branch``: the largest degree limit of the others.
+
+    Examples
+    --------
+    >>> level_capacities(3, 3, 20)[:4].tolist()
+    [3, 6, 12, 20]
+    """
+    caps = np.zeros(max(n - 1, 1), dtype=np.int64)
+    cap = k
+    for j in range(len(caps)):
+        caps[j] = min(cap, n)
+        cap = min(cap * max(branch - 1, 0), n)
+    return caps
+
+
+def row_counting_bound(
+    weights: np.ndarray, release: np.ndarray, capacity: np.ndarray, fixed: np.ndarray | None = None
+) -> float:
+    """``min sum_x w_x delta_x`` over integers ``delta_x >= release_x`` with at most ``capacity[j - 1]`` at each ``j``.
+
+    ``fixed`` (optional, a boolean mask): those items sit exactly at their ``release``
+    (a distance every feasible tree has); ``inf`` when they alone overfill a level.
+
+    Heaviest first, each free item takes the first level at or after its release with
+    room left.  That is optimal: if an optimal assignment gives the heaviest item
+    ``x`` a later level ``j'`` than that first level ``j``, the item ``y`` it finds at
+    ``j`` (if any) is no heavier and was released by ``j <= j'``, so exchanging them
+    changes the sum by ``(j' - j)(w_y - w_x) <= 0``, and the rest is the same problem
+    with one item and one place fewer.  ``inf`` when the levels cannot hold every item.
+
+    Examples
+    --------
+    >>> row_counting_bound(np.array([5.0, 1.0, 1.0]), np.array([1, 1, 1]), np.array([1, 2]))
+    9.0
+    >>> row_counting_bound(np.array([1.0, 5.0]), np.array([1, 2]), np.array([1, 1, 1]))
+    11.0
+    """
+    m = len(capacity)
+    left = capacity.astype(np.int64).copy()
+    total = 0.0
+    free = np.ones(len(weights), dtype=bool)
+    if fixed is not None and fixed.any():
+        at = release[fixed] - 1
+        if (at >= m).any():
+            return float("inf")
+        np.subtract.at(left, at, 1)
+        if (left < 0).any():
+            return float("inf")
+        total += float(weights[fixed] @ release[fixed])
+        free = ~fixed
+    nxt = list(range(m + 1))  # union-find: the first level at or after j with room (m: none)
+
+    def find(j: int) -> int:
+        root = j
+        while nxt[root] != root:
+            root = nxt[root]
+        while nxt[j] != root:
+            nxt[j], j = root, nxt[j]
+        return root
+
+    for j in range(m):
+        if left[j] <= 0:
+            nxt[j] = j + 1
+    idx = np.flatnonzero(free)
+    order = idx[np.argsort(-weights[idx], kind="stable")]
+    for x in order.tolist():
+        j = find(min(int(release[x]) - 1, m))
+        if j >= m:
+            return float("inf")
+        total += float(weights[x]) * (j + 1)
+        left[j] -= 1
+        if left[j] == 0:
+            nxt[j] = j + 1
+    return total
+
+
+def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline = NEVER) -> tuple[float, bool]:
+    """The counting bound on the traffic with degree limits, in the instance's units: ``(value, exact)``.
+
+    Proof.  Let ``G`` be a feasible tree, ``k_v`` the degree of ``v`` in it and ``c_v``
+    the largest degree limit among the other robots (``n`` where unlimited).  In a tree
+    each robot at distance ``j + 1`` from ``v`` has exactly one neighbour at distance
+    ``j``, and each robot ``x`` at distance ``j >= 1`` has one neighbour at distance
+    ``j - 1``, so at most ``deg(x) - 1 <= c_v - 1`` at ``j + 1``: by induction at most
+    ``k_v (c_v - 1)^(j - 1)`` robots are at distance ``j``.  Every pair is at least
+    ``L(v, x)`` apart (``models/bounds.md`` 1b: the budgets' least distance, valid in
+    every feasible tree), and two robots that every feasible tree keeps in place
+    (:func:`~milp_topo.core.nonmoving.forced_nonmoving`) are exactly ``d_Gi`` apart
+    (the non-moving set is a ``Gi`` subtree with its ``Gi`` edges).  So
+    ``R_v(G) = sum_x S[v, x] d_G(v, x) >= f_v(k_v)``, the least of
+    :func:`row_counting_bound` under those facts.  ``k_v`` lies between ``v``'s fixed
+    degree (its parent link unless it is the root, and its children that stay) and its
+    limit, and the degrees of a tree sum to ``2 (n - 1)``; so
+    ``T(G) = 1/2 sum_v R_v(G) >= 1/2 min {sum_v f_v(k_v)}`` over such sequences, which a
+    dynamic program over the robots and the degree used so far computes exactly.
+
+    Without degree limits the bound is not computed: ``(0.0, True)`` (valid, and the
+    cut bounds are stronger there).  ``deadline`` is looked at between robots; the
+    robots not reached get ``f_v(k) = sum_x S[v, x] L(v, x)`` (the same facts without
+    the counting), still valid, and ``exact`` is then ``False``.
+
+    Examples
+    --------
+    >>> inst = Instance.create([0, 1, 2, 3], [(0, 1), (1, 2), (2, 3)], root=0, default_budget=None,
+    ...                        flows={(0, 1): 1.0, (0, 2): 1.0, (0, 3): 1.0}, default_max_degree=2)
+    >>> degree_counting_bound(inst, 0)  # robot 0 holds two links: two robots at 1 hop, one at 2 (optimum 4)
+    (3.5, True)
+    """
+    n = instance.n
+    if not instance.has_degree_limits or n <= 2:
+        return 0.0, True
+    S = instance.normalized.sym_flows
+    L = least_distances(instance, root)
+    forced = forced_nonmoving(instance, root)
+    caps = np.minimum(instance.degree_caps(), n - 1)
+    pi = instance.initial_parent(root)
+    fixed_degree = (pi >= 0).astype(np.int64)
+    kept = np.flatnonzero(forced & (pi >= 0))
+    np.add.at(fixed_degree, pi[kept], 1)
+    order = np.argsort(-caps, kind="stable")
+    top, second = int(caps[order[0]]), int(caps[order[1]])
+    exact = True
+    f = np.full((n, n), np.inf)  # f[v, k]
+    for v in range(n):
+        others = np.flatnonzero(np.arange(n) != v)
+        w, rel = S[v, others], L[v, others].astype(np.int64)
+        lo, hi = max(1, int(fixed_degree[v])), int(caps[v])
+        if deadline.expired():
+            exact = False
+            f[v, lo : hi + 1] = float(w @ rel)
+            continue
+        pinned = forced[others] if forced[v] else None
+        branch = second if int(order[0]) == v else top
+        for k in range(lo, hi + 1):
+            f[v, k] = row_counting_bound(w, rel, level_capacities(k, branch, n), pinned)
+    value = _least_degree_sequence(f, fixed_degree, caps, 2 * (n - 1))
+    if not np.isfinite(value):  # no degree sequence fits the counts: no tree meets the limits
+        return 0.0, exact
+    return max(0.5 * value, 0.0) * instance.flow_scale, exact
+
+
+def _least_degree_sequence(f: np.ndarray, low: np.ndarray, high: np.ndarray, total: int) -> float:
+    """``min sum_v f[v, k_v]`` over ``low_v <= k_v <= high_v`` (at least 1) with ``sum_v k_v = total``."""
+    best = np.full(total + 1, np.inf)
+    best[0] = 0.0
+    for v in range(len(f)):
+        nxt = np.full(total + 1, np.inf)
+        for k in range(max(1, int(low[v])), int(high[v]) + 1):
+            if np.isfinite(f[v, k]):
+                np.minimum(nxt[k:], best[: total + 1 - k] + f[v, k], out=nxt[k:])
+        best = nxt
+    return float(best[total])

@@ -45,8 +45,10 @@ from ..core.result import NEVER, Deadline, RawResult, Termination, TimeUp
 from ..core.trees import root_tree
 from ..core.treestate import TreeState
 from .degree_moves import best_freeing_move
+from .kicks import kicked_search
 from .paper.greedy import greedy_tree
 from .repair import feasible_or_repaired, repair
+from .swaps import _best_matrix_swap, _best_swap, _swap_deltas  # noqa: F401 (tests read _swap_deltas here)
 
 __all__ = ["LocalResult", "NoFeasibleStart", "local_search", "repair", "best_start", "solve_local"]
 
@@ -72,6 +74,7 @@ class LocalResult:
     stopped_by_time: bool
     hub_moves: int = 0
     freeing_moves: int = 0
+    kicks: int = 0
 
 
 def local_search(
@@ -85,6 +88,7 @@ def local_search(
     start: str = "given",
     hubs: bool = True,
     progress_scale: float | None = None,
+    kicks: bool | None = None,
 ) -> LocalResult:
     """Improve a feasible tree by subtree moves, parent swaps and hub moves until none improves.
 
@@ -107,6 +111,10 @@ def local_search(
         Turns ``instance``'s costs into the user's units for the progress line
         (:mod:`milp_topo.core.progress`; default ``1``: ``instance`` is the
         user's).  A caller that searches a normalised copy passes its scale.
+    kicks : bool, optional
+        Then kick the local optimum and descend again
+        (:func:`~milp_topo.heuristics.kicks.kicked_search`).  Default: only with
+        degree limits, where single moves stop far from the best tree.
 
     Raises
     ------
@@ -166,6 +174,16 @@ def local_search(
                 state, n_freeing = freed, n_freeing + 1
                 continue
         break
+    n_kicks = 0
+    if (work.has_degree_limits if kicks is None else kicks) and not timed_out:
+
+        def descend(tree: np.ndarray, left: Deadline) -> tuple[np.ndarray, float]:
+            kw = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs}
+            found = local_search(instance, tree, deadline=left, kicks=False, **kw)
+            return found.parent, found.cost / instance.flow_scale
+
+        kicked, _, n_kicks, timed_out = kicked_search(work, state.parent, state.cost, descend, deadline, seed)
+        state = TreeState(work, kicked, initial_parent=state.initial_parent)
     scale = instance.flow_scale
     return LocalResult(
         parent=state.parent,
@@ -176,6 +194,7 @@ def local_search(
         swaps=n_swaps,
         hub_moves=n_hubs,
         freeing_moves=n_freeing,
+        kicks=n_kicks,
         seconds=time.perf_counter() - t0,
         stopped_by_time=timed_out,
     )
@@ -187,7 +206,6 @@ def _root_of(parent: np.ndarray) -> int:
 
 
 MATRIX_MAX_N = 3000  # up to this many nodes a pass computes every node's move deltas at once (3 n x n arrays)
-SWAP_CHECKS = 20  # improving swaps checked against the limits per pass, best first
 
 
 def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState, int, bool, tuple | None]:
@@ -410,89 +428,6 @@ def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> TreeState 
     return None
 
 
-def _best_matrix_swap(state: TreeState, mats: tuple) -> TreeState | None:
-    """The tree after the best improving feasible parent swap, every pair evaluated at once; None if there is none.
-
-    Swapping the parents ``p_a``, ``p_b`` of ``a`` and ``b`` (neither above the other)
-    changes the traffic by ``delta[a, p_b] + delta[b, p_a] + 2 S(X_a, X_b) d(p_a, p_b)``:
-    each subtree's move as if the other stayed, plus the pair's own traffic, whose
-    distance the two single moves count as shrinking by ``d(p_a, p_b)`` each while it
-    stays the same (``d`` the tree distance; checked against full evaluations in
-    ``tests/test_local.py``).  So a pass is ``O(n^2)`` on the matrices of
-    :meth:`~milp_topo.core.treestate.TreeState.move_delta_matrix`; the best
-    :data:`SWAP_CHECKS` improving swaps are checked against the limits with a full
-    :class:`TreeState`, best first.  (It replaced a seeded sample of
-    ``max_swap_pairs`` full evaluations: 2000 of the 500 000 pairs at n = 1000, 20 s.)
-    """
-    w = _swap_deltas(state, mats)
-    tol = _RTOL * state.cost
-    flat = np.flatnonzero(w < -tol)
-    if len(flat) == 0:
-        return None
-    flat = flat[np.argsort(w.ravel()[flat], kind="stable")[:SWAP_CHECKS]]
-    for a, b in zip(*np.unravel_index(flat, w.shape), strict=True):
-        trial = state.parent.copy()
-        trial[a], trial[b] = state.parent[b], state.parent[a]
-        cand = TreeState(state.instance, trial, initial_parent=state.initial_parent)
-        if cand.feasible and cand.cost < state.cost - tol:
-            return cand
-    return None
-
-
-def _swap_deltas(state: TreeState, mats: tuple) -> np.ndarray:
-    """``w[a, b]`` (``a < b``): the traffic's change if ``a`` and ``b`` swap parents; ``inf`` where they may not."""
-    delta, A, common = mats
-    n = len(state.parent)
-    root = state.root
-    p = np.where(state.parent >= 0, state.parent, root)
-    depth = state.depth.astype(float)
-    d_parents = depth[p][:, None] + depth[p][None, :] - 2.0 * common[np.ix_(p, p)]
-    to_other = delta[:, p]  # [a, b]: a's subtree below b's parent
-    w = to_other + to_other.T + 2.0 * A * d_parents
-    z = state.z
-    bad = z | z.T | (p[:, None] == p[None, :])
-    bad[root] = True
-    bad[:, root] = True
-    w[bad] = np.inf
-    w[np.tril_indices(n)] = np.inf  # each pair once
-    return w
-
-
-def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadline: Deadline) -> tuple[bool, bool]:
-    """Apply the best improving feasible parent swap (in place).
-
-    Returns (whether a swap was made, whether the deadline cut the pass short);
-    a pass the deadline interrupts still applies the best swap found so far.
-    """
-    n = len(state.parent)
-    root = state.root
-    z = state.z
-    pairs = [
-        (a, b)
-        for a in range(n)
-        for b in range(a + 1, n)
-        if a != root and b != root and state.parent[a] != state.parent[b] and not z[a, b] and not z[b, a]
-    ]
-    if len(pairs) > max_pairs:
-        pick = rng.choice(len(pairs), size=max_pairs, replace=False)
-        pairs = [pairs[i] for i in sorted(pick.tolist())]
-    best_cost, best_tree = state.cost - _RTOL * state.cost, None
-    late = False
-    for a, b in pairs:
-        if deadline.expired():
-            late = True
-            break
-        trial = state.parent.copy()
-        trial[a], trial[b] = state.parent[b], state.parent[a]
-        cand = TreeState(state.instance, trial, initial_parent=state.initial_parent)
-        if cand.cost < best_cost and cand.feasible:
-            best_cost, best_tree = cand.cost, trial
-    if best_tree is None:
-        return False, late
-    state.parent[:] = best_tree
-    return True, late
-
-
 def best_start(
     instance: Instance, root: int, *, greedy: bool = True, deadline: Deadline = NEVER
 ) -> tuple[np.ndarray, str, dict[str, float]]:
@@ -586,6 +521,8 @@ def solve_local(
             "moves": res.moves,
             "swaps": res.swaps,
             "hub_moves": res.hub_moves,
+            "freeing_moves": res.freeing_moves,
+            "kicks": res.kicks,
             "stopped_by_time": res.stopped_by_time,
         }
     }

@@ -114,7 +114,8 @@ def local_search(
     kicks : bool, optional
         Then kick the local optimum and descend again
         (:func:`~milp_topo.heuristics.kicks.kicked_search`).  Default: only with
-        degree limits, where single moves stop far from the best tree.
+        degree limits that bind (a robot of the local optimum is full), where
+        single moves stop far from the best tree.
 
     Raises
     ------
@@ -175,7 +176,9 @@ def local_search(
                 continue
         break
     n_kicks = 0
-    if (work.has_degree_limits if kicks is None else kicks) and not timed_out:
+    if kicks is None:  # degree limits that bind: some robot of the local optimum is full
+        kicks = work.has_degree_limits and bool((state.degree >= work.degree_caps()).any())
+    if kicks and not timed_out:
 
         def descend(tree: np.ndarray, left: Deadline) -> tuple[np.ndarray, float]:
             kw = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs}

@@ -8,9 +8,12 @@ and brought one heavy pair two hops closer).  :func:`kicked_search` is an iterat
 local search: from the best tree so far it makes :data:`KICK_MOVES` random subtree
 moves that keep every limit (each below a robot with a free link and within every
 budget, :meth:`~milp_topo.core.treestate.TreeState.move_feasible_mask`), descends
-with the plain local search, and keeps the result only when it is cheaper.  It
-stops after :data:`KICK_STALL` kicks in a row that found nothing, after
-:data:`KICK_ROUNDS` kicks, or at the deadline.  Every kick is drawn from one seeded
+with the plain local search, and keeps the result only when it is cheaper.  With a time
+limit it kicks until the deadline (the caller's share of the time is what the
+heuristic is given: ``milp`` gives its start a tenth of the time left, or all of
+it when no model can be built in time); without one it stops after
+:data:`KICK_STALL` kicks in a row that found nothing or after :data:`KICK_ROUNDS`
+kicks.  Every kick is drawn from one seeded
 generator, so the same seed gives the same tree.
 
 Measured (``models/degree_limits.md`` section 4): 40 kicks took local search's tree
@@ -53,8 +56,9 @@ def kicked_search(
     rng = np.random.default_rng(0 if seed is None else seed)
     best, best_cost = np.asarray(parent, dtype=np.int64), float(cost)
     initial = instance.initial_parent(int(np.flatnonzero(best < 0)[0]))
-    improved = stall = 0
-    for _ in range(KICK_ROUNDS):
+    improved = stall = rounds = 0
+    while deadline.limited or rounds < KICK_ROUNDS:
+        rounds += 1
         if deadline.expired():
             return best, best_cost, improved, True
         tree = _kick(instance, best, initial, rng)
@@ -66,7 +70,7 @@ def kicked_search(
             improved += 1
         else:
             stall += 1
-            if stall >= KICK_STALL:
+            if stall >= KICK_STALL and not deadline.limited:
                 break
     return best, best_cost, improved, deadline.expired()
 

@@ -42,7 +42,7 @@ from ..exact.milp.model import build_model, model_tree
 from ..exact.milp.presolve import reduce
 from ..heuristics.local import best_start, local_search
 from ..heuristics.paper.greedy import greedy_tree
-from .neighbourhoods import KINDS, SizeControl, neighbourhood
+from .neighbourhoods import DEGREE_KIND, KINDS, SizeControl, neighbourhood
 from .submodel import build_submodel, solve_submodel
 
 __all__ = ["solve_lns"]
@@ -194,7 +194,9 @@ def solve_lns(
     per_row = _BUILD_SECONDS_PER_ROW
     size = SizeControl(_first_size(norm, root, high, deadline, per_row), min(2, high), high)
     stall_limit = stall_rounds if stall_rounds is not None else (None if deadline.limited else DEFAULT_STALL_ROUNDS)
-    kinds = {k: {"tried": 0, "improved": 0, "skipped": 0} for k in (*KINDS, "full")}
+    turns = (*KINDS, DEGREE_KIND) if norm.has_degree_limits else KINDS  # (the limits' own kind, neighbourhoods.py)
+    caps = norm.degree_caps() if norm.has_degree_limits else None
+    kinds = {k: {"tried": 0, "improved": 0, "skipped": 0} for k in (*turns, "full")}
     stall = skips_in_row = 0
     distances: np.ndarray | None = None  # the current tree's all-pairs distances, for the sub-models
     termination, stopped = Termination.COMPLETED, ""
@@ -216,9 +218,11 @@ def solve_lns(
             break
         t = time.perf_counter()
         full = size.size >= n - 1
-        kind = "full" if full else KINDS[(stats.rounds + stats.skipped) % len(KINDS)]
+        kind = "full" if full else turns[(stats.rounds + stats.skipped) % len(turns)]
         limit = _affected_limit(size.size)
-        free = neighbourhood("subtree" if full else kind, current, norm.sym_flows, size.size, rng, max_affected=limit)
+        free = neighbourhood(
+            "subtree" if full else kind, current, norm.sym_flows, size.size, rng, max_affected=limit, caps=caps
+        )
         seconds["neighbourhood"] += time.perf_counter() - t
         if full:
             res, found, per_row, go_on = _full_round(norm, root, current, deadline, threads, per_row, stats, seconds)

@@ -13,7 +13,12 @@ kinds, tried in turn:
   current tree or in ``Gi``;
 - ``flows``: the endpoints of heavy flows between nodes far apart in the current
   tree, drawn with probability proportional to ``S(a, b) * (d(a, b) - 1)`` (the
-  traffic above what adjacency would cost).
+  traffic above what adjacency would cost);
+- ``degree`` (only with degree limits, :data:`DEGREE_KIND`): a *full* robot (as
+  many links as its limit), its children and the robots whose flows to it are
+  heaviest above adjacency: the sub-problem may re-hang its children elsewhere and
+  bring its partners in, the moves local search cannot make one at a time.  The
+  robot is drawn with probability proportional to ``sum_x S(u, x) (d(u, x) - 1)``.
 
 Every draw comes from one seeded :class:`numpy.random.Generator`, so the same
 seed, tree and size give the same neighbourhood.
@@ -28,9 +33,10 @@ import numpy as np
 from ..core.evaluate import Evaluation
 from ..core.trees import children_lists, depths
 
-__all__ = ["KINDS", "SizeControl", "neighbourhood"]
+__all__ = ["KINDS", "DEGREE_KIND", "SizeControl", "neighbourhood"]
 
 KINDS = ("subtree", "anchor", "flows")
+DEGREE_KIND = "degree"  # tried in turn with KINDS when the instance has degree limits
 
 
 class SizeControl:
@@ -66,16 +72,18 @@ def neighbourhood(
     rng: np.random.Generator,
     *,
     max_affected: int | None = None,
+    caps: np.ndarray | None = None,
 ) -> list[int]:
     """``size`` free nodes (sorted, root excluded) of kind ``kind`` around the evaluated tree ``ev``.
 
     With ``max_affected`` the *affected* nodes are bounded too: the free nodes and
     all their descendants in the current tree (what the restricted sub-model of
     :mod:`.submodel` has variables for).  A candidate whose subtree would take
-    their count past ``max_affected`` is passed over.
+    their count past ``max_affected`` is passed over.  ``caps``: the degree limits
+    (:meth:`~milp_topo.core.instance.Instance.degree_caps`), for kind ``degree``.
     """
     if max_affected is not None:
-        return _affected_bounded(kind, ev, sym, size, max_affected, rng)
+        return _affected_bounded(kind, ev, sym, size, max_affected, rng, caps)
     n = len(ev.parent)
     root = ev.root_index
     size = min(size, n - 1)
@@ -89,6 +97,8 @@ def neighbourhood(
         order = _flow_order(ev, sym, size, rng)
         if not order:  # every flow is between adjacent nodes: nothing to shorten
             order = _subtree_order(ev.parent, root, size, rng)
+    elif kind == DEGREE_KIND:
+        order = _degree_order(ev, sym, caps, rng) or _subtree_order(ev.parent, root, size, rng)
     else:
         raise ValueError(f"unknown neighbourhood kind {kind!r} (known: {', '.join(KINDS)})")
     free: list[int] = []
@@ -103,7 +113,13 @@ def neighbourhood(
 
 
 def _affected_bounded(
-    kind: str, ev: Evaluation, sym: np.ndarray, free_size: int, size: int, rng: np.random.Generator
+    kind: str,
+    ev: Evaluation,
+    sym: np.ndarray,
+    free_size: int,
+    size: int,
+    rng: np.random.Generator,
+    caps: np.ndarray | None = None,
 ) -> list[int]:
     n = len(ev.parent)
     root = ev.root_index
@@ -118,6 +134,8 @@ def _affected_bounded(
         order = _anchor_order(ev, rng)
     elif kind == "flows":
         order = _flow_order(ev, sym, size, rng) or _subtree_order(ev.parent, root, size, rng)
+    elif kind == DEGREE_KIND:
+        order = _degree_order(ev, sym, caps, rng) or _subtree_order(ev.parent, root, size, rng)
     else:
         raise ValueError(f"unknown neighbourhood kind {kind!r} (known: {', '.join(KINDS)})")
     free: set[int] = set()
@@ -240,6 +258,28 @@ def _flow_order(ev: Evaluation, sym: np.ndarray, size: int, rng: np.random.Gener
     for t in picks.tolist():
         out.extend((int(iu[top[t]]), int(ju[top[t]])))
     return out
+
+
+def _degree_order(ev: Evaluation, sym: np.ndarray, caps: np.ndarray | None, rng: np.random.Generator) -> list[int]:
+    """A full robot, its children, its heaviest partners above adjacency, then the robots near it (none full: [])."""
+    if caps is None:
+        return []
+    parent = ev.parent
+    n = len(parent)
+    children = children_lists(parent)
+    degree = np.array([len(children[v]) + (parent[v] >= 0) for v in range(n)])
+    full = np.flatnonzero(degree >= caps)
+    if len(full) == 0:
+        return []
+    depth = depths(parent)
+    far = {int(u): np.array([_distance(parent, depth, int(u), x) - 1 for x in range(n)]) for u in full}
+    weight = np.array([float(sym[u] @ far[int(u)]) for u in full])
+    if weight.sum() <= 0:
+        return []
+    u = int(full[rng.choice(len(full), p=weight / weight.sum())])
+    pull = sym[u] * far[u]
+    partners = [int(x) for x in np.argsort(-pull, kind="stable") if pull[x] > 0]
+    return [u, *children[u], *partners, *_bfs_from(_undirected(parent), u, rng)]
 
 
 def _distance(parent: np.ndarray, depth: np.ndarray, a: int, b: int) -> int:

@@ -3,9 +3,7 @@
 With degree limits (``PROBLEM.md`` section 9) the subtree moves of
 :mod:`~milp_topo.heuristics.local` hang a subtree only below a robot with a free
 link.  The robot a subtree would gain most below is often *full*: its links are
-taken by children that would lose little elsewhere.  On hotspot traffic (n = 50,
-d = 4, h_max 10) local search stopped 7.6% above the tree HiGHS found, every
-improving move blocked by a degree limit.
+taken by children that would lose little elsewhere.
 
 :func:`best_freeing_move` tries the move together with the eviction that makes it
 possible: the subtree of ``v`` goes below a full robot ``u`` while one child ``c`` of
@@ -14,9 +12,15 @@ possible: the subtree of ``v`` goes below a full robot ``u`` while one child ``c
 it moves).  ``y = v``'s old parent is the parent swap; ``y = v`` puts ``v`` between ``u``
 and ``c``.  The candidates are ranked by the sum of the two moves' changes
 (:meth:`~milp_topo.core.treestate.TreeState.move_delta_matrix`, each as if the other
-did not happen) and the best :data:`CHECKS` are evaluated in full, every limit
-included, best first; the first that is feasible and cheaper is taken.  One pass is
-``O(n d F)`` for ``F`` full robots on the pass's matrices.
+did not happen; only subtrees whose budgets hold below ``u``) and the best
+:data:`CHECKS` are evaluated in full, every limit included, best first; the first
+that is feasible and cheaper is taken.  One pass is ``O(n d F)`` for ``F`` full
+robots on the pass's matrices.
+
+Measured (``models/degree_limits.md`` section 4, local search with kicks, with and
+without these moves): 1.5% and 4.2% cheaper trees on uniform (h_max 3) and teams
+(h_max 10) traffic at n = 20, d = 3, 0.3% on uniform n = 30; equal or within 0.1%
+on three other cells; 1.1-4x the search's time.
 
 References
 ----------
@@ -71,11 +75,11 @@ def best_freeing_move(state: TreeState, mats: tuple) -> TreeState | None:
     found: list[tuple[float, int, int, int, int]] = []
     for u in full.tolist():
         gains = delta[:, u]
-        movers = np.flatnonzero(gains < -tol)
-        if len(movers) == 0:
+        movers = [v for v in np.flatnonzero(gains < -tol).tolist() if state.hang(v, u) is not None]  # budgets hold
+        if not movers:
             continue
         for c in state.children[u]:
-            for v in movers.tolist():
+            for v in movers:
                 if z[c, v]:  # v below c: c's move would carry v along
                     continue
                 p = int(parent[v])

@@ -16,9 +16,10 @@ it when no model can be built in time); without one it stops after
 kicks.  Every kick is drawn from one seeded
 generator, so the same seed gives the same tree.
 
-Measured (``models/degree_limits.md`` section 4): 40 kicks took local search's tree
-from 29.72 to 27.62 on that hotspot instance (7.1%; HiGHS's best after 150 s: 27.68),
-and 2.0-3.1% lower on uniform and teams traffic at n = 20-30, in 1-5 s.
+Measured (``models/degree_limits.md`` section 4, seed 0, local search with its
+freeing moves, without and with kicks): 0.4-4.7% cheaper trees on six cells of
+uniform, hotspot and teams traffic at n = 20-50, d = 3-4, for 1-7 s instead of
+0.1-0.2 s.
 """
 
 from __future__ import annotations

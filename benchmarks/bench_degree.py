@@ -86,29 +86,34 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--traffic", nargs="+", default=["uniform", "hotspot", "teams"])
     p.add_argument("--sizes", nargs="+", type=int, default=[20, 30, 50, 100])
-    p.add_argument("--degrees", nargs="+", type=int, default=[2, 3, 4])
+    p.add_argument("--degrees", nargs="+", type=int, default=[2, 3, 4], help="0: no degree limit (the control)")
     p.add_argument("--hmax", nargs="+", type=int, default=[3, 10])
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--time-limit", type=float, default=60.0, help="the default command's --time-limit")
+    p.add_argument("--time-limit", type=float, default=60.0, help="the default command's --time-limit (0: none)")
     p.add_argument("--baseline", default="e6012b3", help="the revision 'before' runs (main when issue 24 began)")
     p.add_argument("--baseline-tree", type=Path, help="an unpacked copy of the baseline instead of git archive")
     p.add_argument("--no-baseline", action="store_true", help="skip the 'before' column")
     p.add_argument("--repeats", type=int, default=1, help="alternating runs per target cell (others: one)")
     p.add_argument("--all-repeats", action="store_true", help="--repeats on every cell, not only the targets'")
+    p.add_argument("--now-tree", type=Path, help="an unpacked copy of the code to run as 'now' (default: this tree)")
     p.add_argument("--out", type=Path, default=RESULTS / "bench_degree.md")
     args = p.parse_args(argv)
+    now_tree = args.now_tree or ROOT
 
     work = Path(tempfile.mkdtemp(prefix="bench_degree_"))
     base = None if args.no_baseline else (args.baseline_tree or _baseline_tree(args.baseline, work / "baseline"))
-    limit = ["--time-limit", f"{args.time_limit:g}"]
-    kill = args.time_limit * 3 + 60  # a 'before' run past this is killed (shown as such)
+    limit = ["--time-limit", f"{args.time_limit:g}"] if args.time_limit > 0 else []
+    kill = args.time_limit * 3 + 60 if args.time_limit > 0 else 600.0  # a 'before' run past this is killed
     raw: list[dict] = []
     lines = [
         "# bench_degree: degree limits, the default command before and now",
         "",
         f"`python benchmarks/bench_degree.py {' '.join(argv if argv is not None else sys.argv[1:])}`; "
-        f"before = `{args.baseline}`" + ("" if base else " (not run)") + f"; `milp-topo solve FILE --time-limit "
-        f"{args.time_limit:g} --json`, one fresh process per run, before and now alternately; the target cells "
+        f"before = `{args.baseline}`"
+        + ("" if base else " (not run)")
+        + "; `milp-topo solve FILE "
+        + (f"--time-limit {args.time_limit:g} " if limit else "")
+        + "--json` (d = 0: no degree limit), one fresh process per run, before and now alternately; the target cells "
         f"(n, d) in {sorted(TARGET_CELLS)} {args.repeats} time(s), the others once; medians of wall time "
         "(whole command) and of the gap to the reported bound; local: `--method local` without a time limit.",
         "",
@@ -119,7 +124,9 @@ def main(argv: list[str] | None = None) -> int:
         for d in args.degrees:
             for hmax in args.hmax:
                 for traffic in args.traffic:
-                    inst = make_instance(traffic, n, seed=args.seed, hmax=hmax).with_limits(default_max_degree=d)
+                    inst = make_instance(traffic, n, seed=args.seed, hmax=hmax)
+                    if d > 0:
+                        inst = inst.with_limits(default_max_degree=d)
                     path = work / f"{traffic}-n{n}-d{d}-h{hmax}-s{args.seed}.json"
                     inst.to_json(path)
                     reps = args.repeats if (args.all_repeats or (n, d) in TARGET_CELLS) else 1
@@ -127,8 +134,8 @@ def main(argv: list[str] | None = None) -> int:
                     for _ in range(reps):  # alternately, so that the machine's load hits both alike
                         if base is not None:
                             befores.append(_run(base, ["solve", str(path), "--json", *limit], kill_after=kill))
-                        nows.append(_run(ROOT, ["solve", str(path), "--json", *limit]))  # never killed: the subject
-                        locals_.append(_run(ROOT, ["solve", str(path), "--json", "--method", "local"]))
+                        nows.append(_run(now_tree, ["solve", str(path), "--json", *limit]))  # never killed: the subject
+                        locals_.append(_run(now_tree, ["solve", str(path), "--json", "--method", "local"]))
                     now, local = _summary(nows), _summary(locals_)
                     before = _summary(befores) if befores else None
                     ratio = (

@@ -12,10 +12,13 @@ Run from the repository root::
 
     python benchmarks/make_known_optima.py            # rewrite the whole set
     python benchmarks/make_known_optima.py --check    # rebuild and compare, write nothing
+    python benchmarks/make_known_optima.py --only traffic_   # only the files whose name holds this
 
-The set covers n = 3..12, h_max in 1, 3, 10 and unlimited, paper-style dense
+The set covers n = 3..14, h_max in 1, 3, 10 and unlimited, paper-style dense
 flows, sparse flows, integer rates with many ties, several roots of the same
-instance, and OCST benchmark requirement matrices.
+instance, OCST benchmark requirement matrices, and degree limits on the traffic
+patterns robot teams produce (``make_instance``: uniform, hotspot, teams) at
+n = 10-14 (issue 24).
 """
 
 from __future__ import annotations
@@ -33,6 +36,18 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "instances" / "known_optima"
 OCST_DIR = ROOT.parent / "shared" / "benchmarks" / "ocst"
 RTOL = 1e-9
+# (traffic, n, seed, h_max, degree limit): make_instance's patterns with every robot limited (issue 24)
+TRAFFIC_DEGREE = (
+    ("hotspot", 10, 80, 3, 2),
+    ("hotspot", 11, 83, 10, 4),
+    ("teams", 12, 84, 3, 3),
+    ("teams", 13, 87, 3, 4),
+    ("hotspot", 13, 61, 3, 3),
+    ("uniform", 13, 60, 3, 3),  # no tree meets the limits
+    ("teams", 14, 62, 3, 3),
+    ("hotspot", 14, 64, 10, 4),
+    ("uniform", 14, 88, 3, 3),
+)
 
 
 def specs() -> Iterator[dict[str, Any]]:
@@ -155,6 +170,17 @@ def specs() -> Iterator[dict[str, Any]]:
         }
     for n, seed, hmax in ((8, 54, 10), (10, 55, None)):
         yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"max_degree": {"root": 2}}}
+    # Degree limits at n = 10-14 on the traffic patterns of milp-topo generate (issue 24; the default
+    # command proves each in seconds, the MILP alone and the branch-and-bound within certify's limit).
+    for traffic, n, seed, hmax, degree in TRAFFIC_DEGREE:
+        yield {
+            "kind": "traffic",
+            "traffic": traffic,
+            "n": n,
+            "seed": seed,
+            "hmax": hmax,
+            "limits": {"default_max_degree": degree},
+        }
     # No tree meets the limits: proven infeasible by both exact methods.
     for n, seed, hmax, degree in ((6, 56, 3, 1), (7, 57, 1, 2), (8, 58, 0, 2)):
         yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"default_max_degree": degree}}
@@ -165,7 +191,8 @@ def file_name(spec: dict[str, Any]) -> str:
     h = "inf" if spec["hmax"] is None else str(spec["hmax"])
     if spec["kind"] == "ocst":
         return f"ocst_{Path(spec['file']).stem}_s{spec['seed']}_h{h}.json"
-    stem = f"{spec['kind']}_n{spec['n']:02d}_s{spec['seed']}_h{h}"
+    kind = f"traffic_{spec['traffic']}" if spec["kind"] == "traffic" else spec["kind"]
+    stem = f"{kind}_n{spec['n']:02d}_s{spec['seed']}_h{h}"
     if spec["kind"] == "random":
         stem += f"_d{spec['density']:g}" + ("_int" if spec["integer_rates"] else "")
     if "root" in spec:
@@ -184,6 +211,7 @@ def build(spec: dict[str, Any]):
     """The instance a spec describes, with ``generator`` set to the spec."""
     from milp_topo.core.generate import paper_instance, random_instance
     from milp_topo.core.instance import read_ocst
+    from milp_topo.core.traffic import make_instance
 
     kind = spec["kind"]
     if kind == "paper":
@@ -199,6 +227,8 @@ def build(spec: dict[str, Any]):
         )
     elif kind == "ocst":
         inst = read_ocst(OCST_DIR / spec["file"], root="random", hmax=spec["hmax"], seed=spec["seed"])
+    elif kind == "traffic":
+        inst = make_instance(spec["traffic"], spec["n"], seed=spec["seed"], hmax=spec["hmax"])
     else:
         raise ValueError(f"unknown generator kind {kind!r}")
     if "root" in spec:
@@ -218,13 +248,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--check", action="store_true", help="rebuild and compare with the files; write nothing")
     parser.add_argument("--time-limit", type=float, default=300.0, help="seconds per method and instance")
+    parser.add_argument("--only", help="certify and write only the files whose name contains this (no stale removal)")
     args = parser.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     wanted: set[str] = set()
-    failures = 0
+    failures = tried = 0
     for spec in specs():
         name = file_name(spec)
         wanted.add(name)
+        if args.only is not None and args.only not in name:
+            continue
+        tried += 1
         inst = build(spec)
         t0 = time.perf_counter()
         cert = certify(inst, time_limit=args.time_limit)
@@ -261,12 +295,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         inst.to_json(path)
         print(f"{name}: n={inst.n} objective {objective:.12g} (initial {cert.bnb.initial_objective:.6g})  {secs:.2f} s")
-    if not args.check:
+    if not args.check and args.only is None:
         for stale in sorted(OUT.glob("*.json")):
             if stale.name not in wanted:
                 stale.unlink()
                 print(f"removed stale {stale.name}")
-    print(f"{len(wanted) - failures} of {len(wanted)} instances certified", file=sys.stderr)
+    print(f"{tried - failures} of {tried} instances certified", file=sys.stderr)
     return 1 if failures else 0
 
 

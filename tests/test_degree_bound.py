@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
+from milp_topo import read_instance
 from milp_topo.core.degree_bound import degree_counting_bound, level_capacities, row_counting_bound
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.lower_bounds import BOUNDS, reported_bound
@@ -117,3 +119,21 @@ def test_the_bound_does_not_depend_on_the_unit():
     for factor in (1e-9, 1e9):
         scaled = dataclasses.replace(inst, flows=inst.flows * factor)
         assert degree_counting_bound(scaled, root)[0] == pytest.approx(base * factor, rel=1e-9)
+
+
+KNOWN = sorted(Path(__file__).resolve().parents[1].glob("instances/known_optima/*.json"))
+
+
+def test_never_above_a_known_optimum_with_degree_limits():
+    """The certified optima of instances/known_optima (degree limits at n = 5-14, some with team budgets)."""
+    checked = 0
+    for path in KNOWN:
+        inst = read_instance(path)
+        value = inst.meta["known_optimum"]["objective"]
+        if not inst.has_degree_limits or value is None:
+            continue
+        root = inst.root_index()
+        assert degree_counting_bound(inst, root)[0] <= value * (1 + 1e-9)
+        assert reported_bound(inst, root).value <= value * (1 + 1e-9)
+        checked += 1
+    assert checked >= 25

@@ -44,7 +44,7 @@ def infeasible(inst) -> bool:
 def test_the_set_is_large_and_varied():
     insts = [read_instance(f) for f in FILES]
     assert len(insts) >= 60
-    assert {i.n for i in insts} == set(range(3, 13))
+    assert {i.n for i in insts} == set(range(3, 15))
     gens = [i.meta["generator"] for i in insts]
     assert {g["hmax"] for g in gens} >= {1, 3, 10, None}
     assert any(g.get("density", 1.0) < 0.5 for g in gens), "sparse flows"

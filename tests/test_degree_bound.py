@@ -10,7 +10,12 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from milp_topo import read_instance
-from milp_topo.core.degree_bound import degree_counting_bound, level_capacities, row_counting_bound
+from milp_topo.core.degree_bound import (
+    degree_counting_bound,
+    level_capacities,
+    pair_capacities,
+    row_counting_bound,
+)
 from milp_topo.core.generate import paper_instance, random_instance
 from milp_topo.core.lower_bounds import BOUNDS, reported_bound
 from milp_topo.core.result import Deadline
@@ -86,6 +91,12 @@ def test_never_above_the_optimum_at_n8(seed):
     assert degree_counting_bound(inst, inst.root_index())[0] <= best * (1 + 1e-9)
 
 
+def test_the_pairs_count_is_the_stronger_part_on_a_path_with_budgets():
+    """Uniform n = 20, d = 2, h_max 10 (seed 16): 5.21 against 4.52 for the rows (measured; the best tree 6.93)."""
+    inst = make_instance("uniform", 20, seed=16, hmax=10).with_limits(default_max_degree=2)
+    assert degree_counting_bound(inst, inst.root_index())[0] > 5.1
+
+
 def test_it_is_the_best_bound_when_every_tree_is_a_path():
     """d = 2, uniform traffic, free budgets: above every cut bound of the table (measured 2.90 against 1.79)."""
     inst = make_instance("uniform", 12, seed=0, hmax=None).with_limits(default_max_degree=2)
@@ -137,3 +148,48 @@ def test_never_above_a_known_optimum_with_degree_limits():
         assert reported_bound(inst, root).value <= value * (1 + 1e-9)
         checked += 1
     assert checked >= 25
+
+
+def _tree_counts(n):
+    """Per labelled tree on n nodes: its degrees and, per robot, how many robots are at each distance."""
+    import itertools
+
+    from milp_topo.core.trees import prufer_to_edges, root_tree, tree_degrees
+
+    for seq in itertools.product(range(n), repeat=n - 2):
+        parent = root_tree(n, prufer_to_edges(list(seq), n), 0)
+        adj = [[] for _ in range(n)]
+        for v in range(1, n):
+            adj[v].append(int(parent[v]))
+            adj[int(parent[v])].append(v)
+        dist = np.zeros((n, n), dtype=np.int64)
+        for s in range(n):
+            seen, frontier, d = {s}, [s], 0
+            while frontier:
+                d += 1
+                frontier = [y for x in frontier for y in adj[x] if y not in seen]
+                seen.update(frontier)
+                dist[s, frontier] = d
+        yield tree_degrees(parent), dist
+
+
+@pytest.mark.parametrize("n", [6, pytest.param(7, marks=pytest.mark.slow)])
+def test_the_counting_lemmas_hold_on_every_tree(n):
+    """Every labelled tree on n nodes: robots at distance j, and pairs at distance k, within the caps."""
+    best_two = {3: 0}
+    for degree, dist in _tree_counts(n):
+        top = int(degree.max())
+        pairs = np.bincount(dist[np.triu_indices(n, 1)], minlength=n)[1:]
+        for c in (2, 3, 4):
+            if top > c:
+                continue
+            caps = pair_capacities(np.full(n, c))
+            assert (pairs <= caps).all(), (c, pairs, caps)
+            if c == 2:  # a path: exactly n - k pairs k apart
+                assert (pairs == caps).all()
+            for v in range(n):
+                at = np.bincount(dist[v], minlength=n)[1:]
+                assert (at <= level_capacities(int(degree[v]), c, n)[: n - 1]).all()
+        if top <= 3:
+            best_two[3] = max(best_two[3], int(pairs[1]))
+    assert best_two[3] == pair_capacities(np.full(n, 3))[1]  # the count two apart is attained

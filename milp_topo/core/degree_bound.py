@@ -39,7 +39,7 @@ from .instance import Instance
 from .nonmoving import forced_nonmoving
 from .result import NEVER, Deadline
 
-__all__ = ["degree_counting_bound", "row_counting_bound", "level_capacities"]
+__all__ = ["degree_counting_bound", "row_counting_bound", "level_capacities", "pair_capacities"]
 
 
 def level_capacities(k: int, branch: int, n: int) -> np.ndarray:
@@ -58,6 +58,48 @@ def level_capacities(k: int, branch: int, n: int) -> np.ndarray:
         caps[j] = min(cap, n)
         cap = min(cap * max(branch - 1, 0), n)
     return caps
+
+
+def pair_capacities(caps: np.ndarray) -> np.ndarray:
+    """``P_k`` for ``k = 1..n-1``: at most so many pairs are ``k`` apart in a tree with these degree limits.
+
+    A tree has ``n - 1`` pairs one apart, and ``sum_v C(deg(v), 2)`` two apart (the
+    middle robot of such a pair is unique), at most the largest such sum over degree
+    sequences (``deg(v) <= caps[v]``, the ``2 (n - 1)`` links on the largest limits
+    first: the sum is convex in each degree).  Further, half the robots' counts:
+    ``1/2 sum_v deg(v) (c - 1)^(k - 1) = (n - 1) (c - 1)^(k - 1)``, ``c`` the largest
+    limit (:func:`level_capacities`' lemma).  With every limit at most 2 every tree is a
+    path, which has exactly ``n - k`` pairs ``k`` apart.
+
+    Examples
+    --------
+    >>> pair_capacities(np.array([2, 2, 2, 2])).tolist()
+    [3, 2, 1]
+    >>> pair_capacities(np.array([3, 3, 3, 3, 3])).tolist()
+    [4, 4, 10, 10]
+    """
+    n = len(caps)
+    caps = np.minimum(np.asarray(caps, dtype=np.int64), n - 1)
+    if n < 2:
+        return np.zeros(0, dtype=np.int64)
+    if caps.max() <= 2:
+        return np.arange(n - 1, 0, -1, dtype=np.int64)
+    degree = np.ones(n, dtype=np.int64)
+    extra = 2 * (n - 1) - n
+    for v in np.argsort(-caps, kind="stable").tolist():
+        add = max(0, min(extra, int(caps[v]) - 1))
+        degree[v] += add
+        extra -= add
+    out = np.zeros(n - 1, dtype=np.int64)
+    c = int(caps.max())
+    pairs = n * (n - 1) // 2
+    reach = n - 1  # (n - 1) (c - 1)^(j - 1) for the distance j = 1, 2, ...
+    for j in range(1, n):
+        out[j - 1] = reach
+        reach = min(reach * (c - 1), pairs)
+    if n > 2:
+        out[1] = min(out[1], int((degree * (degree - 1) // 2).sum()))
+    return out
 
 
 def row_counting_bound(
@@ -140,6 +182,10 @@ def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline =
     limit, and the degrees of a tree sum to ``2 (n - 1)``; so
     ``T(G) = 1/2 sum_v R_v(G) >= 1/2 min {sum_v f_v(k_v)}`` over such sequences, which a
     dynamic program over the robots and the degree used so far computes exactly.
+    Second, the pairs all at once: at most :func:`pair_capacities` ``P_k`` of them are
+    ``k`` apart, each at least ``L`` apart and those of two staying robots exactly ``d_Gi``,
+    so ``T(G) >= min sum_p S_p delta_p`` over such distances (:func:`row_counting_bound`
+    over the pairs).  The bound is the larger of the two.
 
     Without degree limits the bound is not computed: ``(0.0, True)`` (valid, and the
     cut bounds are stronger there).  ``deadline`` is looked at between robots; the
@@ -180,10 +226,14 @@ def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline =
         branch = second if int(order[0]) == v else top
         for k in range(lo, hi + 1):
             f[v, k] = row_counting_bound(w, rel, level_capacities(k, branch, n), pinned)
-    value = _least_degree_sequence(f, fixed_degree, caps, 2 * (n - 1))
-    if not np.isfinite(value):  # no degree sequence fits the counts: no tree meets the limits
+    value = 0.5 * _least_degree_sequence(f, fixed_degree, caps, 2 * (n - 1))
+    # the pairs all at once: no more than P_k of them k apart (pair_capacities), the same facts per pair
+    iu, ju = np.triu_indices(n, k=1)
+    pinned = forced[iu] & forced[ju]
+    value = max(value, row_counting_bound(S[iu, ju], L[iu, ju].astype(np.int64), pair_capacities(caps), pinned))
+    if not np.isfinite(value):  # the counts fit no tree: no tree meets the limits
         return 0.0, exact
-    return max(0.5 * value, 0.0) * instance.flow_scale, exact
+    return max(value, 0.0) * instance.flow_scale, exact
 
 
 def _least_degree_sequence(f: np.ndarray, low: np.ndarray, high: np.ndarray, total: int) -> float:

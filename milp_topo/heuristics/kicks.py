@@ -8,12 +8,12 @@ and brought one heavy pair two hops closer).  :func:`kicked_search` is an iterat
 local search: from the best tree so far it makes :data:`KICK_MOVES` random subtree
 moves that keep every limit (each below a robot with a free link and within every
 budget, :meth:`~milp_topo.core.treestate.TreeState.move_feasible_mask`), descends
-with the plain local search, and keeps the result only when it is cheaper.  With a time
-limit it kicks until the deadline (the caller's share of the time is what the
-heuristic is given: ``milp`` gives its start a tenth of the time left, or all of
-it when no model can be built in time); without one it stops after
-:data:`KICK_STALL` kicks in a row that found nothing or after :data:`KICK_ROUNDS`
-kicks.  Every kick is drawn from one seeded
+with the plain local search, and keeps the result only when it is cheaper.  It stops after
+:data:`KICK_STALL` kicks in a row that found nothing, at the deadline, or, without
+a time limit, after :data:`KICK_ROUNDS` kicks.  (Kicking until the deadline was
+measured too: ``milp``'s start has a tenth of the time left, and on teams traffic,
+n = 20, d = 3, h_max 3, whose model HiGHS proves in about a second, the command then
+took a median 8.8 s instead of 4.8 s before this module.)  Every kick is drawn from one seeded
 generator, so the same seed gives the same tree.
 
 Measured (``models/degree_limits.md`` section 4, seed 0, local search with its
@@ -71,7 +71,7 @@ def kicked_search(
             improved += 1
         else:
             stall += 1
-            if stall >= KICK_STALL and not deadline.limited:
+            if stall >= KICK_STALL:
                 break
     return best, best_cost, improved, deadline.expired()
 

@@ -84,3 +84,13 @@ def test_the_degree_neighbourhood_frees_a_full_robot_and_its_children():
     assert any(set(state.children[u]) & set(free) for u in full)
     bounded = neighbourhood("degree", ev, inst.sym_flows, 6, np.random.default_rng(0), max_affected=8, caps=caps)
     assert 1 <= len(bounded) <= 6
+
+
+def test_lns_tries_the_degree_neighbourhood_only_with_degree_limits():
+    from milp_topo import solve
+
+    inst = make_instance("teams", 30, seed=0, hmax=10)
+    limited = inst.with_limits(default_max_degree=3)
+    kinds = solve(limited, method="lns", time_limit=20, seed=1).info["lns"]["kinds"]
+    assert "degree" in kinds and kinds["degree"]["tried"] + kinds["degree"]["skipped"] >= 1
+    assert "degree" not in solve(inst, method="lns", time_limit=3, seed=1).info["lns"]["kinds"]

@@ -91,6 +91,6 @@ def test_lns_tries_the_degree_neighbourhood_only_with_degree_limits():
 
     inst = make_instance("teams", 30, seed=0, hmax=10)
     limited = inst.with_limits(default_max_degree=3)
-    kinds = solve(limited, method="lns", time_limit=20, seed=1).info["lns"]["kinds"]
+    kinds = solve(limited, method="lns", time_limit=15, seed=1, max_free=6).info["lns"]["kinds"]
     assert "degree" in kinds and kinds["degree"]["tried"] + kinds["degree"]["skipped"] >= 1
     assert "degree" not in solve(inst, method="lns", time_limit=3, seed=1).info["lns"]["kinds"]

@@ -75,7 +75,7 @@ def assemble_anchor(instance: Instance, red: Reductions, *, gomory_hu_cut: float
     One function per row family of ``models/milp_formulations.md`` section 3: the tree
     and ``N`` (rows 1-2), the anchors (3), the levels and budgets (4), the moving
     ancestors (5), the traffic with its separation rows (6-7); then the Gomory-Hu row
-    (8), the limits of ``PROBLEM.md`` section 9 (:mod:`.limits`) and, with degree
+    (8), the limits of ``PROBLEM.md`` section 9 (:mod:`~milp_topo.exact.milp.limits`) and, with degree
     limits, the placement rows that make the LP feel them (:mod:`.degree_rows`).
     """
     s = ModelSets.of(instance, red)

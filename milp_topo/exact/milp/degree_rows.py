@@ -1,6 +1,6 @@
 """Degree limits where the LP feels them: placement variables per anchor and depth, and their room.
 
-The degree rows of :mod:`.limits` bound each node's parent arcs.  In the LP
+The degree rows of :mod:`~milp_topo.exact.milp.limits` bound each node's parent arcs.  In the LP
 relaxation of the anchor model they hardly bind the *depths*: a moving node's level
 is a continuous count of fractional moving ancestors, so the LP hangs every robot
 about one level below a fractional mixture of anchors, much closer than any tree

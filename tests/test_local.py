@@ -83,10 +83,10 @@ def test_the_vectorised_move_mask_answers_as_the_one_by_one_check(seed, limits):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_swap_deltas_by_formula_match_full_evaluations(seed):
-    from milp_topo.heuristics.local import _swap_deltas
+    from milp_topo.heuristics.swaps import swap_deltas
 
     inst, state = _random_state(12, seed, "budgets")
-    w = _swap_deltas(state, state.move_delta_matrix())
+    w = swap_deltas(state, state.move_delta_matrix())
     pairs = 0
     for a in range(12):
         for b in range(a + 1, 12):

@@ -41,16 +41,17 @@ import numpy as np
 from ..core.contract import progress
 from ..core.contract.result import NEVER, Deadline, RawResult, Termination, TimeUp
 from ..core.instance.instance import Instance
+from ..core.tolerances import SEARCH_RTOL
 from ..core.tree.evaluate import as_parent
 from ..core.tree.parent_array import root_tree
 from ..core.tree.state import TreeState
+from .degree_moves import best_freeing_move
+from .kicks import kicked_search
 from .paper.greedy import greedy_tree
 from .repair import feasible_or_repaired, repair
+from .swaps import best_matrix_swap, best_sampled_swap
 
 __all__ = ["LocalResult", "NoFeasibleStart", "local_search", "repair", "best_start", "solve_local"]
-
-# A move must improve the traffic by this fraction of the current (normalised) cost.
-_RTOL = 1e-12
 
 
 class NoFeasibleStart(ValueError):
@@ -70,6 +71,8 @@ class LocalResult:
     seconds: float
     stopped_by_time: bool
     hub_moves: int = 0
+    freeing_moves: int = 0
+    kicks: int = 0
 
 
 def local_search(
@@ -83,6 +86,7 @@ def local_search(
     start: str = "given",
     hubs: bool = True,
     progress_scale: float | None = None,
+    kicks: bool | None = None,
 ) -> LocalResult:
     """Improve a feasible tree by subtree moves, parent swaps and hub moves until none improves.
 
@@ -105,6 +109,11 @@ def local_search(
         Turns ``instance``'s costs into the user's units for the progress line
         (:mod:`milp_topo.core.contract.progress`; default ``1``: ``instance`` is the
         user's).  A caller that searches a normalised copy passes its scale.
+    kicks : bool, optional
+        Then kick the local optimum and descend again
+        (:func:`~milp_topo.heuristics.kicks.kicked_search`).  Default: only with
+        degree limits that bind (a robot of the local optimum is full), where
+        single moves stop far from the best tree.
 
     Raises
     ------
@@ -119,7 +128,7 @@ def local_search(
         raise ValueError("local_search needs a feasible start tree")
     start_cost = state.cost
     rng = np.random.default_rng(seed)
-    n_moves = n_swaps = n_hubs = 0
+    n_moves = n_swaps = n_hubs = n_freeing = 0
     timed_out = False
     # state.cost is the normalised instance's: times its flow scale, instance's units; times progress_scale, the user's
     to_user = instance.flow_scale * (1.0 if progress_scale is None else progress_scale)
@@ -145,20 +154,37 @@ def local_search(
             n_hubs += 1
             continue
         if swaps and mats is not None:  # every pair, by formula, on the pass's matrices
-            swapped_state = _best_matrix_swap(state, mats)
+            swapped_state = best_matrix_swap(state, mats)
             if swapped_state is not None:
                 state = swapped_state
                 n_swaps += 1
                 continue
         elif swaps:
-            swapped, late = _best_swap(state, rng, max_swap_pairs, deadline)
+            swapped, late = best_sampled_swap(state, rng, max_swap_pairs, deadline)
             if swapped:
                 state = TreeState(work, state.parent, initial_parent=state.initial_parent)
                 n_swaps += 1
                 continue
             if late:
                 timed_out = True
+        if mats is not None and not timed_out and work.has_degree_limits:  # make room at a full robot
+            freed = best_freeing_move(state, mats)
+            if freed is not None:
+                state, n_freeing = freed, n_freeing + 1
+                continue
         break
+    n_kicks = 0
+    if kicks is None:  # degree limits that bind: some robot of the local optimum is full
+        kicks = work.has_degree_limits and bool((state.degree >= work.degree_caps()).any())
+    if kicks and not timed_out:
+
+        def descend(tree: np.ndarray, left: Deadline) -> tuple[np.ndarray, float]:
+            kw = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs}
+            found = local_search(instance, tree, deadline=left, kicks=False, **kw)
+            return found.parent, found.cost / instance.flow_scale
+
+        kicked, _, n_kicks, timed_out = kicked_search(work, state.parent, state.cost, descend, deadline, seed)
+        state = TreeState(work, kicked, initial_parent=state.initial_parent)
     scale = instance.flow_scale
     return LocalResult(
         parent=state.parent,
@@ -168,6 +194,8 @@ def local_search(
         moves=n_moves,
         swaps=n_swaps,
         hub_moves=n_hubs,
+        freeing_moves=n_freeing,
+        kicks=n_kicks,
         seconds=time.perf_counter() - t0,
         stopped_by_time=timed_out,
     )
@@ -179,7 +207,6 @@ def _root_of(parent: np.ndarray) -> int:
 
 
 MATRIX_MAX_N = 3000  # up to this many nodes a pass computes every node's move deltas at once (3 n x n arrays)
-SWAP_CHECKS = 20  # improving swaps checked against the limits per pass, best first
 
 
 def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState, int, bool, tuple | None]:
@@ -207,7 +234,7 @@ def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState
         except TimeUp:
             return state, 0, True, None
         delta_all = mats[0]
-        tol = _RTOL * state.cost
+        tol = SEARCH_RTOL * state.cost
         best = delta_all.min(axis=1)
         visit = np.flatnonzero(best < -tol)
         visit = visit[np.argsort(best[visit], kind="stable")]
@@ -228,7 +255,7 @@ def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState
 
 def _best_feasible_move(state: TreeState, v: int, delta: np.ndarray) -> int | None:
     """The new parent of least ``delta`` among the improving moves of ``v`` that keep every limit, or None."""
-    improving = np.flatnonzero(delta < -_RTOL * state.cost)
+    improving = np.flatnonzero(delta < -SEARCH_RTOL * state.cost)
     if len(improving) == 0:
         return None
     improving = improving[state.move_feasible_mask(v)[improving]]
@@ -273,7 +300,7 @@ def _best_hub_move(state: TreeState, deadline: Deadline) -> TreeState | None:
     """
     children = state.children
     hubs = [x for x in range(len(state.parent)) if len(children[x]) >= 3]
-    tol = _RTOL * state.cost
+    tol = SEARCH_RTOL * state.cost
     found: list[tuple[float, int, int, tuple[int, ...]]] = []
     for x in hubs:
         if deadline.expired():
@@ -386,7 +413,7 @@ def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> TreeState 
     ``y``'s degree or the team total is exceeded, the last children (the move
     lists them by index) stay too.  Each try is a full :class:`TreeState`.
     """
-    tol = _RTOL * state.cost
+    tol = SEARCH_RTOL * state.cost
     z = state.z
     while len(moved) >= 2:
         trial = state.parent.copy()
@@ -400,89 +427,6 @@ def _feasible_hub_move(state: TreeState, y: int, moved: list[int]) -> TreeState 
             keep = moved[:-1]
         moved = keep
     return None
-
-
-def _best_matrix_swap(state: TreeState, mats: tuple) -> TreeState | None:
-    """The tree after the best improving feasible parent swap, every pair evaluated at once; None if there is none.
-
-    Swapping the parents ``p_a``, ``p_b`` of ``a`` and ``b`` (neither above the other)
-    changes the traffic by ``delta[a, p_b] + delta[b, p_a] + 2 S(X_a, X_b) d(p_a, p_b)``:
-    each subtree's move as if the other stayed, plus the pair's own traffic, whose
-    distance the two single moves count as shrinking by ``d(p_a, p_b)`` each while it
-    stays the same (``d`` the tree distance; checked against full evaluations in
-    ``tests/test_local.py``).  So a pass is ``O(n^2)`` on the matrices of
-    :meth:`~milp_topo.core.tree.state.TreeState.move_delta_matrix`; the best
-    :data:`SWAP_CHECKS` improving swaps are checked against the limits with a full
-    :class:`TreeState`, best first.  (It replaced a seeded sample of
-    ``max_swap_pairs`` full evaluations: 2000 of the 500 000 pairs at n = 1000, 20 s.)
-    """
-    w = _swap_deltas(state, mats)
-    tol = _RTOL * state.cost
-    flat = np.flatnonzero(w < -tol)
-    if len(flat) == 0:
-        return None
-    flat = flat[np.argsort(w.ravel()[flat], kind="stable")[:SWAP_CHECKS]]
-    for a, b in zip(*np.unravel_index(flat, w.shape), strict=True):
-        trial = state.parent.copy()
-        trial[a], trial[b] = state.parent[b], state.parent[a]
-        cand = TreeState(state.instance, trial, initial_parent=state.initial_parent)
-        if cand.feasible and cand.cost < state.cost - tol:
-            return cand
-    return None
-
-
-def _swap_deltas(state: TreeState, mats: tuple) -> np.ndarray:
-    """``w[a, b]`` (``a < b``): the traffic's change if ``a`` and ``b`` swap parents; ``inf`` where they may not."""
-    delta, A, common = mats
-    n = len(state.parent)
-    root = state.root
-    p = np.where(state.parent >= 0, state.parent, root)
-    depth = state.depth.astype(float)
-    d_parents = depth[p][:, None] + depth[p][None, :] - 2.0 * common[np.ix_(p, p)]
-    to_other = delta[:, p]  # [a, b]: a's subtree below b's parent
-    w = to_other + to_other.T + 2.0 * A * d_parents
-    z = state.z
-    bad = z | z.T | (p[:, None] == p[None, :])
-    bad[root] = True
-    bad[:, root] = True
-    w[bad] = np.inf
-    w[np.tril_indices(n)] = np.inf  # each pair once
-    return w
-
-
-def _best_swap(state: TreeState, rng: np.random.Generator, max_pairs: int, deadline: Deadline) -> tuple[bool, bool]:
-    """Apply the best improving feasible parent swap (in place).
-
-    Returns (whether a swap was made, whether the deadline cut the pass short);
-    a pass the deadline interrupts still applies the best swap found so far.
-    """
-    n = len(state.parent)
-    root = state.root
-    z = state.z
-    pairs = [
-        (a, b)
-        for a in range(n)
-        for b in range(a + 1, n)
-        if a != root and b != root and state.parent[a] != state.parent[b] and not z[a, b] and not z[b, a]
-    ]
-    if len(pairs) > max_pairs:
-        pick = rng.choice(len(pairs), size=max_pairs, replace=False)
-        pairs = [pairs[i] for i in sorted(pick.tolist())]
-    best_cost, best_tree = state.cost - _RTOL * state.cost, None
-    late = False
-    for a, b in pairs:
-        if deadline.expired():
-            late = True
-            break
-        trial = state.parent.copy()
-        trial[a], trial[b] = state.parent[b], state.parent[a]
-        cand = TreeState(state.instance, trial, initial_parent=state.initial_parent)
-        if cand.cost < best_cost and cand.feasible:
-            best_cost, best_tree = cand.cost, trial
-    if best_tree is None:
-        return False, late
-    state.parent[:] = best_tree
-    return True, late
 
 
 def best_start(
@@ -585,6 +529,8 @@ def solve_local(
             "moves": res.moves,
             "swaps": res.swaps,
             "hub_moves": res.hub_moves,
+            "freeing_moves": res.freeing_moves,
+            "kicks": res.kicks,
             "stopped_by_time": res.stopped_by_time,
         }
     }

@@ -38,6 +38,7 @@ from ..contract.result import NEVER, Deadline
 from ..instance.instance import Instance
 from .distance import least_distances
 from .nonmoving import forced_nonmoving
+from .path_arrangement import PATH_DP_MAX_N, path_arrangement_bound
 
 __all__ = ["degree_counting_bound", "row_counting_bound", "level_capacities", "pair_capacities"]
 
@@ -185,7 +186,9 @@ def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline =
     Second, the pairs all at once: at most :func:`pair_capacities` ``P_k`` of them are
     ``k`` apart, each at least ``L`` apart and those of two staying robots exactly ``d_Gi``,
     so ``T(G) >= min sum_p S_p delta_p`` over such distances (:func:`row_counting_bound`
-    over the pairs).  The bound is the larger of the two.
+    over the pairs).  The bound is the larger of the two; and when every limit is at
+    most 2 (every tree a path) and ``n <= PATH_DP_MAX_N``, of those and the least
+    traffic over all paths (:func:`~.path_arrangement.path_arrangement_bound`).
 
     Without degree limits the bound is not computed: ``(0.0, True)`` (valid, and the
     cut bounds are stronger there).  ``deadline`` is looked at between robots; the
@@ -233,6 +236,9 @@ def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline =
     value = max(value, row_counting_bound(S[iu, ju], L[iu, ju].astype(np.int64), pair_capacities(caps), pinned))
     if not np.isfinite(value):  # the counts fit no tree: no tree meets the limits
         return 0.0, exact
+    if int(caps.max()) <= 2 and n <= PATH_DP_MAX_N:  # every tree a path: the best path of all (path_arrangement)
+        path, done = path_arrangement_bound(S, deadline=deadline)
+        value, exact = max(value, path), exact and done
     return max(value, 0.0) * instance.flow_scale, exact
 
 

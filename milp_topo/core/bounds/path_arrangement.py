@@ -15,7 +15,7 @@ staying robots and the team budget, so it is a relaxation: a lower bound on ever
 feasible tree.  Measured (``models/degree_limits.md`` section 2c): uniform traffic
 n = 20, d = 2, h_max 10 (seed 16): 6.09 against 5.21 for the counting bound, the best
 tree known 6.93; on hotspot traffic the budgets bind and it is below the counting
-bound (2.14 against 3.40).
+bound (2.14 against 2.75).
 
 Hand-written: no library of this field offers the minimum linear arrangement DP over
 subsets (networkx and igraph have none); it is twenty vectorised numpy lines.  Its

@@ -199,8 +199,12 @@ def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline =
     --------
     >>> inst = Instance.create([0, 1, 2, 3], [(0, 1), (1, 2), (2, 3)], root=0, default_budget=None,
     ...                        flows={(0, 1): 1.0, (0, 2): 1.0, (0, 3): 1.0}, default_max_degree=2)
-    >>> degree_counting_bound(inst, 0)  # robot 0 holds two links: two robots at 1 hop, one at 2 (optimum 4)
-    (3.5, True)
+    >>> degree_counting_bound(inst, 0)  # every tree a path: the best path, 1-0-2-3 or 2-0-1-3 (the optimum)
+    (4.0, True)
+    >>> wider = Instance.create([0, 1, 2, 3], [(0, 1), (1, 2), (2, 3)], root=0, default_budget=None,
+    ...                         flows={(0, 1): 1.0, (0, 2): 1.0, (0, 3): 1.0}, max_degree=[3, 2, 2, 2])
+    >>> degree_counting_bound(wider, 0)  # the star at 0 (cost 3) is allowed now: the counting alone
+    (3.0, True)
     """
     n = instance.n
     if not instance.has_degree_limits or n <= 2:

@@ -1,4 +1,4 @@
-"""The path bound (``core/bounds/path_arrangement.py``): the best path of all, never above a feasible tree's traffic."""
+"""The path bound (``degree_counting.py::path_arrangement_bound``): the best path, never above a feasible tree."""
 
 from __future__ import annotations
 
@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from milp_topo.core.bounds.cascade import reported_bound
-from milp_topo.core.bounds.degree_counting import degree_counting_bound
-from milp_topo.core.bounds.path_arrangement import PATH_DP_MAX_N, path_arrangement_bound
+from milp_topo.core.bounds.degree_counting import PATH_DP_MAX_N, degree_counting_bound, path_arrangement_bound
 from milp_topo.core.contract.result import Deadline
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.generators.paper_instances import paper_instance, random_instance

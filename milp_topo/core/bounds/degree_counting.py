@@ -21,6 +21,18 @@ docstring.  It is the strongest bound of the table when every tree is nearly a p
 normalised) and below the cut bounds when the limits leave room (``d >= 3``, where the
 placement rows of the model, ``exact/milp/degree_rows.py``, do the work).
 
+:func:`path_arrangement_bound`: with every limit at most 2 every tree is a Hamiltonian
+path, whose traffic (unit edge lengths) is the sum of its ``n - 1`` prefix cuts
+``S(X_k, V - X_k)``; a cut's weight depends on the prefix set only, so the least traffic
+over all paths (the weighted minimum linear arrangement) is a dynamic program over subsets,
+``F(X) = cut(X) + min_{v in X} F(X - v)``.  It ignores the budgets, so it bounds every
+feasible tree.  Measured (``models/degree_limits.md`` section 2c): uniform traffic n = 20,
+d = 2, h_max 10, seed 16: 6.09 against 5.21 for the counting, best tree known 6.93; on
+hotspot traffic the budgets bind and it is below the counting (2.14 against 2.75).
+Hand-written: no library of this field offers the subset DP for the minimum linear
+arrangement (networkx and igraph have none); ``O(n 2^n)`` time and ``2^n`` floats cap it
+at :data:`PATH_DP_MAX_N` robots (n = 20: 2-4 s and about 100 MB on the loaded machine).
+
 References
 ----------
 .. [1] ``PROBLEM.md`` section 9 (degree limits); section 3 (non-moving set).
@@ -28,6 +40,8 @@ References
    communication spanning tree problem" (2021): distance-based formulations of this
    problem with vertex-degree limits; the counting argument is the one their
    distance variables obey.
+.. [3] J. Díaz, J. Petit, M. Serna, "A survey of graph layout problems", ACM Computing
+   Surveys 34 (2002): the minimum linear arrangement and its subset DP.
 """
 
 from __future__ import annotations
@@ -38,9 +52,15 @@ from ..contract.result import NEVER, Deadline
 from ..instance.instance import Instance
 from .distance import least_distances
 from .nonmoving import forced_nonmoving
-from .path_arrangement import PATH_DP_MAX_N, path_arrangement_bound
 
-__all__ = ["degree_counting_bound", "row_counting_bound", "level_capacities", "pair_capacities"]
+__all__ = [
+    "degree_counting_bound",
+    "row_counting_bound",
+    "level_capacities",
+    "pair_capacities",
+    "path_arrangement_bound",
+    "PATH_DP_MAX_N",
+]
 
 
 def level_capacities(k: int, branch: int, n: int) -> np.ndarray:
@@ -188,7 +208,7 @@ def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline =
     so ``T(G) >= min sum_p S_p delta_p`` over such distances (:func:`row_counting_bound`
     over the pairs).  The bound is the larger of the two; and when every limit is at
     most 2 (every tree a path) and ``n <= PATH_DP_MAX_N``, of those and the least
-    traffic over all paths (:func:`~.path_arrangement.path_arrangement_bound`).
+    traffic over all paths (:func:`path_arrangement_bound`).
 
     Without degree limits the bound is not computed: ``(0.0, True)`` (valid, and the
     cut bounds are stronger there).  ``deadline`` is looked at between robots; the
@@ -240,7 +260,7 @@ def degree_counting_bound(instance: Instance, root: int, *, deadline: Deadline =
     value = max(value, row_counting_bound(S[iu, ju], L[iu, ju].astype(np.int64), pair_capacities(caps), pinned))
     if not np.isfinite(value):  # the counts fit no tree: no tree meets the limits
         return 0.0, exact
-    if int(caps.max()) <= 2 and n <= PATH_DP_MAX_N:  # every tree a path: the best path of all (path_arrangement)
+    if int(caps.max()) <= 2 and n <= PATH_DP_MAX_N:  # every tree a path: the best path of all
         path, done = path_arrangement_bound(S, deadline=deadline)
         value, exact = max(value, path), exact and done
     return max(value, 0.0) * instance.flow_scale, exact
@@ -257,3 +277,76 @@ def _least_degree_sequence(f: np.ndarray, low: np.ndarray, high: np.ndarray, tot
                 np.minimum(nxt[k:], best[: total + 1 - k] + f[v, k], out=nxt[k:])
         best = nxt
     return float(best[total])
+
+
+#: The largest ``n`` the subset DP runs at (``2^n`` states: n = 20 is about 8 MB per array).
+PATH_DP_MAX_N = 20
+
+
+def path_arrangement_bound(S: np.ndarray, *, deadline: Deadline = NEVER) -> tuple[float, bool]:
+    """The least ``sum_{a<b} S[a, b] |pos(a) - pos(b)|`` over all orders of the robots: ``(value, exact)``.
+
+    Proof.  See the module docstring: every path's traffic is the sum of its ``n - 1``
+    prefix cuts, a cut's weight depends on the prefix set only, and ``F(X)`` is the
+    least sum of the cuts of the first ``|X|`` prefixes over the orders that begin with
+    ``X``; so ``min_v F(V - v)`` is the least traffic over all paths.  The layers are
+    computed by the size of ``X``; when ``deadline`` passes after layer ``s``, the value
+    is ``min_{|X| = s} F(X)``: every path's first ``s`` cuts already cost at least that,
+    and its other cuts are not negative, so it is still a lower bound (``exact`` is
+    then ``False``).  Above :data:`PATH_DP_MAX_N` robots it is not computed:
+    ``(0.0, False)``.
+
+    Parameters
+    ----------
+    S : numpy.ndarray
+        The symmetric requirement matrix (``n x n``, zero diagonal, not negative).
+    deadline : Deadline
+        Looked at between layers.
+
+    Returns
+    -------
+    tuple of (float, bool)
+        The bound in ``S``'s units and whether every layer was computed.
+
+    Examples
+    --------
+    >>> S = np.array([[0, 1, 1], [1, 0, 0], [1, 0, 0]], dtype=float)
+    >>> path_arrangement_bound(S)  # robot 0 in the middle: 1 + 1
+    (2.0, True)
+    """
+    S = np.asarray(S, dtype=float)
+    n = len(S)
+    if n <= 1:
+        return 0.0, True
+    if n > PATH_DP_MAX_N:
+        return 0.0, False
+    size = 1 << n
+    inside = np.zeros(size)  # the requirement between the robots of X
+    weight = np.zeros(size)  # the requirement of X's robots to everyone
+    count = np.zeros(size, dtype=np.int8)
+    row = S.sum(axis=1)
+    for k in range(n):  # the masks with highest bit k, from those below it
+        half = 1 << k
+        to_k = np.zeros(half)  # S(k, X) for X within bits 0..k-1
+        for j in range(k):
+            b = 1 << j
+            to_k[b : 2 * b] = to_k[:b] + S[k, j]
+        inside[half : 2 * half] = inside[:half] + to_k
+        weight[half : 2 * half] = weight[:half] + row[k]
+        count[half : 2 * half] = count[:half] + 1
+    cut = weight - 2.0 * inside
+    del inside, weight
+    order = np.argsort(count, kind="stable")
+    starts = np.searchsorted(count[order], np.arange(n + 2))
+    best = np.full(size, np.inf)
+    best[0] = 0.0
+    for s in range(1, n):  # F on the sets of s robots (V itself adds no cut)
+        X = order[starts[s] : starts[s + 1]]
+        least = np.full(len(X), np.inf)
+        for v in range(n):
+            has = ((X >> v) & 1).astype(bool)
+            least[has] = np.minimum(least[has], best[X[has] ^ (1 << v)])
+        best[X] = least + cut[X]
+        if s < n - 1 and deadline.expired():
+            return max(float(best[X].min()), 0.0), False
+    return max(float(best[order[starts[n - 1] : starts[n]]].min()), 0.0), True

@@ -490,7 +490,15 @@ def test_the_cascade_walks_the_table(monkeypatch):
     inst = _structured("hotspot", 40, 0, 10)
     root = inst.root_index()
     full = reported_bound(inst, root)
-    order = ["max_spanning_tree", "distance", "budget_aware", "split", "placement_split", "gomory_hu"]
+    order = [
+        "max_spanning_tree",
+        "distance",
+        "budget_aware",
+        "split",
+        "degree_counting",
+        "placement_split",
+        "gomory_hu",
+    ]
     assert [stage.source for stage in lb.BOUNDS] == order
     short = tuple(stage for stage in lb.BOUNDS if stage.source not in ("budget_aware", "split", "placement_split"))
     monkeypatch.setattr(lb, "BOUNDS", short)

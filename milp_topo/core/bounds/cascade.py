@@ -12,6 +12,10 @@ table :data:`BOUNDS` lists them in the order :func:`reported_bound` walks them:
   problem with the forced nodes contracted; anytime;
 - :func:`~milp_topo.core.bounds.split.split_bound`: the distance bound on the heaviest
   far pairs plus the budget-aware bound on the rest; anytime;
+- :func:`~milp_topo.core.bounds.degree_counting.degree_counting_bound`: with degree limits, each
+  robot's row of requirements at the distances so few links allow (``k (c - 1)^(j - 1)``
+  robots at ``j`` hops), over the degree sequences of a tree; anytime
+  (``models/degree_limits.md``);
 - :func:`~milp_topo.core.bounds.placement_split.placement_split_bound`: every heavy robot placed
   once for all its heavy pairs, the split searched as Lagrangian multipliers
   (``models/strong_bounds.md``); anytime, and costly (1.3-3.3x the stages before it),
@@ -42,6 +46,7 @@ from ..contract.result import NEVER, Deadline, TimeUp
 from ..instance.instance import Instance
 from ..tolerances import BOUND_SOURCE_MARGIN, CEILING_SLACK, proves
 from .budget_aware import budget_aware_bound, partial_budget_aware_bound
+from .degree_counting import degree_counting_bound
 from .distance import distance_bound, max_spanning_tree_bound
 from .gomory_hu import gomory_hu
 from .nonmoving import forced_nonmoving
@@ -165,6 +170,14 @@ BOUNDS: tuple[BoundStage, ...] = (
     BoundStage(
         "split",
         lambda inst, root, deadline: split_bound(inst, root, deadline=deadline),
+        "timed",
+        "anytime",
+        BOUND_SOURCE_MARGIN,
+    ),
+    # Degree limits (nothing to compute without them): O(n^2 d log n), 0.01-0.1 s at n = 20-100.
+    BoundStage(
+        "degree_counting",
+        lambda inst, root, deadline: degree_counting_bound(inst, root, deadline=deadline),
         "timed",
         "anytime",
         BOUND_SOURCE_MARGIN,

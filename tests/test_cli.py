@@ -29,8 +29,8 @@ def test_solve_human_report(capsys, paper_example_path):
     assert code == 0 and err == ""
     assert "status    optimal" in out
     assert "2.85 -> 1.85" in out and "gap 0.00%" in out
-    assert "D     C       02            011         022            2     2" in out
-    assert "E     C       02            0111        0221           4     4" in out
+    assert "D     C       0.2           0.1.1       0.2.2          2     2" in out
+    assert "E     C       0.2           0.1.1.1     0.2.2.1        4     4" in out
 
 
 def test_solve_json_is_one_object_and_output_file(capsys, tmp_path, paper_example_path):

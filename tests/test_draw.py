@@ -50,9 +50,9 @@ def test_draw_trees_writes_a_png(tmp_path, paper_plan):
     titles = [ax.get_title() for ax in fig.axes]
     assert titles[0].startswith("initial tree Gi: traffic 2.85")
     assert titles[1].startswith("final tree Gf: traffic 1.85")
-    # Prefix labels are drawn: E appears as 0111 on the left and 0221 on the right.
+    # Prefix labels are drawn: E appears as 0.1.1.1 on the left and 0.2.2.1 on the right.
     left, right = shown_labels(fig.axes[0]), shown_labels(fig.axes[1])
-    assert "E\n0111" in left and "E\n0221" in right
+    assert "E\n0.1.1.1" in left and "E\n0.2.2.1" in right
     ev = paper_plan.evaluation
     assert left == expected_labels(ev, ev.initial_labels) and right == expected_labels(ev, ev.labels)
 
@@ -226,7 +226,7 @@ def test_moving_robots_show_their_current_label_in_every_frame_of_the_gif(tmp_pa
         assert texts == expected_labels(ev, tree.labels)
         if 0 < k < paper_plan.num_rounds and states[k][e] == ev.root_index:
             middle += 1
-            assert f"E\n{format_label(tree.labels[e])}" in texts and "E\n0111" not in texts
+            assert f"E\n{format_label(tree.labels[e])}" in texts and "E\n0.1.1.1" not in texts
     assert middle, "E is attached to the root A in some middle frame of the paper example's plan"
     assert frames[0] == expected_labels(ev, ev.initial_labels)
     assert frames[paper_plan.num_rounds] == expected_labels(ev, ev.labels)

@@ -48,31 +48,31 @@ def test_paper_example_matches_the_papers_text(paper_example_path, paper_final_p
     ev = evaluate(inst, edges)
     assert [format_label(ev.initial_labels[inst.resolve(v)]) for v in "ABCDEF"] == [
         "0",
-        "01",
-        "02",
-        "011",
-        "0111",
-        "021",
+        "0.1",
+        "0.2",
+        "0.1.1",
+        "0.1.1.1",
+        "0.2.1",
     ]
     moves = {m["node"]: m for m in ev.moves()}
     assert set(moves) == {"D", "E"}
     assert moves["D"] == {
         "node": "D",
         "anchor": "C",
-        "anchor_label": "02",
-        "initial_label": "011",
-        "desired_label": "022",
+        "anchor_label": "0.2",
+        "initial_label": "0.1.1",
+        "desired_label": "0.2.2",
         "hops": 2,
     }
     assert moves["E"] == {
         "node": "E",
         "anchor": "C",
-        "anchor_label": "02",
-        "initial_label": "0111",
-        "desired_label": "0221",
+        "anchor_label": "0.2",
+        "initial_label": "0.1.1.1",
+        "desired_label": "0.2.2.1",
         "hops": 4,
     }
-    assert ev.feasible and ev.label_ids()["F"] == "021"
+    assert ev.feasible and ev.label_ids()["F"] == "0.2.1"
 
 
 def test_identity_tree_moves_nobody():
@@ -172,16 +172,16 @@ def test_feasibility_against_budgets(paper_example_path, paper_final_path):
     assert [(x.node, x.hops, x.budget) for x in ev.violations] == [("E", 4, 3)]
 
 
-def test_dotted_labels_when_a_suffix_has_two_digits():
+def test_dotted_labels_whatever_the_suffixes():
     inst = Instance.create(list(range(12)), [(0, k) for k in range(1, 12)], root=0)
     labels = prefix_labels(inst.initial_parent(0), inst.nodes)
-    assert format_label(labels[9]) == "09" and format_label(labels[11]) == "0.11"
+    assert format_label(labels[9]) == "0.9" and format_label(labels[11]) == "0.11"
 
 
 def test_children_numbered_in_order_of_node_id():
     inst = Instance.create(["r", "b", "a", 3], [("r", "b"), ("r", "a"), ("r", 3)], root="r")
     labels = evaluate(inst, inst.initial_parent(0)).label_ids()
-    assert labels == {"r": "0", "b": "03", "a": "02", "3": "01"}
+    assert labels == {"r": "0", "b": "0.3", "a": "0.2", "3": "0.1"}
 
 
 def test_tree_forms_agree(paper_example_path):
@@ -208,7 +208,7 @@ def test_to_networkx_carries_traffic(paper_example_path, paper_final_path):
     ev = evaluate(inst, read_tree(paper_final_path, inst)[0])
     g = ev.to_networkx()
     assert sum(d["traffic"] for *_, d in g.edges(data=True)) == pytest.approx(ev.cost)
-    assert g.nodes["E"]["moving"] and g.nodes["E"]["label"] == "0221"
+    assert g.nodes["E"]["moving"] and g.nodes["E"]["label"] == "0.2.2.1"
 
 
 # ----------------------------------------------------------- parent arrays (issue 10)

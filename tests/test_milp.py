@@ -193,7 +193,7 @@ def test_json_has_the_documented_keys(paper_example_path):
         "unconstrained_optimum",
     ):
         assert key in out
-    assert out["parent"]["A"] is None and out["labels"]["E"] == "0221"
+    assert out["parent"]["A"] is None and out["labels"]["E"] == "0.2.2.1"
     assert {m["node"] for m in out["moves"]} == {"D", "E"}
     assert set(out["moves"][0]) >= {"node", "anchor", "anchor_label", "desired_label", "hops"}
 

@@ -39,9 +39,9 @@ def test_paper_example_messages(paper_plan):
     assert set(msgs) == {"D", "E"}
     assert [m.node for m in paper_plan.messages] == ["D", "E"]  # BFS of Gf
     assert msgs["D"].anchor == "C" and msgs["E"].anchor == "C"
-    assert format_label(msgs["D"].anchor_label) == "02" and format_label(msgs["D"].desired_label) == "022"
-    assert format_label(msgs["E"].anchor_label) == "02" and format_label(msgs["E"].desired_label) == "0221"
-    assert format_label(msgs["D"].initial_label) == "011" and format_label(msgs["E"].initial_label) == "0111"
+    assert format_label(msgs["D"].anchor_label) == "0.2" and format_label(msgs["D"].desired_label) == "0.2.2"
+    assert format_label(msgs["E"].anchor_label) == "0.2" and format_label(msgs["E"].desired_label) == "0.2.2.1"
+    assert format_label(msgs["D"].initial_label) == "0.1.1" and format_label(msgs["E"].initial_label) == "0.1.1.1"
 
 
 def test_paper_example_reproduces_the_narrative_of_section_3(paper_plan):
@@ -92,9 +92,9 @@ def test_plan_json_keys(paper_plan):
     assert doc["messages"][0] == {
         "node": "D",
         "anchor": "C",
-        "anchor_label": "02",
-        "desired_label": "022",
-        "initial_label": "011",
+        "anchor_label": "0.2",
+        "desired_label": "0.2.2",
+        "initial_label": "0.1.1",
         "hops": 2,
     }
     assert doc["rounds"][0] == [{"node": "E", "from": "D", "to": "B"}]
@@ -306,11 +306,11 @@ def run(capsys, *args):
 def test_cli_plan_with_a_tree_file(capsys, paper_example_path, paper_final_path):
     code, out, err = run(capsys, "plan", paper_example_path, paper_final_path)
     assert code == 0 and err == ""
-    assert "D     011    C       02            022            2     2" in out
-    assert "E     0111   C       02            0221           4     4" in out
+    assert "D     0.1.1    C       0.2           0.2.2          2     2" in out
+    assert "E     0.1.1.1  C       0.2           0.2.2.1        4     4" in out
     assert "6 hops in 4 rounds (checked by the simulator)" in out
-    assert "round 1: E D[011] -> B[01]" in out
-    assert "round 4: E C[02] -> D[022], now 0221" in out
+    assert "round 1: E D[0.1.1] -> B[0.1]" in out
+    assert "round 4: E C[0.2] -> D[0.2.2], now 0.2.2.1" in out
 
 
 def test_cli_plan_json_replays(capsys, tmp_path, paper_example_path):

@@ -72,7 +72,7 @@ def build_plan(evaluation: Evaluation | Solution | None, *, check: bool = True) 
     >>> edges, _ = read_tree("instances/paper_example_final.json", inst)
     >>> plan = build_plan(evaluate(inst, edges))
     >>> [(m.node, format_label(m.anchor_label), format_label(m.desired_label)) for m in plan.messages]
-    [('D', '02', '022'), ('E', '02', '0221')]
+    [('D', '0.2', '0.2.2'), ('E', '0.2', '0.2.2.1')]
     >>> plan.num_rounds, plan.total_hops, plan.rounds[0]
     (4, 6, (Hop(node='E', from_='D', to='B'),))
     """

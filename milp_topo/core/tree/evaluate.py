@@ -105,9 +105,19 @@ def prefix_labels(parent: np.ndarray, nodes: Sequence[Any]) -> list[Label]:
 
 
 def format_label(label: Label) -> str:
-    """``0111`` when every suffix is one digit, else dotted (``0.1.12``)."""
-    if all(0 <= s <= 9 for s in label):
-        return "".join(map(str, label))
+    """A prefix label as text: its numbers joined by dots, ``0.1.1.1`` (the paper's ``0111``).
+
+    One format at any fan-out: the paper writes labels as digit strings, which
+    stop being readable once a node has ten children (``01111`` could be
+    ``0.1.1.1.1``, ``0.11.1.1`` or ``0.1.1.11``), and a column that switched to dots
+    only there would mix two formats.  Every printed label (text, JSON, plan,
+    pictures) goes through here.
+
+    Examples
+    --------
+    >>> format_label((0,)), format_label((0, 1, 1, 1)), format_label((0, 1, 10))
+    ('0', '0.1.1.1', '0.1.10')
+    """
     return ".".join(map(str, label))
 
 
@@ -354,7 +364,7 @@ def evaluate(instance: Instance, tree: Any, *, root: int | Any | None = None) ->
     ...                        flows={("B", "C"): 1.0}, budgets={"C": 1}, root="A")
     >>> ev = evaluate(inst, [("A", "B"), ("B", "C")])
     >>> ev.cost, ev.feasible, [m["desired_label"] for m in ev.moves()]
-    (1.0, True, ['011'])
+    (1.0, True, ['0.1.1'])
     """
     r = _root_index(instance, tree, root)
     parent_f = as_parent(instance, tree, r)

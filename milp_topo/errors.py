@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["MilpTopoError", "InstanceError", "OptionError", "SolverBug"]
+__all__ = ["MilpTopoError", "InstanceError", "OptionError", "SolverBug", "WHOLE_FILE"]
 
 
 def _rebuild(cls: type[BaseException], args: tuple, state: dict[str, Any]) -> BaseException:
@@ -38,13 +38,22 @@ class MilpTopoError(_Picklable, ValueError):
 
 
 class InstanceError(MilpTopoError):
-    """Bad instance data: names the source (file), the field and the offending value."""
+    """Bad instance data: names the source (file), the field and the offending value.
+
+    ``field_name`` :data:`WHOLE_FILE` (``"<file>"``: the file itself, not one of its
+    fields) is left out of the message, which then names the file once.
+    """
 
     def __init__(self, source: str, field_name: str, problem: str):
         self.source = source
         self.field = field_name
         self.problem = problem
-        super().__init__(f"{source}: {field_name}: {problem}")
+        where = "" if field_name == WHOLE_FILE else f" {field_name}:"
+        super().__init__(f"{source}:{where} {problem}")
+
+
+#: The :attr:`InstanceError.field` of a problem with the file as a whole (missing, unreadable, not JSON).
+WHOLE_FILE = "<file>"
 
 
 class OptionError(MilpTopoError):

@@ -69,7 +69,7 @@ def test_evaluate_reports_each_violation(capsys, tmp_path, paper_example_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["solve", "missing.json"], "missing.json: <file>: cannot read instance"),
+        (["solve", "missing.json"], "missing.json: cannot read the instance: no such file"),
         (["solve", "{paper}", "--root", "Z"], "root: unknown node 'Z'"),
         (["solve", "{paper}", "--method", "nope"], "unknown method 'nope'"),
         (["solve", "{paper}", "--hmax", "3"], "only applies to OCST files"),

@@ -17,6 +17,7 @@ import pytest
 
 import milp_topo
 from milp_topo.errors import InstanceError, MilpTopoError, OptionError, SolverBug
+from milp_topo.exact.milp.fewest_hops import NoTreeAtOptimum
 from milp_topo.experiments.results import ResultsLocked
 from milp_topo.plan.hops import NoTreeError, ScheduleError
 
@@ -27,6 +28,8 @@ EXAMPLES = [
     NoTreeError("no tree to plan"),
     ResultsLocked(Path("r.csv"), "pid 7"),
     SolverBug("the evaluator disagrees"),
+    NoTreeAtOptimum("no feasible tree has traffic 1.5"),
+    InstanceError("inst.json", "<file>", "cannot read the instance: no such file"),
 ]
 
 

@@ -149,7 +149,7 @@ ALL_READERS = ["instance", "tree", "ocst"]
 @pytest.mark.parametrize("kind", JSON_READERS)
 def test_deep_nesting(tmp_path, kind):
     path = write(tmp_path, "[" * 200_000 + "]" * 200_000)
-    with pytest.raises(InstanceError, match=rf"^{path}: <file>: not valid JSON here: nested too deeply"):
+    with pytest.raises(InstanceError, match=rf"^{path}: not valid JSON here: nested too deeply"):
         _read(kind, path)
     path = write(tmp_path, '{"nodes": ' + "[" * 200_000 + "]" * 200_000 + "}")
     with pytest.raises(InstanceError, match="nested too deeply"):
@@ -177,7 +177,7 @@ def test_nesting_that_json_accepts_gives_a_short_message(tmp_path):
 )
 def test_bad_bytes(tmp_path, kind, content, message):
     path = write(tmp_path, content)
-    with pytest.raises(InstanceError, match=rf"^{path}: <file>: {message}$"):
+    with pytest.raises(InstanceError, match=rf"^{path}: {message}$"):
         _read(kind, path)
 
 
@@ -194,7 +194,7 @@ def test_bad_bytes(tmp_path, kind, content, message):
 )
 def test_empty_and_broken_json(tmp_path, kind, content, message):
     path = write(tmp_path, content)
-    with pytest.raises(InstanceError, match=rf"^{path}: <file>: {message}"):
+    with pytest.raises(InstanceError, match=rf"^{path}: {message}"):
         _read(kind, path)
 
 
@@ -206,13 +206,13 @@ def test_empty_ocst_file(tmp_path):
 
 @pytest.mark.parametrize("kind", ALL_READERS)
 def test_not_a_file(tmp_path, kind):
-    with pytest.raises(InstanceError, match=rf"^{tmp_path}: <file>: cannot read .*is a directory"):
+    with pytest.raises(InstanceError, match=rf"^{tmp_path}: cannot read the \w+( file)?: it is a directory"):
         _read(kind, tmp_path)
     missing = tmp_path / "nope.json"
-    with pytest.raises(InstanceError, match=rf"^{missing}: <file>: cannot read .*: no such file"):
+    with pytest.raises(InstanceError, match=rf"^{missing}: cannot read the \w+( file)?: no such file"):
         _read(kind, missing)
     if os.path.exists("/dev/null"):
-        with pytest.raises(InstanceError, match=r"^/dev/null: <file>: cannot read .*is not a regular file"):
+        with pytest.raises(InstanceError, match=r"^/dev/null: cannot read the \w+( file)?: not a regular file"):
             _read(kind, Path("/dev/null"))
 
 
@@ -224,7 +224,7 @@ def test_unreadable_file(tmp_path, kind, monkeypatch):
         raise PermissionError(13, "Permission denied", str(self))
 
     monkeypatch.setattr(Path, "read_bytes", refuse)
-    with pytest.raises(InstanceError, match=rf"^{path}: <file>: cannot read .*: Permission denied$"):
+    with pytest.raises(InstanceError, match=rf"^{path}: cannot read the \w+( file)?: Permission denied$"):
         _read(kind, path)
 
 

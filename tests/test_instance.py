@@ -139,12 +139,12 @@ def test_bad_input_names_file_field_and_value(tmp_path, doc, field, message):
 
 def test_not_json(tmp_path):
     path = write(tmp_path, '{"nodes": [1, 2,')
-    with pytest.raises(InstanceError, match=rf"^{path}: <file>: not valid JSON: .* line 1"):
+    with pytest.raises(InstanceError, match=rf"^{path}: not valid JSON: .* line 1"):
         read_instance(path)
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(InstanceError, match="cannot read instance"):
+    with pytest.raises(InstanceError, match="cannot read the instance: no such file$"):
         read_instance(tmp_path / "nope.json")
 
 
@@ -346,7 +346,7 @@ def _npy(tmp_path, array, name="rates.npy"):
         (lambda d: [[0] * 4, 7, [0] * 4, [0] * 4], r"flow_matrix\[1\]", "expected a row of 4 rates, got 7"),
         (lambda d: {"a": 1}, "flow_matrix", "expected 4 rows of 4 rates, or a .npy/.csv file name"),
         (lambda d: "rates.txt", "flow_matrix", "side file must end in .npy or .csv"),
-        (lambda d: "nope.npy", "flow_matrix", "cannot read flow matrix file .*nope.npy': no such file"),
+        (lambda d: "nope.npy", "flow_matrix", "cannot read the flow matrix file .*nope.npy': no such file"),
         (lambda d: _npy(d, np.eye(4)), r"flow_matrix\[0\]\[0\] \(in rates.npy\)", "itself must be 0, got 1.0"),
         (lambda d: _npy(d, -np.ones((4, 4))), r"flow_matrix\[0\]\[0\] \(in rates.npy\)", "itself must be 0"),
         (lambda d: _npy(d, np.zeros((3, 3))), r"flow_matrix \(in rates.npy\)", r"4 x 4 matrix, got shape \(3, 3\)"),
@@ -406,7 +406,9 @@ def test_a_side_file_of_the_largest_size_allowed_is_read(tmp_path):
 def test_flow_matrix_directory_is_refused(tmp_path):
     (tmp_path / "rates.npy").mkdir()
     path = write(tmp_path, _dense_doc("rates.npy"))
-    with pytest.raises(InstanceError, match=rf"^{path}: flow_matrix: cannot read flow matrix file: .* is a directory"):
+    with pytest.raises(
+        InstanceError, match=rf"^{path}: flow_matrix: cannot read the flow matrix file .*: it is a directory"
+    ):
         read_instance(path)
 
 

@@ -86,7 +86,7 @@ def add_instance_options(p: argparse.ArgumentParser) -> None:
         "--format",
         choices=("auto", "json", "ocst"),
         default="auto",
-        help="input format (default: by extension, .json is JSON, anything else OCST)",
+        help="input format (default auto: by the content, a JSON object or an OCST file's node count)",
     )
     g.add_argument("--tree", metavar="TREE", help="initial tree (JSON with 'edges'); default: random with --seed")
     g.add_argument(
@@ -103,8 +103,10 @@ def load_instance(args: argparse.Namespace) -> Instance:
     """
     path = Path(args.file)
     fmt = args.format
-    if fmt == "auto":
-        fmt = "json" if path.suffix.lower() == ".json" else "ocst"
+    if fmt == "auto":  # by the content: a JSON object or an OCST node count (the extension breaks a tie)
+        from ...core.instance.formats import detect_format
+
+        fmt = detect_format(path)
     seed = 0 if getattr(args, "seed", None) is None else args.seed
     if fmt == "json":
         for opt in ("tree", "hmax", "budget"):

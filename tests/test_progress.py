@@ -288,10 +288,10 @@ def test_the_progress_line_shows_on_a_terminal(medium_instance, tmp_path):
     draws = [part for part in err.split("\r") if part.strip()]
     assert len(draws) >= 3, err  # the line is redrawn in place: carriage returns, several draws
     assert all(part.startswith("solve ") for part in draws), err
-    assert any("| final check | best" in part for part in draws), err
+    assert any("| final check: " in part and "| best" in part for part in draws), err
     assert all(len(part) <= 99 for part in draws), err  # never wraps on a 100-column terminal
     assert "\n" not in err and err.rstrip("\r").split("\r")[-1].strip() == ""  # one line, cleared at the end
-    assert "\r" not in out and "final check" not in out and out.startswith("instance ")
+    assert "\r" not in out and "| final check" not in out and out.startswith("instance ")
     assert json.loads(out_file.read_text())["method"] == "milp"
 
 

@@ -59,7 +59,8 @@ def test_the_sample_output_is_what_the_first_command_prints():
     assert script.mask(script.readme_block(README)) == script.mask(printed)
     # the time line says what it measures, and only its numbers are masked
     time_line = next(line for line in printed.split("\n") if line.startswith("time "))
-    assert re.fullmatch(r"time\s+\d+\.\d\d s \(whole command; solve \d+\.\d\d s\)", time_line), time_line
+    pattern = r"time\s+\d+\.\d\d s \(whole command; solve \d+\.\d\d s, of which the final check \d+\.\d\d s\)"
+    assert re.fullmatch(pattern, time_line), time_line
     assert script.TIME_MASK in script.mask(time_line) and script.mask("traffic   2.85 s") == "traffic   2.85 s"
 
 

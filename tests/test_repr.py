@@ -45,10 +45,10 @@ def test_solution_str_says_status_traffic_bound_gap_and_moves(paper):
     assert facts["status"] == f"{sol.status} ({sol.termination})" == "optimal (proven)"
     assert (
         facts["traffic"]
-        == f"{sol.initial_objective:.6g} -> {sol.objective:.6g} (35.1% less)"
-        == ("2.85 -> 1.85 (35.1% less)")
+        == f"{sol.initial_objective:.6g} -> {sol.objective:.6g}  (reduction 35.09%)"
+        == ("2.85 -> 1.85  (reduction 35.09%)")
     )
-    assert facts["bound"] == f"{sol.lower_bound:.6g}, gap 0%"
+    assert facts["bound"].startswith(f"{sol.lower_bound:.6g}  (gap 0.00%, from the search's proof; ")
     ev = sol.evaluation
     each = ", ".join(f"{ev.instance.nodes[v]} ({hops(ev.movement[v])})" for v in ev.moving_order)
     assert facts["moves"] == f"{len(ev.moving_order)} nodes, {ev.total_hops} hops: {each}"
@@ -112,14 +112,14 @@ def test_instance_str_names_root_budgets_limits_and_flows(paper):
 
 
 def test_evaluation_str_lists_the_broken_limits(paper, paper_final):
-    assert str(paper_final).splitlines()[1:3] == ["  traffic  2.85 -> 1.85 (35.1% less)", "  limits   feasible"]
+    assert str(paper_final).splitlines()[1:3] == ["  traffic  2.85 -> 1.85  (reduction 35.09%)", "  limits   feasible"]
     tight = paper.with_budgets({"E": 1}).with_limits(max_total_hops=2)
     ev = evaluate(tight, paper_final.parent)
     assert not ev.feasible
     line = next(x for x in str(ev).splitlines() if x.startswith("  limits"))
     assert line.startswith("  limits   infeasible: ") and ev.violations[0].describe() in line
     unchanged = evaluate(paper, paper.initial_parent(paper.root_index()))
-    assert "traffic  2.85 -> 2.85 (unchanged)" in str(unchanged) and "moves    no node moves" in str(unchanged)
+    assert "traffic  2.85 -> 2.85  (reduction 0.00%)" in str(unchanged) and "moves    no node moves" in str(unchanged)
 
 
 def test_plan_str_lists_the_first_rounds(paper_final):
@@ -142,7 +142,7 @@ def test_html_has_a_table_and_the_trees_as_svg_for_small_solutions(paper, paper_
     for obj in (sol, plan):
         html = obj._repr_html_()
         assert html.count("<table") == 1 and "<svg" in html and "<?xml" not in html
-        assert "2.85 -&gt; 1.85 (35.1% less)" in html
+        assert "2.85 -&gt; 1.85  (reduction 35.09%)" in html
         assert len(html) < 100_000
         assert "initial tree Gi" in html and "edge width" in html  # the picture's text stays text
     for obj in (paper, paper_final):

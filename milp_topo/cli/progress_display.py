@@ -25,7 +25,14 @@ from ..core.contract import progress
 from ..core.contract.progress import ProgressState
 from ..registry import METHODS
 
-__all__ = ["add_progress_options", "verbose_options", "showing_progress", "format_state", "ProgressLine"]
+__all__ = [
+    "add_progress_options",
+    "verbose_options",
+    "showing_progress",
+    "format_state",
+    "ProgressLine",
+    "progress_label",
+]
 
 
 def add_progress_options(p: argparse.ArgumentParser) -> None:
@@ -52,6 +59,33 @@ def verbose_options(args: argparse.Namespace, method: str, options: dict[str, An
     if getattr(args, "verbose", False) and spec is not None and "tee" in spec.options:
         return {"tee": True, **options}
     return options
+
+
+def progress_label(command: str, instance: Any, options: dict[str, Any]) -> str:
+    """The progress line's label: the command and what slows it that the user asked for.
+
+    A second stage (``--fewest-hops``) and the section-9 limits (a team budget,
+    degree limits) can make a solve far slower than without them; the line says
+    they are in force, so that a long wait is not a silent one.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as S
+    >>> progress_label("solve", S(max_total_hops=100, has_degree_limits=False), {"fewest_hops": True})
+    'solve (--fewest-hops, team budget 100 hops)'
+    >>> progress_label("solve", S(max_total_hops=None, has_degree_limits=True), {})
+    'solve (degree limits)'
+    >>> progress_label("solve", S(max_total_hops=None, has_degree_limits=False), {})
+    'solve'
+    """
+    applied = []
+    if options.get("fewest_hops"):
+        applied.append("--fewest-hops")
+    if getattr(instance, "max_total_hops", None) is not None:
+        applied.append(f"team budget {instance.max_total_hops} hops")
+    if getattr(instance, "has_degree_limits", False):
+        applied.append("degree limits")
+    return f"{command} ({', '.join(applied)})" if applied else command
 
 
 def _number(x: float) -> str:

@@ -25,6 +25,7 @@ from typing import Any
 __all__ = [
     "number",
     "percent",
+    "percent2",
     "hops",
     "few",
     "html_table",
@@ -36,7 +37,6 @@ __all__ = [
     "html_block",
     "instance_rows",
     "evaluation_rows",
-    "solution_rows",
     "title_of",
 ]
 
@@ -76,6 +76,21 @@ def percent(fraction: float) -> str:
     if math.isinf(fraction):
         return "inf"
     return f"{100 * fraction:.3g}%"
+
+
+def percent2(fraction: float | None) -> str:
+    """A fraction as a percentage with two decimals (``-`` for none): gaps and reductions.
+
+    Examples
+    --------
+    >>> percent2(0.350877), percent2(3.9e-16), percent2(float("nan")), percent2(float("inf"))
+    ('35.09%', '0.00%', '-', 'inf')
+    """
+    if fraction is None or math.isnan(fraction):
+        return "-"
+    if math.isinf(fraction):
+        return "inf" if fraction > 0 else "-inf"
+    return f"{100 * fraction:.2f}%"
 
 
 def hops(count: int) -> str:
@@ -169,18 +184,15 @@ def html_block(title: str, rows: Sequence[tuple[str, str]], figure: str = "") ->
 
 # ------------------------------------------------------- what each object says
 def traffic_change(initial: float, final: float) -> str:
-    """``initial -> final`` and the reduction.
+    """``initial -> final  (reduction x%)``, the reduction with two decimals (:func:`percent2`).
 
     Examples
     --------
     >>> traffic_change(2.85, 1.85), traffic_change(2.0, 2.0), traffic_change(0.0, 0.0)
-    ('2.85 -> 1.85 (35.1% less)', '2 -> 2 (unchanged)', '0 -> 0 (unchanged)')
+    ('2.85 -> 1.85  (reduction 35.09%)', '2 -> 2  (reduction 0.00%)', '0 -> 0  (reduction 0.00%)')
     """
-    if final == initial:
-        return f"{number(initial)} -> {number(final)} (unchanged)"
-    if initial > 0 and final < initial:
-        return f"{number(initial)} -> {number(final)} ({percent(1 - final / initial)} less)"
-    return f"{number(initial)} -> {number(final)}"
+    reduction = 0.0 if initial == 0 else 1.0 - final / initial
+    return f"{number(initial)} -> {number(final)}  (reduction {percent2(reduction)})"
 
 
 def moves_text(ev: Any, *, limit: int = 5) -> str:
@@ -241,22 +253,6 @@ def evaluation_rows(ev: Any) -> list[tuple[str, str]]:
         ("limits", violations_text(ev)),
         ("moves", moves_text(ev)),
     ]
-
-
-def solution_rows(sol: Any) -> list[tuple[str, str]]:
-    """What :class:`~milp_topo.core.contract.solution.Solution` says: status, traffic, bound and gap, moves."""
-    rows = [("status", f"{sol.status} ({sol.termination})")]
-    if sol.has_tree:
-        ev = sol.evaluation
-        rows.append(("traffic", traffic_change(sol.initial_objective, sol.objective)))
-        rows.append(("bound", f"{number(sol.lower_bound)}, gap {percent(sol.gap)}"))
-        if not ev.feasible:
-            rows.append(("limits", violations_text(ev)))
-        rows.append(("moves", moves_text(ev)))
-    else:
-        rows.append(("traffic", f"initial {number(sol.initial_objective)}, no final tree"))
-        rows.append(("reason", str(sol.reason)))
-    return rows  # no wall time: the same solve prints the same lines (notebooks store them)
 
 
 def title_of(kind: str, inst: Any, *, root: Any = None) -> str:

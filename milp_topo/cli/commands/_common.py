@@ -12,14 +12,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ...core.contract.solution import Solution, Status, Termination
 from ...core.instance.files import load_json
 from ...core.instance.instance import Instance, read_ocst, read_tree
 from ...dispatch import check_time_limit
 from ...errors import InstanceError, OptionError
-from ...present.tables import text_table
+from ...present.words import BOUND_TEXT, TERMINATION_TEXT, status_text
 from ...registry import METHODS, Option, method_spec
 from ..outputs import Output, check_outputs, instance_files, write_output, write_stdout
+from ..solution_text import format_solution
 
 __all__ = [
     "check_output",
@@ -37,6 +37,8 @@ __all__ = [
     "emit",
     "format_solution",
     "status_text",
+    "BOUND_TEXT",
+    "TERMINATION_TEXT",
     "command_seconds",
     "time_limit_type",
 ]
@@ -250,150 +252,10 @@ def emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
     write_stdout((blob if args.json else text) + "\n")
 
 
-def _pct(x: float) -> str:
-    return f"{100 * x:.2f}%"
-
-
-#: What each :class:`~milp_topo.core.contract.result.Termination` means, in the words the text report prints.
-TERMINATION_TEXT: dict[Termination, str] = {
-    Termination.PROVEN: "the search finished",
-    Termination.COMPLETED: "the method ran to its end",
-    Termination.TIME_LIMIT: "the method stopped on its time limit",
-    Termination.NODE_LIMIT: "the method stopped on its node or memory allowance",
-    Termination.INTERRUPTED: "the method was interrupted",
-}
-
-#: The bound sources (``bound_source`` in the JSON) by name, for the status line of a tree a bound proves optimal.
-BOUND_TEXT: dict[str, str] = {
-    "max_spanning_tree": "the spanning-tree bound",
-    "distance": "the distance bound",
-    "budget_aware": "the budget-aware bound",
-    "split": "the split bound",
-    "gomory_hu": "the Gomory-Hu value",
-    "placement_split": "the placement-split bound",
-    "method": "the method's own bound",
-}
-
-
-def status_text(sol: Solution) -> str:
-    """The status line: the :class:`Status`, then why (the :class:`Termination`, or the bound that proves the tree).
-
-    A tree a valid bound proves optimal (``info["optimal_by"] == "bound"``) names
-    that bound and how the method stopped (:data:`TERMINATION_TEXT`; for
-    ``evaluate``, which runs no method, the bound alone); anything else prints its
-    status and its termination word, as the JSON has them.
-
-    Examples
-    --------
-    >>> from types import SimpleNamespace as S
-    >>> status_text(S(method="milp", status=Status.OPTIMAL, termination=Termination.PROVEN, info={}))
-    'optimal (proven)'
-    >>> status_text(S(method="milp", status=Status.OPTIMAL, termination=Termination.TIME_LIMIT,
-    ...               info={"optimal_by": "bound", "bound_source": "budget_aware"}))
-    'optimal (proven by the budget-aware bound; the method stopped on its time limit)'
-    >>> status_text(S(method="milp", status=Status.FEASIBLE, termination=Termination.TIME_LIMIT, info={}))
-    'feasible (time_limit)'
-    """
-    if sol.status == Status.OPTIMAL and sol.info.get("optimal_by") == "bound":
-        source = sol.info.get("bound_source", "")
-        bound = BOUND_TEXT.get(source, f"the bound {source}" if source else "a valid bound")
-        if sol.method == "evaluate":  # a given tree: no method ran
-            return f"{sol.status} (proven by {bound})"
-        return f"{sol.status} (proven by {bound}; {TERMINATION_TEXT[sol.termination]})"
-    return f"{sol.status} ({sol.termination})"
-
-
-def _time_text(sol: Solution, total_seconds: float | None) -> str:
-    """The ``time`` line: the whole command's wall time and the solve's part, or the solve's alone."""
-    part = "check and bounds" if sol.method == "evaluate" else "solve"
-    if total_seconds is None:
-        return f"{sol.solve_seconds:.2f} s ({part})"
-    return f"{total_seconds:.2f} s (whole command; {part} {sol.solve_seconds:.2f} s)"
-
-
 def command_seconds(args: argparse.Namespace) -> float | None:
     """Wall time of the command so far (from :func:`milp_topo.cli.main.main`'s start), ``None`` outside it."""
     started = getattr(args, "started", None)
     return None if started is None else time.perf_counter() - started
-
-
-def format_solution(
-    sol: Solution, *, title: str = "", total_seconds: float | None = None, cutoff: float | None = None
-) -> str:
-    """The short human report: a summary table and the moving nodes.
-
-    ``cutoff`` (the caller's ``--cutoff``) adds a ``cutoff`` line when the method
-    proved that no tree is cheaper than it (``info["cut_off"]``).
-
-    ``total_seconds`` (the whole command's wall time, :func:`command_seconds`) is
-    printed on the ``time`` line with the solve's part of it
-    (:attr:`~milp_topo.core.contract.solution.Solution.solve_seconds`); without it, the
-    solve's time alone.
-    """
-    inst = sol.instance
-    lines = []
-    if title:
-        lines.append(title)
-    if not sol.has_tree:
-        rows = [
-            ("instance", f"{inst.name} ({inst.n} nodes, root {sol.root})"),
-            ("method", sol.method),
-            ("status", status_text(sol)),
-            ("reason", sol.reason or ""),
-            ("time", _time_text(sol, total_seconds)),
-        ]
-        width = max(len(k) for k, _ in rows)
-        return "\n".join(lines + [f"{k:<{width}}  {v}" for k, v in rows])
-    rows = [
-        ("instance", f"{inst.name} ({inst.n} nodes, root {sol.root})"),
-        ("method", sol.method),
-        ("status", status_text(sol)),
-        ("traffic", f"{sol.initial_objective:.6g} -> {sol.objective:.6g}  (reduction {_pct(sol.reduction)})"),
-        (
-            "bound",
-            f"{sol.lower_bound:.6g}  (gap {_pct(sol.gap)}; {sol.info.get('bound_source', 'bound')}; "
-            + (
-                f"unconstrained optimum {sol.unconstrained_optimum:.6g})"
-                if math.isfinite(sol.unconstrained_optimum)
-                else "unconstrained optimum not computed: not needed, or no time for it)"
-            ),
-        ),
-        ("time", _time_text(sol, total_seconds)),
-    ]
-    if sol.info.get("cut_off") and cutoff is not None:
-        rows.insert(3, ("cutoff", f"no tree cheaper than the cutoff {cutoff:.6g} (proven)"))
-    width = max(len(k) for k, _ in rows)
-    lines += [f"{k:<{width}}  {v}" for k, v in rows]
-    moves = sol.evaluation.moves()
-    lines.append("")
-    if not moves:
-        lines.append("no node moves")
-    else:
-        lines.append(f"moving nodes ({len(moves)}, {sol.evaluation.total_hops} hops):")
-        header = ("node", "anchor", "anchor label", "from label", "desired label", "hops", "budget")
-        body = [
-            (
-                str(m["node"]),
-                str(m["anchor"]),
-                m["anchor_label"],
-                m["initial_label"],
-                m["desired_label"],
-                str(m["hops"]),
-                _budget_text(inst.budgets[inst.resolve(m["node"])]),
-            )
-            for m in moves
-        ]
-        lines += text_table(header, body)
-    if sol.evaluation.violations:
-        lines.append("")
-        lines.append("limit violations:")
-        for v in sol.evaluation.violations:
-            lines.append(f"  {v.describe()}")
-    return "\n".join(lines)
-
-
-def _budget_text(b: int | None) -> str:
-    return "unlimited" if b is None else str(b)
 
 
 # Option kinds with a command-line form; "mapping" and "any" options are for the Python API only.

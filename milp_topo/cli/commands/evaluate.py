@@ -7,16 +7,24 @@ used) and the status by the same rule: `optimal` when the bound meets the tree's
 cost (termination completed, optimal_by bound), `feasible` when a gap is left,
 `infeasible` when the tree breaks a limit (each violating node is listed with its
 hops and budget).
+
+evaluate computes bounds; it runs no search.  A tree that `solve` proved optimal
+by its search (the MILP, the branch-and-bound) may be left with a gap here, when
+no bound of the cascade reaches its cost: the report then says so in a `note`
+(and names the proof the tree file claims, for `solve --json` output), and
+`milp-topo solve FILE` or `milp-topo certify FILE` proves it again.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 
 from ...core.bounds.cascade import reported_bound
 from ...core.contract.result import Deadline
 from ...core.contract.solution import Solution, Status, Termination, settle
+from ...core.instance.files import load_json
 from ...core.instance.instance import InstanceError, read_tree
 from ...core.tree.evaluate import evaluate
 from ._common import (
@@ -85,5 +93,29 @@ def run(args: argparse.Namespace) -> int:
             solve_seconds=time.perf_counter() - t0,
             info=info,
         )
-    emit(args, sol.to_dict(), format_solution(sol, total_seconds=command_seconds(args)))
+    note = _why_not_proven(sol, args.tree_file)
+    if note:
+        sol.info["note"] = note
+    extra = [("note", note)] if note else []
+    emit(args, sol.to_dict(), format_solution(sol, total_seconds=command_seconds(args), extra_rows=extra))
     return 0
+
+
+def _why_not_proven(sol: Solution, tree_file: str) -> str | None:
+    """Why a feasible tree with a gap is not called optimal here, and what would prove it (``None`` otherwise).
+
+    A tree file written by ``solve --json`` says how it was proven; a search's
+    proof (termination ``proven``) is not a bound, and evaluate does not run one.
+    """
+    if sol.status != Status.FEASIBLE:
+        return None
+    gap = f"the valid bounds evaluate computes leave a gap of {100 * sol.gap:.2f}%"
+    claim = ""
+    with contextlib.suppress(Exception):  # the tree file was read already; its claims are only a hint
+        doc = load_json(tree_file, "tree")
+        if isinstance(doc, dict) and doc.get("status") == "optimal" and doc.get("termination") == "proven":
+            claim = f"the tree file says optimal, proven by the search of {doc.get('method', 'a method')}; "
+    return (
+        f"{claim}{gap} (evaluate runs no search: `milp-topo solve` or `milp-topo certify` on this instance "
+        "proves a tree optimal by search)"
+    )

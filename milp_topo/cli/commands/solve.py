@@ -19,7 +19,7 @@ import contextlib
 
 from ...dispatch import solve
 from ...registry import METHODS
-from ..progress_display import add_progress_options, showing_progress, verbose_options
+from ..progress_display import add_progress_options, progress_label, showing_progress, verbose_options
 from ._common import (
     add_instance_options,
     add_limit_options,
@@ -71,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     check_output(args)  # -o against the instance, its side files and the tree file, before any solve
     options = verbose_options(args, args.method, method_options(args, args.method))
     with contextlib.ExitStack() as stack:
-        stack.enter_context(showing_progress(args, label="solve", log=bool(options.get("tee"))))
+        label = progress_label("solve", instance, options)
+        stack.enter_context(showing_progress(args, label=label, log=bool(options.get("tee"))))
         executor, workers = root_executor(args, stack, instance.n)
         sol = solve(
             instance,

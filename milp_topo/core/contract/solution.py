@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -128,7 +129,12 @@ class Solution:
         """JSON-able summary; node ids are the user's (object keys as strings).
 
         Without a tree, ``objective``, ``gap`` and the tree fields are ``null``
-        and ``reason`` says why.
+        and ``reason`` says why.  A number that is not finite is ``null`` (JSON
+        has no infinity): ``lower_bound`` when no valid bound is known (``-inf``;
+        the text report says ``bound none``) or, without a tree, when the
+        search proved that none exists (``inf``: the status and termination say
+        so); ``gap`` without a finite bound; ``unconstrained_optimum`` when the
+        Gomory-Hu value was not computed.
         """
         ev = self.evaluation
         tree = ev is not None
@@ -141,9 +147,9 @@ class Solution:
             "n": self.instance.n,
             "objective": self.objective if tree else None,
             "initial_objective": self.initial_objective,
-            "lower_bound": self.lower_bound if tree or math.isfinite(self.lower_bound) else None,
-            "gap": self.gap if tree else None,
-            "unconstrained_optimum": self.unconstrained_optimum,
+            "lower_bound": _finite_or_none(self.lower_bound),
+            "gap": _finite_or_none(self.gap) if tree else None,
+            "unconstrained_optimum": _finite_or_none(self.unconstrained_optimum),
             "reduction": self.reduction if tree else None,
             "feasible": ev.feasible if tree else False,
             "moved_nodes": len(ev.moving_order) if tree else None,
@@ -211,22 +217,26 @@ class Solution:
 
         Examples
         --------
+        The status, traffic and bound lines are the command line's, word for word
+        (:mod:`milp_topo.present.words`).
+
         >>> from milp_topo import read_instance, solve
         >>> text = str(solve(read_instance("instances/paper_example.json"), method="bnb"))
-        >>> for line in text.splitlines()[:4]:
+        >>> for line in text.splitlines()[:3]:
         ...     print(line)
         Solution by bnb for paper-example (n = 6, root A)
           status   optimal (proven)
-          traffic  2.85 -> 1.85 (35.1% less)
-          bound    1.85, gap 0%
+          traffic  2.85 -> 1.85  (reduction 35.09%)
         """
-        from ...present.text import solution_rows, text_block, title_of
+        from ...present.text import text_block, title_of
+        from ...present.words import solution_rows
 
         return text_block(title_of(f"Solution by {self.method}", self.instance, root=self.root), solution_rows(self))
 
     def _repr_html_(self) -> str:
         """Jupyter's display: a small table, and ``Gi`` and ``Gf`` as SVG up to 60 nodes."""
-        from ...present.text import MAX_DRAWN_NODES, figure_svg, html_block, note, solution_rows, title_of
+        from ...present.text import MAX_DRAWN_NODES, figure_svg, html_block, note, title_of
+        from ...present.words import solution_rows
 
         figure = ""
         if self.has_tree:
@@ -238,6 +248,11 @@ class Solution:
                 figure = note(f"trees not drawn: {self.instance.n} nodes (more than {MAX_DRAWN_NODES})")
         title = title_of(f"Solution by {self.method}", self.instance, root=self.root)
         return html_block(title, solution_rows(self), figure)
+
+
+def _finite_or_none(value: float) -> float | None:
+    """``value``, or ``None`` (JSON's ``null``) when it is infinite or ``nan``."""
+    return float(value) if math.isfinite(value) else None
 
 
 def _jsonable(value: Any) -> Any:
@@ -310,11 +325,17 @@ def settle(
     Every path that makes a solved result (:func:`finalize`, its no-tree case and
     ``root="best"`` in :func:`milp_topo.solve`) goes through here.  With a tree,
     ``bound`` (the best valid bound known) is clipped to the cost, and a proven
-    search makes it the cost; a tree that a bound alone proves optimal gets
-    ``info["optimal_by"] = "bound"``.  Without a tree, a proven search makes the
-    bound ``inf`` (no tree exists).
+    search makes it the cost.  ``optimal_by`` is set here alone, by one scheme
+    for every method: ``info["optimal_by"] = "bound"`` on an optimal tree that a
+    valid bound proves (the bound named by ``info["bound_source"]``): a tree whose
+    cost the bound meets, whatever the method and its termination, or a proven
+    one whose method says a bound proved it (any ``optimal_by`` it put in
+    ``info``, such as ``milp``'s proof by the cascade before any model).  A tree
+    the method's own search proved has none, and neither has an unproven result.
+    Without a tree, a proven search makes the bound ``inf`` (no tree exists).
     """
     info = dict(info)
+    by_bound = info.pop("optimal_by", None) is not None  # the method's word: a bound proved its tree
     has_tree = evaluation is not None
     objective = evaluation.cost if has_tree else math.inf
     proven = termination == Termination.PROVEN
@@ -323,8 +344,8 @@ def settle(
     elif proven:
         bound = math.inf
     status = decide_status(has_tree=has_tree, termination=termination, objective=objective, bound=bound)
-    if status == Status.OPTIMAL and not proven:
-        # A valid bound (the method's or Gomory-Hu's) meets the tree's cost: the
+    if status == Status.OPTIMAL and (not proven or by_bound):
+        # A valid bound (the method's or the cascade's) meets the tree's cost: the
         # tree is optimal whatever the method, heuristics included.
         info["optimal_by"] = "bound"
     return Solution(
@@ -357,7 +378,14 @@ def finalize(
     strongest valid bound that fits ``deadline``
     (:func:`~milp_topo.core.bounds.cascade.reported_bound`: budget-aware,
     Gomory-Hu, or the cheap spanning-tree bound; ``info["bound_source"]`` names
-    it), clipped to the objective.  The status is :func:`decide_status`'s
+    it), clipped to the objective.  No final bound is spent on a tree the method
+    has proved (termination ``proven``, or its own bound meets the cost): the
+    method's proof is reused as it is, and ``bound_source`` names it (``proof``,
+    the bound the method says proved it, or ``method``).
+
+    ``seconds`` is the method's time; the solution's ``solve_seconds`` adds this
+    final check's (the evaluator, the cost-neutral pass and the bound), which
+    ``info["final_check_seconds"]`` gives alone.  The status is :func:`decide_status`'s
     (through :func:`settle`): ``proven`` makes the bound the objective (status
     ``optimal``); so does any result whose cost a valid bound meets
     (``info["optimal_by"] = "bound"``), heuristics included.
@@ -372,22 +400,29 @@ def finalize(
         If there is no tree and no reason, the tree is infeasible, or the
         method's own objective disagrees with the evaluator's cost.
     """
+    checked_from = time.perf_counter()
     own = raw.bound if raw.bound is not None else -math.inf
     info = dict(raw.info)
-    progress.update("final check")
+    named = info.get("optimal_by")  # a method that says a bound proved its tree names it (milp: the bound's source)
+    progress.update("final check: the evaluator")
     if raw.parent is None:
         if not raw.reason:
             raise SolverBug(f"method {method!r} returned no tree and no reason")
         if root is None:
             raise SolverBug(f"method {method!r} returned no tree; the solution layer needs the root")
-        valid = reported_bound(instance, int(root), deadline=deadline)
+        if raw.termination == Termination.PROVEN:  # no tree exists: the bound is inf, nothing to compute
+            valid = _no_cascade(instance)
+        else:
+            progress.update("final check: the bound")
+            valid = reported_bound(instance, int(root), deadline=deadline)
+        info["final_check_seconds"] = time.perf_counter() - checked_from
         return settle(
             method=method,
             termination=raw.termination,
             evaluation=None,
             bound=max(valid.value, own),
             unconstrained_optimum=_unconstrained(valid),
-            seconds=seconds,
+            seconds=seconds + info["final_check_seconds"],
             info=info,
             problem=instance,
             root_index=int(root),
@@ -403,25 +438,42 @@ def finalize(
             raise SolverBug(f"method {method!r} reports objective {raw.objective!r}, the evaluator finds {ev.cost!r}")
     # No robot moves for nothing: put back every move that changes neither the traffic nor
     # feasibility (core/tree/neutral.py), whichever method found the tree.
+    progress.update("final check: the cost-neutral pass")
     kept, info["neutral"] = undo_neutral_moves(instance, ev.parent, ev.root_index, deadline=deadline)
     if info["neutral"].get("undone"):
         ev = evaluate(instance, kept)
-    # The costly gap-only bounds run only while the tree is unproven (proven: nothing to narrow).
+    # A tree the method proved (its search, or its own bound meeting the cost) needs no final
+    # bound: the proof is reused, the cascade not run again (at n = 200 it can cost seconds).
     proven = raw.termination == Termination.PROVEN or bound_meets(own, ev.cost)
-    valid = reported_bound(instance, ev.root_index, deadline=deadline, target=-math.inf if proven else ev.cost)
+    if proven:
+        valid = _no_cascade(instance)
+    else:
+        progress.update("final check: the bound")
+        valid = reported_bound(instance, ev.root_index, deadline=deadline, target=ev.cost)
     if raw.termination == Termination.PROVEN:
-        info["bound_source"] = "proof"
+        info["bound_source"] = named if named not in (None, "bound") else "proof"
     else:
         info["bound_source"] = valid.source if valid.value >= own else "method"
+    info["final_check_seconds"] = time.perf_counter() - checked_from
     return settle(
         method=method,
         termination=raw.termination,
         evaluation=ev,
         bound=max(valid.value, own),
         unconstrained_optimum=_unconstrained(valid),
-        seconds=seconds,
+        seconds=seconds + info["final_check_seconds"],
         info=info,
     )
+
+
+def _no_cascade(instance: Instance) -> LowerBound:
+    """No bound computed (the method's proof settles the tree), with the Gomory-Hu value when it is known.
+
+    The unconstrained optimum is reported whenever some caller already computed
+    it on this instance (kept in its memo); it is never computed for this alone.
+    """
+    known = instance.memo.gomory_hu
+    return LowerBound(-math.inf, "none", None if known is None else float(known.cost))
 
 
 def _unconstrained(bound: LowerBound) -> float:

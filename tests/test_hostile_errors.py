@@ -28,7 +28,7 @@ EXAMPLES = [
     NoTreeError("no tree to plan"),
     ResultsLocked(Path("r.csv"), "pid 7"),
     SolverBug("the evaluator disagrees"),
-    NoTreeAtOptimum("no feasible tree has traffic 1.5"),
+    NoTreeAtOptimum("fewest hops: no feasible tree has traffic within 1e-09 of 2.0"),
     InstanceError("inst.json", "<file>", "cannot read the instance: no such file"),
 ]
 

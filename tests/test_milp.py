@@ -311,6 +311,29 @@ def test_memory_estimate_grows_with_the_model():
     assert rows[0][0] < rows[1][0] and estimated_bytes(rows[0][1]) < estimated_bytes(rows[1][1])
 
 
+def test_the_build_estimate_is_the_rate_of_the_path_that_runs(monkeypatch):
+    """Issue 29 item 2: the direct path's model is not refused at the Pyomo path's build rate."""
+    import dataclasses
+
+    from milp_topo.core.contract.result import Deadline
+    from milp_topo.exact.milp import estimate
+    from milp_topo.exact.milp.formulations import FORMULATIONS
+    from milp_topo.exact.milp.presolve import reduce
+
+    inst = make_instance("teams", 100, seed=0, hmax=3)
+    red = reduce(inst.normalized, inst.root_index())
+    rows, _ = FORMULATIONS["anchor"].estimate_size(red)
+    assert estimate.rates_of("anchor") is estimate.DIRECT and estimate.rates_of("ancestor") is estimate.PYOMO
+    # a limit the direct path's build fits and the Pyomo path's would not
+    seconds = rows / (0.5 * (estimate.DIRECT.rows_per_cpu_second + estimate.PYOMO.rows_per_cpu_second))
+    limit = seconds / estimate.BUILD_TIME_SHARE
+    assert estimate.misfit(red, "anchor", Deadline.after(limit), None, cpu_share=1.0) is None
+    as_pyomo = dataclasses.replace(FORMULATIONS["anchor"], assemble=None)
+    monkeypatch.setitem(FORMULATIONS, "anchor", as_pyomo)
+    why = estimate.misfit(red, "anchor", Deadline.after(limit), None, cpu_share=1.0)
+    assert why is not None and why.kind == "time"
+
+
 def test_every_stage_is_timed_and_the_time_limit_covers_them():
     inst = paper_instance(20, 0, 3)
     sol = solve(inst, method="milp", time_limit=60.0, shortcut=False, start="heuristic")

@@ -44,6 +44,7 @@ from .result import BOUND_RTOL, MissionResult, replay
 
 __all__ = ["POLICIES", "POLICY_OPTIONS", "run_mission", "RTOL"]
 
+#: The policies of :func:`run_mission`, by name.
 POLICIES = ("myopic", "reserve", "lookahead", "exact")
 #: The one rule for policy options: each applies to these policies only (``method`` and the
 #: method's own options to every policy that solves phases; ``exact`` enumerates).

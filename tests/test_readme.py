@@ -65,7 +65,7 @@ def test_the_sample_output_is_what_the_first_command_prints():
 
 
 def test_the_mask_hides_only_seconds():
-    """Every digit of the sample changes the masked text, but the two numbers of seconds on the time line.
+    """Every digit of the sample changes the masked text, but the three numbers of seconds on the time line.
 
     The seconds are found here from the time line's own format, not by the mask's
     pattern: a mask hiding every number (the traffic, the labels, the hops) fails.
@@ -75,9 +75,11 @@ def test_the_mask_hides_only_seconds():
     assert script.mask(block.replace("optimal", "feasible")) != script.mask(block)
     at = block.index("\ntime ") + 1
     line = block[at : block.index("\n", at)]
-    m = re.fullmatch(r"time\s+(\d+\.\d\d) s \(whole command; solve (\d+\.\d\d) s\)", line)
+    m = re.fullmatch(
+        r"time\s+(\d+\.\d\d) s \(whole command; solve (\d+\.\d\d) s, of which the final check (\d+\.\d\d) s\)", line
+    )
     assert m, line
-    seconds = {at + k for g in (1, 2) for k in range(m.start(g), m.end(g)) if line[k].isdigit()}
+    seconds = {at + k for g in (1, 2, 3) for k in range(m.start(g), m.end(g)) if line[k].isdigit()}
     digits = [k for k, c in enumerate(block) if c.isdigit()]
     assert len(digits) > 30 and seconds <= set(digits)
     for k in digits:

@@ -174,10 +174,12 @@ _EXTERNAL = (
     "matplotlib",
     "networkx",
     "numpy",
+    "os",
     "pandas",
     "pathlib",
     "pyomo",
     "scipy",
+    "threading",
 )
 # Annotations kept as strings (``from __future__ import annotations``, imports only for
 # type checking) keep the short names these packages are imported under.
@@ -224,6 +226,51 @@ def _process_docstring(app, what, name, obj, options, lines) -> None:
     _plain_references(lines)
 
 
+_PROSE_FIRST_LINE = re.compile(r"^[A-Z][a-z]+ [^:`]*:\s")
+
+
+def _attribute_prose(app, what, name, obj, options, lines) -> None:
+    """An attribute's doc comment that opens with prose and a colon is kept as prose.
+
+    napoleon reads the first line of an attribute's (or property's) docstring as ``type: text``;
+    the package's ``#:`` comments are sentences (``Seconds a scheduler has to
+    send its handshake: ...``), whose words before the colon are no type.  Runs
+    before napoleon (priority 400) to keep the lines, and after it to put them back.
+    """
+    if what in ("attribute", "data", "property") and lines and _PROSE_FIRST_LINE.match(lines[0]):
+        _PROSE[name] = list(lines)
+
+
+def _attribute_prose_back(app, what, name, obj, options, lines) -> None:
+    """After napoleon (priority 600): the prose :func:`_attribute_prose` kept, put back as it was written."""
+    if name in _PROSE:
+        lines[:] = _PROSE.pop(name)
+        _plain_references(lines)
+
+
+_PROSE: dict[str, list[str]] = {}
+
+
+def _public_bases(app, name, obj, options, bases) -> None:
+    """A private base class (``_Picklable``) has no page: the ``Bases:`` line names the public ones only."""
+    bases[:] = [b for b in bases if not getattr(b, "__name__", "").startswith("_")] or bases[:0]
+
+
+def _preferred(names: list[str]) -> str | None:
+    """Among documented names of one object, the one users import: the shortest path (``milp_topo.solve``).
+
+    The public API is documented where users import it (``docs/api/public.rst``)
+    and again where it is defined; a reference resolves to the public one when
+    the object is the same (``None`` when two names of equal length remain).
+    """
+    if not names:
+        return None
+    ranked = sorted(names, key=lambda full: full.count("."))
+    if len(ranked) > 1 and ranked[0].count(".") == ranked[1].count("."):
+        return None
+    return ranked[0]
+
+
 def _documented_as(env, target: str, reftype: str) -> str | None:
     """The one documented name that ``target`` means, or ``None`` (none, or more than one).
 
@@ -247,11 +294,35 @@ def _documented_as(env, target: str, reftype: str) -> str | None:
         except (ImportError, AttributeError):
             return None
         same = [full for full in domain.objects if full.endswith("." + name) and _object(full) is obj]
-        return same[0] if len(same) == 1 else None
+        return _preferred(same)
     matches = domain.find_obj(env, None, None, target, reftype, 1)
     if not matches and reftype == "class":  # as Sphinx does: a type alias is documented as data
         matches = domain.find_obj(env, None, None, target, "data", 1)
-    return matches[0][0] if len(matches) == 1 else None
+    if len(matches) > 1:  # one object documented twice (public and defined) is no ambiguity
+        objects = {id(_object(full)) for full, _ in matches}
+        return _preferred([full for full, _ in matches]) if len(objects) == 1 else None
+    return matches[0][0] if matches else None
+
+
+def _one_object_once(find_obj):
+    """Sphinx's ``PythonDomain.find_obj``, where one object documented twice is one match.
+
+    The public API is documented where users import it (``milp_topo.Instance``,
+    ``docs/api/public.rst``) and where it is defined: a short reference
+    (``Instance`` in an annotation) then matches both names of the same class.
+    Such matches are one target, the public name (:func:`_preferred`); matches
+    of different objects stay ambiguous, as Sphinx reports them.
+    """
+
+    def find(self, env, modname, classname, name, type, searchmode=0):  # noqa: A002  (Sphinx's signature)
+        matches = find_obj(self, env, modname, classname, name, type, searchmode)
+        if len(matches) > 1 and len({id(_object(full)) for full, _ in matches}) == 1:
+            best = _preferred([full for full, _ in matches])
+            if best is not None:
+                return [m for m in matches if m[0] == best]
+        return matches
+
+    return find
 
 
 def _object(full: str):
@@ -268,6 +339,20 @@ def _object(full: str):
     return None
 
 
+def _member_of_public(env, node) -> str | None:
+    """A member named in a public class's docstring (``:attr:`root``` in ``milp_topo.Evaluation``).
+
+    The public page documents a class without its members; a member its
+    docstring names is the defining class's (``milp_topo.core.tree.evaluate.Evaluation.root``).
+    """
+    cls = node.get("py:class")
+    if node.get("py:module") != "milp_topo" or not cls or "." in node["reftarget"]:
+        return None
+    obj = getattr(milp_topo, cls.split(".")[0], None)
+    full = f"{getattr(obj, '__module__', '')}.{getattr(obj, '__qualname__', '')}.{node['reftarget']}"
+    return full if full in env.get_domain("py").objects else None
+
+
 def _missing_reference(app, env, node, contnode):
     """Resolve a re-exported or short name of the package (:func:`_documented_as`); else leave it.
 
@@ -278,7 +363,7 @@ def _missing_reference(app, env, node, contnode):
         return None
     if node["reftarget"].startswith("milp_topo.") and isinstance(_object(node["reftarget"]), typing.TypeVar):
         return contnode
-    full = _documented_as(env, node["reftarget"], node["reftype"])
+    full = _documented_as(env, node["reftarget"], node["reftype"]) or _member_of_public(env, node)
     if full is None:
         return None
     entry = env.get_domain("py").objects[full]
@@ -289,5 +374,11 @@ def _missing_reference(app, env, node, contnode):
 
 
 def setup(app):
+    from sphinx.domains.python import PythonDomain
+
+    PythonDomain.find_obj = _one_object_once(PythonDomain.find_obj)
+    app.connect("autodoc-process-docstring", _attribute_prose, priority=400)
     app.connect("autodoc-process-docstring", _process_docstring)
+    app.connect("autodoc-process-docstring", _attribute_prose_back, priority=600)
+    app.connect("autodoc-process-bases", _public_bases)
     app.connect("missing-reference", _missing_reference)

@@ -5,11 +5,17 @@ traffic when each robot may move only a limited number of hops and the network
 stays connected throughout (Navaravong et al.), solved exactly by a Pyomo MILP
 with HiGHS.
 
-The public API: :class:`Instance` and the readers, :func:`evaluate` (the one
-evaluator), :func:`solve` (every method of :data:`METHODS`), :func:`build_model`
-(the MILP, to extend) and :func:`solution_from_model` (a checked solution from a
-model solved by any Pyomo solver).  The layers are described in
-``models/architecture.md``.
+The public API, documented where you import it (``import milp_topo``; the API
+reference's first page): an :class:`Instance` (from :func:`read_instance`,
+:func:`read_ocst`, its final tree from :func:`read_tree`), :func:`solve` (every
+method of :data:`METHODS`) and the :class:`Solution` it returns (its
+:class:`Status` and :class:`Termination`), :func:`evaluate` (the one evaluator,
+its :class:`Evaluation`), :func:`build_model` (the MILP, to extend) and
+:func:`solution_from_model` (a checked solution from a model solved by any Pyomo
+solver), :func:`build_plan` and :func:`simulate` (the reconfiguration plan, a
+:class:`Plan`).  Every error a user's input can cause is a
+:class:`MilpTopoError` (:class:`InstanceError`, :class:`OptionError`).  The
+layers are described in ``models/architecture.md``.
 """
 
 from .errors import InstanceError, MilpTopoError, OptionError, SolverBug

@@ -6,7 +6,7 @@ and exits with status 2.  :class:`SolverBug` is the one exception that is never
 the user's fault: the evaluator contradicted a method.
 
 Every one of them survives pickling (a worker process's error reaches the parent
-as the same one-line error): :meth:`MilpTopoError.__reduce__` rebuilds the
+as the same one-line error): ``MilpTopoError.__reduce__`` rebuilds the
 exception from its message and attributes without calling ``__init__``, whose
 arguments differ from class to class.
 """
@@ -52,7 +52,7 @@ class InstanceError(MilpTopoError):
         super().__init__(f"{source}:{where} {problem}")
 
 
-#: The :attr:`InstanceError.field` of a problem with the file as a whole (missing, unreadable, not JSON).
+#: The ``InstanceError.field`` of a problem with the file as a whole (missing, unreadable, not JSON).
 WHOLE_FILE = "<file>"
 
 

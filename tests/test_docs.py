@@ -77,3 +77,16 @@ def test_the_site_builds_without_a_warning(tmp_path):
     }
     missing = [m for m in sorted(modules) if not (out / "api" / "generated" / f"{m}.html").is_file()]
     assert not missing, missing
+    # the public API is documented where users import it (issue 30 item 10): every name of
+    # milp_topo.__all__ has its entry under milp_topo, and the package page links to them
+    import milp_topo
+
+    public = (out / "api" / "public.html").read_text(encoding="utf-8")
+    undocumented = [n for n in milp_topo.__all__ if n != "__version__" and f'id="milp_topo.{n}"' not in public]
+    assert not undocumented, undocumented
+    package = (out / "api" / "generated" / "milp_topo.html").read_text(encoding="utf-8")
+    for name in ("solve", "Instance", "evaluate", "build_model", "METHODS"):
+        assert f'href="../public.html#milp_topo.{name}"' in package, name
+    # a short reference to a class documented twice goes to the public name
+    solution_page = (out / "api" / "generated" / "milp_topo.core.contract.solution.html").read_text(encoding="utf-8")
+    assert "public.html#milp_topo.Instance" in solution_page or "public.html#milp_topo.Evaluation" in solution_page

@@ -137,7 +137,7 @@ def format_solution(
     (the command's own notes) go before the ``time`` line.
 
     ``total_seconds`` (the whole command's wall time,
-    :func:`milp_topo.cli.commands._common.command_seconds`) is printed on the
+    ``command_seconds`` in ``milp_topo.cli.commands._common``) is printed on the
     ``time`` line with the solve's part of it
     (:attr:`~milp_topo.core.contract.solution.Solution.solve_seconds`); without it, the
     solve's time alone.

@@ -109,7 +109,7 @@ def hmax_value(h: int | None) -> float:
 
 
 def available_methods() -> list[str]:
-    """Every method name this installation can run: the pseudo-methods and :data:`METHODS`."""
+    """Every method name this installation can run: the pseudo-methods and :data:`~milp_topo.registry.METHODS`."""
     return list(PSEUDO_METHODS) + sorted(METHODS)
 
 

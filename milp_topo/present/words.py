@@ -3,8 +3,8 @@
 What a :class:`~milp_topo.core.contract.solution.Solution` says of itself is
 written here once: the status line (:func:`status_text`: the status, then the
 termination in its JSON word, or, for a tree a bound proves, which bound and how
-the method stopped), the traffic line (:func:`traffic_text`), the bound line
-(:func:`bound_text`) and percentages (:func:`percent2`: two decimals, so a gap of
+the method stopped), the traffic line (:func:`~milp_topo.present.text.traffic_change`), the bound line
+(:func:`bound_text`) and percentages (:func:`~milp_topo.present.text.percent2`: two decimals, so a gap of
 ``3.9e-14`` is ``0.00%``, as the command line always printed it).  The command
 line adds the instance, the method and the wall time; ``str()`` and the HTML form
 leave the time out (the same solve prints the same lines: notebooks store them).

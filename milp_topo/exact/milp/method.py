@@ -96,8 +96,8 @@ def solve_milp(
         A feasible tree to start HiGHS from, or how to get one: ``"initial"``
         (the initial tree, when it meets every limit) or ``"heuristic"`` (the
         best of the initial tree, the repaired Gomory-Hu tree and the paper's
-        greedy, improved by subtree and hub moves: :func:`milp_topo.local.best_start`,
-        :func:`milp_topo.local.local_search`), kept only if it meets every
+        greedy, improved by subtree and hub moves: :func:`milp_topo.heuristics.local.best_start`,
+        :func:`milp_topo.heuristics.local.local_search`), kept only if it meets every
         limit.  It is the incumbent: the MIP start, the objective cutoff and the
         pruning's upper bound.  Default: ``"heuristic"`` (``"initial"`` for
         ``ancestor``, its behaviour as first measured, and with ``shortcut=False``).

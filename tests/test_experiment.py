@@ -291,7 +291,22 @@ def test_cli_experiment(tmp_path, capsys):
     frame = read_results(out)
     assert len(frame) == 2 * 4 * 2 and set(frame["root_rule"]) == {"all"}
     assert (frame["time_limit"] == 60).all()  # the command line's default limit per solve
-    assert "16 rows for 16 solves" in capsys.readouterr().out
+    assert f"16 solved, 0 already in {out} (16 rows for 16 solves)" in capsys.readouterr().out
+
+
+def test_a_rerun_says_it_solved_nothing(tmp_path, capsys):
+    """A rerun over the same OUT solves nothing and says so (issue 30 item 7), not ``16 rows for 16 solves``."""
+    out = tmp_path / "fig1.csv"
+    argv = ["experiment", "fig1", "--sizes", "4", "--hmax", "1,3", "--instances", "3", "--methods", "initial,greedy"]
+    assert main([*argv, "--workers", "1", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.startswith(f"12 solved, 0 already in {out} ")
+    lines = out.read_text().splitlines()
+    assert main([*argv, "--workers", "1", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.startswith(f"0 solved, 12 already in {out} ")
+    assert out.read_text().splitlines() == lines  # nothing solved, nothing written
+    # a larger grid over the same file solves only what is new
+    assert main([*argv, "--instances", "4", "--workers", "1", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.startswith(f"4 solved, 12 already in {out} (16 rows for 16 solves)")
 
 
 @pytest.mark.parametrize(
@@ -416,7 +431,7 @@ def test_damaged_lines_are_reported_and_skipped(tmp_path, capsys):
     argv = ["experiment", "sweep", "--sizes", "3,4", "--hmax", "1", "--instances", "3", "--workers", "1"]
     assert main([*argv, "--methods", "initial,gomory-hu", "--out", str(out)]) == 0
     captured = capsys.readouterr()
-    assert "milp-topo: warning:" in captured.err and f"{len(tasks)} rows for {len(tasks)} solves" in captured.out
+    assert "milp-topo: warning:" in captured.err and f"4 solved, {len(tasks) - 4} already in {out} ({len(tasks)} rows for {len(tasks)} solves)" in captured.out
     with pytest.warns(ResultsWarning, match="skipped 4 damaged"):
         again = read_results(out)
     same = ["seconds", "time_limit"]  # the command line's default limit: 60 s
@@ -699,7 +714,7 @@ def test_cli_sweep_over_traffic(tmp_path, capsys, fake_traffic):
     out = tmp_path / "t.csv"
     argv = ["experiment", "sweep", "--sizes", "4", "--hmax", "1", "--instances", "2", "--methods", "initial,greedy"]
     assert main([*argv, "--traffic", "uniform,hotspot", "--workers", "1", "--out", str(out)]) == 0
-    assert "8 rows for 8 solves" in capsys.readouterr().out
+    assert "8 solved, 0 already" in capsys.readouterr().out
     assert sorted(read_results(out)["traffic"].unique()) == ["hotspot", "uniform"]
     assert main([*argv, "--traffic", "uniform,nope", "--out", str(out)]) == 2
     _one_line_error(capsys.readouterr().err, "--traffic: unknown traffic pattern 'nope' (available: uniform, hotspot)")

@@ -227,7 +227,9 @@ def run_experiment(
     -------
     pandas.DataFrame
         Columns :data:`COLUMNS`: the file's earlier rows, then the new rows in
-        the order they finished.
+        the order they finished.  Its ``attrs`` say what this run did:
+        ``attrs["solved"]`` the tasks solved now, ``attrs["already"]`` those
+        skipped because their rows were in ``out`` already.
 
     Raises
     ------
@@ -290,7 +292,9 @@ def _run(tasks, path, workers, scheduler, progress, wait, failures) -> pd.DataFr
         raise ExperimentError(
             f"{len(failures)} of {len(todo)} solves failed (not written; a rerun retries them); first: {task}:\n{error}"
         )
-    return sink.frame()
+    frame = sink.frame()
+    frame.attrs.update(solved=len(todo), already=len(tasks) - len(todo))
+    return frame
 
 
 def _guarded(task: Task) -> tuple[Task, dict[str, Any] | None, str | None]:

@@ -190,6 +190,8 @@ def run(args: argparse.Namespace) -> int:
     keys = {t.key() for t in tasks}
     mine = frame[[k in keys for k in frame[KEY_COLUMNS].itertuples(index=False, name=None)]]
     unfinished = int((mine["termination"] == Termination.TIME_LIMIT).sum())
-    note = f"; {unfinished} stopped by the time limit" if unfinished else ""
-    print(f"{len(mine)} rows for {len(tasks)} solves in {args.out}{note}")
+    note = f"; {unfinished} of its rows stopped by the time limit" if unfinished else ""
+    # What this run did, apart from what an earlier run had done: a rerun solves nothing it finds in OUT.
+    solved, already = frame.attrs.get("solved", 0), frame.attrs.get("already", 0)
+    print(f"{solved} solved, {already} already in {args.out} ({len(mine)} rows for {len(tasks)} solves{note})")
     return 0

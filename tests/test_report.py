@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from milp_topo.cli.main import main
-from milp_topo.core.contract.result import Status, Termination
+from milp_topo.core.contract.result import Status, Termination, relative_gap
 from milp_topo.experiments.report import (
     best_of_k,
     cell_summary,
@@ -26,6 +26,7 @@ from milp_topo.experiments.report import (
     write_report,
 )
 from milp_topo.experiments.run import COLUMNS, available_methods, normalise, plan_tasks, run_experiment
+from milp_topo.experiments.statistics import GAP_DEFINITION
 
 
 @pytest.fixture(scope="module")
@@ -109,7 +110,7 @@ def test_gap_to_exact_by_hand():
         roots=[-1] * 4,
     )
     gaps = gap_to_exact(frame).set_index("instance_seed")["gap"]
-    assert gaps.to_dict() == {0: 0.25, 1: 0.0}
+    assert gaps.to_dict() == {0: 0.2, 1: 0.0}  # (1.25 - 1) / 1.25: relative to the tree, as the solver's gap
     # an unproven exact row is not an optimum to measure against
     frame.loc[0, ["status", "termination"]] = [Status.FEASIBLE, Termination.TIME_LIMIT]
     assert list(gap_to_exact(frame)["instance_seed"]) == [1]
@@ -411,3 +412,29 @@ def test_a_heuristic_on_the_exact_line_is_drawn_over_it_distinguishably():
     assert paper.get_zorder() > milp.get_zorder()  # the narrower line on top
     assert milp.get_linewidth() > paper.get_linewidth()
     assert paper.get_linestyle() not in ("-", milp.get_linestyle())  # dashed over a solid line
+
+
+def test_one_gap_relative_to_the_tree_in_both_tables():
+    """Where the best bound is the exact optimum, gap_to_exact and gap_to_bound give one number (issue 30 item 8).
+
+    Greedy at 1.25 against an optimum 1.0 proven by milp: 20% in both (it was 25%
+    against the optimum in one table and 20% against the tree in the other), and
+    the row's own ``gap`` column, the solver's, says the same.
+    """
+    frame = _rows(
+        method=["milp", "greedy", "milp", "greedy"],
+        instance_seed=[0, 0, 1, 1],
+        objective=[1.0, 1.25, 2.0, 2.6],
+        lower_bound=[1.0, 0.5, 2.0, 1.0],
+        root_rule=["instance"] * 4,
+        roots=[-1] * 4,
+    )
+    to_exact = gap_to_exact(frame).set_index("instance_seed")["gap"]
+    to_bound = gap_to_bound(frame)
+    to_bound = to_bound[to_bound["method"] == "greedy"].set_index("instance_seed")["gap"]
+    assert to_exact.to_dict() == pytest.approx(to_bound.to_dict())
+    assert to_exact.to_dict() == pytest.approx({0: 0.2, 1: 0.6 / 2.6})
+    own = [relative_gap(1.25, 1.0), relative_gap(2.6, 2.0)]
+    assert list(to_exact) == pytest.approx(own)
+    text = summary_markdown(frame)
+    assert text.count(GAP_DEFINITION) >= 2 and "/ objective." not in text

@@ -34,7 +34,17 @@ __all__ = [
     "best_of_k",
     "gap_to_exact",
     "gap_to_bound",
+    "relative_gaps",
+    "GAP_DEFINITION",
 ]
+
+#: The one definition of a gap in the report, the solver's: ``(objective - reference) /
+#: objective`` (0 when the objective is 0), as a row's own ``gap`` column and
+#: :attr:`milp_topo.Solution.gap`; the reference is the exact optimum
+#: (:func:`gap_to_exact`) or the best proven bound (:func:`gap_to_bound`), so a
+#: heuristic's gap is the same number in both where the bound is the optimum.
+GAP_DEFINITION = "gap = (traffic - reference) / traffic, the solver's gap"
+
 
 #: Methods that prove optimality (their proven rows are the optimum), from the
 #: registry in its order; the first one present is "the exact" curve.
@@ -170,10 +180,27 @@ def _stopped(rows: pd.DataFrame) -> Termination:
     return Termination.TIME_LIMIT if (rows["termination"] == Termination.TIME_LIMIT).any() else Termination.COMPLETED
 
 
+def relative_gaps(objective, reference) -> np.ndarray:
+    """:data:`GAP_DEFINITION`, elementwise: ``(objective - reference) / |objective|``, 0 where the objective is 0.
+
+    The report's one gap, :func:`milp_topo.core.contract.result.relative_gap` over columns.
+
+    Examples
+    --------
+    >>> relative_gaps([1.25, 2.0, 0.0], [1.0, 2.0, 0.0]).tolist()
+    [0.2, 0.0, 0.0]
+    """
+    objective = np.asarray(objective, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(objective == 0, 0.0, (objective - reference) / np.abs(objective))
+
+
 def gap_to_exact(results, *, exact: str | None = None) -> pd.DataFrame:
     """Every non-exact method's relative gap to the proven optimum, per row.
 
-    ``gap = (objective - optimum) / optimum`` against the same instance, root and
+    ``gap = (objective - optimum) / objective`` (:data:`GAP_DEFINITION`, the
+    definition :func:`gap_to_bound` uses) against the same instance, root and
     budgets solved by ``exact`` (default: the first of :data:`EXACT_METHODS`
     present), using only its rows with status ``optimal``.
     """
@@ -188,7 +215,7 @@ def gap_to_exact(results, *, exact: str | None = None) -> pd.DataFrame:
     opt = opt.rename(columns={"objective": "optimum"})
     others = df[~df["method"].isin([*EXACT_METHODS, *REFERENCE_METHODS])]
     merged = others.merge(opt, on=keys, how="inner")
-    merged["gap"] = (merged["objective"] - merged["optimum"]) / merged["optimum"]
+    merged["gap"] = relative_gaps(merged["objective"], merged["optimum"])
     return merged[[*keys, "method", "objective", "optimum", "gap"]]
 
 
@@ -199,8 +226,9 @@ def gap_to_bound(results, *, root_rule: str = "instance", budget_model: str = "u
     method: traffic, size, budgets, seed and root) is the largest
     ``lower_bound`` of any row on it, every method and the ``gomory-hu`` row
     included: each is a valid bound, so their maximum is too.  ``gap =
-    (objective - best_bound) / objective``, the definition of the rows' own
-    ``gap`` column; it is 0 for a proven optimum.  ``bound_by`` is the method
+    (objective - best_bound) / objective`` (:data:`GAP_DEFINITION`, the
+    definition of the rows' own ``gap`` column and of :func:`gap_to_exact`);
+    it is 0 for a proven optimum.  ``bound_by`` is the method
     whose bound is the best and ``solved`` whether some tree meets it (the
     instance is solved to proven optimality).  Rows without a tree, the
     pseudo-methods and instances proven to have no tree are left out.  Every
@@ -219,11 +247,7 @@ def gap_to_bound(results, *, root_rule: str = "instance", budget_model: str = "u
     merged = trees.merge(best, on=INSTANCE_KEY, how="inner")
     top = merged.groupby(INSTANCE_KEY, dropna=False)["objective"].transform("min")
     merged["solved"] = top <= merged["best_bound"] * (1 + PROOF_RTOL)
-    objective = merged["objective"].to_numpy(dtype=float)
-    bound = merged["best_bound"].to_numpy(dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        gap = np.where(objective == 0, 0.0, (objective - bound) / np.abs(objective))
-    merged["gap"] = gap
+    merged["gap"] = relative_gaps(merged["objective"], merged["best_bound"])
     return merged[cols].reset_index(drop=True)
 
 

@@ -14,6 +14,7 @@ from ..core.contract.result import Termination
 from ..present.tables import markdown_table
 from .results import REFERENCE_METHODS
 from .statistics import (
+    GAP_DEFINITION,
     INSTANCE_KEY,
     best_of_k,
     cell_summary,
@@ -54,7 +55,8 @@ def summary_markdown(results) -> str:
         "traffic; the gap to the best proven bound covers every pattern. "
         "Cells: mean [95% t-interval over instances]; `*k/N`: k of the N solves stopped at their time "
         "limit (the mean is over incumbents). Traffic is with the flows normalised to total 1, so it "
-        "is the flow-weighted mean path length."
+        "is the flow-weighted mean path length. Every gap in this report is one definition: "
+        f"{GAP_DEFINITION}, the reference being the exact optimum or the best proven bound."
     )
     tf = traffic_frame(df)
     if len(tf):
@@ -95,7 +97,13 @@ def summary_markdown(results) -> str:
             out += markdown_table(["k", *order], body)
     gaps = gap_to_exact(pd.concat([tf, exact_rows(df, None)]).drop_duplicates())
     if len(gaps):
-        out += ["", "## Gap to the exact optimum (mean / worst, %)", ""]
+        out += [
+            "",
+            "## Gap to the exact optimum (mean / worst, %)",
+            "",
+            f"{GAP_DEFINITION}, the reference the optimum.",
+            "",
+        ]
         order = method_order(gaps["method"].unique())
         body = []
         for (h, n), g in gaps.groupby(["h_max", "n"]):
@@ -139,7 +147,7 @@ def gap_to_bound_markdown(results) -> str:
         "## Gap to the best proven bound (mean / worst, %)",
         "",
         "Per instance the best bound is the largest lower bound any method (or Gomory-Hu) proved on it; "
-        "gap = (objective - best bound) / objective. `solved`: instances on which some tree meets that bound "
+        f"{GAP_DEFINITION}, the reference the best bound. `solved`: instances on which some tree meets that bound "
         "(proven optimal). `*k`: k solves stopped at their time limit.",
         "",
     ]

@@ -431,7 +431,8 @@ def test_damaged_lines_are_reported_and_skipped(tmp_path, capsys):
     argv = ["experiment", "sweep", "--sizes", "3,4", "--hmax", "1", "--instances", "3", "--workers", "1"]
     assert main([*argv, "--methods", "initial,gomory-hu", "--out", str(out)]) == 0
     captured = capsys.readouterr()
-    assert "milp-topo: warning:" in captured.err and f"4 solved, {len(tasks) - 4} already in {out} ({len(tasks)} rows for {len(tasks)} solves)" in captured.out
+    said = f"4 solved, {len(tasks) - 4} already in {out} ({len(tasks)} rows for {len(tasks)} solves)"
+    assert "milp-topo: warning:" in captured.err and said in captured.out
     with pytest.warns(ResultsWarning, match="skipped 4 damaged"):
         again = read_results(out)
     same = ["seconds", "time_limit"]  # the command line's default limit: 60 s

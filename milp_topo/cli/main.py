@@ -24,6 +24,7 @@ from .. import __version__
 from ..errors import MilpTopoError, SolverBug
 from . import commands
 from .outputs import write_stdout
+from .short_help import add_help_options
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -83,8 +84,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
             continue
         module = _load(module_name)
         p = sub.add_parser(
-            name, help=help_text, description=module.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+            name,
+            help=help_text,
+            description=module.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+            add_help=False,
         )
+        add_help_options(p)  # -h: one screen (usage, main options); --help: every option
         module.configure(p)
         p.set_defaults(_run=module.run)
     return parser

@@ -191,7 +191,7 @@ class Plan:
         >>> inst = read_instance("instances/paper_example.json")
         >>> print(build_plan(evaluate(inst, read_tree("instances/paper_example_final.json", inst)[0])))
         Plan for paper-example (n = 6, root A)
-          traffic   2.85 -> 1.85 (35.1% less)
+          traffic   2.85 -> 1.85  (reduction 35.09%)
           moves     2 nodes, 6 hops: D (2 hops), E (4 hops)
           schedule  6 hops in 4 rounds
           round 1   E: D -> B

@@ -29,9 +29,20 @@ from ..core.instance.instance import Instance, node_sort_key
 from ..core.tree.cost import edge_traffic
 from ..core.tree.evaluate import Evaluation, format_label
 from ..core.tree.parent_array import bfs_order, children_lists, depths, parent_to_edges
+from .scale import MAX_PIXELS, detail_for, detail_note, fit, legend_columns, node_points
 from .text import hops, number
 
-__all__ = ["tree_layout", "draw_before_after", "draw_tree", "new_figure", "extent", "width_scale", "add_legend"]
+__all__ = [
+    "tree_layout",
+    "draw_before_after",
+    "draw_tree",
+    "new_figure",
+    "extent",
+    "width_scale",
+    "add_legend",
+    "add_note",
+    "short_caption",
+]
 
 STAY = "#cfe2f3"
 MOVE = "#f6b26b"
@@ -104,8 +115,15 @@ def draw_tree(
     widths_scale: float,
     highlight: set[int] | None = None,
     caption: str = "",
+    detail: str = "labels",
+    node_size: float = 900.0,
 ) -> None:
-    """One tree on ``ax``: node ids over ``labels``, moving nodes coloured, edges as wide as their traffic."""
+    """One tree on ``ax``: node ids over ``labels``, moving nodes coloured, edges as wide as their traffic.
+
+    ``detail`` (:func:`milp_topo.present.scale.detail_for`) is what each node
+    shows: ``"labels"`` its id over its label, ``"ids"`` its id, ``"none"`` no
+    text; ``node_size`` is its disc's area in points squared.
+    """
     import networkx as nx
 
     inst = ev.instance
@@ -122,9 +140,16 @@ def draw_tree(
     borders = ["black" if v == ev.root_index else "#777777" for v in range(inst.n)]
     linewidths = [2.5 if v == ev.root_index else 0.8 for v in range(inst.n)]
     nx.draw_networkx_edges(g, pos, ax=ax, edgelist=edges, width=widths, edge_color=EDGE)
-    nx.draw_networkx_nodes(g, pos, ax=ax, node_color=colours, edgecolors=borders, linewidths=linewidths, node_size=900)
-    text = {v: f"{ids[v]}\n{format_label(labels[v])}" for v in range(inst.n)}
-    nx.draw_networkx_labels(g, pos, labels=text, ax=ax, font_size=8)
+    if node_size < 900:  # thinner borders on small discs
+        linewidths = [w * max(0.3, (node_size / 900) ** 0.5) for w in linewidths]
+    nx.draw_networkx_nodes(
+        g, pos, ax=ax, node_color=colours, edgecolors=borders, linewidths=linewidths, node_size=node_size
+    )
+    if detail == "labels":
+        text = {v: f"{ids[v]}\n{format_label(labels[v])}" for v in range(inst.n)}
+        nx.draw_networkx_labels(g, pos, labels=text, ax=ax, font_size=8)
+    elif detail == "ids":
+        nx.draw_networkx_labels(g, pos, labels={v: str(ids[v]) for v in range(inst.n)}, ax=ax, font_size=6)
     ax.set_title(title, fontsize=10)
     if caption:
         ax.text(0.5, -0.02, caption, transform=ax.transAxes, ha="center", va="top", fontsize=8, wrap=True)
@@ -143,8 +168,31 @@ def width_scale(inst: Instance, parents: list[np.ndarray]) -> float:
     return WIDEST / top if top > 0 else 0.0
 
 
-def add_legend(fig: Any, *, hop: bool, top: float) -> None:
-    """The figure's legend: node colours, and what an edge's width says (``top``: the heaviest edge's traffic)."""
+def short_caption(parts: list[str], *, most: int = 6) -> str:
+    """The first ``most`` parts of a caption joined by ``; ``, and how many more there are.
+
+    Examples
+    --------
+    >>> short_caption(["a", "b", "c"], most=2)
+    'a; b; and 1 more'
+    """
+    shown = "; ".join(parts[:most])
+    return shown + (f"; and {len(parts) - most} more" if len(parts) > most else "")
+
+
+def add_note(fig: Any, note: str) -> None:
+    """A one-line note on top of the figure (what was left out to fit it), when there is one."""
+    if note:
+        fig.suptitle(note, fontsize=7, color="#555555")
+
+
+def add_legend(fig: Any, *, hop: bool, top: float) -> Any:
+    """The figure's legend: node colours, and what an edge's width says (``top``: the heaviest edge's traffic).
+
+    As many entries a row as fit the figure's width
+    (:func:`milp_topo.present.scale.legend_columns`), so that none is cut at the
+    edges of a narrow figure.
+    """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -159,7 +207,8 @@ def add_legend(fig: Any, *, hop: bool, top: float) -> None:
             Line2D([], [], color=EDGE, lw=THINNEST + WIDEST, label=f"edge width: traffic carried ({number(top)})")
         )
         handles.append(Line2D([], [], color=EDGE, lw=THINNEST, label="(0)"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8, frameon=False)
+    columns = legend_columns([h.get_label() for h in handles], float(fig.get_figwidth()))
+    return fig.legend(handles=handles, loc="outside lower center", ncols=columns, fontsize=8, frameon=False)
 
 
 def draw_before_after(ev: Evaluation, path: str | Path | None = None) -> Any:
@@ -178,7 +227,13 @@ def draw_before_after(ev: Evaluation, path: str | Path | None = None) -> Any:
     """
     leaves = max(extent(ev.initial_parent)[0], extent(ev.parent)[0])
     depth = max(extent(ev.initial_parent)[1], extent(ev.parent)[1])
-    fig = new_figure(2 * max(3.0, 0.8 * leaves + 1), max(3.0, 1.0 * depth + 2))
+    dpi = 110
+    # at most MAX_PIXELS a side; the nodes' text follows the room per leaf (milp_topo.present.scale)
+    width, height, _ = fit(2 * max(3.0, 0.8 * leaves + 1), max(3.0, 1.0 * depth + 2), dpi, limit=MAX_PIXELS)
+    fig = new_figure(width, height)
+    detail = detail_for(0.45 * width, leaves)
+    size = node_points(0.45 * width, leaves)
+    add_note(fig, detail_note(detail, ev.instance.n, round(width * dpi), round(height * dpi)))
     axes = fig.subplots(1, 2)
     trees = [ev.initial_parent, ev.parent]
     scale = width_scale(ev.instance, trees)
@@ -189,6 +244,8 @@ def draw_before_after(ev: Evaluation, path: str | Path | None = None) -> Any:
         ev.initial_labels,
         title=f"initial tree Gi: traffic {number(ev.initial_cost)}",
         widths_scale=scale,
+        detail=detail,
+        node_size=size,
     )
     moved = len(ev.moving_order)
     draw_tree(
@@ -198,8 +255,10 @@ def draw_before_after(ev: Evaluation, path: str | Path | None = None) -> Any:
         ev.labels,
         title=f"final tree Gf: traffic {number(ev.cost)} ({moved} moving, {hops(ev.total_hops)})",
         widths_scale=scale,
+        detail=detail,
+        node_size=size,
     )
     add_legend(fig, hop=False, top=heaviest(ev.instance, trees))
     if path is not None:
-        save_figure(fig, path, dpi=110)  # atomically: a temporary file, then a rename
+        save_figure(fig, path, dpi=dpi)  # atomically: a temporary file, then a rename
     return fig

@@ -59,21 +59,22 @@ def run(args: argparse.Namespace) -> int:
     options = verbose_options(args, args.method, {})
     with showing_progress(args, label="pareto", log=bool(options.get("tee"))):
         frontier = pareto_frontier(instance, method=args.method, root=args.root, time_limit=time_left(args), **options)
-        greedy = None
-        if args.plot and args.method != "greedy":
-            greedy = pareto_frontier(instance, method="greedy", root=args.root, time_limit=time_left(args))
     if args.output:
         buf = io.StringIO()
         writer = csv.DictWriter(buf, fieldnames=["method", "total_hops", "objective", "status", "team_budget"])
         writer.writeheader()
         writer.writerows(frontier.rows())
         write_atomically(args.output, buf.getvalue())
+    emit_text_and_json(args, frontier.to_dict(), _table(frontier, instance.name))  # printed before the picture
     if plot is not None:
         from ...experiments.pareto_plot import plot_frontier
 
+        greedy = None
+        if args.method != "greedy":  # the greedy's points beside the frontier, for the picture only
+            with showing_progress(args, label="pareto (greedy, for --plot)", log=False):
+                greedy = pareto_frontier(instance, method="greedy", root=args.root, time_limit=time_left(args))
         with picture_errors(plot):  # written atomically: a failure keeps the old file
             plot_frontier(frontier, greedy, path=args.plot, title=instance.name)
-    emit_text_and_json(args, frontier.to_dict(), _table(frontier, instance.name))
     return 0
 
 

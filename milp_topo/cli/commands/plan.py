@@ -139,8 +139,8 @@ def run(args: argparse.Namespace) -> int:
         lines.append(f"{'limits':<{width}}  EXCEEDED: {bad}")
     lines += ["", format_plan(plan)]
 
+    emit(args, payload, "\n".join(lines))  # printed and flushed first: the pictures can take seconds
     _pictures(args, plan)
-    emit(args, payload, "\n".join(lines))
     return 0
 
 

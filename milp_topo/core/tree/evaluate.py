@@ -306,7 +306,7 @@ class Evaluation:
         ...                        flows={("B", "C"): 1.0}, budgets={"C": 1}, root="A", name="v")
         >>> print(evaluate(inst, [("A", "B"), ("B", "C")]))
         Evaluation for v (n = 3, root A)
-          traffic  2 -> 1 (50% less)
+          traffic  2 -> 1  (reduction 50.00%)
           limits   feasible
           moves    1 node, 1 hop: C (1 hop)
         """

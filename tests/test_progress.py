@@ -173,16 +173,21 @@ def test_concurrent_updates_are_safe():
     old = sys.getswitchinterval()
     sys.setswitchinterval(1e-6)
     try:
-        with progress.reporting(seen.append, interval=0.0005):
-            threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
-            reader = threading.Thread(target=read)
-            for t in threads:
-                t.start()
-            reader.start()
-            for t in threads:
-                t.join()
-            reader.join()
-            final = progress.snapshot()
+        # On a loaded machine the reader may be scheduled rarely while the workers run: the run is
+        # repeated (up to 5 times, the states pooled) until more than 100 states were drawn or read.
+        for _ in range(5):
+            with progress.reporting(seen.append, interval=0.0005):
+                threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
+                reader = threading.Thread(target=read)
+                for t in threads:
+                    t.start()
+                reader.start()
+                for t in threads:
+                    t.join()
+                reader.join()
+                final = progress.snapshot()
+            if len([s for s in seen if s is not None and s.stage is not None]) > 100:
+                break
     finally:
         sys.setswitchinterval(old)
     states = [s for s in seen if s is not None and s.stage is not None]

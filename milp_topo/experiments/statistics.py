@@ -40,7 +40,7 @@ __all__ = [
 
 #: The one definition of a gap in the report, the solver's: ``(objective - reference) /
 #: objective`` (0 when the objective is 0), as a row's own ``gap`` column and
-#: :attr:`milp_topo.Solution.gap`; the reference is the exact optimum
+#: :attr:`~milp_topo.core.contract.solution.Solution.gap`; the reference is the exact optimum
 #: (:func:`gap_to_exact`) or the best proven bound (:func:`gap_to_bound`), so a
 #: heuristic's gap is the same number in both where the bound is the optimum.
 GAP_DEFINITION = "gap = (traffic - reference) / traffic, the solver's gap"

@@ -134,7 +134,8 @@ def draw_frames(obj: Plan | Evaluation | Any, path: str | Path | None = None, *,
     path : str or Path, optional
         Write the figure there (PNG by extension).
     columns : int, optional
-        Frames per row (default: the grid nearest a 3:2 landscape, at most 5).
+        Frames per row (default 5, or, when five a row would pass the pixel cap,
+        the grid nearest a 3:2 landscape).
 
     Returns
     -------
@@ -146,9 +147,13 @@ def draw_frames(obj: Plan | Evaluation | Any, path: str | Path | None = None, *,
     leaves = max(extent(f[0])[0] for f in frames)
     depth = max(extent(f[0])[1] for f in frames)
     w, h = max(2.5, 0.7 * leaves + 1), max(2.5, 0.9 * depth + 2)
-    columns = _grid(len(frames), w, h) if columns is None else max(1, min(columns, len(frames)))
-    rows = -(-len(frames) // columns)
     dpi = 100
+    if columns is None:  # five a row while that fits the pixel cap; past it, the grid nearest 3:2
+        columns = min(5, len(frames))
+        if columns * w * dpi > MAX_PIXELS or -(-len(frames) // columns) * h * dpi > MAX_PIXELS:
+            columns = _grid(len(frames), w, h)
+    columns = max(1, min(columns, len(frames)))
+    rows = -(-len(frames) // columns)
     width, height, _ = fit(columns * w, rows * h, dpi, limit=MAX_PIXELS)
     fig = new_figure(width, height)
     detail = detail_for(0.9 * width / columns, leaves)

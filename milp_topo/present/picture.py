@@ -169,7 +169,7 @@ def width_scale(inst: Instance, parents: list[np.ndarray]) -> float:
 
 
 def short_caption(parts: list[str], *, most: int = 6) -> str:
-    """The first ``most`` parts of a caption joined by ``; ``, and how many more there are.
+    """The first ``most`` parts of a caption, joined by semicolons, and how many more there are.
 
     Examples
     --------

@@ -109,7 +109,9 @@ def test_the_test_command_runs_on_both_cores_with_xdist():
     assert "python -m pytest" in command and "'.[test]'" in command
     assert re.search(r"pytest -n (2|auto)\b", command)
     assert any(dep.startswith("pytest-xdist") for dep in PYPROJECT["project"]["optional-dependencies"]["test"])
-    assert re.search(r"about \d+ minutes? on 2 cores", " ".join(README.split())), "the suite's duration is stated"
+    # the suite's duration as measured (issue 30 item 5), with the machine's load it was measured under
+    stated = r"\d+ tests in \d+ minutes \(\d+ s\) with `-n 2` on a 2-core machine .*?\(load average [\d.]+ to [\d.]+"
+    assert re.search(stated, " ".join(README.split())), "the suite's duration is stated"
 
 
 def test_the_notebooks_extra_is_named_with_how_to_run_it():

@@ -29,6 +29,7 @@ EXAMPLES = [
     ResultsLocked(Path("r.csv"), "pid 7"),
     SolverBug("the evaluator disagrees"),
     NoTreeAtOptimum("fewest hops: no feasible tree has traffic within 1e-09 of 2.0"),
+    InstanceError("inst.json", "<file>", "cannot read the instance: no such file"),
 ]
 
 

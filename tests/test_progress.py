@@ -173,16 +173,21 @@ def test_concurrent_updates_are_safe():
     old = sys.getswitchinterval()
     sys.setswitchinterval(1e-6)
     try:
-        with progress.reporting(seen.append, interval=0.0005):
-            threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
-            reader = threading.Thread(target=read)
-            for t in threads:
-                t.start()
-            reader.start()
-            for t in threads:
-                t.join()
-            reader.join()
-            final = progress.snapshot()
+        # On a loaded machine the reader may be scheduled rarely while the workers run: the run is
+        # repeated (up to 5 times, the states pooled) until more than 100 states were drawn or read.
+        for _ in range(5):
+            with progress.reporting(seen.append, interval=0.0005):
+                threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
+                reader = threading.Thread(target=read)
+                for t in threads:
+                    t.start()
+                reader.start()
+                for t in threads:
+                    t.join()
+                reader.join()
+                final = progress.snapshot()
+            if len([s for s in seen if s is not None and s.stage is not None]) > 100:
+                break
     finally:
         sys.setswitchinterval(old)
     states = [s for s in seen if s is not None and s.stage is not None]
@@ -333,10 +338,10 @@ def test_the_progress_line_shows_on_a_terminal(medium_instance, tmp_path):
     draws = [part for part in err.split("\r") if part.strip()]
     assert len(draws) >= 3, err  # the line is redrawn in place: carriage returns, several draws
     assert all(part.startswith("solve ") for part in draws), err
-    assert any("| final check | best" in part for part in draws), err
+    assert any("| final check: " in part and "| best" in part for part in draws), err
     assert all(len(part) <= 99 for part in draws), err  # never wraps on a 100-column terminal
     assert "\n" not in err and err.rstrip("\r").split("\r")[-1].strip() == ""  # one line, cleared at the end
-    assert "\r" not in out and "final check" not in out and out.startswith("instance ")
+    assert "\r" not in out and "| final check" not in out and out.startswith("instance ")
     assert json.loads(out_file.read_text())["method"] == "milp"
 
 

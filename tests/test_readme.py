@@ -59,12 +59,13 @@ def test_the_sample_output_is_what_the_first_command_prints():
     assert script.mask(script.readme_block(README)) == script.mask(printed)
     # the time line says what it measures, and only its numbers are masked
     time_line = next(line for line in printed.split("\n") if line.startswith("time "))
-    assert re.fullmatch(r"time\s+\d+\.\d\d s \(whole command; solve \d+\.\d\d s\)", time_line), time_line
+    pattern = r"time\s+\d+\.\d\d s \(whole command; solve \d+\.\d\d s, of which the final check \d+\.\d\d s\)"
+    assert re.fullmatch(pattern, time_line), time_line
     assert script.TIME_MASK in script.mask(time_line) and script.mask("traffic   2.85 s") == "traffic   2.85 s"
 
 
 def test_the_mask_hides_only_seconds():
-    """Every digit of the sample changes the masked text, but the two numbers of seconds on the time line.
+    """Every digit of the sample changes the masked text, but the three numbers of seconds on the time line.
 
     The seconds are found here from the time line's own format, not by the mask's
     pattern: a mask hiding every number (the traffic, the labels, the hops) fails.
@@ -74,9 +75,11 @@ def test_the_mask_hides_only_seconds():
     assert script.mask(block.replace("optimal", "feasible")) != script.mask(block)
     at = block.index("\ntime ") + 1
     line = block[at : block.index("\n", at)]
-    m = re.fullmatch(r"time\s+(\d+\.\d\d) s \(whole command; solve (\d+\.\d\d) s\)", line)
+    m = re.fullmatch(
+        r"time\s+(\d+\.\d\d) s \(whole command; solve (\d+\.\d\d) s, of which the final check (\d+\.\d\d) s\)", line
+    )
     assert m, line
-    seconds = {at + k for g in (1, 2) for k in range(m.start(g), m.end(g)) if line[k].isdigit()}
+    seconds = {at + k for g in (1, 2, 3) for k in range(m.start(g), m.end(g)) if line[k].isdigit()}
     digits = [k for k, c in enumerate(block) if c.isdigit()]
     assert len(digits) > 30 and seconds <= set(digits)
     for k in digits:
@@ -106,7 +109,9 @@ def test_the_test_command_runs_on_both_cores_with_xdist():
     assert "python -m pytest" in command and "'.[test]'" in command
     assert re.search(r"pytest -n (2|auto)\b", command)
     assert any(dep.startswith("pytest-xdist") for dep in PYPROJECT["project"]["optional-dependencies"]["test"])
-    assert re.search(r"about \d+ minutes? on 2 cores", " ".join(README.split())), "the suite's duration is stated"
+    # the suite's duration as measured (issue 30 item 5), with the machine's load it was measured under
+    stated = r"\d+ tests in \d+ minutes \(\d+ s\) with `-n 2` on a 2-core machine .*?\(load average [\d.]+ to [\d.]+"
+    assert re.search(stated, " ".join(README.split())), "the suite's duration is stated"
 
 
 def test_the_notebooks_extra_is_named_with_how_to_run_it():

@@ -13,7 +13,7 @@ it moves).  ``y = v``'s old parent is the parent swap; ``y = v`` puts ``v`` betw
 and ``c``.  The candidates are ranked by the sum of the two moves' changes
 (:meth:`~milp_topo.core.tree.state.TreeState.move_delta_matrix`, each as if the other
 did not happen; only subtrees whose budgets hold below ``u``) and the best
-:data:`CHECKS` are evaluated in full, every limit included, best first; the first
+``CHECKS`` are evaluated in full, every limit included, best first; the first
 that is feasible and cheaper is taken.  One pass is ``O(n d F)`` for ``F`` full
 robots on the pass's matrices.
 

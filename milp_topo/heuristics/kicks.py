@@ -5,12 +5,12 @@ swap moves is often far from the best tree: the robots a subtree would gain most
 below are full, and the improving restructurings move many robots at once (on
 hotspot traffic, n = 50, d = 4, h_max 10, HiGHS's better tree changed 18 parents
 and brought one heavy pair two hops closer).  :func:`kicked_search` is an iterated
-local search: from the best tree so far it makes :data:`KICK_MOVES` random subtree
+local search: from the best tree so far it makes ``KICK_MOVES`` random subtree
 moves that keep every limit (each below a robot with a free link and within every
 budget, :meth:`~milp_topo.core.tree.state.TreeState.move_feasible_mask`), descends
 with the plain local search, and keeps the result only when it is cheaper.  It stops after
-:data:`KICK_STALL` kicks in a row that found nothing, at the deadline, or, without
-a time limit, after :data:`KICK_ROUNDS` kicks.  (Kicking until the deadline was
+``KICK_STALL`` kicks in a row that found nothing, at the deadline, or, without
+a time limit, after ``KICK_ROUNDS`` kicks.  (Kicking until the deadline was
 measured too: ``milp``'s start has a tenth of the time left, and on teams traffic,
 n = 20, d = 3, h_max 3, whose model HiGHS proves in about a second, the command then
 took a median 8.8 s instead of 4.8 s before this module.)  Every kick is drawn from one seeded
@@ -77,7 +77,7 @@ def kicked_search(
 
 
 def _kick(instance: Instance, parent: np.ndarray, initial: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
-    """``parent`` after :data:`KICK_MOVES` random subtree moves that keep every limit (None if none is possible)."""
+    """``parent`` after ``KICK_MOVES`` random subtree moves that keep every limit (None if none is possible)."""
     tree = parent.copy()
     n = len(tree)
     made = 0

@@ -3,7 +3,7 @@
 Split from :mod:`~milp_topo.heuristics.local` (its module docstring has the search):
 :func:`best_matrix_swap` evaluates every pair at once on a pass's matrices,
 :func:`best_sampled_swap` a seeded sample of pairs in full (above
-:data:`~milp_topo.heuristics.local.MATRIX_MAX_N` nodes).
+``MATRIX_MAX_N`` of :mod:`milp_topo.heuristics.local` nodes).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def best_matrix_swap(state: TreeState, mats: tuple) -> TreeState | None:
     stays the same (``d`` the tree distance; checked against full evaluations in
     ``tests/test_local.py``).  So a pass is ``O(n^2)`` on the matrices of
     :meth:`~milp_topo.core.tree.state.TreeState.move_delta_matrix`; the best
-    :data:`SWAP_CHECKS` improving swaps are checked against the limits with a full
+    ``SWAP_CHECKS`` improving swaps are checked against the limits with a full
     :class:`TreeState`, best first.  (It replaced a seeded sample of
     ``max_swap_pairs`` full evaluations: 2000 of the 500 000 pairs at n = 1000, 20 s.)
     """

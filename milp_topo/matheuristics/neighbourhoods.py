@@ -14,7 +14,7 @@ kinds, tried in turn:
 - ``flows``: the endpoints of heavy flows between nodes far apart in the current
   tree, drawn with probability proportional to ``S(a, b) * (d(a, b) - 1)`` (the
   traffic above what adjacency would cost);
-- ``degree`` (only with degree limits, :data:`DEGREE_KIND`): a *full* robot (as
+- ``degree`` (only with degree limits, ``DEGREE_KIND``): a *full* robot (as
   many links as its limit), its children and the robots whose flows to it are
   heaviest above adjacency: the sub-problem may re-hang its children elsewhere and
   bring its partners in, the moves local search cannot make one at a time.  The

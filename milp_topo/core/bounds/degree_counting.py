@@ -305,8 +305,10 @@ def path_arrangement_bound(S: np.ndarray, *, deadline: Deadline = NEVER) -> tupl
 
     Returns
     -------
-    tuple of (float, bool)
-        The bound in ``S``'s units and whether every layer was computed.
+    value : float
+        The bound in ``S``'s units.
+    exact : bool
+        Whether every layer was computed.
 
     Examples
     --------

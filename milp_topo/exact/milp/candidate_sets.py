@@ -27,7 +27,7 @@ class ModelSets:
     ----------
     n, root : int
     pi : numpy.ndarray
-        ``Gi``'s parent array rooted at :attr:`root`.
+        ``Gi``'s parent array rooted at ``root``.
     zi : numpy.ndarray of bool
         ``zi[a, x]``: ``a`` is a ``Gi`` ancestor-or-self of ``x``.
     S : numpy.ndarray
@@ -36,8 +36,9 @@ class ModelSets:
         The nodes some feasible tree may move (:attr:`Reductions.movable`).
     is_mov : numpy.ndarray of bool
         ``is_mov[v]``: ``v`` is movable (not forced to stay).
-    anchors, cap, parents : as :class:`~.presolve.Reductions` (``A(v)``, ``L(v, w)``, ``P(v)``)
-    lmax : dict int -> int
+    anchors, cap, parents : dict
+        As in :class:`~.presolve.Reductions` (``A(v)``, ``L(v, w)``, ``P(v)``).
+    lmax : dict
         ``max_w L(v, w)``: the deepest ``v`` may sit below any anchor.
     """
 

@@ -30,7 +30,7 @@ import numpy as np
 from ...core.contract.result import NEVER, Deadline
 from ...errors import SolverBug
 from .presolve import Reductions
-from .prune import _IMPOSSIBLE, placement_distances
+from .prune import IMPOSSIBLE_DISTANCE, placement_distances
 
 __all__ = ["least_hops"]
 
@@ -103,7 +103,7 @@ def _stay_bound(pb: object, v: int, forced, inA, CAP, E) -> float:
     """
     S, Lb = pb.S, pb.Lb  # type: ignore[attr-defined]
     ell = placement_distances(v, [v], [0], forced, inA, CAP, E, pb.D, pb.zi, Lb, stay=True)[0, 0]  # type: ignore[attr-defined]
-    if ell.max() >= _IMPOSSIBLE:
+    if ell.max() >= IMPOSSIBLE_DISTANCE:
         return np.inf
     Sv = S[v]
     lb = pb.base_dist + float((np.maximum(ell, 2) - np.maximum(Lb[v], 2)) @ Sv)  # type: ignore[attr-defined]

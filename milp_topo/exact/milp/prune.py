@@ -64,7 +64,7 @@ from ...core.instance.instance import Instance
 from ...core.tree.parent_array import ancestor_matrix
 from .presolve import Reductions, candidate_ancestors, candidate_parents, fixed_degrees, moving_relations
 
-__all__ = ["prune", "prune_keeping_bounds", "PRUNE_RTOL"]
+__all__ = ["prune", "prune_keeping_bounds", "placement_distances", "PRUNE_RTOL", "IMPOSSIBLE_DISTANCE"]
 
 PRUNE_RTOL = 1e-9  # a placement is dropped only when its bound exceeds U by this much, relative
 _MAX_ROUNDS = 6  # rounds of the cheap bounds on the shrunken sets (each may tighten the next)
@@ -427,6 +427,8 @@ class _PlacementBounds:
 
 
 _IMPOSSIBLE = 1 << 30  # a distance no tree has: the placement leaves some node nowhere to go
+#: What :func:`placement_distances` returns for a node the placement leaves nowhere to go.
+IMPOSSIBLE_DISTANCE = _IMPOSSIBLE
 
 
 def placement_distances(

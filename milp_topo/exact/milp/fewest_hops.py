@@ -64,7 +64,6 @@ from .settings import MilpSettings
 
 if TYPE_CHECKING:
     import pyomo.environ as pyo
-    from pyomo.core.expr.numeric_expr import LinearExpression
 
 __all__ = ["NoTreeAtOptimum", "FewestHops", "fewest_hops", "fewest_hops_stage", "hops_expression"]
 
@@ -104,7 +103,7 @@ class FewestHops:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-def hops_expression(model: pyo.ConcreteModel) -> LinearExpression:
+def hops_expression(model: pyo.ConcreteModel) -> Any:
     """The team's total movement ``sum_v m(v)`` (eq. 5) as a linear expression of a built model.
 
     Works on any model from :func:`~.model.build_model` (both formulations
@@ -120,7 +119,7 @@ def hops_expression(model: pyo.ConcreteModel) -> LinearExpression:
     >>> pyo.value(hops_expression(m))  # the start: the initial tree
     0.0
     """
-    from pyomo.core.expr.numeric_expr import LinearExpression
+    from pyomo.core.expr.numeric_expr import LinearExpression  # (the return type: Pyomo's)
 
     const, terms = hops_form(model.reductions, model.instance.gi_distances)
     keys = list(terms)
@@ -292,7 +291,7 @@ def fewest_hops_stage(
                 if info["cuts"] >= _MAX_CUTS or deadline.expired():
                     break
                 info["cuts"] += 1
-                model.cut_off(tree)
+                model.exclude(tree)
                 continue
             if res.proven:
                 return FewestHops(
@@ -315,7 +314,7 @@ class NoTreeAtOptimum(MilpTopoError):
 def _model(instance: Instance, red: Reductions, settings: MilpSettings, limit: float, start: np.ndarray | None) -> Any:
     """The fewest-hops model on ``red``: straight to HiGHS's matrix when the formulation assembles its rows, else Pyomo.
 
-    Either has ``solve(deadline=, settings=)``, ``cut_off(tree)`` and ``size()``.
+    Either has ``solve(deadline=, settings=)``, ``exclude(tree)`` and ``size()``.
     """
     norm_limit = limit / instance.flow_scale
     if FORMULATIONS[settings.formulation].assemble is not None:
@@ -361,7 +360,7 @@ class _PyomoHops:
 
         return solve_built(self.model, deadline=deadline, settings=settings)
 
-    def cut_off(self, tree: np.ndarray) -> None:
+    def exclude(self, tree: np.ndarray) -> None:
         _cut_off(self.model, tree)
 
 

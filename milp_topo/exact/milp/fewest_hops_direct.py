@@ -77,7 +77,7 @@ class HopsModel:
     start : numpy.ndarray or None
         The MIP start tree (kept for the re-forms after a cut).
     cuts : int
-        Trees cut off so far (:meth:`cut_off`).
+        Trees cut off so far (:meth:`exclude`).
     """
 
     asm: Assembly
@@ -95,7 +95,7 @@ class HopsModel:
         """HiGHS on the model from its start, the tree decoded (the bridge re-solves on a disagreeing vector)."""
         return solve_direct(self.model, deadline=deadline, settings=settings)
 
-    def cut_off(self, tree: np.ndarray) -> None:
+    def exclude(self, tree: np.ndarray) -> None:
         """Exclude ``tree``: not every movable node keeps its parent (a no-good row), and form the model again."""
         red = self.model.red
         rows = Rows(f"no_good_{self.cuts}", scalar=True)

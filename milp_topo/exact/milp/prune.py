@@ -162,7 +162,7 @@ def prune_keeping_bounds(
     row_bounds: int | None = None,
     placement_bounds: bool = True,
     deadline: Deadline = NEVER,
-) -> tuple[Reductions, _PlacementBounds | None]:
+) -> tuple[Reductions, object | None]:
     """:func:`prune`, and the placement bounds it computed (``None`` when it pruned nothing) for further use.
 
     The fewest-hops stage bounds the movement with them (:mod:`.hops_bound`).

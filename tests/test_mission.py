@@ -474,3 +474,23 @@ def test_solve_on_a_mission_file_points_to_the_mission_command(tmp_path):
     out = subprocess.run([sys.executable, "-m", "milp_topo", "solve", str(path)], capture_output=True, text=True)
     assert out.returncode == 2 and out.stderr.count("\n") == 1
     assert "phases" in out.stderr and "milp-topo mission" in out.stderr
+
+
+def test_the_mission_text_is_printed_before_the_pictures_are_drawn(tmp_path, capsys, monkeypatch):
+    """Issue 30 item 1: the result first (flushed), then ``--plot`` and ``--animate``, which take seconds at n = 200."""
+    import milp_topo.mission.draw as mission_draw
+
+    path = tmp_path / "m.json"
+    argv = ["generate", "--mission", "explore-converge-split", "--nodes", "6", "--hmax", "4", "--seed", "2"]
+    assert main([*argv, "-o", str(path)]) == 0
+    capsys.readouterr()
+    seen = []
+
+    def spy(*args, **kwargs):
+        seen.append(capsys.readouterr().out)
+
+    monkeypatch.setattr(mission_draw, "plot_policies", spy)
+    monkeypatch.setattr(mission_draw, "animate_mission", spy)
+    pictures = ["--plot", str(tmp_path / "p.png"), "--animate", str(tmp_path / "a.gif")]
+    assert main(["mission", str(path), "--policy", "myopic", "--method", "greedy", *pictures]) == 0
+    assert len(seen) == 2 and "explore" in seen[0]  # the whole text was out before the first picture

@@ -110,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
         window=args.window,
         bound_window=args.bound_window,
     )
+    emit(args, result.to_dict(), format_mission(result))  # printed and flushed first: pictures take seconds
     if plot is not None:
         from ...mission.draw import plot_policies
 
@@ -120,7 +121,6 @@ def run(args: argparse.Namespace) -> int:
 
         with picture_errors(animate):
             animate_mission(result, animate.path)
-    emit(args, result.to_dict(), format_mission(result))
     return 0
 
 

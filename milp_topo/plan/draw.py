@@ -162,25 +162,31 @@ def draw_frames(obj: Plan | Evaluation | Any, path: str | Path | None = None, *,
     axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
     trees = [f[0] for f in frames]
     scale = width_scale(ev.instance, trees)
-    for ax, (parent, labels, hopped, title, caption) in zip(axes, frames, strict=False):
-        draw_tree(
-            ax,
-            ev,
-            parent,
-            labels,
-            title=title,
-            widths_scale=scale,
-            highlight=hopped,
-            caption=caption,
-            detail=detail,
-            node_size=size,
-        )
+    for ax, frame in zip(axes, frames, strict=False):
+        _draw_frame(ax, ev, frame, scale=scale, detail=detail, size=size)
     for ax in axes[len(frames) :]:
         ax.set_axis_off()
     add_legend(fig, hop=True, top=heaviest(ev.instance, trees))
     if path is not None:
         save_figure(fig, path, dpi=dpi)  # atomically: a temporary file, then a rename
     return fig
+
+
+def _draw_frame(ax: Any, ev: Evaluation, frame: tuple, *, scale: float, detail: str, size: float) -> None:
+    """One frame ``(parent, labels, hopped, title, caption)`` of :func:`_frames`, as the strip and the GIF draw it."""
+    parent, labels, hopped, title, caption = frame
+    draw_tree(
+        ax,
+        ev,
+        parent,
+        labels,
+        title=title,
+        widths_scale=scale,
+        highlight=hopped,
+        caption=caption,
+        detail=detail,
+        node_size=size,
+    )
 
 
 def animation_figure(obj: Plan | Evaluation | Any, *, dpi: int = 90) -> tuple[Figure, Any, int]:
@@ -206,19 +212,7 @@ def animation_figure(obj: Plan | Evaluation | Any, *, dpi: int = 90) -> tuple[Fi
 
     def show(i: int) -> list[Any]:
         ax.clear()
-        parent, labels, hopped, title, caption = frames[i]
-        draw_tree(
-            ax,
-            ev,
-            parent,
-            labels,
-            title=title,
-            widths_scale=scale,
-            highlight=hopped,
-            caption=caption,
-            detail=detail,
-            node_size=size,
-        )
+        _draw_frame(ax, ev, frames[i], scale=scale, detail=detail, size=size)
         return []
 
     add_legend(fig, hop=True, top=heaviest(ev.instance, trees))

@@ -380,7 +380,7 @@ def test_generated_missions_match_the_schema():
 
 
 def test_the_time_limit_bounds_the_whole_run():
-    """A 2 s limit, measured on the test's own clock: lookahead takes 12-20 s without one here.
+    """A 2 s limit, measured on the test's own clock: lookahead takes about 12 s without one here.
 
     The time is the test's clock around the call, not the result's self-reported
     ``seconds``.  The allowance past the limit is the final check's grace
@@ -389,9 +389,11 @@ def test_the_time_limit_bounds_the_whole_run():
     (myopic takes about a second either way: whether a phase's share stops one of its
     solves depends on the machine's load).
     """
-    m = mission_from_dict(make_mission("shifting-hotspot", 50, seed=1, hmax=3))
     limit = 2.0
     for policy in ("myopic", "lookahead"):
+        # a fresh mission each time: the phase problems one policy solved are kept on the mission
+        # (and lookahead after myopic finished inside the limit)
+        m = mission_from_dict(make_mission("shifting-hotspot", 50, seed=1, hmax=3))
         t0 = time.perf_counter()
         r = run_mission(m, policy=policy, method="milp", time_limit=limit)
         wall = time.perf_counter() - t0
@@ -400,13 +402,17 @@ def test_the_time_limit_bounds_the_whole_run():
         assert wall < limit + FINAL_GRACE, (policy, wall)
         assert r.seconds <= wall, (policy, r.seconds, wall)
         check_sequence(m, r)
+    m = mission_from_dict(make_mission("shifting-hotspot", 50, seed=1, hmax=3))
     for policy in ("exact", "rolling"):  # the joint MILP's build and HiGHS within the limit too
         t0 = time.perf_counter()
         r = run_mission(m, policy=policy, time_limit=limit)
         wall = time.perf_counter() - t0
         assert wall < limit + FINAL_GRACE, (policy, wall)
-        assert str(r.status) == "feasible" and str(r.termination) == "time_limit", (policy, str(r.status))
-        assert r.lower_bound < r.total
+        if str(r.status) == "optimal":  # proven inside the limit (an unloaded machine): the bound meets it
+            assert r.lower_bound >= r.total * (1 - 1e-9), (policy, r.lower_bound, r.total)
+        else:
+            assert str(r.status) == "feasible" and str(r.termination) == "time_limit", (policy, str(r.status))
+            assert r.lower_bound < r.total
         check_sequence(m, r)
     got = solve_exact(mission_from_dict(make_mission("shifting-hotspot", 7, seed=0, hmax=3)), deadline=_expired())
     assert not got.proven and got.timed_out and len(got.trees) == 4  # the enumeration's myopic pass, never optimal
@@ -494,3 +500,28 @@ def test_the_mission_text_is_printed_before_the_pictures_are_drawn(tmp_path, cap
     pictures = ["--plot", str(tmp_path / "p.png"), "--animate", str(tmp_path / "a.gif")]
     assert main(["mission", str(path), "--policy", "myopic", "--method", "greedy", *pictures]) == 0
     assert len(seen) == 2 and "explore" in seen[0]  # the whole text was out before the first picture
+
+
+def test_lookahead_says_the_limit_stopped_it_when_a_frontier_solve_was_stopped(monkeypatch):
+    """A frontier that reached its end but whose solves the phase's share stopped made the
+    mission say ``completed``; the limit decided its candidates, so it is ``time_limit``."""
+    import dataclasses
+
+    import milp_topo.experiments.pareto as pareto
+    from milp_topo.core.contract.result import Termination
+
+    real = pareto.pareto_frontier
+
+    def stopped(*args, **kwargs):
+        frontier = real(*args, **kwargs)
+        points = tuple(
+            dataclasses.replace(p, solution=dataclasses.replace(p.solution, termination=Termination.TIME_LIMIT))
+            for p in frontier.points
+        )
+        return dataclasses.replace(frontier, points=points)
+
+    monkeypatch.setattr(pareto, "pareto_frontier", stopped)  # lookahead imports it when it runs
+    m = mission_from_dict(make_mission("shifting-hotspot", 6, seed=1, hmax=3, phases=3))
+    r = run_mission(m, policy="lookahead", method="milp")
+    assert str(r.termination) == "time_limit"
+    check_sequence(m, r)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.contract.result import Termination
 from ..core.contract.solution import Solution
 from ..core.tolerances import SAME_TRAFFIC_RTOL, cheaper
 from .bounds import rest_bound
@@ -56,7 +57,10 @@ def plan_lookahead(runner: PhaseRunner, k: int) -> tuple[list[np.ndarray], str |
             inst, method=runner.method, time_limit=None if left is None else max(left, 0.01), **runner.options
         )
         runner.solves += frontier.solves
-        runner.timed_out |= not frontier.complete
+        # cut short: the sweep did not reach its end, or a point's solve was stopped by its share
+        runner.timed_out |= not frontier.complete or any(
+            p.solution.termination == Termination.TIME_LIMIT for p in frontier.points
+        )
         points = list(frontier.points)
         if not points:
             return trees, f"phase {m.phases[t].name!r}: no tree meets the phase's limits"
@@ -65,6 +69,7 @@ def plan_lookahead(runner: PhaseRunner, k: int) -> tuple[list[np.ndarray], str |
         best = None
         for j, p in enumerate(points):
             if best is not None and phase_deadline.expired():
+                runner.timed_out = True  # the candidates left are not scored: the limit decided
                 break  # the phase's time is spent: the best candidate scored so far
             ev = p.solution.evaluation
             after = after_move(budgets, ev.movement)

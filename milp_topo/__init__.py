@@ -8,7 +8,7 @@ with HiGHS.
 The public API, documented where you import it (``import milp_topo``; the API
 reference's first page): an :class:`Instance` (from :func:`read_instance`,
 :func:`read_ocst`, its final tree from :func:`read_tree`), :func:`solve` (every
-method of :data:`~milp_topo.registry.METHODS`) and the :class:`Solution` it returns (its
+method of :data:`METHODS`) and the :class:`Solution` it returns (its
 :class:`Status` and :class:`Termination`), :func:`evaluate` (the one evaluator,
 its :class:`Evaluation`), :func:`build_model` (the MILP, to extend) and
 :func:`solution_from_model` (a checked solution from a model solved by any Pyomo

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .core.bounds.cascade import cheap_bound, reported_bound
+from .core.bounds.root_dominance import root_classes
 from .core.contract import progress
 from .core.contract.result import Deadline, RawResult, Status, Termination, TimeUp, is_positive_seconds
 from .core.contract.solution import Solution, bound_meets, finalize, settle
@@ -248,6 +249,10 @@ MIN_ROOT_SECONDS = 0.02
 class RootSearch:
     """``root="best"``: the roots from the lowest bound up, each skipped by bound or cut off by the best tree so far.
 
+    For an exact method, first one root per class (:func:`~milp_topo.core.bounds.root_dominance.root_classes`):
+    a root that is non-moving in every tree feasible for another root has all
+    that root's feasible trees, so the other root is left out (``dominated``); its
+    optimum is not below the kept root's, whose bound covers it.
     The order: every root's cheap bound first (while the time lasts), then the roots
     from the lowest up; under a time limit the instance's own root comes first, so
     that the answer is at least as good as its own solve.  A root is skipped when a
@@ -285,12 +290,17 @@ class RootSearch:
     queue: deque[int] = field(default_factory=deque)
     done: dict[int, Solution] = field(default_factory=dict)
     skipped: dict[int, float] = field(default_factory=dict)  # root -> the valid bound that skipped it
+    dominated: dict[int, int] = field(default_factory=dict)  # root -> the root whose problem contains its own
     best: Solution | None = None
 
     def __post_init__(self) -> None:
         spec = METHODS[self.method]
         self.uses_cutoff = "cutoff" in spec.options and "cutoff" not in self.options
         self.uses_start = "start" in spec.options and "start" not in self.options
+        # One root per class of the forced-root preorder (core/bounds/root_dominance.py): exact
+        # methods only (a heuristic need not find a dominated root's tree at the root above it),
+        # and not when the caller asked for no shortcut (certify's MILP alone).
+        self.uses_classes = spec.exact and self.options.get("shortcut", True) is not False
         self.width = max(1, min(int(self.width), self.instance.n)) if self.executor is not None else 1
         self._rest: list[int] = []  # roots not yet ordered (the instance's own root goes first)
         self._own_first = False  # the next job is the instance's own root, under a limit
@@ -319,6 +329,10 @@ class RootSearch:
     def _order_rest(self) -> None:
         """The roots not yet queued, by their cheap bound (computed while the time lasts; the rest by index)."""
         rest, self._rest = self._rest, []
+        if self.uses_classes and rest:
+            classes = root_classes(self.instance, prefer=list(self.done), deadline=self.deadline)
+            self.dominated.update((r, classes.dominated[r]) for r in rest if r in classes.dominated)
+            rest = [r for r in rest if r not in classes.dominated]
         for r in rest:
             if self.deadline.expired():
                 break
@@ -437,7 +451,7 @@ class RootSearch:
             r = next(iter(unreached), self.instance.root_index() if self.instance.root is not None else 0)
             self.done[r] = _not_started(self.method, self.instance, r, self.t0)
             unreached.pop(r, None)
-        return _best_of(self.done, self.skipped, unreached, self.t0)
+        return _best_of(self.done, self.skipped, unreached, self.t0, dominated=len(self.dominated))
 
 
 def _worker_result(fut: cf.Future) -> Solution:
@@ -460,7 +474,12 @@ def _not_started(method: str, instance: Instance, r: int, t0: float) -> Solution
 
 
 def _best_of(
-    results: dict[int, Solution], skipped: dict[int, float], unreached: dict[int, float], t0: float
+    results: dict[int, Solution],
+    skipped: dict[int, float],
+    unreached: dict[int, float],
+    t0: float,
+    *,
+    dominated: int = 0,
 ) -> Solution:
     """The best tree over the roots, with the least valid bound over all roots as its bound.
 
@@ -482,6 +501,7 @@ def _best_of(
         "skipped_by_bound": len(skipped),
         "cut_off": cut_off,
         "not_reached": len(unreached),
+        "dominated": dominated,
         "per_root": per_root,
     }
     info = {**best.info, "root_choice": "best", "roots": roots}

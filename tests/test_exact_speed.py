@@ -127,7 +127,7 @@ def test_the_best_root_is_the_least_optimum_over_all_roots(seed):
     assert best.status == Status.OPTIMAL
     assert _agree(best.objective, _every_root(inst))
     roots = best.info["roots"]
-    assert roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] == inst.n
+    assert roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] + roots["dominated"] == inst.n
 
 
 def test_the_best_root_on_worker_processes_is_the_same():
@@ -155,7 +155,17 @@ def test_the_best_root_skips_and_cuts_off_roots(tmp_path: Path):
     js = json.loads(out.stdout)
     assert js["status"] == "optimal"
     roots = js["roots"]
-    assert roots["solved"] < 30 and roots["skipped_by_bound"] + roots["cut_off"] > 0
+    assert roots["solved"] < 30 and roots["skipped_by_bound"] + roots["cut_off"] + roots["dominated"] > 0
+    assert sum(roots[k] for k in ("solved", "skipped_by_bound", "cut_off", "dominated")) == 30
+    # a heuristic keeps every root (no classes): the roots it skips, it skips by their bound
+    out = subprocess.run(
+        [sys.executable, "-m", "milp_topo", "solve", str(path), "--root", "best", "--method", "local", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    roots = json.loads(out.stdout)["roots"]
+    assert roots["dominated"] == 0 and roots["solved"] < 30 and roots["skipped_by_bound"] + roots["cut_off"] > 0
     bad = subprocess.run(
         [sys.executable, "-m", "milp_topo", "solve", str(path), "--workers", "2"], capture_output=True, text=True
     )

@@ -48,13 +48,15 @@ def test_any_time_limit_gives_a_checked_tree_within_the_limit(h60, optimum, limi
     assert sol.has_tree and sol.objective >= optimum * (1 - 1e-9)
     assert sol.lower_bound <= optimum * (1 + 1e-9)  # a valid bound on the best-root optimum
     roots = sol.info["roots"]
-    assert roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] + roots["not_reached"] == h60.n
+    accounted = roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] + roots["not_reached"]
+    assert accounted + roots["dominated"] == h60.n
     assert took < limit + 3.0  # the final checks are fast at n = 60; the slack is for shared cores
 
 
 def test_the_least_bound_over_the_roots_is_reported_when_roots_are_left(h60, optimum):
     """Roots the time left unsolved count with their best bound computed (here: the cheap one)."""
     search = RootSearch("milp", h60, Deadline.never(), None, {}, time.perf_counter())
+    search.uses_classes = False  # every root kept (here one root's problem contains all the others)
     search._order()
     first = search.queue.popleft()
     search._record(first, solve(h60, root=h60.nodes[first]))
@@ -82,6 +84,7 @@ def test_the_instances_own_root_goes_first_under_a_limit(h60):
     assert isinstance(job, RootJob) and job.root == h60.root_index()
     assert job.seconds is not None and job.seconds >= 4.8  # the own root: the time its own solve would have
     unlimited = RootSearch("milp", h60, Deadline.never(), None, {}, time.perf_counter())
+    unlimited.uses_classes = False  # the order of every root (the classes keep one root here)
     unlimited._order()
     bounds = [cheap_bound(h60, r).value for r in unlimited.queue]
     assert bounds == sorted(bounds) and len(bounds) == h60.n

@@ -157,8 +157,9 @@ def test_best_root_is_the_minimum_over_roots():
     per_root = [solve(inst, root=v).objective for v in inst.nodes]
     best = solve(inst, root="best")
     assert best.objective == pytest.approx(min(per_root))
-    roots = best.info["roots"]  # every root accounted for: solved, skipped by its bound, or cut off
-    assert best.status == Status.OPTIMAL and roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] == inst.n
+    roots = best.info["roots"]  # every root accounted for: solved, skipped by its bound, cut off or contained
+    settled = roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] + roots["dominated"]
+    assert best.status == Status.OPTIMAL and settled == inst.n
     assert len(roots["per_root"]) == roots["solved"] + roots["cut_off"]
 
 

@@ -242,7 +242,8 @@ def test_best_root_on_a_met_bound_is_optimal(paper_example_path):
         "A": {"objective": pytest.approx(1.85), "status": "optimal"}
     }
     roots = sol.info["roots"]
-    assert roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] == 6 and roots["not_reached"] == 0
+    settled = roots["solved"] + roots["skipped_by_bound"] + roots["cut_off"] + roots["dominated"]
+    assert settled == 6 and roots["not_reached"] == 0
 
 
 def test_evaluate_takes_solves_time_limit(capsys, paper_example_path, paper_final_path):

@@ -148,6 +148,8 @@ def format_solution(
     rows += summary_rows(sol)
     if sol.info.get("cut_off") and cutoff is not None:
         rows.insert(3, ("cutoff", f"no tree cheaper than the cutoff {number(cutoff)} (proven)"))
+    if (roots := _roots_text(sol)) is not None:
+        rows.insert(1, ("roots", roots))
     for key, text in (("stopped", _stopped_text(sol)), ("movement", movement_text(sol)), ("limits", limits_text(sol))):
         if text:
             rows.append((key, text))
@@ -183,6 +185,21 @@ def format_solution(
         for v in sol.evaluation.violations:
             lines.append(f"  {v.describe()}")
     return "\n".join(lines)
+
+
+def _roots_text(sol: Solution) -> str | None:
+    """``root="best"``: how each root was settled (solved, cut off, skipped by its bound, contained, not reached)."""
+    roots = sol.info.get("roots")
+    if not isinstance(roots, dict):
+        return None
+    parts = [
+        (roots.get("solved", 0), "solved"),
+        (roots.get("cut_off", 0), "cut off by the best tree"),
+        (roots.get("skipped_by_bound", 0), "skipped by their bound"),
+        (roots.get("dominated", 0), "contained in another root's problem"),
+        (roots.get("not_reached", 0), "not reached"),
+    ]
+    return f"best of {sol.instance.n}: " + ", ".join(f"{k} {what}" for k, what in parts if k)
 
 
 def _budget_text(b: int | None) -> str:

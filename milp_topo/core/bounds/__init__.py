@@ -4,6 +4,7 @@
   :func:`~milp_topo.core.bounds.cascade.reported_bound`, which walks it;
 - :mod:`~milp_topo.core.bounds.distance`: the ``O(n^2)`` maximum-spanning-tree and distance bounds;
 - :mod:`~milp_topo.core.bounds.nonmoving`: the nodes every feasible tree keeps in place;
+- :mod:`~milp_topo.core.bounds.root_dominance`: the roots whose problem another root's contains (``root="best"``);
 - :mod:`~milp_topo.core.bounds.budget_aware`: forced-stay edges and their cuts;
 - :mod:`~milp_topo.core.bounds.split`: the distance bound on far pairs plus the budget-aware bound;
 - :mod:`~milp_topo.core.bounds.placement_split`: heavy pairs placed together, with Lagrangian multipliers;

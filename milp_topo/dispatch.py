@@ -243,6 +243,8 @@ FIRST_SHARE = 0.5
 LAST_SHARE = 0.9
 #: A root is not started with less time than this (seconds); it is then counted as not reached.
 MIN_ROOT_SECONDS = 0.02
+#: At most this many roots left unreached get their cheap bound at the end (else the bound is -inf).
+FEW_UNREACHED = 4
 
 
 @dataclass
@@ -318,21 +320,23 @@ class RootSearch:
     def _order(self) -> None:
         """The instance's own root first under a limit; the others wait for :meth:`_order_rest`."""
         own = self.instance.root_index() if self.instance.root is not None else None
+        roots = list(range(self.instance.n))
+        if self.uses_classes:  # the file's own root stands for its class when it can
+            classes = root_classes(self.instance, prefer=[] if own is None else [own], deadline=self.deadline)
+            first = own if self.deadline.limited else None  # solved first under a limit, even if contained
+            self.dominated = {r: s for r, s in classes.dominated.items() if r != first}
+            roots = [r for r in range(self.instance.n) if r not in self.dominated]
         if self.deadline.limited and own is not None:
             self._own_first = True
             self.queue = deque([own])
-            self._rest = [r for r in range(self.instance.n) if r != own]
+            self._rest = [r for r in roots if r != own]
         else:
-            self._rest = list(range(self.instance.n))
+            self._rest = roots
             self._order_rest()
 
     def _order_rest(self) -> None:
         """The roots not yet queued, by their cheap bound (computed while the time lasts; the rest by index)."""
         rest, self._rest = self._rest, []
-        if self.uses_classes and rest:
-            classes = root_classes(self.instance, prefer=list(self.done), deadline=self.deadline)
-            self.dominated.update((r, classes.dominated[r]) for r in rest if r in classes.dominated)
-            rest = [r for r in rest if r not in classes.dominated]
         for r in rest:
             if self.deadline.expired():
                 break
@@ -442,7 +446,11 @@ class RootSearch:
                 fut.cancel()
 
     def _result(self) -> Solution:
-        unreached = {r: self.bounds.get(r, -np.inf) for r in [*self.queue, *self._rest]}
+        left = [*self.queue, *self._rest]
+        if len(left) <= FEW_UNREACHED:  # a few roots the time did not reach: their cheap bound, O(n^2) each
+            for r in left:
+                self.bounds.setdefault(r, cheap_bound(self.instance, r).value)
+        unreached = {r: self.bounds.get(r, -np.inf) for r in left}
         if self.best is not None and self.best.has_tree:
             for r, b in list(unreached.items()):
                 if bound_meets(b, self.best.objective):  # a bound already computed settles it

@@ -48,9 +48,29 @@ GROUPS: dict[str, list[tuple[int, int, tuple[int, ...], float | None]]] = {
     # issue 27's targets for the exact method: n = 12 in 60 s, n = 20 in 600 s, 3 phases, h ~ U{0..3}
     "targets": [(12, 3, (2, 3, 4), 60.0), (20, 3, (0, 1, 2), 600.0)],
 }
-POLICIES = ("myopic", "reserve", "lookahead", "rolling", "rolling-3", "exact", "dp")
-#: The heuristic policies (the rows compared with the optimum and the bound); ``rolling-3``: windows of 3.
-HEURISTICS = ("myopic", "reserve", "lookahead", "rolling", "rolling-3")
+POLICIES = (
+    "myopic",
+    "reserve",
+    "lookahead",
+    "lookahead-rolling",
+    "rolling-none",
+    "rolling",
+    "rolling-3",
+    "exact",
+    "dp",
+)
+#: The heuristic policies (the rows compared with the optimum and the bound): ``rolling`` with windows of 2
+#: and its terminal value (the default), ``rolling-3`` with windows of 3, ``rolling-none`` with windows of 2
+#: and no terminal value (rolling before), ``lookahead-rolling`` scored by roll-outs of rolling.  A run whose
+#: first window was the exact method on the whole mission (``first_window_exact``) is not counted as one.
+HEURISTICS = ("myopic", "reserve", "lookahead", "lookahead-rolling", "rolling-none", "rolling", "rolling-3")
+#: label -> (policy, options)
+LABELS = {
+    "lookahead": ("lookahead", {"candidates": 4}),
+    "lookahead-rolling": ("lookahead", {"candidates": 4, "score": "rolling"}),
+    "rolling-none": ("rolling", {"terminal": "none"}),
+    "rolling-3": ("rolling", {"window": 3}),
+}
 
 
 def kinds(n: int, group: str) -> list[tuple[str, int]]:
@@ -68,11 +88,7 @@ def run_group(group: str) -> list[dict]:
                 for label in POLICIES:
                     if (label == "dp" and n > 7) or (group == "targets" and label != "exact"):
                         continue
-                    policy, extra = label, {}
-                    if label == "lookahead":
-                        extra = {"candidates": 4}
-                    elif label == "rolling-3":
-                        policy, extra = "rolling", {"window": 3}
+                    policy, extra = LABELS.get(label, (label, {}))
                     t0 = time.perf_counter()
                     r = run_mission(mission, policy=policy, time_limit=limit, **extra)
                     seconds = time.perf_counter() - t0
@@ -92,11 +108,14 @@ def run_group(group: str) -> list[dict]:
                             "termination": str(r.termination),
                             "seconds": seconds,
                             "limit": limit,
+                            "first_window_exact": bool(r.info.get("first_window_exact", False)),
+                            "exact_rest_rollouts": int(r.info.get("exact_rest_rollouts", 0)),
                         }
                     )
                     print(
                         f"n={n} {kind} P={phases} seed={seed} {label}: {r.total:.6g} bound {r.lower_bound:.6g} "
-                        f"({r.status}, {r.termination}) {seconds:.1f} s",
+                        f"({r.status}, {r.termination}) {seconds:.1f} s"
+                        + (" [first window exact]" if r.info.get("first_window_exact") else ""),
                         flush=True,
                     )
     return rows
@@ -129,22 +148,31 @@ def write(rows: list[dict], path: Path) -> None:
         "Missions from `milp-topo generate --mission KIND` (seeded; `models/mission.md`): explore-converge-split "
         "(uniform, convergecast, teams; durations 1, 3, 2) and shifting-hotspot (4 phases of duration 1 at "
         "n <= 15, 3 at n = 40 and 200). Budgets h(v) ~ U{0..4} at n = 6, U{0..3} elsewhere, for the whole "
-        "mission. Phases solved by `milp`; lookahead with 4 candidates, rolling with windows of 2 (the default) "
-        "and of 3 (`rolling-3`). "
+        "mission. Phases solved by `milp`; lookahead with 4 candidates, scored by the later phases' bound "
+        "(`lookahead`, the default) or by roll-outs of rolling (`lookahead-rolling`, `--score rolling`, its base "
+        "window max(1, min(2, P - 2))); rolling with windows of 2 and the terminal value (`rolling`, the "
+        "defaults), of 3 (`rolling-3`), and of 2 without it (`rolling-none`, `--terminal none`: rolling before). "
         "`vs opt`: the excess over the mission's proven optimum (dp at n <= 7, the joint MILP where it "
         "proved it); `gap best`: the excess over the best bound any run of the mission reported; `own gap`: "
         "the run's own reported gap; `limit`: the run's time limit (s).",
         "",
-        "| n | mission | P | seed | policy | total | hops | status | vs opt | gap best | own gap | s | limit |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "`note`: `exact 1st window` when the run's first window was the exact method on the whole mission (not "
+        "a heuristic run: excluded from the best heuristic); `N exact-rest` when N of lookahead-rolling's roll-outs "
+        "had a first window that was exact on the phases left (the base policy reaching the end).",
+        "",
+        "| n | mission | P | seed | policy | total | hops | status | vs opt | gap best | own gap | s | limit | note |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         vs = "" if math.isnan(r["vs_opt"]) else f"{100 * r['vs_opt']:.2f}%"
         lim = "" if r["limit"] is None else f"{r['limit']:.0f}"
+        note = "exact 1st window" if r.get("first_window_exact") else ""
+        if r.get("exact_rest_rollouts"):
+            note = f"{r['exact_rest_rollouts']} exact-rest"
         lines.append(
             f"| {r['n']} | {r['mission']} | {r['phases']} | {r['seed']} | {r['policy']} | {r['total']:.6g} | "
             f"{r['hops']} | {r['status']} ({r['termination']}) | {vs} | {100 * r['gap_best']:.2f}% | "
-            f"{100 * r['gap_own']:.2f}% | {r['seconds']:.1f} | {lim} |"
+            f"{100 * r['gap_own']:.2f}% | {r['seconds']:.1f} | {lim} | {note} |"
         )
     lines += ["", "## Summary", ""]
     sections = (
@@ -160,16 +188,28 @@ def write(rows: list[dict], path: Path) -> None:
             lines.append(f"Excess over the proven optimum, {label} (missions where one is proven):")
             lines.append("")
             for policy in POLICIES:
-                vals = [r["vs_opt"] for r in sel if r["policy"] == policy and not math.isnan(r["vs_opt"])]
+                runs = [r for r in sel if r["policy"] == policy and not math.isnan(r["vs_opt"])]
+                vals = [r["vs_opt"] for r in runs]
                 if vals:
+                    exact = [r["vs_opt"] for r in runs if r.get("first_window_exact")]
+                    heur = [r["vs_opt"] for r in runs if not r.get("first_window_exact")]
+                    note = ""
+                    if exact and heur:
+                        note = (
+                            f"; on the {len(heur)} runs whose first window was not exact: mean "
+                            f"{100 * statistics.fmean(heur):.2f}%, worst {100 * max(heur):.2f}%"
+                        )
+                    elif exact:
+                        note = "; the first window was the exact method on every run"
                     lines.append(
                         f"- {policy}: mean {100 * statistics.fmean(vals):.2f}%, worst {100 * max(vals):.2f}%, "
-                        f"within 1e-9 of it on {sum(v <= 1e-9 for v in vals)} of {len(vals)}"
+                        f"within 1e-9 of it on {sum(v <= 1e-9 for v in vals)} of {len(vals)}{note}"
                     )
             best = _best_policy(sel, "vs_opt")
             if best:
                 lines.append(
-                    f"- best heuristic policy per mission ({', '.join(HEURISTICS)}): mean "
+                    f"- best heuristic policy per mission ({', '.join(HEURISTICS)}; runs whose first window "
+                    f"was the exact method on the whole mission excluded): mean "
                     f"{100 * statistics.fmean(best):.2f}%, worst {100 * max(best):.2f}% over {len(best)} missions"
                 )
             below = [
@@ -193,7 +233,7 @@ def write(rows: list[dict], path: Path) -> None:
             for (nn, kind, _phases, seed), group in sorted(by_mission.items()):
                 if nn != n:
                     continue
-                heur = [r for r in group if r["policy"] in HEURISTICS]
+                heur = [r for r in group if _heuristic(r)]
                 if heur:
                     b = min(heur, key=lambda r: r["total"])
                     lines.append(
@@ -222,6 +262,11 @@ def write(rows: list[dict], path: Path) -> None:
     print(f"wrote {path}")
 
 
+def _heuristic(r: dict) -> bool:
+    """A heuristic run: a heuristic policy whose first window was not the exact method on the whole mission."""
+    return r["policy"] in HEURISTICS and not r.get("first_window_exact", False)
+
+
 def _best_policy(rows: list[dict], key: str) -> list[float]:
     out = []
     missions = {(r["n"], r["mission"], r["phases"], r["seed"]) for r in rows}
@@ -229,9 +274,7 @@ def _best_policy(rows: list[dict], key: str) -> list[float]:
         vals = [
             r[key]
             for r in rows
-            if (r["n"], r["mission"], r["phases"], r["seed"]) == m
-            and r["policy"] in HEURISTICS
-            and not math.isnan(r[key])
+            if (r["n"], r["mission"], r["phases"], r["seed"]) == m and _heuristic(r) and not math.isnan(r[key])
         ]
         if vals:
             out.append(min(vals))

@@ -106,22 +106,33 @@ class JointModel:
         return parent
 
 
-def sequence_cost(window: Window, trees: Sequence[np.ndarray]) -> float | None:
-    """The weighted traffic of ``trees`` for ``window`` (normalised unit), ``None`` if some move breaks a limit."""
+def sequence_cost(window: Window, trees: Sequence[np.ndarray], chain: int | None = None) -> float | None:
+    """The weighted traffic of ``trees`` for ``window`` (normalised unit), ``None`` if some move breaks a limit.
+
+    ``chain``: the first ``chain`` trees are a sequence (default: all); each later
+    (tail) tree is reached from tree ``chain - 1`` with the energy the chain leaves,
+    its phase's own team budget only for the first tail (see :func:`build_joint`).
+    """
+    chain = len(trees) if chain is None else chain
     parent, budgets = window.start, window.budgets
     team = window.team_left
     total = 0.0
+    state = (parent, budgets, team)
     for j, tree in enumerate(trees):
         t = window.first + j
-        caps = [c for c in (team, window.cap(j)) if c is not None]
+        if j >= chain:
+            parent, budgets, team = state  # a tail tree: from the chain's end
+        caps = [c for c in (team, window.cap(j) if j <= chain else None) if c is not None]
         inst = window.mission.phase_instance(t, parent, budgets, max_total_hops=min(caps) if caps else None)
         ev = evaluate(inst, np.asarray(tree, dtype=np.int64), root=window.mission.nodes[window.root])
         if not ev.feasible:
             return None
         total += window.durations[j] * ev.cost
-        budgets = after_move(budgets, ev.movement)
-        team = None if team is None else team - ev.total_hops
-        parent = ev.parent
+        if j < chain:
+            budgets = after_move(budgets, ev.movement)
+            team = None if team is None else team - ev.total_hops
+            parent = ev.parent
+            state = (parent, budgets, team)
     return float(total)
 
 
@@ -132,15 +143,22 @@ def build_joint(
     phase_bounds: Sequence[float] | None = None,
     upper: float | None = None,
     use_prune: bool = True,
+    chain: int | None = None,
 ) -> JointModel | JointResult:
     """The joint model of ``window``, or a :class:`JointResult` when the presolve alone proves no sequence exists.
 
     ``phase_bounds``: a valid lower bound on each phase's traffic over the trees
     reachable from the start with the whole energy (default: the bound cascade,
     :func:`~milp_topo.core.bounds.cascade.reported_bound`); ``upper``: the weighted cost
-    of a known sequence, for the pruning.
+    of a known sequence, for the pruning.  ``chain``: the first ``chain`` phases form
+    the sequence (default: all); each later phase is a *tail* copy, its movement
+    measured from phase ``chain - 1``'s tree (the terminal value of ``rolling``,
+    :mod:`milp_topo.mission.rolling`).
     """
     k, n, root = window.size, window.mission.n, window.root
+    chain = k if chain is None else chain
+    if not 1 <= chain <= k:
+        raise ValueError(f"chain must be in 1..{k}, got {chain}")
     insts = [window.instance(j) for j in range(k)]
     reds = [reduce(inst, root, deadline=deadline) for inst in insts]
     for j, red in enumerate(reds):
@@ -183,8 +201,9 @@ def build_joint(
                     asm.components.append(Component(name, index))
             asm.rows += [r for r in rows if len(r)]
             moves.append(movement)
-        prev = cur
-    asm.rows += _limit_rows(window, moves)
+        if j < chain:  # a tail copy's move is from the chain's last tree: prev stays there
+            prev = cur
+    asm.rows += _limit_rows(window, moves, chain)
     asm.objective = (const, objective)
     model = JointModel(window, asm, reds, lbs)
     model.pruned = pruned  # type: ignore[attr-defined]
@@ -203,19 +222,30 @@ def _add_copy(asm: Assembly, part: Assembly, j: int) -> None:
         asm.rows.append(rows)
 
 
-def _limit_rows(window: Window, moves: list[dict[int, Any]]) -> list[Rows]:
-    """Each robot's energy over the window, each phase's own team budget (past the first), the team's energy."""
+def _limit_rows(window: Window, moves: list[dict[int, Any]], chain: int) -> list[Rows]:
+    """Each robot's energy, each phase's own team budget (past the first), the team's energy.
+
+    Without tail copies (``chain == window.size``) the energy rows sum the moves of
+    the sequence.  With tail copies each tail phase's move is measured from the
+    chain's last tree, so each tail gets its own rows: the chain's moves plus its own
+    (a phase after the window may spend all that the window leaves, once per tail
+    phase: a relaxation, ``models/mission.md``).  A tail phase's own team budget
+    applies only to the first tail (its move from the chain's last tree is real).
+    """
+    k = window.size
+    paths = [list(range(chain))] if chain == k else [[*range(chain), j] for j in range(chain, k)]
     out = []
     energy = Rows("energy")
-    for v, b in enumerate(window.budgets):
-        if b is None or v == window.root:
-            continue
-        const, terms = _sum(m[v] for m in moves if v in m)
-        if terms:
-            energy.le(const, terms, float(b))
+    for path in paths:
+        for v, b in enumerate(window.budgets):
+            if b is None or v == window.root:
+                continue
+            const, terms = _sum(moves[j][v] for j in path if v in moves[j])
+            if terms:
+                energy.le(const, terms, float(b))
     out.append(energy)
     caps = Rows("phase_team")
-    for j in range(1, window.size):
+    for j in range(1, min(chain + 1, k)):
         cap = window.cap(j)
         if cap is not None:
             const, terms = _sum(moves[j].values())
@@ -224,9 +254,10 @@ def _limit_rows(window: Window, moves: list[dict[int, Any]]) -> list[Rows]:
     out.append(caps)
     if window.team_left is not None:
         team = Rows("team")
-        const, terms = _sum(e for m in moves for e in m.values())
-        if terms:
-            team.le(const, terms, float(window.team_left))
+        for path in paths:
+            const, terms = _sum(e for j in path for e in moves[j].values())
+            if terms:
+                team.le(const, terms, float(window.team_left))
         out.append(team)
     return [r for r in out if len(r)]
 
@@ -276,6 +307,7 @@ def solve_window(
     start: Sequence[np.ndarray] | None = None,
     phase_bounds: Sequence[float] | None = None,
     use_prune: bool = True,
+    chain: int | None = None,
 ) -> JointResult:
     """The optimum over all tree sequences of ``window`` by the joint MILP (proven when HiGHS proves it).
 
@@ -292,6 +324,11 @@ def solve_window(
         Valid bounds on each phase's traffic from the start with the whole energy.
     use_prune : bool
         Prune each copy against the start's cost (see the module's docstring).
+    chain : int, optional
+        The first ``chain`` phases are the sequence, the later ones tail copies from
+        its last tree (:func:`build_joint`; default: all phases are the sequence).
+        ``start`` is then still a sequence of every phase (feasible for the tails by
+        the triangle inequality).
 
     Returns
     -------
@@ -303,7 +340,9 @@ def solve_window(
     if upper is None:
         start = None
     try:
-        model = build_joint(window, deadline=deadline, phase_bounds=phase_bounds, upper=upper, use_prune=use_prune)
+        model = build_joint(
+            window, deadline=deadline, phase_bounds=phase_bounds, upper=upper, use_prune=use_prune, chain=chain
+        )
     except TimeUp:
         return _unsolved(window, start, upper, "time_limit", t0, 0.0)
     if isinstance(model, JointResult):
@@ -340,7 +379,7 @@ def solve_window(
         got.info.update(info)
         return got
     trees = [model.tree(out.values, cols, j) for j in range(window.size)]
-    cost = sequence_cost(window, trees)
+    cost = sequence_cost(window, trees, chain)
     if cost is None:
         from ..errors import SolverBug
 

@@ -27,13 +27,30 @@ from .bounds import rest_bound
 from .runner import PhaseRunner
 from .window import after_move
 
-__all__ = ["plan_lookahead"]
+__all__ = ["plan_lookahead", "candidates"]
+
+
+def candidates(runner: PhaseRunner, inst, deadline, k: int) -> list:
+    """At most ``k`` of the phase's traffic/total-hops Pareto points, spread over the frontier (the cheapest first)."""
+    from ..experiments.pareto import pareto_frontier
+
+    left = deadline.remaining()
+    frontier = pareto_frontier(
+        inst, method=runner.method, time_limit=None if left is None else max(left, 0.01), **runner.options
+    )
+    runner.solves += frontier.solves
+    # cut short: the sweep did not reach its end, or a point's solve was stopped by its share
+    runner.timed_out |= not frontier.complete or any(
+        p.solution.termination == Termination.TIME_LIMIT for p in frontier.points
+    )
+    points = list(frontier.points)
+    if len(points) > k:
+        points = [points[int(i)] for i in np.unique(np.round(np.linspace(0, len(points) - 1, k)))]
+    return points
 
 
 def plan_lookahead(runner: PhaseRunner, k: int) -> tuple[list[np.ndarray], str | None]:
     """The trees ``lookahead`` chooses, with at most ``k`` candidates a phase, and why it stopped early."""
-    from ..experiments.pareto import pareto_frontier
-
     m = runner.mission
     deadline = runner.deadline
     P = len(m.phases)
@@ -52,20 +69,9 @@ def plan_lookahead(runner: PhaseRunner, k: int) -> tuple[list[np.ndarray], str |
                 return trees, f"phase {m.phases[t].name!r}: {got.reason or 'no tree'}"
             trees.append(got.parent)
             break
-        left = phase_deadline.share(0.3).remaining()
-        frontier = pareto_frontier(
-            inst, method=runner.method, time_limit=None if left is None else max(left, 0.01), **runner.options
-        )
-        runner.solves += frontier.solves
-        # cut short: the sweep did not reach its end, or a point's solve was stopped by its share
-        runner.timed_out |= not frontier.complete or any(
-            p.solution.termination == Termination.TIME_LIMIT for p in frontier.points
-        )
-        points = list(frontier.points)
+        points = candidates(runner, inst, phase_deadline.share(0.3), k)
         if not points:
             return trees, f"phase {m.phases[t].name!r}: no tree meets the phase's limits"
-        if len(points) > k:
-            points = [points[int(i)] for i in np.unique(np.round(np.linspace(0, len(points) - 1, k)))]
         best = None
         for j, p in enumerate(points):
             if best is not None and phase_deadline.expired():

@@ -42,7 +42,7 @@ from .model import Mission
 from .result import MissionResult, replay
 from .runner import PhaseRunner
 
-__all__ = ["POLICIES", "POLICY_OPTIONS", "SOLVING_POLICIES", "run_mission"]
+__all__ = ["POLICIES", "POLICY_OPTIONS", "SCORES", "SOLVING_POLICIES", "TERMINALS", "run_mission"]
 
 #: The policies of :func:`run_mission`, by name.
 POLICIES = ("myopic", "reserve", "lookahead", "rolling", "exact", "dp")
@@ -54,11 +54,18 @@ POLICY_OPTIONS: dict[str, tuple[str, ...]] = {
     "method": SOLVING_POLICIES,
     "fraction": ("reserve",),
     "candidates": ("lookahead",),
-    "window": ("rolling",),
+    "window": ("rolling", "lookahead"),
+    "terminal": ("rolling", "lookahead"),
+    "score": ("lookahead",),
     "bound_window": SOLVING_POLICIES,
 }
+#: ``rolling``'s values of the phases after its window (``models/mission.md``).
+TERMINALS = ("bound", "none")
+#: How ``lookahead`` scores a candidate: the bound of the later phases, or a roll-out of ``rolling``.
+SCORES = ("bound", "rolling")
 DEFAULT_CANDIDATES = 5
 DEFAULT_WINDOW = 2
+DEFAULT_TERMINAL = "bound"
 
 
 def run_mission(
@@ -71,6 +78,8 @@ def run_mission(
     fraction: float | None = None,
     candidates: int | None = None,
     window: int | None = None,
+    terminal: str | None = None,
+    score: str | None = None,
     bound_window: int | None = None,
     tie_break: bool = True,
     **options: Any,
@@ -94,7 +103,20 @@ def run_mission(
     candidates : int, optional
         ``lookahead``: the most Pareto points tried per phase (``>= 1``, default 5).
     window : int, optional
-        ``rolling``: the phases solved together (``>= 1``, default 2).
+        ``rolling``: the phases solved together (``>= 1``, default 2); ``lookahead``
+        with ``score="rolling"``: the base policy's (default ``max(1, min(2, P - 2))``,
+        so that its first window leaves two phases to the tail).
+    terminal : str, optional
+        ``rolling``: how the phases after the window count (one of :data:`TERMINALS`):
+        ``"bound"`` (default), each of them a tail copy of the window's joint MILP
+        reached from the window's last tree with the energy the window leaves (a lower
+        bound on their cost as a function of the energy kept); ``"none"``, not at all.
+        ``lookahead`` with ``score="rolling"``: the base policy's.
+    score : str, optional
+        ``lookahead``: how a candidate is scored (one of :data:`SCORES`): ``"bound"``
+        (default), its traffic plus the bound of the later phases from what it leaves;
+        ``"rolling"``, its traffic plus the ``rolling`` policy's sequence of the later
+        phases from there (a fortified roll-out, :mod:`milp_topo.mission.rollout`).
     bound_window : int, optional
         Phases per run of the mission's lower bound (``>= 1``, default 1: each phase
         from ``Gi`` alone; more: runs solved by the joint MILP, a stronger bound).
@@ -132,6 +154,8 @@ def run_mission(
     if policy not in POLICIES:
         raise OptionError("policy", f"unknown policy {policy!r} (choose from {', '.join(POLICIES)})")
     given = {"method": method, "fraction": fraction, "candidates": candidates, "window": window}
+    given["terminal"] = terminal
+    given["score"] = score
     given["bound_window"] = bound_window
     given.update((k, v) for k, v in options.items())
     for name, value in given.items():
@@ -148,7 +172,20 @@ def run_mission(
         if not ok:
             raise OptionError("fraction", f"expected a number in (0, 1], got {fraction!r}")
     candidates = _count("candidates", DEFAULT_CANDIDATES if candidates is None else candidates)
+    if window is None and policy == "lookahead":
+        # the base policy's largest window (at most 2) that leaves two phases to the tail copies, so
+        # that its first window is never the exact method on the whole mission
+        window = max(1, min(DEFAULT_WINDOW, len(mission.phases) - 2))
     window = _count("window", DEFAULT_WINDOW if window is None else window)
+    if terminal is not None and terminal not in TERMINALS:
+        raise OptionError("terminal", f"expected one of {', '.join(TERMINALS)}, got {terminal!r}")
+    terminal = DEFAULT_TERMINAL if terminal is None else terminal
+    if score is not None and score not in SCORES:
+        raise OptionError("score", f"expected one of {', '.join(SCORES)}, got {score!r}")
+    if policy == "lookahead" and score != "rolling":
+        for name, value in (("window", given["window"]), ("terminal", given["terminal"])):
+            if value is not None:
+                raise OptionError(name, "applies to lookahead only with score 'rolling' (its base policy)")
     bound_window = _count("bound_window", 1 if bound_window is None else bound_window)
     # The policy stops at 85% of the limit (every solve may overrun its share by its final
     # check), less the final replay of every phase, measured on the first phase's initial tree.
@@ -184,17 +221,45 @@ def run_mission(
     elif policy == "reserve":
         trees, reason = runner.rollout(0, None, None, 0, deadline, reserve=_reserve_shares(mission, fraction))
         info["fraction"] = fraction
+    elif policy == "lookahead" and score == "rolling":
+        from .rollout import plan_rollout
+
+        trees, reason, done = plan_rollout(runner, candidates, window, settings, terminal)
+        first = done.pop("bound", None)
+        info.update(candidates=candidates, score=score, window=window, terminal=terminal, **done)
+        lower = _first_window_bound(mission, info, lower, first)
     elif policy == "lookahead":
         from .lookahead import plan_lookahead
 
         trees, reason = plan_lookahead(runner, candidates)
-        info["candidates"] = candidates
+        info.update(candidates=candidates, score="bound")
     else:
         from .rolling import plan_rolling
 
-        trees, reason, done = plan_rolling(runner, window, settings)
+        trees, reason, done = plan_rolling(runner, window, settings, terminal)
+        first = done.pop("bound", None)
         info.update(window=window, **done)
+        lower = _first_window_bound(mission, info, lower, first)
     return _finish(mission, policy, spec.name, trees, reason, t0, runner, False, info, lower)
+
+
+def _first_window_bound(mission: Mission, info: dict, lower: float, first: float | None) -> float:
+    """The mission's bound raised by rolling's first window (normalised ``first``), which sees every phase from Gi.
+
+    Its model (the window's chain, each later phase a tail copy from the chain's last
+    tree) is a relaxation of the mission (``models/mission.md``), so its dual bound holds.
+    """
+    if first is None or not math.isfinite(first) or first * mission.flow_scale <= lower:
+        return lower
+    value = float(first) * mission.flow_scale
+    info["bound_parts"].append(
+        {
+            "phases": [p.name for p in mission.phases],
+            "weighted_bound": value,
+            "source": "rolling's first window and its tail copies (joint MILP)",
+        }
+    )
+    return value
 
 
 def _count(name: str, value: Any) -> int:

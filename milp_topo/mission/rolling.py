@@ -32,31 +32,70 @@ from .window import Window, after_move
 __all__ = ["plan_rolling", "plan_exact"]
 
 
-def plan_rolling(runner: PhaseRunner, k: int, settings: Any) -> tuple[list[np.ndarray], str | None, dict]:
-    """The trees ``rolling`` chooses with windows of ``k`` phases, why it stopped early, and what it did."""
+def plan_rolling(
+    runner: PhaseRunner,
+    k: int,
+    settings: Any,
+    terminal: str = "none",
+    *,
+    state: tuple[int, Any, Any, int] | None = None,
+    carry: Sequence[np.ndarray] = (),
+    deadline: Deadline | None = None,
+) -> tuple[list[np.ndarray], str | None, dict]:
+    """The trees ``rolling`` chooses with windows of ``k`` phases, why it stopped early, and what it did.
+
+    ``terminal``: ``"none"``, the window alone (it spends energy as if the mission
+    ended with it); ``"bound"``, every phase after the window is a tail copy of the
+    window's joint MILP (``chain = k``), its tree reached from the window's last tree
+    with the energy the window leaves: a lower bound on those phases' cost as a
+    function of the energy each robot keeps, so energy kept for a later phase counts.
+    The first window's dual bound is then a valid bound on the whole mission
+    (``info["bound"]``, normalised unit): the model is a relaxation of it.
+
+    ``state``: ``(t0, parent, budgets, spent)`` to plan phases ``t0 ..`` from a state
+    (default: the mission's start), ``carry`` a known sequence from it (a start for
+    the first window), ``deadline`` the time (default: the runner's).  Returns the
+    trees of phases ``t0 ..``.
+    """
     m = runner.mission
-    deadline = runner.deadline
+    deadline = runner.deadline if deadline is None else deadline
     P = len(m.phases)
-    parent = m.base.initial_parent(m.root_index)
-    budgets, spent = tuple(m.base.budgets), 0
+    if state is None:
+        t0, parent, budgets, spent = 0, m.base.initial_parent(m.root_index), tuple(m.base.budgets), 0
+    else:
+        t0, parent, budgets, spent = state
+        budgets = tuple(m.base.budgets if budgets is None else budgets)
+        parent = m.base.initial_parent(m.root_index) if parent is None else parent
     trees: list[np.ndarray] = []
-    carry: list[np.ndarray] = []
+    carry = list(carry)
     proven = 0
-    for t in range(P):
+    done: dict[str, Any] = {"terminal": terminal}
+    for t in range(t0, P):
         if deadline.expired():
             rest, why = runner.rollout(t, parent, budgets, spent, deadline)
-            return trees + rest, why, {"windows_proven": proven}
-        e = min(t + k, P)
+            return trees + rest, why, {**done, "windows_proven": proven}
+        e = P if terminal == "bound" else min(t + k, P)
+        chain = min(k, P - t)
         share = deadline.share(1.0 / (P - t))
         start = _start(runner, t, e, parent, budgets, spent, carry, share.share(0.3))
         got = solve_window(
-            Window.of_state(m, t, e, parent, budgets, spent), deadline=share, settings=settings, start=start
+            Window.of_state(m, t, e, parent, budgets, spent),
+            deadline=share,
+            settings=settings,
+            start=start,
+            chain=chain,
         )
+        if t == t0:
+            # every phase left in the window and at most one tail copy (whose move from the chain's
+            # last tree is the real one): the first window is the exact method on the rest (said in the output)
+            done["first_window_exact"] = e == P and P - t - chain <= 1
+        if t == 0 and e == P:  # the first window sees every phase from Gi: its bound is the mission's
+            done["bound"] = got.bound
         if got.trees is None:
             if got.infeasible:
-                return trees, f"phase {m.phases[t].name!r}: {got.info.get('reason', 'no tree sequence')}", {}
+                return trees, f"phase {m.phases[t].name!r}: {got.info.get('reason', 'no tree sequence')}", done
             rest, why = runner.rollout(t, parent, budgets, spent, deadline)
-            return trees + rest, why, {"windows_proven": proven}
+            return trees + rest, why, {**done, "windows_proven": proven}
         runner.timed_out |= got.time_limited and not got.proven
         proven += bool(got.proven)
         tree = got.trees[0]
@@ -65,7 +104,7 @@ def plan_rolling(runner: PhaseRunner, k: int, settings: Any) -> tuple[list[np.nd
         trees.append(ev.parent)
         carry = list(got.trees[1:])
         parent, budgets, spent = ev.parent, after_move(budgets, ev.movement), spent + ev.total_hops
-    return trees, None, {"windows_proven": proven, "windows": P}
+    return trees, None, {**done, "windows_proven": proven, "windows": P}
 
 
 def _start(

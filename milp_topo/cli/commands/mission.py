@@ -12,9 +12,14 @@ Policies:
              (--fraction F, or the phase's share of the remaining durations)
   lookahead  each phase's tree chosen among its traffic/total-hops Pareto points,
              scored by its traffic plus the bound of the later phases from the
-             energy it leaves
+             energy it leaves (--score bound), or plus the rolling policy's plan
+             of the later phases from there (--score rolling: a roll-out that
+             keeps the best whole plan found, never worse than rolling)
   rolling    the next --window K phases solved together by the joint MILP, the
-             first of them kept, then the window moves on
+             first of them kept, then the window moves on; with --terminal bound
+             (the default) every later phase is in the model too, reached from the
+             window's last tree with the energy the window leaves, so energy kept
+             for a later phase counts
   exact      the optimum over all tree sequences by the joint MILP (any n),
              proven when HiGHS proves it; under a time limit the best sequence
              found and HiGHS's bound
@@ -72,7 +77,21 @@ def configure(p: argparse.ArgumentParser) -> None:
         type=positive_int,
         default=None,
         metavar="K",
-        help="rolling: phases solved together by the joint MILP (default 2)",
+        help="rolling: phases solved together by the joint MILP (default 2); lookahead --score rolling: its base"
+        " policy's (default: at most 2, leaving two phases after it)",
+    )
+    p.add_argument(
+        "--terminal",
+        default=None,
+        metavar="T",
+        help="rolling (and lookahead --score rolling): bound (default: the phases after the window valued by the"
+        " energy they are left) or none (the window alone)",
+    )
+    p.add_argument(
+        "--score",
+        default=None,
+        metavar="S",
+        help="lookahead: bound (default: the later phases' bound) or rolling (a roll-out of the rolling policy)",
     )
     p.add_argument(
         "--bound-window",
@@ -108,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
         fraction=args.fraction,
         candidates=args.candidates,
         window=args.window,
+        terminal=args.terminal,
+        score=args.score,
         bound_window=args.bound_window,
     )
     emit(args, result.to_dict(), format_mission(result))  # printed and flushed first: pictures take seconds

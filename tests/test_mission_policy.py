@@ -84,6 +84,59 @@ def test_a_window_with_tail_copies_is_a_relaxation():
         assert sequence_cost(w, [p.evaluation.parent for p in dp.phases], 1) is not None
 
 
+def test_each_tail_copy_may_spend_what_the_window_leaves():
+    """A path 0-1-2, robot 2 with 1 hop: phase 2 wants it under the root, phase 3 back under 1.
+
+    Each tail copy reaches its tree from the chain's last tree with that hop, so the
+    relaxation has both (11); no sequence has (the way back is a second hop: 16).
+    """
+    doc = {
+        "nodes": [0, 1, 2],
+        "edges": [[0, 1], [1, 2]],
+        "root": 0,
+        "budgets": {"0": 0, "1": 0, "2": 1},
+        "phases": [{"flows": [{"source": 0, "target": t, "rate": 5.0 if t == 2 else 1.0}]} for t in (1, 2)]
+        + [{"flows": [{"source": 1, "target": 2, "rate": 5.0}]}],
+    }
+    m = mission_from_dict(doc)
+    w = Window.of_state(m, 0, 3, None, None, 0)
+    got = solve_window(w, deadline=Deadline.after(60), settings=MilpSettings(), chain=1)
+    assert got.proven and [t.tolist() for t in got.trees] == [[-1, 0, 1], [-1, 0, 0], [-1, 0, 1]]
+    assert math.isclose(got.objective * m.flow_scale, 11.0, rel_tol=1e-9)
+    assert math.isclose(sequence_cost(w, got.trees, 1), got.objective, rel_tol=1e-12)
+    assert sequence_cost(w, got.trees) is None  # as a sequence it breaks robot 2's energy
+    assert math.isclose(_dp(m).total, 16.0, rel_tol=1e-9)
+
+
+def test_a_later_phases_own_team_budget_binds_only_the_first_tail():
+    """Phases 2 and 3 may move one hop each: 0-1-2 to the star (robot 2 up), then to 0-2-1 (robot 1 down).
+
+    From the first tree the last tree is two hops away, so a tail copy of phase 3 held
+    to its own budget of 1 would miss it: the model would lie above the optimum (16).
+    """
+    doc = {
+        "nodes": [0, 1, 2],
+        "edges": [[0, 1], [1, 2]],
+        "root": 0,
+        "budgets": {"0": 0, "1": 1, "2": 1},
+        "phases": [
+            {"flows": [{"source": 0, "target": 1, "rate": 1.0}], "max_total_hops": 0},
+            {"flows": [{"source": 0, "target": 2, "rate": 5.0}], "max_total_hops": 1},
+            {
+                "flows": [{"source": 0, "target": 2, "rate": 5.0}, {"source": 1, "target": 2, "rate": 5.0}],
+                "max_total_hops": 1,
+            },
+        ],
+    }
+    m = mission_from_dict(doc)
+    opt = _dp(m).total
+    assert math.isclose(opt, 16.0, rel_tol=1e-9)
+    got = solve_window(Window.of_state(m, 0, 3, None, None, 0), deadline=Deadline.after(60), chain=1)
+    assert got.proven and got.objective * m.flow_scale <= opt * (1 + PROOF_RTOL)
+    r = run_mission(m, policy="rolling", window=1)
+    assert r.lower_bound <= opt * (1 + PROOF_RTOL) and math.isclose(r.total, opt, rel_tol=1e-9)
+
+
 def test_a_first_window_that_covers_the_mission_says_it_is_exact():
     """3 phases, a window of 2 and one tail copy: that model is the exact method, and the output says so."""
     m = mission_from_dict(make_mission("explore-converge-split", 6, seed=2, hmax=4))
@@ -95,15 +148,22 @@ def test_a_first_window_that_covers_the_mission_says_it_is_exact():
     assert la.info["window"] == 1 and la.info["first_window_exact"] is False
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_the_roll_out_is_never_worse_than_its_base_policy(seed):
-    """The fortified roll-out keeps the best whole plan found, so it is at most rolling's with the same window."""
-    m = mission_from_dict(make_mission("shifting-hotspot", 6, seed=seed + 1, hmax=3, phases=4))
+@pytest.mark.parametrize(
+    ("kind", "seed"), [("shifting-hotspot", 0), ("shifting-hotspot", 2), ("explore-converge-split", 1)]
+)
+def test_the_roll_out_is_never_worse_than_its_base_policy(kind, seed):
+    """The fortified roll-out keeps the best whole plan found, so it is at most rolling's with the same window.
+
+    With one candidate (the phase's cheapest tree) the base policy's own plan is what
+    keeps it there.
+    """
+    m = mission_from_dict(make_mission(kind, 5, seed=seed, hmax=3, phases=4 if kind == "shifting-hotspot" else 3))
     base = run_mission(m, policy="rolling", window=1)
-    la = run_mission(m, policy="lookahead", score="rolling", window=1, candidates=3)
-    check_sequence(m, la)
-    assert la.total <= base.total * (1 + 1e-9), (la.total, base.total)
-    assert la.info["rollouts"] >= 4 and la.info["score"] == "rolling"
+    for k in (1, 3):
+        la = run_mission(m, policy="lookahead", score="rolling", window=1, candidates=k)
+        check_sequence(m, la)
+        assert la.total <= base.total * (1 + 1e-9), (k, la.total, base.total)
+        assert la.info["rollouts"] >= len(m.phases) and la.info["score"] == "rolling"
 
 
 def test_the_roll_out_finds_the_hotspot_plan_the_others_miss():

@@ -13,9 +13,12 @@ sequence with the one evaluator and the schedule simulator
   the time still to come); the last phase may spend everything.
 - ``lookahead``: each phase's tree among its traffic/hops Pareto points, scored by
   its weighted traffic plus the bound of the later phases from what it leaves
-  (:mod:`milp_topo.mission.lookahead`).
+  (:mod:`milp_topo.mission.lookahead`), or (``score="rolling"``) plus the rolling
+  policy's plan of the later phases, keeping the best whole plan found
+  (:mod:`milp_topo.mission.rollout`).
 - ``rolling``: the next ``window`` phases solved together by the joint MILP, the
-  first kept (:mod:`milp_topo.mission.rolling`).
+  later ones valued by tail copies (``terminal``), the first kept
+  (:mod:`milp_topo.mission.rolling`).
 - ``exact``: the optimum over all tree sequences by the joint MILP
   (:mod:`milp_topo.mission.joint`), proven when HiGHS proves it, any ``n``.
 - ``dp``: the optimum by the dynamic program over (tree, energy left), ``n <= 7``

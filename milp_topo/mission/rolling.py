@@ -4,9 +4,14 @@
   the joint MILP (:func:`milp_topo.mission.joint.solve_window`) from the state the
   earlier phases left; phase ``t``'s tree is kept and the window moves on.  Each
   window starts HiGHS from the previous window's later trees plus a myopic tree for
-  its new last phase (the first window: a myopic roll-out).  It spends energy as if
-  the mission ended with the window, so ``k`` trades time for foresight; ``k >= P``
-  is ``exact``.
+  each phase it lacks (the first window: a myopic roll-out).  With the terminal
+  value (``terminal="bound"``, the default of :func:`~milp_topo.mission.run_mission`)
+  every phase after the window is a *tail copy* in the same model, reached from the
+  window's last tree with the energy the window leaves: a relaxation of the phases
+  left (``models/mission.md``), so energy kept for a later phase counts.  Without it
+  (``"none"``) a window spends energy as if the mission ended with it.  A window
+  that leaves at most one phase to the tail is the exact method on the phases left
+  (``first_window_exact`` says so for the first window); ``k >= P`` is ``exact``.
 - ``exact``: one window of every phase from ``Gi``, started from the myopic
   sequence, the phases' bounds from ``Gi`` as its rows and pruning bounds; proven
   when HiGHS proves it, else the best sequence found with HiGHS's bound.

@@ -81,7 +81,9 @@ def plan_rolling(
             return trees + rest, why, {**done, "windows_proven": proven}
         e = P if terminal == "bound" else min(t + k, P)
         chain = min(k, P - t)
-        share = deadline.share(1.0 / (P - t))
+        # each window's share of the time left in proportion to its phases (with tail copies the
+        # windows shrink, P - t, P - t - 1, ..., 1 copies: the first gets 2 / (P - t + 1) of it)
+        share = deadline.share(2.0 / (P - t + 1) if terminal == "bound" else 1.0 / (P - t))
         start = _start(runner, t, e, parent, budgets, spent, carry, share.share(0.3))
         got = solve_window(
             Window.of_state(m, t, e, parent, budgets, spent),

@@ -239,7 +239,7 @@ def run_mission(
     else:
         from .rolling import plan_rolling
 
-        trees, reason, done = plan_rolling(runner, window, settings, terminal)
+        trees, reason, done = plan_rolling(runner, window, settings, terminal, deadline=runner.deadline)
         first = done.pop("bound", None)
         info.update(window=window, **done)
         lower = _first_window_bound(mission, info, lower, first)

@@ -45,7 +45,7 @@ def plan_rolling(
     *,
     state: tuple[int, Any, Any, int] | None = None,
     carry: Sequence[np.ndarray] = (),
-    deadline: Deadline | None = None,
+    deadline: Deadline,
 ) -> tuple[list[np.ndarray], str | None, dict]:
     """The trees ``rolling`` chooses with windows of ``k`` phases, why it stopped early, and what it did.
 
@@ -59,11 +59,10 @@ def plan_rolling(
 
     ``state``: ``(t0, parent, budgets, spent)`` to plan phases ``t0 ..`` from a state
     (default: the mission's start), ``carry`` a known sequence from it (a start for
-    the first window), ``deadline`` the time (default: the runner's).  Returns the
+    the first window), ``deadline`` its time (the runner's for the policy).  Returns the
     trees of phases ``t0 ..``.
     """
     m = runner.mission
-    deadline = runner.deadline if deadline is None else deadline
     P = len(m.phases)
     if state is None:
         t0, parent, budgets, spent = 0, m.base.initial_parent(m.root_index), tuple(m.base.budgets), 0

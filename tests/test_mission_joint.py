@@ -127,7 +127,7 @@ def test_the_exact_method_past_the_enumeration():
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--policy", "myopic", "--window", "2"], "window: applies to the rolling policy"),
+        (["--policy", "myopic", "--window", "2"], "window: applies to the rolling and lookahead policies"),
         (["--policy", "rolling", "--window", "0"], "--window"),
         (["--policy", "exact", "--bound-window", "2"], "bound_window: applies to the"),
         (["--policy", "dp", "--method", "milp"], "method: applies to the"),

@@ -243,3 +243,19 @@ def test_the_cli_runs_the_new_options_and_documents_them(tmp_path, capsys):
         assert got[name]["objective"] >= got["dp"]["objective"] * (1 - 1e-9), name
         assert got[name]["lower_bound"] <= got["dp"]["objective"] * (1 + 1e-9), name
     assert "first_window_exact" in json.dumps(got["bound"])
+
+
+def test_the_roll_out_keeps_to_the_time_limit():
+    """n = 40, 3 phases, 4 s: every roll-out inside its phase's share; a feasible plan, cut short and said so."""
+    import time
+
+    from milp_topo.dispatch import FINAL_GRACE
+
+    m = mission_from_dict(make_mission("shifting-hotspot", 40, seed=1, hmax=3, phases=3))
+    limit = 4.0
+    t0 = time.perf_counter()
+    r = run_mission(m, policy="lookahead", score="rolling", candidates=3, time_limit=limit)
+    wall = time.perf_counter() - t0
+    assert wall < limit + FINAL_GRACE, wall
+    check_sequence(m, r)
+    assert str(r.termination) == "time_limit" and str(r.status) in ("feasible", "optimal")

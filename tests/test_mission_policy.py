@@ -243,6 +243,11 @@ def test_the_cli_runs_the_new_options_and_documents_them(tmp_path, capsys):
         assert got[name]["objective"] >= got["dp"]["objective"] * (1 - 1e-9), name
         assert got[name]["lower_bound"] <= got["dp"]["objective"] * (1 + 1e-9), name
     assert "first_window_exact" in json.dumps(got["bound"])
+    # the human report says when the first window was the exact method (3 phases, a window of 2)
+    assert main(["mission", str(path), "--policy", "rolling"]) == 0
+    assert "the exact method here" in capsys.readouterr().out
+    assert main(["mission", str(path), "--policy", "rolling", "--window", "1"]) == 0
+    assert "the exact method here" not in capsys.readouterr().out
 
 
 def test_the_roll_out_keeps_to_the_time_limit():

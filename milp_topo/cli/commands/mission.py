@@ -157,6 +157,10 @@ def format_mission(result) -> str:
         f"bound     {result.lower_bound:.6g}"
         + (f"  (gap {100 * result.gap:.2f}%)" if math.isfinite(total) and not math.isnan(result.gap) else ""),
         f"time      {result.seconds:.3f} s",
+    ]
+    if result.info.get("first_window_exact"):
+        lines.append("note      the first window held every phase (at most one as a tail): the exact method here")
+    lines += [
         "",
         f"{'phase':<16} {'duration':>8} {'traffic':>12} {'weighted':>12} {'hops':>5} {'rounds':>6} {'energy left':>11}",
     ]

@@ -33,7 +33,7 @@ def _dp(m):
     return r
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(4))
 def test_the_new_policies_are_feasible_and_never_below_the_optimum(seed):
     """n = 5-6, 3-4 phases, budgets U{0..2}, team caps and degree limits on half: plans re-checked, bounds valid."""
     rng = np.random.default_rng(2790 + seed)

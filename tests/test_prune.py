@@ -487,25 +487,3 @@ def test_prune_with_the_shared_node_rows_equals_prune_with_per_call_rows(kind, n
     assert fast.stats == slow.stats
     assert fast.anchors == slow.anchors and fast.level_cap == slow.level_cap
     assert np.array_equal(fast.forced, slow.forced) and fast.parents == slow.parents
-
-
-def test_the_node_rows_stop_at_their_time_cap_and_the_milp_caps_them_by_the_build():
-    """``row_seconds`` stops the node rows (none at 0 s, all without a cap); the milp passes the build estimate."""
-    from milp_topo import solve
-
-    inst = make_instance("hotspot", 40, seed=0, hmax=10)
-    root = inst.root_index()
-    sol = solve(inst, method="local")
-    unit = inst.normalized
-    upper = sol.objective / inst.flow_scale * 0.999
-    red = reduce(unit, root)
-    free = prune(red, unit, upper)
-    none = prune(red, unit, upper, row_seconds=0.0)
-    assert free.stats["prune_row_bounds"] > 0 and none.stats["prune_row_bounds"] == 0
-    assert none.stats == prune(red, unit, upper, row_bounds=0).stats  # the same as no node rows
-    info = solve(inst).info["prune"]  # on this instance the model is built (the bound leaves a gap)
-    from milp_topo.exact.milp.estimate import build_seconds
-    from milp_topo.exact.milp.run import ROW_SECONDS_FLOOR
-
-    cap = max(ROW_SECONDS_FLOOR, build_seconds(info["estimated_rows_before"]))
-    assert info["row_seconds_cap"] == pytest.approx(cap)

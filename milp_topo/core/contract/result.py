@@ -150,15 +150,6 @@ class Deadline:
         left = max(self.at - now, 0.0)
         return Deadline(min(self.at, now + max(fraction * left, min(minimum, left))))
 
-    def capped(self, seconds: float) -> Deadline:
-        """A sub-deadline at most ``seconds`` from now, never past this one.
-
-        >>> Deadline.never().capped(2.0).limited, Deadline.after(1.0).capped(5.0).remaining() <= 1.0
-        (True, True)
-        """
-        at = time.perf_counter() + max(float(seconds), 0.0)
-        return Deadline(at if self.at is None else min(self.at, at))
-
     def __repr__(self) -> str:
         left = self.remaining()
         return "Deadline.never()" if left is None else f"Deadline({left:.3f} s left)"

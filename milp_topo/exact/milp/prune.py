@@ -77,7 +77,6 @@ def prune(
     *,
     rtol: float = PRUNE_RTOL,
     row_bounds: int | None = None,
-    row_seconds: float | None = None,
     placement_bounds: bool = True,
     deadline: Deadline = NEVER,
 ) -> Reductions:
@@ -106,9 +105,6 @@ def prune(
         Default: every node whose row bound varies by more than the gap between
         ``upper_bound`` and the best bound computed once for all nodes (the others
         cannot gain from it in practice).  ``0``: only the bounds computed once.
-    row_seconds : float, optional
-        Seconds the node rows may take in all (any subset is sound); the milp method
-        gives the model's estimated build time, the most the rows can save.  Default: no cap.
     placement_bounds : bool
         Also use the placement split bound's per-placement bounds
         (:func:`~milp_topo.core.bounds.placement_table.placement_lower_bounds`, the "placement
@@ -126,7 +122,7 @@ def prune(
         The shrunken sets.  ``stats`` keeps the input's entries and adds
         ``pruned_anchor_pairs``, ``pruned_levels``, ``pruned_forced``,
         ``pruned_parent_arcs``, ``pruned_moving_parent_arcs``,
-        ``pruned_moving_ancestor_pairs``, ``pruned_ancestor_pairs``, ``prune_rounds``,
+        ``pruned_moving_ancestor_pairs``, ``pruned_ancestor_pairs``, ``prune_rounds``
         and ``prune_row_bounds`` (removed against the input; levels are the sum of
         the level caps' decreases, counting a removed anchor's whole cap).
 
@@ -152,7 +148,6 @@ def prune(
         upper_bound,
         rtol=rtol,
         row_bounds=row_bounds,
-        row_seconds=row_seconds,
         placement_bounds=placement_bounds,
         deadline=deadline,
     )[0]
@@ -165,7 +160,6 @@ def prune_keeping_bounds(
     *,
     rtol: float = PRUNE_RTOL,
     row_bounds: int | None = None,
-    row_seconds: float | None = None,
     placement_bounds: bool = True,
     deadline: Deadline = NEVER,
 ) -> tuple[Reductions, object | None]:
@@ -181,8 +175,9 @@ def prune_keeping_bounds(
         )
         return rebuilt, None
     threshold = float(upper_bound) + rtol * abs(float(upper_bound))
-    limits = {"row_bounds": row_bounds, "row_seconds": row_seconds, "placement_bounds": placement_bounds}
-    pb = _PlacementBounds(instance, reductions, deadline=deadline, **limits)
+    pb = _PlacementBounds(
+        instance, reductions, row_bounds=row_bounds, placement_bounds=placement_bounds, deadline=deadline
+    )
     forced = reductions.forced.copy()
     anchors = {v: list(a) for v, a in reductions.anchors.items()}
     cap = dict(reductions.level_cap)
@@ -199,21 +194,13 @@ class _PlacementBounds:
     """The parts of the placement bounds computed once per instance: the base bounds and the node rows."""
 
     def __init__(
-        self,
-        instance: Instance,
-        red: Reductions,
-        *,
-        row_bounds: int | None,
-        row_seconds: float | None,
-        placement_bounds: bool,
-        deadline: Deadline,
+        self, instance: Instance, red: Reductions, *, row_bounds: int | None, placement_bounds: bool, deadline: Deadline
     ) -> None:
         n = instance.n
         self.instance = instance
         self.red = red
         self.deadline = deadline
         self.row_budget = row_bounds
-        self.row_seconds = row_seconds
         self.rows_done = 0
         self._aware_setup: BudgetAwareBound | None = None  # built once, for every budget-aware bound below
         self._rest_terms = None  # the node rows' requirement's sums, shared by every node's row
@@ -395,9 +382,8 @@ class _PlacementBounds:
         order = [v for v in sorted(movable, key=lambda v: -spread[v]) if spread[v] > gap]
         if self.row_budget is not None:
             order = order[: self.row_budget]
-        rows_deadline = self.deadline if self.row_seconds is None else self.deadline.capped(self.row_seconds)
         for v in order:
-            if rows_deadline.expired():
+            if self.deadline.expired():
                 break
             self.row_base[v] = self._row_base(v)
             self.rows_done += 1

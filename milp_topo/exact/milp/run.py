@@ -31,9 +31,6 @@ from .settings import MilpSettings
 
 __all__ = ["MilpRun"]
 
-#: The least time the pruning's node rows may take (seconds); above it, the model's estimated build.
-ROW_SECONDS_FLOOR = 1.0
-
 
 class MilpRun:
     """The state of one call of the method ``milp`` (normalised units throughout)."""
@@ -199,22 +196,17 @@ class MilpRun:
 
     def pruned(self, upper: float) -> None:
         """``red`` without the placements no tree of cost at most ``upper`` uses (the model-size lever)."""
-        from .estimate import build_seconds
         from .prune import prune
 
         assert self.red is not None
         size = FORMULATIONS[self.settings.formulation].estimate_size
         before = size(self.red)[0]
-        # the node rows may take at most the estimated build of the model they shrink (1 s at least:
-        # below that they cost little, and a cap at small n would make the model depend on the load)
-        rows_cap = max(ROW_SECONDS_FLOOR, build_seconds(before, self.settings.formulation))
-        smaller = prune(self.red, self.inst, upper, row_seconds=rows_cap, deadline=self.deadline)
-        keys = ("pruned_anchor_pairs", "pruned_levels", "pruned_forced", "pruned_parent_arcs", "prune_row_bounds")
+        smaller = prune(self.red, self.inst, upper, deadline=self.deadline)
+        keys = ("pruned_anchor_pairs", "pruned_levels", "pruned_forced", "pruned_parent_arcs")
         self.info["prune"] = {
             "upper_bound": upper * self.scale,
             "estimated_rows_before": before,
             "estimated_rows_after": size(smaller)[0],
-            "row_seconds_cap": rows_cap,
             **{k: smaller.stats[k] for k in keys if k in smaller.stats},
         }
         self.red = smaller

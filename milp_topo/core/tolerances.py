@@ -38,6 +38,7 @@ __all__ = [
     "CEILING_SLACK",
     "FILTER_RTOL",
     "BOUND_SOURCE_MARGIN",
+    "MULTIPLIER_GAIN_RTOL",
     "proves",
     "same_traffic",
     "cheaper",
@@ -101,6 +102,16 @@ FILTER_RTOL = 1e-6
 #: A bound stage must exceed the best bound so far by this to be named the source (its
 #: value counts either way), so the name does not depend on the unit.
 BOUND_SOURCE_MARGIN = 1e-12
+
+#: The placement split bound's search over its multipliers counts a value as higher than
+#: another only when it is by more than this.  Its values are piecewise linear in the
+#: multipliers, with flat stretches (two parts trading one pair's charge), so exact ties
+#: are common, and the last digits of two tied values differ with the unit (each
+#: evaluation is a float sum over certified max-flows, each within ``MAX_FLOW_RTOL``):
+#: an exact comparison let the unit choose the search's path (hotspot n = 60, issue 28:
+#: the bound moved by 3.7e-5 between the flows and the flows times 3).  A hundred times
+#: that noise, and a tenth of :data:`PROOF_RTOL`: a gain smaller than this cannot matter.
+MULTIPLIER_GAIN_RTOL = 1e-10
 
 
 def proves(bound: float, cost: float) -> bool:

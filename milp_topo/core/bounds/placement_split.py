@@ -32,10 +32,12 @@ import numpy as np
 
 from ..contract.result import NEVER, Deadline, TimeUp
 from ..instance.instance import Instance
+from ..tolerances import MULTIPLIER_GAIN_RTOL
 from ..tree.parent_array import ancestor_matrix
 from .budget_aware import partial_budget_aware_bound
 from .nonmoving import forced_nonmoving
 from .placement_memo import PlacementTable
+from .split import quantile_threshold
 
 __all__ = [
     "PlacementBound",
@@ -342,14 +344,14 @@ def pair_groups(S: np.ndarray, L: np.ndarray, forced: np.ndarray) -> tuple[list[
     taken = np.zeros_like(positive)
     if far.any():
         for q in FAR_QUANTILES:
-            band = far & (S >= np.quantile(S[far], q)) & ~taken
+            band = far & (S >= quantile_threshold(S[far], q)) & ~taken
             if band.any():
                 groups.append(band)
                 taken |= band
     far_bands = len(groups)
     near = positive & ~far
     if near.any():
-        band = near & (S >= np.quantile(S[near], NEAR_QUANTILE))
+        band = near & (S >= quantile_threshold(S[near], NEAR_QUANTILE))
         if band.any():
             groups.append(band)
             taken |= band
@@ -380,7 +382,8 @@ def placement_split_detail(
         aware, exact = partial_budget_aware_bound(instance, root, deadline=deadline)
     except TimeUp:
         return PlacementBound(0.0, False)
-    best = PlacementBound(aware, exact, evaluations=1)
+    best = PlacementBound(aware, exact, evaluations=1)  # the split kept: the first that gained (_gains)
+    top = aware  # the largest value seen, what is returned (above best's by float noise at most)
     L = placement_least_distances(instance, root)
     forced = forced_nonmoving(instance, root)
     groups, far_bands = pair_groups(S, L, forced)
@@ -390,14 +393,15 @@ def placement_split_detail(
     evaluations = 1
 
     def value(t: np.ndarray) -> float:
-        nonlocal best, exact, evaluations
+        nonlocal best, exact, evaluations, top
         evaluations += 1
         coupled, independent, done1 = model.value(t, deadline)
         S1 = model.weights(t)
         rest, done2 = partial_budget_aware_bound(instance, root, deadline=deadline, sym_flows=S - S1)
         exact = exact and done1 and done2
         total = coupled * scale + rest
-        if total > best.value:
+        top = max(top, total)
+        if _gains(total, best.value):
             pairs = int(np.count_nonzero(np.triu(S1 > 0, 1)))
             best = PlacementBound(total, exact, pairs, coupled * scale, independent * scale, multipliers=t.copy())
         return total
@@ -409,7 +413,7 @@ def placement_split_detail(
             t = np.zeros(len(groups))
             t[:k] = 1.0
             f = value(t)
-            if f > f_best:
+            if _gains(f, f_best):
                 t_best, f_best = t, f
         # coordinate ascent on the multipliers: the bound is concave in them (below)
         for g in list(range(len(groups))) * _SWEEPS if search else []:
@@ -418,7 +422,7 @@ def placement_split_detail(
         exact = False
     _remember(instance, root, best.value / scale, best.multipliers)
     return PlacementBound(
-        best.value, exact, best.heavy_pairs, best.coupled, best.independent, evaluations, best.multipliers
+        top, exact, best.heavy_pairs, best.coupled, best.independent, evaluations, best.multipliers
     )
 
 
@@ -433,8 +437,23 @@ def _remember(instance: Instance, root: int, value: float, t: np.ndarray | None)
     for owner in {id(instance): instance, id(instance.normalized): instance.normalized}.values():
         memo = owner.memo.placement_split
         kept = memo.get(root)
-        if kept is None or value > kept.value:
+        if kept is None or _gains(value, kept.value):
             memo[root] = PlacementTable(value, t, None)
+
+
+def _gains(new: float, old: float) -> bool:
+    """True when ``new`` is above ``old`` by more than :data:`~milp_topo.core.tolerances.MULTIPLIER_GAIN_RTOL`.
+
+    Every decision of the search (which split to keep, which way a line search goes)
+    takes this instead of ``>``: two values equal but for float noise are a tie, broken
+    the same way whatever the flows' unit.
+
+    Examples
+    --------
+    >>> _gains(1.0 + 1e-6, 1.0), _gains(1.0 + 1e-14, 1.0), _gains(1e-14, 0.0)
+    (True, False, True)
+    """
+    return new > old + MULTIPLIER_GAIN_RTOL * abs(old)
 
 
 _PHI = (np.sqrt(5.0) - 1.0) / 2.0
@@ -442,6 +461,8 @@ _PHI = (np.sqrt(5.0) - 1.0) / 2.0
 
 def _golden(value, t: np.ndarray, f: float, g: int, deadline: Deadline) -> tuple[np.ndarray, float]:
     """Line search of ``t[g]`` in ``[0, 1]`` for the concave ``value`` at ``t`` (``f = value(t)``): the best point seen.
+
+    Best, gains and ties by :func:`_gains`, so that the path does not depend on the unit.
 
     A probe ``_PROBE`` to one side first (to the other if it does not gain): a concave
     function that gains on neither side is at its maximum along ``g``, so a group that
@@ -456,21 +477,21 @@ def _golden(value, t: np.ndarray, f: float, g: int, deadline: Deadline) -> tuple
         trial = t.copy()
         trial[g] = x
         fx = value(trial)
-        if fx > best_f:
+        if _gains(fx, best_f):
             best_t, best_f = trial, fx
         return fx
 
     x0 = float(t[g])
-    if x0 < 1.0 and at(min(1.0, x0 + _PROBE)) > f:
+    if x0 < 1.0 and _gains(at(min(1.0, x0 + _PROBE)), f):
         lo, hi = x0, 1.0
-    elif x0 > 0.0 and at(max(0.0, x0 - _PROBE)) > f:
+    elif x0 > 0.0 and _gains(at(max(0.0, x0 - _PROBE)), f):
         lo, hi = 0.0, x0
     else:
         return best_t, best_f
     x1, x2 = hi - _PHI * (hi - lo), lo + _PHI * (hi - lo)
     f1, f2 = at(x1), at(x2)
     for _ in range(_GOLDEN_STEPS):
-        if f1 >= f2:
+        if not _gains(f2, f1):  # a tie (float noise) goes this way in every unit
             hi, x2, f2 = x2, x1, f1
             x1 = hi - _PHI * (hi - lo)
             f1 = at(x1)

@@ -14,11 +14,30 @@ from ..instance.instance import Instance
 from .budget_aware import partial_budget_aware_bound
 from .distance import least_distances
 
-__all__ = ["SPLIT_QUANTILES", "split_bound"]
+__all__ = ["SPLIT_QUANTILES", "split_bound", "quantile_threshold"]
 
 
 #: The heaviest far pairs of :func:`split_bound`, by these quantiles of their flows.
 SPLIT_QUANTILES = (0.999, 0.99, 0.95)
+
+
+def quantile_threshold(values: np.ndarray, q: float) -> float:
+    """The ``q``-quantile of ``values`` as one of them: the pairs at or above it are the heavy ones.
+
+    numpy's ``"higher"`` method: the value at index ``ceil((N - 1) q)`` of the sorted
+    ``values``.  ``values >= threshold`` is then the same set as with the default linear
+    interpolation computed exactly (no value lies strictly between the two it
+    interpolates), but it depends only on the order of the values: an interpolated
+    threshold may fall on a value or off it by one ulp when the flows are scaled, and the
+    set with it (issue 28).  Scaling keeps the order, so the set does not depend on the unit.
+
+    Examples
+    --------
+    >>> v = np.array([1.0, 2.0, 3.0, 4.0])
+    >>> quantile_threshold(v, 0.5), quantile_threshold(v * 3e-7, 0.5) == 3 * 3e-7
+    (3.0, True)
+    """
+    return float(np.quantile(values, q, method="higher"))
 
 
 def split_bound(instance: Instance, root: int, *, deadline: Deadline = NEVER) -> tuple[float, bool]:
@@ -55,7 +74,7 @@ def split_bound(instance: Instance, root: int, *, deadline: Deadline = NEVER) ->
         if deadline.expired():  # keep the splits done
             exact = False
             break
-        heavy = far & (S >= np.quantile(weights, q))
+        heavy = far & (S >= quantile_threshold(weights, q))
         part1 = 0.5 * float((S[heavy] * L[heavy]).sum())  # both orders of every pair
         part2, done = partial_budget_aware_bound(instance, root, deadline=deadline, sym_flows=np.where(heavy, 0.0, S))
         best = max(best, part1 * instance.flow_scale + part2)

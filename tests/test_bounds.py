@@ -4,6 +4,7 @@ the budgets against brute force."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 import time
@@ -14,6 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from milp_topo import solve
 from milp_topo.core.bounds.cascade import (
     best_star_cost,
     budget_aware_bound,
@@ -30,6 +32,7 @@ from milp_topo.core.tree.evaluate import evaluate, traffic
 from milp_topo.core.tree.parent_array import prufer_to_edges, root_tree
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.generators.paper_instances import paper_instance, random_instance
+from milp_topo.generators.patterns import make_instance
 
 
 def _cost(inst, parent):
@@ -130,6 +133,48 @@ def test_extreme_rates_never_overflow(flows):
     _, opt, _ = brute_force(inst, 0)
     lb = reported_bound(inst, 0)
     assert lb.value <= opt * (1 + 1e-12) and math.isfinite(lb.value)
+
+
+# --- issue 28: every step of the reported bound is scale-free ---------------------------------
+
+
+def _in_unit(inst, factor):
+    """The instance with every rate multiplied by ``factor``, through the validating reader (a user's file in that unit)."""
+    doc = inst.to_dict()
+    for flow in doc["flows"]:
+        flow["rate"] *= factor
+    return Instance.from_dict(doc)
+
+
+@functools.cache
+def _hotspot60():
+    """Issue 28's ``hotspot60``: ``milp-topo generate --traffic hotspot --nodes 60 --hmax 5 --seed 1``."""
+    return make_instance("hotspot", 60, seed=1, hmax=5)
+
+
+@pytest.mark.parametrize("factor", [3.0, 1e6, 1e-3, 7.0])
+def test_the_reported_bound_does_not_depend_on_the_unit(factor):
+    """Every stage, the placement split bound's search included (it moved by 3.7e-5 at x3: a tie broken by noise)."""
+    base = _hotspot60()
+    root = base.root_index()
+    ref = reported_bound(base, root)
+    got = reported_bound(_in_unit(base, factor), root)
+    assert ref.source == got.source == "placement_split"
+    assert got.value / factor == pytest.approx(ref.value, rel=1e-9)
+
+
+def test_local_reports_the_same_bound_tree_and_status_in_every_unit():
+    """Issue 28: ``solve hotspot60.json --method local`` reported 9.261339 at x1, 9.261682 at x3, 9.261441 at x1e6."""
+    base = _hotspot60()
+    ref = solve(base, method="local")
+    assert ref.info["bound_source"] == "placement_split"  # the stage that moved
+    for factor in (3.0, 1e6):
+        sol = solve(_in_unit(base, factor), method="local")
+        assert (sol.status, sol.termination) == (ref.status, ref.termination)
+        assert sol.info["bound_source"] == ref.info["bound_source"]
+        assert np.array_equal(sol.evaluation.parent, ref.evaluation.parent)
+        assert sol.objective / factor == pytest.approx(ref.objective, rel=1e-9)
+        assert sol.lower_bound / factor == pytest.approx(ref.lower_bound, rel=1e-9)
 
 
 def test_an_expired_deadline_raises_time_up_and_caches_nothing():

@@ -14,12 +14,14 @@ import pytest
 from milp_topo import read_instance, solve
 from milp_topo.core.bounds.cascade import budget_aware_bound, reported_bound, split_bound
 from milp_topo.core.bounds.placement_split import (
+    _golden,
     _pair_distances,
     placement_split_bound,
     placement_split_detail,
     placements,
 )
 from milp_topo.core.bounds.placement_table import placement_lower_bounds
+from milp_topo.core.bounds.split import quantile_threshold
 from milp_topo.core.contract.result import Deadline
 from milp_topo.core.instance.instance import Instance
 from milp_topo.core.tree.evaluate import evaluate
@@ -261,13 +263,54 @@ def test_a_real_deadline_is_kept():
     assert 0.0 <= value <= 9.91343 * (1 + 1e-5)
 
 
-@pytest.mark.parametrize("factor", [1e-9, 1e9])
+@pytest.mark.parametrize("factor", [1e-9, 1e9, 3.0, 7.0])
 def test_the_unit_does_not_change_the_bound(factor):
     for inst in (make_instance("hotspot", 40, seed=1, hmax=10), _heavy_instance(7, 1, 2)):
         root = inst.root_index()
         base = placement_split_bound(inst, root)
         scaled = dataclasses.replace(inst, flows=inst.flows * factor)
         assert placement_split_bound(scaled, root) == pytest.approx(base * factor, rel=1e-9)
+
+
+def _plateau_search(slope: float) -> tuple[list[float], np.ndarray, float]:
+    """:func:`_golden` on ``1 + min(t, 0.5)``, flat from 0.5 on, with float-sized noise ``slope * t`` added."""
+    seen = []
+
+    def value(t):
+        seen.append(float(t[0]))
+        return 1.0 + min(float(t[0]), 0.5) + slope * float(t[0])
+
+    best_t, best_f = _golden(value, np.zeros(1), value(np.zeros(1)), 0, Deadline.never())
+    return seen, best_t, best_f
+
+
+def test_the_line_search_breaks_ties_the_same_way_whatever_the_noise():
+    """Issue 28: flat stretches are common, and their values differ in the last digits with the unit.
+
+    With ``>`` the noise chose the path and the point kept (noise rising along the flat
+    stretch kept its last point, falling noise its first); ties now go one way.
+    """
+    runs = [_plateau_search(slope) for slope in (1e-13, -1e-13, 0.0)]
+    for seen, best_t, best_f in runs:
+        assert seen == runs[0][0]
+        assert best_t.tolist() == runs[0][1].tolist()
+        assert best_f == pytest.approx(1.5, rel=1e-12)
+    seen, best_t, _ = runs[0]
+    assert best_t[0] == next(x for x in seen if x >= 0.5)  # the first point seen on the flat stretch
+
+
+def test_heavy_pairs_are_the_same_set_in_every_unit():
+    """A quantile interpolated between two close flows fell on one side of the lower at x1, the other at x3.
+
+    Twenty flows a few ulps apart; the 0.95 quantile lies between the two largest, so
+    exactly one is heavy in every unit (numpy's linear interpolation took two at x3).
+    """
+    ulps = [0, 13, 31, 62, 66, 78, 82, 100, 139, 144, 159, 175, 211, 219, 239, 249, 249, 279, 281, 292]
+    flows = 1.5 + np.spacing(1.5) * np.array(ulps, dtype=float)
+    for factor in (1.0, 3.0, 7.0, 1e6, 1e-3):
+        scaled = flows * factor
+        heavy = scaled >= quantile_threshold(scaled, 0.95)
+        assert heavy.tolist() == [False] * 19 + [True], factor
 
 
 def test_stronger_than_the_split_bound_on_hotspot_traffic():

@@ -139,7 +139,7 @@ def test_extreme_rates_never_overflow(flows):
 
 
 def _in_unit(inst, factor):
-    """The instance with every rate multiplied by ``factor``, through the validating reader (a user's file in that unit)."""
+    """Every rate multiplied by ``factor``, through the validating reader: a user's file in that unit."""
     doc = inst.to_dict()
     for flow in doc["flows"]:
         flow["rate"] *= factor

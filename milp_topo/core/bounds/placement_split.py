@@ -421,9 +421,7 @@ def placement_split_detail(
     except TimeUp:
         exact = False
     _remember(instance, root, best.value / scale, best.multipliers)
-    return PlacementBound(
-        top, exact, best.heavy_pairs, best.coupled, best.independent, evaluations, best.multipliers
-    )
+    return PlacementBound(top, exact, best.heavy_pairs, best.coupled, best.independent, evaluations, best.multipliers)
 
 
 def _remember(instance: Instance, root: int, value: float, t: np.ndarray | None) -> None:

@@ -92,11 +92,13 @@ def test_every_feasible_tree_places_its_nodes_as_the_lemma_says(n, seed):
 
 # (n, seed, hmax, team budget): cases where the bound couples placements (a spread over some node's
 # placements); n = 7 enumerates 16,807 trees per case (about 30 s on the shared machine): slow
+# Cases whose table couples placements (5, 14, 2 and 6, 6, 2 did only by float noise, issue 28: their bound
+# ties with the budget-aware bound at every split, and a search that took noise for gains walked off t = 0)
 _PER_PLACEMENT = [
     (5, 7, 1, None),
-    (5, 14, 2, None),
+    (5, 12, 2, None),
     (5, 18, 3, 2),
-    (6, 6, 2, None),
+    (6, 14, 2, None),
     (6, 6, 3, 1),
     (6, 8, 1, None),
     (6, 11, 2, None),

@@ -401,7 +401,8 @@ def placement_split_detail(
         exact = exact and done1 and done2
         total = coupled * scale + rest
         top = max(top, total)
-        if _gains(total, best.value):
+        # A split that ties with none is kept too: it bounds each placement (placement_table), none does not
+        if _gains(total, best.value) or (best.multipliers is None and not _gains(best.value, total)):
             pairs = int(np.count_nonzero(np.triu(S1 > 0, 1)))
             best = PlacementBound(total, exact, pairs, coupled * scale, independent * scale, multipliers=t.copy())
         return total

@@ -383,7 +383,7 @@ def placement_split_detail(
     except TimeUp:
         return PlacementBound(0.0, False)
     best = PlacementBound(aware, exact, evaluations=1)  # the split kept: the first that gained (_gains)
-    top = aware  # the largest value seen, what is returned (above best's by float noise at most)
+    top = aware  # the largest value seen, what is returned (at most MULTIPLIER_GAIN_RTOL above best's)
     L = placement_least_distances(instance, root)
     forced = forced_nonmoving(instance, root)
     groups, far_bands = pair_groups(S, L, forced)

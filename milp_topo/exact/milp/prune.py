@@ -58,7 +58,7 @@ import numpy as np
 from ...core.bounds.budget_aware import BudgetAwareBound
 from ...core.bounds.distance import max_spanning_weight
 from ...core.bounds.placement_table import placement_lower_bounds
-from ...core.bounds.split import SPLIT_QUANTILES
+from ...core.bounds.split import SPLIT_QUANTILES, quantile_threshold
 from ...core.contract.result import NEVER, Deadline, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.parent_array import ancestor_matrix
@@ -227,7 +227,7 @@ class _PlacementBounds:
             for q in SPLIT_QUANTILES:
                 if deadline.expired():
                     break
-                heavy = np.where(far & (S >= np.quantile(weights, q)), S, 0.0)
+                heavy = np.where(far & (S >= quantile_threshold(weights, q)), S, 0.0)
                 part1 = 0.5 * float((heavy * self.Lb).sum())
                 part2 = self._aware(S - heavy)
                 self.splits.append((part1 + part2, heavy, part1))

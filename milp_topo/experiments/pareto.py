@@ -8,6 +8,18 @@ the budget one below the total hops of the last tree, until the budget is 0.
 Each solve moves strictly down in hops, so there are at most ``H_max + 1``
 solves, and with an exact method every point is a proven optimum.
 
+**One bound for the whole sweep (heuristic methods).**  ``T*`` is
+non-increasing in the budget, so a lower bound proven at a budget ``B`` bounds
+``T*(B')`` for every ``B' <= B`` (``models/bounds.md``, "Bounds across a team
+budget sweep").  The sweep goes down in budget, so the strongest lower bound of
+the points solved so far is valid for the next one: a heuristic method's point
+reuses it (kept in the point's memo before its solve, with the cascade's cheap
+stages at the point's own budget) instead of running the whole bound cascade
+again at every budget, which at n = 200 took 1.7 s a point, most
+of the sweep's time.  The point is then ``optimal`` only if that bound meets
+its traffic, else ``feasible`` with its gap.  An exact method's points keep
+their own bounds (the MILP's proof starts from the cascade at its budget).
+
 References
 ----------
 .. [1] Navaravong et al., eq. 5 (movement), eq. 6; ``PROBLEM.md`` section 9.
@@ -17,17 +29,20 @@ References
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..core.bounds.cascade import LowerBound, cheap_bound
 from ..core.contract import progress
 from ..core.contract.result import Deadline, Status
 from ..core.contract.solution import Solution
 from ..core.instance.instance import Instance
-from ..dispatch import check_time_limit, solve
+from ..dispatch import check_time_limit, resolve_root, solve
 from ..errors import OptionError
+from ..registry import method_spec
 
 __all__ = ["ParetoPoint", "Frontier", "pareto_frontier"]
 
@@ -42,11 +57,23 @@ class ParetoPoint:
     budget: int | None  # the max_total_hops it was solved with (None: no team budget)
     solution: Solution = field(repr=False, compare=False)
 
+    @property
+    def lower_bound(self) -> float:
+        """The proven lower bound on ``T*`` at this point's budget (``-inf`` when none is known)."""
+        return float(self.solution.lower_bound)
+
+    @property
+    def gap(self) -> float:
+        """The relative gap of the point's traffic to :attr:`lower_bound` (0 for a proven point)."""
+        return float(self.solution.gap)
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "total_hops": self.total_hops,
             "objective": self.objective,
             "status": self.status,
+            "lower_bound": _finite_or_none(self.lower_bound),
+            "gap": _finite_or_none(self.gap),
             "team_budget": self.budget,
             "parent": self.solution.evaluation.parent_ids(),
         }
@@ -81,10 +108,17 @@ class Frontier:
                 "total_hops": p.total_hops,
                 "objective": p.objective,
                 "status": p.status,
+                "lower_bound": _finite_or_none(p.lower_bound),
+                "gap": _finite_or_none(p.gap),
                 "team_budget": p.budget,
             }
             for p in self.points
         ]
+
+
+def _finite_or_none(value: float) -> float | None:
+    """JSON has no infinity or NaN: an unknown bound or gap is ``None``."""
+    return float(value) if math.isfinite(value) else None
 
 
 def pareto_frontier(
@@ -110,6 +144,18 @@ def pareto_frontier(
     time_limit : float, optional
         Seconds for the whole sweep; a sweep it stops is reported with
         ``complete=False``, and a solve it stopped has status ``feasible``.
+    **options
+        The method's options (:data:`milp_topo.METHODS`).
+
+    Notes
+    -----
+    With a heuristic method every point after the first takes as its lower
+    bound the strongest one proven at a larger budget earlier in the sweep
+    (valid: ``T*`` is non-increasing in the budget), not a bound cascade of
+    its own (only the cascade's cheap stages, at its own budget); its status
+    is ``optimal`` only when one of these bounds meets its traffic.
+    Every point is still checked by the one evaluator (through
+    :func:`milp_topo.solve`).
 
     Returns
     -------
@@ -132,6 +178,11 @@ def pareto_frontier(
     budget = instance.max_total_hops
     solves = 0
     complete = True
+    # An exact method's proof starts from the cascade at its own budget, and lns reads the
+    # cascade during its run (its start and stopping rule): they keep their own bounds.
+    reuse = not method_spec(method).exact and method not in _OWN_BOUND
+    root_index = resolve_root(instance, root) if reuse else None
+    known: LowerBound | None = None  # the strongest bound proven at a larger budget so far
     while True:
         left = deadline.remaining()  # read once: expired() then remaining() may straddle the deadline
         if left is not None and left <= 0:
@@ -140,8 +191,11 @@ def pareto_frontier(
         # each point has fewer hops than the last: budgets budget, ..., 0 are left at most
         k = solves + 1
         progress.reset(note=f"{method} point {k}" + ("" if budget is None else f" of at most {k + budget}"))
+        point = instance.with_limits(max_total_hops=budget)
+        if known is not None:
+            _reuse_bound(point, int(root_index), known)
         sol = solve(
-            instance.with_limits(max_total_hops=budget),
+            point,
             method=method,
             root=root,
             time_limit=left,
@@ -152,6 +206,8 @@ def pareto_frontier(
             break  # no tree within this team budget (nor, then, any smaller one)
         hops = int(sol.total_hops)
         found.append(ParetoPoint(hops, sol.objective, str(sol.status), budget, sol))
+        if reuse and math.isfinite(sol.lower_bound) and (known is None or sol.lower_bound > known.value):
+            known = LowerBound(float(sol.lower_bound), "sweep", None)
         if hops == 0:
             break
         budget = hops - 1
@@ -164,6 +220,29 @@ def pareto_frontier(
         complete=complete,
         proven=complete and all(p.status == Status.OPTIMAL for p in found),
     )
+
+
+#: Heuristic methods that read the bound cascade during their run, not only in the final check.
+_OWN_BOUND = frozenset({"lns"})
+
+
+def _reuse_bound(point: Instance, root: int, known: LowerBound) -> None:
+    """Make ``known`` (a bound proven at a larger team budget) the bound the point's final check reports.
+
+    Valid for the point: ``T*`` is non-increasing in the budget, so a lower
+    bound on ``T*(B)`` bounds ``T*(B')`` for every ``B' <= B`` (``models/bounds.md``,
+    "Bounds across a team budget sweep").  It is kept in the point's own memo,
+    as the cascade keeps its finished walk (the point is a fresh instance, used
+    by this sweep alone), so neither the cascade's timed stages nor its gap-only
+    stages run again; its cheap stages (``O(n^2)``, :func:`cheap_bound`) do, at the
+    point's own budget, and the larger of the two is reported (the solution names
+    it: ``bound_source`` ``"sweep"`` for the reused one).
+    """
+    own = cheap_bound(point, root)  # O(n^2), and at this budget: at budget 0 it is T(Gi) itself
+    best = own if own.value > known.value else known
+    memo = point.memo
+    memo.bound[root] = best
+    memo.strong_bound[root] = best
 
 
 def _pareto_optimal(points: Sequence[ParetoPoint]) -> list[ParetoPoint]:

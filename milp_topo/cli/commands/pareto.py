@@ -4,7 +4,9 @@ Solves the instance under a team movement budget H (max_total_hops) from the
 budget-only optimum's total hops down to 0 (the epsilon-constraint method) and
 keeps the Pareto-optimal points: each is the least traffic reachable with at
 most that many hops in all.  With --method milp (default) every point is a
-proven optimum; --method greedy gives the paper's heuristic's points.  The
+proven optimum; --method greedy gives the paper's heuristic's points, each
+with its gap to a proven lower bound (the strongest bound proven at a larger
+budget earlier in the sweep: the optimum never rises with the budget).  The
 per-node budgets and degree limits of the instance apply throughout.
 """
 
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import math
 
 from ..outputs import Output, picture_errors, picture_formats
 from ..progress_display import add_progress_options, showing_progress, verbose_options
@@ -61,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
         frontier = pareto_frontier(instance, method=args.method, root=args.root, time_limit=time_left(args), **options)
     if args.output:
         buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=["method", "total_hops", "objective", "status", "team_budget"])
+        writer = csv.DictWriter(
+            buf, fieldnames=["method", "total_hops", "objective", "status", "lower_bound", "gap", "team_budget"]
+        )
         writer.writeheader()
         writer.writerows(frontier.rows())
         write_atomically(args.output, buf.getvalue())
@@ -91,7 +96,12 @@ def _table(frontier, name: str) -> str:
         + ("" if frontier.complete else "; stopped by the time limit before budget 0")
         + ")",
         "",
-        f"{'total hops':>10}  {'traffic':>12}  status",
+        f"{'total hops':>10}  {'traffic':>12}  {'gap':>8}  status",
     ]
-    lines += [f"{p.total_hops:>10}  {p.objective:>12.6g}  {p.status}" for p in frontier.points]
+    lines += [f"{p.total_hops:>10}  {p.objective:>12.6g}  {_gap(p.gap):>8}  {p.status}" for p in frontier.points]
     return "\n".join(lines)
+
+
+def _gap(gap: float) -> str:
+    """The point's gap to its proven bound, as ``solve`` prints it (``-`` without a finite bound)."""
+    return f"{100 * gap:.2f}%" if math.isfinite(gap) else "-"

@@ -16,6 +16,7 @@ import numpy as np
 from ..core.contract.result import NEVER, Deadline
 from ..core.instance.instance import Instance
 from ..core.tree.state import TreeState
+from .repair_team import best_team_move
 
 __all__ = ["repair", "feasible_or_repaired"]
 
@@ -131,23 +132,11 @@ def _fix_degree(state: TreeState, w: int) -> np.ndarray | None:
 
 
 def _fix_team(state: TreeState) -> np.ndarray | None:
-    free = _free_link(state)
-    targets = np.flatnonzero(state.nonmoving)
-    best: tuple[int, float, int, int] | None = None  # (-saving, delta, v, u)
-    for v in state.moving_order:
-        before = int(state.movement[state.z[v]].sum())
-        delta = state.move_deltas(v)
-        for u in {int(state.initial_parent[v]), *targets.tolist()}:
-            if not np.isfinite(delta[u]) or not free[u]:
-                continue
-            moved = state.hang(v, u)
-            if moved is None or moved >= before:
-                continue
-            key = (moved - before, float(delta[u]), v, u)
-            if best is None or key < best:
-                best = key
-    if best is None:
+    # Every candidate priced at once (heuristics/repair_team.py): the same move the
+    # loop over (moving node, target) pairs chose, at n = 200 some hundred times faster.
+    move = best_team_move(state, _free_link(state))
+    if move is None:
         return None
     par = state.parent.copy()
-    par[best[2]] = best[3]
+    par[move[0]] = move[1]
     return par

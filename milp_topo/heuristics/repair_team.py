@@ -1,0 +1,115 @@
+"""The team-budget step of the repair, priced for every candidate move at once.
+
+:func:`best_team_move` is the repair's step 3 (:func:`milp_topo.heuristics.repair.repair`):
+the subtree move, below a non-moving node or the subtree root's ``Gi`` parent,
+that lowers the team's total the most, keeping every budget and degree limit,
+ties at the least traffic, then the lowest ``v``, then the lowest ``u``.
+
+It chooses exactly the move the loop it replaces chose (one
+:meth:`~milp_topo.core.tree.state.TreeState.hang` per moving node and target, a
+:meth:`~milp_topo.core.tree.state.TreeState.move_deltas` per moving node: at
+n = 200 and a small team budget that loop was 9 s of one greedy solve, and a
+Pareto sweep runs hundreds).  Hand-written: the hops of a subtree hung below a
+non-moving node are a sum of ``Gi`` distances (below), which no graph library
+prices for every pair at once.
+
+**Hung below a non-moving** ``u`` **other than** ``pi(v)``.  Every node ``b`` of
+``v``'s subtree ``X`` moves (``v``'s new parent ``u`` is not its ``Gi`` parent, and
+below a moving node everyone moves), with anchor ``u``, ``r_b + 1`` levels below
+it (``r_b = d(b) - d(v)``), so eq. 5 gives ``m(b) = d_Gi(b, u) + r_b - 1``.  Hence
+
+- the subtree's hops: ``sum_{b in X} d_Gi(b, u) + sum_{b in X} d(b) - |X| (d(v) + 1)``,
+  one product ``Z D`` for every ``v`` and ``u`` (``Z`` the ancestor rows of the
+  moving nodes, ``D`` the ``Gi`` distances);
+- the budgets hold iff ``max_{b in X} (d_Gi(b, u) + d(b) - cap(b)) <= d(v) + 1``, a
+  maximum over the subtree, taken bottom-up for every ``v`` at once.
+
+**Below** ``pi(v)`` ``v`` (and part of its subtree) may stop moving: that one
+target per ``v`` is asked of :meth:`~milp_topo.core.tree.state.TreeState.hang`.
+The traffic (the tie-break) is :meth:`move_deltas` of the ``v`` with the largest
+saving only, the same call the loop made, so ties break on the same numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.tree.state import TreeState
+
+__all__ = ["best_team_move"]
+
+_NONE = np.iinfo(np.int64).max // 4  # "no such move" among integer savings
+
+
+def best_team_move(state: TreeState, free: np.ndarray) -> tuple[int, int] | None:
+    """``(v, u)``: hang ``v``'s subtree below ``u``, the repair's team step; ``None`` if no move lowers the total.
+
+    Parameters
+    ----------
+    state : TreeState
+        The tree, over the team budget.
+    free : numpy.ndarray
+        ``free[u]``: ``u`` can take one more neighbour under its degree limit.
+
+    Returns
+    -------
+    tuple of int or None
+        The move of least ``(hops after - hops before, traffic change, v, u)``
+        among those that lower the team's total and keep every budget.
+    """
+    moving = np.asarray(state.moving_order, dtype=np.int64)
+    if not len(moving):
+        return None
+    inst = state.instance
+    z = state.z
+    depth = state.depth
+    pi = state.initial_parent
+    zx = z[moving]  # zx[i, b]: b in the subtree of moving[i]
+    before = zx.astype(np.int64) @ state.movement
+    targets = np.flatnonzero(state.nonmoving)
+    dist = inst.gi_distances[:, targets].astype(np.float64)
+    # The subtree's hops below each non-moving target (exact: small integers in float64).
+    size = zx.sum(axis=1)
+    depth_sum = zx.astype(np.int64) @ depth
+    moved = np.rint(zx.astype(np.float64) @ dist).astype(np.int64)
+    moved += (depth_sum - size * (depth[moving] + 1))[:, None]
+    # Budgets: the subtree's largest d_Gi(b, u) + d(b) - cap(b), bottom-up over the tree.
+    budgeted = np.array([b is not None for b in inst.budgets], dtype=bool)
+    worst = np.where(budgeted[:, None], dist + (depth - inst._budget_caps)[:, None], -np.inf)
+    for b in state.order[::-1]:
+        p = int(state.parent[b])
+        if p >= 0:
+            np.maximum(worst[p], worst[b], out=worst[p])
+    ok = worst[moving] <= (depth[moving] + 1)[:, None]
+    ok &= free[targets][None, :]
+    ok &= ~z[np.ix_(moving, targets)]  # a target inside the subtree (none: the subtree moves) and ...
+    ok &= targets[None, :] != state.parent[moving][:, None]  # ... the current parent are no moves
+    ok &= targets[None, :] != pi[moving][:, None]  # below pi(v): asked of hang() below
+    saving = np.where(ok, moved - before[:, None], _NONE)
+    saving[saving >= 0] = _NONE  # only moves that lower the total
+    candidates: list[tuple[int, int, int]] = []  # (saving, v, u) of the moves below pi(v)
+    for i, v in enumerate(moving.tolist()):
+        u = int(pi[v])
+        if u < 0 or z[v, u] or u == state.parent[v] or not free[u]:
+            continue
+        hung = state.hang(v, u)
+        if hung is not None and hung < before[i]:
+            candidates.append((int(hung - before[i]), v, u))
+    best = min(int(saving.min()) if saving.size else _NONE, min((c[0] for c in candidates), default=_NONE))
+    if best == _NONE:
+        return None
+    ties: dict[int, list[int]] = {}
+    for i, j in zip(*np.nonzero(saving == best), strict=True):
+        ties.setdefault(int(moving[i]), []).append(int(targets[j]))
+    for s, v, u in candidates:
+        if s == best:
+            ties.setdefault(v, []).append(u)
+    key: tuple[float, int, int] | None = None
+    for v, us in ties.items():
+        delta = state.move_deltas(v)
+        for u in us:
+            k = (float(delta[u]), v, u)
+            if key is None or k < key:
+                key = k
+    assert key is not None  # best < _NONE: some move has that saving
+    return key[1], key[2]

@@ -67,11 +67,11 @@ def best_team_move(state: TreeState, free: np.ndarray) -> tuple[int, int] | None
     zx = z[moving]  # zx[i, b]: b in the subtree of moving[i]
     before = zx.astype(np.int64) @ state.movement
     targets = np.flatnonzero(state.nonmoving)
-    dist = inst.gi_distances[:, targets].astype(np.float64)
-    # The subtree's hops below each non-moving target (exact: small integers in float64).
+    dist = inst.gi_distances[:, targets].astype(np.int64)
+    # The subtree's hops below each non-moving target.
     size = zx.sum(axis=1)
     depth_sum = zx.astype(np.int64) @ depth
-    moved = np.rint(zx.astype(np.float64) @ dist).astype(np.int64)
+    moved = zx.astype(np.int64) @ dist  # integer product: exact, and no BLAS thread start-up
     moved += (depth_sum - size * (depth[moving] + 1))[:, None]
     # Budgets: the subtree's largest d_Gi(b, u) + d(b) - cap(b), bottom-up over the tree.
     budgeted = np.array([b is not None for b in inst.budgets], dtype=bool)

@@ -126,3 +126,17 @@ def test_the_points_carry_their_bound_and_gap_in_json_and_csv(capsys, tmp_path, 
     assert main(["pareto", str(paper_example_path), "--method", "greedy"]) == 0
     text = capsys.readouterr().out
     assert "gap" in text and "%" in text
+
+
+def test_a_time_limit_stops_the_heuristic_sweep_with_checked_points():
+    from milp_topo.generators.patterns import make_instance
+
+    inst = make_instance("uniform", 16, hmax=10, seed=0)  # 27 greedy solves to budget 0, 1-8 s in all
+    limit = 0.3
+    stopped = pareto_frontier(inst, method="greedy", time_limit=limit)
+    assert not stopped.complete and not stopped.proven and stopped.solves >= 1
+    assert min(p.total_hops for p in stopped.points) > 0  # it did not reach budget 0
+    assert stopped.seconds <= limit + 2.0  # the final check's grace (dispatch.FINAL_GRACE)
+    for p in stopped.points:
+        assert p.solution.evaluation.feasible
+        assert p.budget is None or p.total_hops <= p.budget

@@ -184,16 +184,16 @@ def pareto_frontier(
     root_index = resolve_root(instance, root) if reuse else None
     known: LowerBound | None = None  # the strongest bound proven at a larger budget so far
     while True:
-        left = deadline.remaining()  # read once: expired() then remaining() may straddle the deadline
-        if left is not None and left <= 0:
-            complete = False
-            break
         # each point has fewer hops than the last: budgets budget, ..., 0 are left at most
         k = solves + 1
         progress.reset(note=f"{method} point {k}" + ("" if budget is None else f" of at most {k + budget}"))
         point = instance.with_limits(max_total_hops=budget)
-        if known is not None:
-            _reuse_bound(point, int(root_index), known)
+        if known is not None and not deadline.expired():
+            _reuse_bound(point, int(root_index), known)  # O(n^2): before the time left is read
+        left = deadline.remaining()  # read once: expired() then remaining() may straddle the deadline
+        if left is not None and left <= 0:
+            complete = False
+            break
         sol = solve(
             point,
             method=method,

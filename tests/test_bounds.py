@@ -496,6 +496,7 @@ def test_the_cascade_walks_the_table(monkeypatch):
         "budget_aware",
         "split",
         "degree_counting",
+        "team_budget",
         "placement_split",
         "gomory_hu",
     ]

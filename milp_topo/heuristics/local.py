@@ -50,6 +50,7 @@ from .kicks import kicked_search
 from .paper.greedy import greedy_tree
 from .repair import feasible_or_repaired, repair
 from .swaps import best_matrix_swap, best_sampled_swap
+from .team_moves import best_team_exchange
 
 __all__ = ["LocalResult", "NoFeasibleStart", "local_search", "repair", "best_start", "solve_local"]
 
@@ -73,6 +74,7 @@ class LocalResult:
     hub_moves: int = 0
     freeing_moves: int = 0
     kicks: int = 0
+    team_exchanges: int = 0
 
 
 def local_search(
@@ -128,7 +130,7 @@ def local_search(
         raise ValueError("local_search needs a feasible start tree")
     start_cost = state.cost
     rng = np.random.default_rng(seed)
-    n_moves = n_swaps = n_hubs = n_freeing = 0
+    n_moves = n_swaps = n_hubs = n_freeing = n_team = 0
     timed_out = False
     # state.cost is the normalised instance's: times its flow scale, instance's units; times progress_scale, the user's
     to_user = instance.flow_scale * (1.0 if progress_scale is None else progress_scale)
@@ -153,6 +155,11 @@ def local_search(
             state = moved_hub
             n_hubs += 1
             continue
+        if mats is not None and work.max_total_hops is not None:  # hops freed from a move that earns less
+            exchanged = best_team_exchange(state, mats[0], deadline)
+            if exchanged is not None:
+                state, n_team = exchanged, n_team + 1
+                continue
         if swaps and mats is not None:  # every pair, by formula, on the pass's matrices
             swapped_state = best_matrix_swap(state, mats)
             if swapped_state is not None:
@@ -196,6 +203,7 @@ def local_search(
         hub_moves=n_hubs,
         freeing_moves=n_freeing,
         kicks=n_kicks,
+        team_exchanges=n_team,
         seconds=time.perf_counter() - t0,
         stopped_by_time=timed_out,
     )

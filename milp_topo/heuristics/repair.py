@@ -16,6 +16,7 @@ import numpy as np
 from ..core.contract.result import NEVER, Deadline
 from ..core.instance.instance import Instance
 from ..core.tree.state import TreeState
+from .team_moves import least_team_step
 
 __all__ = ["repair", "feasible_or_repaired"]
 
@@ -56,7 +57,7 @@ def repair(
         elif state.degree_violators():
             fixed = _fix_degree(state, state.degree_violators()[0])
         elif state.team_excess():
-            fixed = _fix_team(state)
+            fixed = least_team_step(state, _free_link(state))
         else:
             return state.parent
         steps += 1
@@ -127,27 +128,4 @@ def _fix_degree(state: TreeState, w: int) -> np.ndarray | None:
         return None
     par = state.parent.copy()
     par[best[1]] = best[2]
-    return par
-
-
-def _fix_team(state: TreeState) -> np.ndarray | None:
-    free = _free_link(state)
-    targets = np.flatnonzero(state.nonmoving)
-    best: tuple[int, float, int, int] | None = None  # (-saving, delta, v, u)
-    for v in state.moving_order:
-        before = int(state.movement[state.z[v]].sum())
-        delta = state.move_deltas(v)
-        for u in {int(state.initial_parent[v]), *targets.tolist()}:
-            if not np.isfinite(delta[u]) or not free[u]:
-                continue
-            moved = state.hang(v, u)
-            if moved is None or moved >= before:
-                continue
-            key = (moved - before, float(delta[u]), v, u)
-            if best is None or key < best:
-                best = key
-    if best is None:
-        return None
-    par = state.parent.copy()
-    par[best[2]] = best[3]
     return par

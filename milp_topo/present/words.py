@@ -50,6 +50,7 @@ BOUND_TEXT: dict[str, str] = {
     "budget_aware": "the budget-aware bound",
     "split": "the split bound",
     "degree_counting": "the degree counting bound",
+    "team_budget": "the team-budget bound",
     "gomory_hu": "the Gomory-Hu value",
     "placement_split": "the placement-split bound",
     "method": "the method's own bound",

@@ -16,6 +16,10 @@ table :data:`BOUNDS` lists them in the order :func:`reported_bound` walks them:
   robot's row of requirements at the distances so few links allow (``k (c - 1)^(j - 1)``
   robots at ``j`` hops), over the degree sequences of a tree; anytime
   (``models/degree_limits.md``);
+- :func:`~milp_topo.core.bounds.team_budget.team_budget_bound`: with a team budget, the
+  saving of a tree split into one share per moving robot, each bounded by its best
+  placement, and the best shares within the team budget by a knapsack; skipped without a
+  team budget that binds (``models/team_budget.md``);
 - :func:`~milp_topo.core.bounds.placement_split.placement_split_bound`: every heavy robot placed
   once for all its heavy pairs, the split searched as Lagrangian multipliers
   (``models/strong_bounds.md``); anytime, and costly (1.3-3.3x the stages before it),
@@ -52,6 +56,7 @@ from .gomory_hu import gomory_hu
 from .nonmoving import forced_nonmoving
 from .placement_split import placement_split_detail
 from .split import split_bound
+from .team_budget import team_binds, team_budget_bound
 
 __all__ = [
     "LowerBound",
@@ -181,6 +186,16 @@ BOUNDS: tuple[BoundStage, ...] = (
         "timed",
         "anytime",
         BOUND_SOURCE_MARGIN,
+    ),
+    # The team budget (skipped without one that binds): a knapsack over the robots' best
+    # gains, O(n^2 |F|), 0.05 s at n = 200 (models/team_budget.md).
+    BoundStage(
+        "team_budget",
+        lambda inst, root, deadline: team_budget_bound(inst, root, deadline=deadline),
+        "timed",
+        "anytime",
+        BOUND_SOURCE_MARGIN,
+        ceiling=lambda inst: math.inf if team_binds(inst) else -math.inf,
     ),
     BoundStage("placement_split", _placement_split, "timed", "anytime", BOUND_SOURCE_MARGIN, gap_only=True),
     BoundStage(

@@ -59,6 +59,7 @@ from ...core.bounds.budget_aware import BudgetAwareBound
 from ...core.bounds.distance import max_spanning_weight
 from ...core.bounds.placement_table import placement_lower_bounds
 from ...core.bounds.split import SPLIT_QUANTILES
+from ...core.bounds.team_budget import team_binds, team_gains
 from ...core.contract.result import NEVER, Deadline, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.parent_array import ancestor_matrix
@@ -260,6 +261,13 @@ class _PlacementBounds:
                 if at:
                     self.fixed[v] = {key: b * scale for key, b in at.items()}
                     self.first_fixed[v] = {key: b * scale for key, b in table.first_at(v).items()}
+        # The team budget's knapsack (models/team_budget.md section 3): a robot's share at
+        # each placement plus the best the others can gain with the hops left.
+        self.team = None
+        if team_binds(instance) and n > 2 and not deadline.expired():
+            self.team = team_gains(instance, red.root, deadline=deadline, keep_shares=True)
+            self.team_index = {v: i for i, v in enumerate(self.team.robots)}
+            values.append(self.team.value * instance.flow_scale)
         self.best_base = max(values)  # the best bound on the whole cost, before any placement
         self.row_base: dict[int, float] = {}  # v -> the bound on every pair not involving v
         self.rows_tried = False
@@ -420,6 +428,11 @@ class _PlacementBounds:
             at = self.first_fixed.get(v, {})
             first = np.array([[at.get((w, lv), self.first_value) for lv in range(1, lmax + 1)] for w in A])
             lb = np.maximum(lb, self.row_base[v] + first + ell @ rv)
+        if self.team is not None:
+            i = self.team_index.get(v)
+            at = None if i is None else self.team.placement_bounds(i, lmax)
+            if at is not None:
+                lb = np.maximum(lb, at[A, 1:] * self.instance.flow_scale)
         levels = np.arange(1, lmax + 1)[None, :]
         caps = np.array([cap[v, w] for w in A])[:, None]
         lb = np.where(big, np.inf, lb)

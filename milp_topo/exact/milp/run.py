@@ -201,7 +201,12 @@ class MilpRun:
         assert self.red is not None
         size = FORMULATIONS[self.settings.formulation].estimate_size
         before = size(self.red)[0]
-        smaller = prune(self.red, self.inst, upper, deadline=self.deadline)
+        # Where the team budget's knapsack is the best bound its per-placement bounds do the
+        # pruning: the placement-split table and the node rows then remove nothing more, at
+        # 3-6 times the cost (benchmarks/results/bench_team.md).
+        lean = self.info.get("bound_first", {}).get("source") == "team_budget"
+        options = {"placement_bounds": False, "row_bounds": 0} if lean else {}
+        smaller = prune(self.red, self.inst, upper, deadline=self.deadline, **options)
         keys = ("pruned_anchor_pairs", "pruned_levels", "pruned_forced", "pruned_parent_arcs")
         self.info["prune"] = {
             "upper_bound": upper * self.scale,

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ...core.bounds.gomory_hu import gomory_hu_of, worth_computing_first
+from ...core.bounds.team_budget import team_binds
 from ...core.contract import progress
 from ...core.contract.result import Deadline, RawResult, Termination
 from ...core.instance.instance import Instance
@@ -200,7 +201,8 @@ def _start(run: MilpRun) -> RawResult | None:
     (measured: n = 1000 with 20 s, a tenth of the time cut the greedy short and the
     method returned a tree 13% worse than the greedy's).
     """
-    run.start_misfit = None if run.red is None else run.misfit()
+    # With a team budget that binds the size is judged after the pruning (_team_led).
+    run.start_misfit = None if run.red is None or _team_led(run) else run.misfit()
     run.start_tree(share=0.1 if run.start_misfit is None else 1.0)
     return None
 
@@ -220,11 +222,22 @@ def _estimate(run: MilpRun) -> RawResult | None:
     return run.stopped("estimate", termination=termination, why=why.reason)
 
 
+def _team_led(run: MilpRun) -> bool:
+    """A team budget that binds and the pruning: the model's size is estimated after it, not before.
+
+    The team bound's per-placement bounds remove most placements (uniform n = 200,
+    team budget 20: 1.3 million estimated rows to 0.2 million, the built model 5,000
+    rows), so the size before pruning would stop a solve that fits
+    (``benchmarks/results/bench_team.md``).
+    """
+    return run.settings.prune and run.settings.shortcut and team_binds(run.inst)
+
+
 def _prune(run: MilpRun) -> RawResult | None:
     """Drop the placements no tree cheaper than the incumbent (or the cutoff) can use."""
     upper = run.upper()
     if not np.isfinite(upper):
-        return None
+        return _estimate(run) if _team_led(run) else None
     run.pruned(upper)
     assert run.red is not None
     if not run.red.movable:
@@ -235,7 +248,7 @@ def _prune(run: MilpRun) -> RawResult | None:
         if evaluate(run.inst, initial).feasible and traffic(run.inst, initial) <= upper * (1 + CUTOFF_RTOL):
             return run.result(initial, Termination.PROVEN, shortcut="prune_fixed_all")
         return run.cut_off(upper)
-    return None
+    return _estimate(run) if _team_led(run) else None
 
 
 def _build(run: MilpRun) -> RawResult | None:
@@ -313,7 +326,7 @@ STAGES: tuple[PolicyStage, ...] = (
     PolicyStage("presolve", _presolve),
     PolicyStage("start", _start, stop_when_late=lambda run: run.start_misfit is None),
     PolicyStage("bound", _bound, applies=lambda run: run.settings.shortcut),
-    PolicyStage("estimate", _estimate),
+    PolicyStage("estimate", _estimate, applies=lambda run: not _team_led(run)),
     PolicyStage(
         "gomory_hu_row",
         _gomory_hu,

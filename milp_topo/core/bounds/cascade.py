@@ -238,7 +238,10 @@ def reported_bound(
     memo = instance.memo  # every per-root slot holds at most n entries
     best, again = _cascade(instance, root, deadline, [s for s in BOUNDS if not s.gap_only])
     strong = [s for s in BOUNDS if s.gap_only]
-    if again or not strong or (target is not None and proves(best.value, target)):
+    # The gap-only stages bound the problem without the team row: where the team bound is
+    # the best they cost 2-12 s at n = 200 for nothing (models/team_budget.md section 6).
+    led = best.source == "team_budget"
+    if again or not strong or led or (target is not None and proves(best.value, target)):
         return _known_unconstrained(instance, best)  # (again: a bound cut short, returned again at once)
     if root in memo.strong_bound:
         kept = memo.strong_bound[root]

@@ -264,7 +264,7 @@ def _build(run: MilpRun) -> RawResult | None:
             run.inst,
             run.red,
             formulation=s.formulation,
-            gomory_hu_cut=_gomory_hu_cut(run.instance) if run.gomory_hu_row else None,
+            gomory_hu_cut=_objective_floor(run),
             start=start,
         )
         run.info["model_size"] = run.model.size()
@@ -330,7 +330,9 @@ STAGES: tuple[PolicyStage, ...] = (
     PolicyStage(
         "gomory_hu_row",
         _gomory_hu,
-        applies=lambda run: run.settings.shortcut and run.settings.gomory_hu_cut and not run.gomory_hu_done,
+        applies=lambda run: (
+            run.settings.shortcut and run.settings.gomory_hu_cut and not run.gomory_hu_done and not _team_led(run)
+        ),
     ),
     PolicyStage("prune", _prune, applies=lambda run: run.settings.prune and run.settings.shortcut),
     PolicyStage("build", _build),
@@ -440,6 +442,18 @@ def _no_tree_reason(instance: Instance) -> str:
     if instance.max_total_hops is not None:
         limits.append(f"the team budget of {instance.max_total_hops} hops")
     return f"no tree meets the budgets and {' and '.join(limits)} (proven by the MILP)"
+
+
+def _objective_floor(run: MilpRun) -> float | None:
+    """The right-hand side of the model's row ``traffic >= floor`` (normalised), or ``None`` for no row.
+
+    The Gomory-Hu value; with a team budget that binds, the cascade's bound instead
+    (the team bound is far above the Gomory-Hu value there: uniform n = 200, team budget
+    20: 15.50 against 1.99), a hair below it so that rounding never cuts off the optimum.
+    """
+    if _team_led(run) and run.settings.gomory_hu_cut and np.isfinite(run.bound):
+        return run.bound * (1.0 - CUTOFF_RTOL)
+    return _gomory_hu_cut(run.instance) if run.gomory_hu_row else None
 
 
 def _gomory_hu_cut(instance: Instance) -> float:

@@ -264,3 +264,25 @@ def test_local_is_within_one_percent_of_its_bound_at_n_60():
     sol = solve(inst, method="local")
     assert sol.gap is not None and sol.gap < 0.01, sol.gap
     assert math.isfinite(sol.lower_bound)
+
+
+def test_a_huge_team_budget_drops_the_knapsack_but_stays_valid(monkeypatch):
+    """Past MAX_KNAPSACK_WORK the saving is every robot's best share: no tables, a weaker valid bound."""
+    inst = _team("hotspot", 6, 1, 3)
+    root = inst.root_index()
+    full = tb.team_budget_bound(inst, root)[0]
+    monkeypatch.setattr(tb, "MAX_KNAPSACK_WORK", 0)
+    found = tb.team_gains(inst, root, keep_shares=True)
+    assert found.prefix is None and found.placement_bounds(0, 3) is None if found.robots else True
+    weak = found.value * inst.flow_scale
+    assert weak <= full * (1 + 1e-12)
+    assert weak <= brute_force(inst, root)[1] * (1 + 1e-12)
+
+
+def test_the_team_bound_holds_with_degree_limits_too():
+    """Degree limits only raise the optimum: the bound ignores them and stays below it."""
+    for seed, kind in itertools.product(range(3), _KINDS):
+        inst = _team(kind, 6, seed, 2).with_limits(default_max_degree=2 + seed % 2)
+        root = inst.root_index()
+        _, opt, _ = brute_force(inst, root)
+        assert tb.team_budget_bound(inst, root)[0] <= opt * (1 + 1e-12)

@@ -49,6 +49,7 @@ __all__ = [
     "tree_knapsack",
     "MAX_SHARE_ENTRIES",
     "MAX_TREE_WORK",
+    "MAX_KNAPSACK_WORK",
 ]
 
 #: At most so many floats of placement shares are kept for the pruning (``robots x n x
@@ -59,6 +60,11 @@ MAX_SHARE_ENTRIES = 5_000_000
 #: The tree knapsack (:func:`tree_knapsack`) costs about ``robots x (H + 1)`` numpy
 #: operations of length ``H``; past this many only the plain knapsack is used (valid, weaker).
 MAX_TREE_WORK = 400_000
+
+#: The knapsack costs ``robots x (H' + 1) x cap`` float operations; past this many
+#: (a team budget of thousands of hops) the team row is dropped from the relaxation:
+#: the saving is bounded by every robot's best share (valid, weaker; no pruning tables).
+MAX_KNAPSACK_WORK = 200_000_000
 
 
 def team_binds(instance: Instance) -> bool:
@@ -383,6 +389,11 @@ def team_gains(instance: Instance, root: int, *, deadline: Deadline = NEVER, kee
         shares.append(share if keep and n * levels * len(robots) <= MAX_SHARE_ENTRIES else None)
         dists.append(Dv)
     top = int(min(H, sum(len(g) - 1 for g in gains)))
+    if len(robots) * (top + 1) * max((len(g) for g in gains), default=1) > MAX_KNAPSACK_WORK:
+        # A team budget near the sum of the robots' own: the team row barely binds, and the
+        # knapsack would cost seconds.  Every robot at its best placement bounds the saving.
+        total = float(sum(float(g[-1]) for g in gains))
+        return TeamGains(base, int(H), robots, gains, [None] * len(robots), np.array([total]), exact)
     best = knapsack(gains, top)
     tree_gain = None
     if len(robots) * (top + 1) <= MAX_TREE_WORK:

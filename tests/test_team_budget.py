@@ -286,3 +286,22 @@ def test_the_team_bound_holds_with_degree_limits_too():
         root = inst.root_index()
         _, opt, _ = brute_force(inst, root)
         assert tb.team_budget_bound(inst, root)[0] <= opt * (1 + 1e-12)
+
+
+@pytest.mark.parametrize(("seed", "kind"), [(s, k) for s in range(2) for k in _KINDS])
+def test_pruning_by_the_team_bound_alone_keeps_an_optimal_tree(seed, kind):
+    """``team_only`` pruning with the optimum as the incumbent: the optimal tree's placements all survive."""
+    from milp_topo.exact.milp.presolve import reduce
+    from milp_topo.exact.milp.prune import prune_keeping_bounds
+
+    inst = _team(kind, 7, seed, 3)
+    root = inst.root_index()
+    best, opt, _ = brute_force(inst, root)
+    work = inst.normalized
+    red = reduce(work, root)
+    small = prune_keeping_bounds(red, work, opt / inst.flow_scale, team_only=True)[0]
+    full = prune_keeping_bounds(reduce(work, root), work, opt / inst.flow_scale)[0]
+    state = TreeState(work, best)
+    for v, a, depth in _placements(state):
+        assert not small.forced[v] and a in small.anchors[v] and small.level_cap[v, a] >= depth, (v, a, depth)
+    assert small.stats["anchor_pairs"] >= full.stats["anchor_pairs"]  # a subset of the bounds prunes no more

@@ -50,6 +50,8 @@ __all__ = [
     "MAX_SHARE_ENTRIES",
     "MAX_TREE_WORK",
     "MAX_KNAPSACK_WORK",
+    "team_placement_gains",
+    "team_table",
 ]
 
 #: At most so many floats of placement shares are kept for the pruning (``robots x n x
@@ -168,6 +170,31 @@ class TeamGains:
         bad |= ~np.isfinite(table)
         out[bad] = np.inf
         return out
+
+
+def team_placement_gains(instance: Instance, root: int, deadline: Deadline) -> TeamGains | None:
+    """:func:`team_gains` with the pruning's tables, or ``None`` without a team budget that binds (or time)."""
+    if not team_binds(instance) or instance.n <= 2 or deadline.expired():
+        return None
+    return team_gains(instance, root, deadline=deadline, keep_shares=True)
+
+
+def team_table(
+    team: TeamGains | None, v: int, anchors: list[int], caps: list[int], scale: float, missing: float | None = None
+) -> np.ndarray | None:
+    """``out[i, l - 1]``: :meth:`TeamGains.placement_bounds` of robot ``v`` at ``(anchors[i], l)``, times ``scale``.
+
+    Levels ``1..max(caps)``; ``inf`` past ``caps[i]``.  For a robot without a table:
+    ``None``, or with ``missing`` every entry within the caps ``missing`` (``-inf``: keep them).
+    """
+    lmax = max(caps)
+    at = None
+    if team is not None and v in team.robots:
+        at = team.placement_bounds(team.robots.index(v), lmax)
+    if at is None and missing is None:
+        return None
+    out = np.full((len(anchors), lmax), missing) if at is None else at[anchors, 1:] * scale
+    return np.where(np.arange(1, lmax + 1)[None, :] <= np.asarray(caps)[:, None], out, np.inf)
 
 
 def _others_at(pre: np.ndarray, suf: np.ndarray, lo: int, hi: int) -> np.ndarray:

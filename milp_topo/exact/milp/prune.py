@@ -59,7 +59,7 @@ from ...core.bounds.budget_aware import BudgetAwareBound
 from ...core.bounds.distance import max_spanning_weight
 from ...core.bounds.placement_table import placement_lower_bounds
 from ...core.bounds.split import SPLIT_QUANTILES
-from ...core.bounds.team_budget import team_binds, team_gains
+from ...core.bounds.team_budget import team_placement_gains, team_table
 from ...core.contract.result import NEVER, Deadline, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.parent_array import ancestor_matrix
@@ -162,10 +162,12 @@ def prune_keeping_bounds(
     rtol: float = PRUNE_RTOL,
     row_bounds: int | None = None,
     placement_bounds: bool = True,
+    team_only: bool = False,
     deadline: Deadline = NEVER,
 ) -> tuple[Reductions, object | None]:
     """:func:`prune`, and the placement bounds it computed (``None`` when it pruned nothing) for further use.
 
+    ``team_only``: only the team budget's per-placement bounds (``models/team_budget.md`` 3).
     The fewest-hops stage bounds the movement with them (:mod:`.hops_bound`).
     """
     if "fixed_parents" in reductions.stats:
@@ -176,9 +178,12 @@ def prune_keeping_bounds(
         )
         return rebuilt, None
     threshold = float(upper_bound) + rtol * abs(float(upper_bound))
+    if team_only:
+        row_bounds, placement_bounds = 0, False
     pb = _PlacementBounds(
         instance, reductions, row_bounds=row_bounds, placement_bounds=placement_bounds, deadline=deadline
     )
+    pb.team_only = team_only
     forced = reductions.forced.copy()
     anchors = {v: list(a) for v, a in reductions.anchors.items()}
     cap = dict(reductions.level_cap)
@@ -193,6 +198,8 @@ def prune_keeping_bounds(
 
 class _PlacementBounds:
     """The parts of the placement bounds computed once per instance: the base bounds and the node rows."""
+
+    team_only = False  # only the team budget's per-placement bounds (prune_keeping_bounds)
 
     def __init__(
         self, instance: Instance, red: Reductions, *, row_bounds: int | None, placement_bounds: bool, deadline: Deadline
@@ -261,12 +268,8 @@ class _PlacementBounds:
                 if at:
                     self.fixed[v] = {key: b * scale for key, b in at.items()}
                     self.first_fixed[v] = {key: b * scale for key, b in table.first_at(v).items()}
-        # The team budget's knapsack (models/team_budget.md section 3): a robot's share at
-        # each placement plus the best the others can gain with the hops left.
-        self.team = None
-        if team_binds(instance) and n > 2 and not deadline.expired():
-            self.team = team_gains(instance, red.root, deadline=deadline, keep_shares=True)
-            self.team_index = {v: i for i, v in enumerate(self.team.robots)}
+        self.team = team_placement_gains(instance, red.root, deadline)  # models/team_budget.md 3
+        if self.team is not None:
             values.append(self.team.value * instance.flow_scale)
         self.best_base = max(values)  # the best bound on the whole cost, before any placement
         self.row_base: dict[int, float] = {}  # v -> the bound on every pair not involving v
@@ -404,6 +407,8 @@ class _PlacementBounds:
         placement's row as one more entry (for the spread that orders the rows).
         """
         S = self.S
+        if self.team_only and not rows_only:  # a robot without a table keeps every placement
+            return team_table(self.team, v, A, [cap[v, w] for w in A], self.instance.flow_scale, -np.inf), None
         ell = placement_distances(v, A, [cap[v, w] for w in A], forced, inA, CAP, E, self.D, self.zi, self.Lb)
         Sv = S[v]
         V = ell @ Sv  # (k, lmax)
@@ -428,11 +433,9 @@ class _PlacementBounds:
             at = self.first_fixed.get(v, {})
             first = np.array([[at.get((w, lv), self.first_value) for lv in range(1, lmax + 1)] for w in A])
             lb = np.maximum(lb, self.row_base[v] + first + ell @ rv)
-        if self.team is not None:
-            i = self.team_index.get(v)
-            at = None if i is None else self.team.placement_bounds(i, lmax)
-            if at is not None:
-                lb = np.maximum(lb, at[A, 1:] * self.instance.flow_scale)
+        team = team_table(self.team, v, A, [lmax] * len(A), self.instance.flow_scale)
+        if team is not None:
+            lb = np.maximum(lb, team)
         levels = np.arange(1, lmax + 1)[None, :]
         caps = np.array([cap[v, w] for w in A])[:, None]
         lb = np.where(big, np.inf, lb)

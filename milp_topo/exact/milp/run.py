@@ -196,17 +196,16 @@ class MilpRun:
 
     def pruned(self, upper: float) -> None:
         """``red`` without the placements no tree of cost at most ``upper`` uses (the model-size lever)."""
-        from .prune import prune
+        from .prune import prune_keeping_bounds
 
         assert self.red is not None
         size = FORMULATIONS[self.settings.formulation].estimate_size
         before = size(self.red)[0]
         # Where the team budget's knapsack is the best bound its per-placement bounds do the
-        # pruning: the placement-split table and the node rows then remove nothing more, at
-        # 3-6 times the cost (benchmarks/results/bench_team.md).
+        # pruning: the other bounds (distance, split, placement split, node rows) then remove
+        # nothing more, at 3-6 times the cost (models/team_budget.md section 3).
         lean = self.info.get("bound_first", {}).get("source") == "team_budget"
-        options = {"placement_bounds": False, "row_bounds": 0} if lean else {}
-        smaller = prune(self.red, self.inst, upper, deadline=self.deadline, **options)
+        smaller = prune_keeping_bounds(self.red, self.inst, upper, team_only=lean, deadline=self.deadline)[0]
         keys = ("pruned_anchor_pairs", "pruned_levels", "pruned_forced", "pruned_parent_arcs")
         self.info["prune"] = {
             "upper_bound": upper * self.scale,

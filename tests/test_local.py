@@ -354,7 +354,8 @@ def test_hub_moves_keep_the_limits(kind, n, seed, limits):
 
     inst = make_instance(kind, n, seed=seed, hmax=10).with_limits(**limits)
     start, _, _ = best_start(inst, inst.root_index())
-    res = local_search(inst, start, hubs=False)  # a local optimum of the other moves, then hub moves alone
+    # a local optimum of the other moves (the team exchanges too would pass it), then hub moves alone
+    res = local_search(inst, start, hubs=False, team=False)
     state = TreeState(inst.normalized, res.parent)
     moves = 0
     while (after := _best_hub_move(state, Deadline.never())) is not None:

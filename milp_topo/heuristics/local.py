@@ -89,6 +89,7 @@ def local_search(
     hubs: bool = True,
     progress_scale: float | None = None,
     kicks: bool | None = None,
+    team: bool = True,
 ) -> LocalResult:
     """Improve a feasible tree by subtree moves, parent swaps and hub moves until none improves.
 
@@ -111,6 +112,9 @@ def local_search(
         Turns ``instance``'s costs into the user's units for the progress line
         (:mod:`milp_topo.core.contract.progress`; default ``1``: ``instance`` is the
         user's).  A caller that searches a normalised copy passes its scale.
+    team : bool
+        Under a team budget, also try exchanges that free hops from a move that earns
+        less (:func:`~milp_topo.heuristics.team_moves.best_team_exchange`), before the swaps.
     kicks : bool, optional
         Then kick the local optimum and descend again
         (:func:`~milp_topo.heuristics.kicks.kicked_search`).  Default: only with
@@ -155,7 +159,7 @@ def local_search(
             state = moved_hub
             n_hubs += 1
             continue
-        if mats is not None and work.max_total_hops is not None:  # hops freed from a move that earns less
+        if team and mats is not None and work.max_total_hops is not None:  # hops freed from a move that earns less
             exchanged = best_team_exchange(state, mats[0], deadline)
             if exchanged is not None:
                 state, n_team = exchanged, n_team + 1
@@ -186,7 +190,7 @@ def local_search(
     if kicks and not timed_out:
 
         def descend(tree: np.ndarray, left: Deadline) -> tuple[np.ndarray, float]:
-            kw = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs}
+            kw = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs, "team": team}
             found = local_search(instance, tree, deadline=left, kicks=False, **kw)
             return found.parent, found.cost / instance.flow_scale
 

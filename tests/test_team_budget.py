@@ -305,3 +305,26 @@ def test_pruning_by_the_team_bound_alone_keeps_an_optimal_tree(seed, kind):
     for v, a, depth in _placements(state):
         assert not small.forced[v] and a in small.anchors[v] and small.level_cap[v, a] >= depth, (v, a, depth)
     assert small.stats["anchor_pairs"] >= full.stats["anchor_pairs"]  # a subset of the bounds prunes no more
+
+
+def test_placement_bounds_past_the_tables_last_column():
+    """A star with unlimited budgets: a leaf may move more hops than its farthest robot is away
+    (a chain of moved leaves); those placements share at most G_v(cap), never ``inf`` (once pruned them)."""
+    n = 5
+    rng = np.random.default_rng(1)
+    flows = {(a, b): float(rng.random()) for a in range(n) for b in range(n) if a != b}
+    inst = Instance.create(list(range(n)), [(0, i) for i in range(1, n)], flows=flows, budgets=[None] * n, root=0)
+    inst = inst.with_limits(max_total_hops=6)
+    found = tb.team_gains(inst, 0, keep_shares=True)
+    index = {v: i for i, v in enumerate(found.robots)}
+    checked = 0
+    for seq in itertools.product(range(n), repeat=n - 2):
+        parent = root_tree(n, prufer_to_edges(list(seq), n), 0)
+        ev = evaluate(inst, parent)
+        if not ev.feasible:
+            continue
+        for v, a, depth in _placements(TreeState(inst.normalized, parent)):
+            table = found.placement_bounds(index[v], depth + 1)
+            assert table[a, depth] * inst.flow_scale <= ev.cost * (1 + 1e-12), (seq, v, a, depth)
+            checked += depth >= 3
+    assert checked  # some placement hangs 3 levels below its anchor: past the table

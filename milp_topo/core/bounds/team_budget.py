@@ -159,15 +159,16 @@ class TeamGains:
         dist = self.distances[i]
         ell = np.arange(levels + 1)
         moves = dist[:, None] + ell[None, :] - 2
+        # Past the table (more levels, or more hops than its last column of gains) the
+        # share is at most G_v(cap): no such placement has a larger one (module docstring).
         table = np.full((len(dist), levels + 1), float(self.gains[i][-1]))
         k = min(levels + 1, share.shape[1])
-        table[:, :k] = share[:, :k]
+        table[:, :k] = np.where(np.isfinite(share[:, :k]), share[:, :k], table[:, :k])
         lo = max(self.budget - self.true_caps[i], 0)
         others = _others_at(self.prefix[i], self.suffix[i + 1], lo, self.budget)
         left = np.clip(self.budget - moves, lo, self.budget) - lo
         out = self.base - table - others[left]
         bad = (moves < 1) | (moves > self.true_caps[i]) | ~self.outside[i][:, None] | (ell[None, :] < 1)
-        bad |= ~np.isfinite(table)
         out[bad] = np.inf
         return out
 

@@ -212,14 +212,20 @@ def _bound(run: MilpRun) -> RawResult | None:
     return run.bound_first()
 
 
-def _estimate(run: MilpRun) -> RawResult | None:
-    """No model is built that is estimated not to fit the time or memory left."""
-    why = run.misfit()
+def _estimate(run: MilpRun, share: float = 1.0) -> RawResult | None:
+    """No model is built that is estimated not to fit the time (``share`` of it) or memory left."""
+    why = run.misfit(share)
     if why is None:
         return None
     run.info["model_not_built"] = {"formulation": run.settings.formulation, **why.estimate}
     termination = Termination.TIME_LIMIT if why.kind == "time" else Termination.NODE_LIMIT
     return run.stopped("estimate", termination=termination, why=why.reason)
+
+
+#: With a team budget that binds the pruned model must fit half the time left: HiGHS needs
+#: the rest (hotspot n = 200, team budget 20, 306,000 rows: built in 22 s of the 50 s
+#: left, HiGHS then overran its 26 s by 14 s on the loaded machine).
+TEAM_BUILD_SHARE = 0.5
 
 
 def _team_led(run: MilpRun) -> bool:
@@ -237,7 +243,7 @@ def _prune(run: MilpRun) -> RawResult | None:
     """Drop the placements no tree cheaper than the incumbent (or the cutoff) can use."""
     upper = run.upper()
     if not np.isfinite(upper):
-        return _estimate(run) if _team_led(run) else None
+        return _estimate(run, TEAM_BUILD_SHARE) if _team_led(run) else None
     run.pruned(upper)
     assert run.red is not None
     if not run.red.movable:
@@ -248,7 +254,7 @@ def _prune(run: MilpRun) -> RawResult | None:
         if evaluate(run.inst, initial).feasible and traffic(run.inst, initial) <= upper * (1 + CUTOFF_RTOL):
             return run.result(initial, Termination.PROVEN, shortcut="prune_fixed_all")
         return run.cut_off(upper)
-    return _estimate(run) if _team_led(run) else None
+    return _estimate(run, TEAM_BUILD_SHARE) if _team_led(run) else None
 
 
 def _build(run: MilpRun) -> RawResult | None:

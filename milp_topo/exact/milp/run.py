@@ -82,11 +82,12 @@ class MilpRun:
         cutoff = self.settings.cutoff
         return None if cutoff is None else float(cutoff) / self.scale
 
-    def misfit(self) -> Misfit | None:
-        """Why the model of the settings' formulation on ``red`` will not fit what is left, or ``None``."""
+    def misfit(self, share: float = 1.0) -> Misfit | None:
+        """Why the model of the settings' formulation on ``red`` will not fit ``share`` of what is left, or ``None``."""
         assert self.red is not None
         s = self.settings
-        return misfit(self.red, s.formulation, self.deadline, s.memory_limit, cpu_share=self.cpu_share())
+        left = self.deadline.share(share) if share < 1.0 else self.deadline
+        return misfit(self.red, s.formulation, left, s.memory_limit, cpu_share=self.cpu_share())
 
     def check_start(self) -> None:
         """A start tree given as an array must be a feasible tree of this root: checked before any stage runs."""

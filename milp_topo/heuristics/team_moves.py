@@ -99,9 +99,9 @@ def best_team_exchange(state: TreeState, delta: np.ndarray, deadline: Deadline) 
         if hung is None:
             continue
         need = state.total_hops - int(state.movement[state.z[v]].sum()) + hung - int(H)
-        cur = state
+        cur, est = state, state.cost  # est: the returns' costs from this tree's matrix (a guide; checked below)
         for x in returns:
-            if need <= 0 or cur.cost + gain >= best_cost:
+            if need <= 0 or est + gain >= best_cost:
                 break
             if cur.z[x, v] or cur.z[v, x] or cur.z[x, u] or cur.z[x, int(pi[x])]:
                 continue  # v's subtree, its target or x's own Gi parent would move with x
@@ -111,7 +111,7 @@ def best_team_exchange(state: TreeState, delta: np.ndarray, deadline: Deadline) 
             if back.total_hops >= cur.total_hops or back.budget_violators() or back.degree_violators():
                 continue
             need -= cur.total_hops - back.total_hops
-            cur = back
+            cur, est = back, est + float(delta[x, pi[x]])
         if cur is state:
             continue
         d = cur.move_deltas(v)

@@ -149,30 +149,40 @@ def least_team_step(state: TreeState, free: np.ndarray) -> np.ndarray | None:
     caps = inst.budget_caps()
     D = inst.gi_distances
     targets = np.flatnonzero(state.nonmoving)
-    best: tuple[int, float, int, int] | None = None  # (-saving, delta, v, u)
+    # First the largest saving and who reaches it; the traffic (one move_deltas per robot,
+    # the costly part) only breaks the ties among those.
+    top, tied = 0, {}  # the largest saving; robot -> its targets with that saving
     for v in state.moving_order:
         inX = state.z[v]
         X = np.flatnonzero(inX)
         before = int(state.movement[X].sum())
-        delta = state.move_deltas(v)
-        g = int(state.initial_parent[v])
+        g, p = int(state.initial_parent[v]), int(state.parent[v])
         rd = state.depth[X] - state.depth[v]
-        cols = targets[(targets != g) & ~inX[targets]]
-        dist = D[np.ix_(X, cols)]
-        hops = dist + (rd - 1)[:, None]  # [b, u]
-        within = (hops <= caps[X][:, None]).all(axis=0)
-        moved = hops.sum(axis=0)
-        keep = within & np.isfinite(delta[cols]) & free[cols] & (moved < before)
-        options = [(int(moved[k]) - before, float(delta[cols[k]]), v, int(cols[k])) for k in np.flatnonzero(keep)]
-        if g >= 0 and not inX[g] and np.isfinite(delta[g]) and free[g]:
+        cols = targets[(targets != g) & (targets != p) & ~inX[targets] & free[targets]]
+        hops = D[np.ix_(X, cols)] + (rd - 1)[:, None]  # [b, u]
+        saving = before - hops.sum(axis=0)
+        saving[~(hops <= caps[X][:, None]).all(axis=0)] = 0  # a budget broken: no option
+        options = {int(u): int(sv) for u, sv in zip(cols.tolist(), saving.tolist(), strict=True) if sv > 0}
+        if g >= 0 and g != p and not inX[g] and free[g]:
             m = state.hang(v, g)
             if m is not None and m < before:
-                options.append((m - before, float(delta[g]), v, g))
-        for key in options:
+                options[g] = before - m
+        if not options:
+            continue
+        most = max(options.values())
+        if most > top:
+            top, tied = most, {}
+        if most == top:
+            tied[v] = [u for u, sv in options.items() if sv == most]
+    best: tuple[float, int, int] | None = None  # (delta, v, u) among the largest savings
+    for v, us in tied.items():
+        delta = state.move_deltas(v)
+        for u in us:
+            key = (float(delta[u]), v, u)
             if best is None or key < best:
                 best = key
     if best is None:
         return None
     par = state.parent.copy()
-    par[best[2]] = best[3]
+    par[best[1]] = best[2]
     return par

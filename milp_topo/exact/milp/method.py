@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ...core.bounds.gomory_hu import gomory_hu_of, worth_computing_first
+from ...core.bounds.team_budget import team_binds
 from ...core.contract import progress
 from ...core.contract.result import Deadline, RawResult, Termination
 from ...core.instance.instance import Instance
@@ -200,7 +201,8 @@ def _start(run: MilpRun) -> RawResult | None:
     (measured: n = 1000 with 20 s, a tenth of the time cut the greedy short and the
     method returned a tree 13% worse than the greedy's).
     """
-    run.start_misfit = None if run.red is None else run.misfit()
+    # With a team budget that binds the size is judged after the pruning (_team_led).
+    run.start_misfit = None if run.red is None or _team_led(run) else run.misfit()
     run.start_tree(share=0.1 if run.start_misfit is None else 1.0)
     return None
 
@@ -210,9 +212,9 @@ def _bound(run: MilpRun) -> RawResult | None:
     return run.bound_first()
 
 
-def _estimate(run: MilpRun) -> RawResult | None:
-    """No model is built that is estimated not to fit the time or memory left."""
-    why = run.misfit()
+def _estimate(run: MilpRun, share: float = 1.0) -> RawResult | None:
+    """No model is built that is estimated not to fit the time (``share`` of it) or memory left."""
+    why = run.misfit(share)
     if why is None:
         return None
     run.info["model_not_built"] = {"formulation": run.settings.formulation, **why.estimate}
@@ -220,11 +222,28 @@ def _estimate(run: MilpRun) -> RawResult | None:
     return run.stopped("estimate", termination=termination, why=why.reason)
 
 
+#: With a team budget that binds the pruned model must fit half the time left: HiGHS needs
+#: the rest (hotspot n = 200, team budget 20, 306,000 rows: built in 22 s of the 50 s
+#: left, HiGHS then overran its 26 s by 14 s on the loaded machine).
+TEAM_BUILD_SHARE = 0.5
+
+
+def _team_led(run: MilpRun) -> bool:
+    """A team budget that binds and the pruning: the model's size is estimated after it, not before.
+
+    The team bound's per-placement bounds remove most placements (uniform n = 200,
+    team budget 20: 1.3 million estimated rows to 0.2 million, the built model 5,000
+    rows), so the size before pruning would stop a solve that fits
+    (``benchmarks/results/bench_team.md``).
+    """
+    return run.settings.prune and run.settings.shortcut and team_binds(run.inst)
+
+
 def _prune(run: MilpRun) -> RawResult | None:
     """Drop the placements no tree cheaper than the incumbent (or the cutoff) can use."""
     upper = run.upper()
     if not np.isfinite(upper):
-        return None
+        return _estimate(run, TEAM_BUILD_SHARE) if _team_led(run) else None
     run.pruned(upper)
     assert run.red is not None
     if not run.red.movable:
@@ -235,7 +254,7 @@ def _prune(run: MilpRun) -> RawResult | None:
         if evaluate(run.inst, initial).feasible and traffic(run.inst, initial) <= upper * (1 + CUTOFF_RTOL):
             return run.result(initial, Termination.PROVEN, shortcut="prune_fixed_all")
         return run.cut_off(upper)
-    return None
+    return _estimate(run, TEAM_BUILD_SHARE) if _team_led(run) else None
 
 
 def _build(run: MilpRun) -> RawResult | None:
@@ -251,7 +270,7 @@ def _build(run: MilpRun) -> RawResult | None:
             run.inst,
             run.red,
             formulation=s.formulation,
-            gomory_hu_cut=_gomory_hu_cut(run.instance) if run.gomory_hu_row else None,
+            gomory_hu_cut=_objective_floor(run),
             start=start,
         )
         run.info["model_size"] = run.model.size()
@@ -313,11 +332,13 @@ STAGES: tuple[PolicyStage, ...] = (
     PolicyStage("presolve", _presolve),
     PolicyStage("start", _start, stop_when_late=lambda run: run.start_misfit is None),
     PolicyStage("bound", _bound, applies=lambda run: run.settings.shortcut),
-    PolicyStage("estimate", _estimate),
+    PolicyStage("estimate", _estimate, applies=lambda run: not _team_led(run)),
     PolicyStage(
         "gomory_hu_row",
         _gomory_hu,
-        applies=lambda run: run.settings.shortcut and run.settings.gomory_hu_cut and not run.gomory_hu_done,
+        applies=lambda run: (
+            run.settings.shortcut and run.settings.gomory_hu_cut and not run.gomory_hu_done and not _team_led(run)
+        ),
     ),
     PolicyStage("prune", _prune, applies=lambda run: run.settings.prune and run.settings.shortcut),
     PolicyStage("build", _build),
@@ -427,6 +448,18 @@ def _no_tree_reason(instance: Instance) -> str:
     if instance.max_total_hops is not None:
         limits.append(f"the team budget of {instance.max_total_hops} hops")
     return f"no tree meets the budgets and {' and '.join(limits)} (proven by the MILP)"
+
+
+def _objective_floor(run: MilpRun) -> float | None:
+    """The right-hand side of the model's row ``traffic >= floor`` (normalised), or ``None`` for no row.
+
+    The Gomory-Hu value; with a team budget that binds, the cascade's bound instead
+    (the team bound is far above the Gomory-Hu value there: uniform n = 200, team budget
+    20: 15.50 against 1.99), a hair below it so that rounding never cuts off the optimum.
+    """
+    if _team_led(run) and run.settings.gomory_hu_cut and np.isfinite(run.bound):
+        return run.bound * (1.0 - CUTOFF_RTOL)
+    return _gomory_hu_cut(run.instance) if run.gomory_hu_row else None
 
 
 def _gomory_hu_cut(instance: Instance) -> float:

@@ -59,6 +59,7 @@ from ...core.bounds.budget_aware import BudgetAwareBound
 from ...core.bounds.distance import max_spanning_weight
 from ...core.bounds.placement_table import placement_lower_bounds
 from ...core.bounds.split import SPLIT_QUANTILES, quantile_threshold
+from ...core.bounds.team_budget import team_placement_gains, team_table
 from ...core.contract.result import NEVER, Deadline, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.parent_array import ancestor_matrix
@@ -161,10 +162,12 @@ def prune_keeping_bounds(
     rtol: float = PRUNE_RTOL,
     row_bounds: int | None = None,
     placement_bounds: bool = True,
+    team_only: bool = False,
     deadline: Deadline = NEVER,
 ) -> tuple[Reductions, object | None]:
     """:func:`prune`, and the placement bounds it computed (``None`` when it pruned nothing) for further use.
 
+    ``team_only``: only the team budget's per-placement bounds (``models/team_budget.md`` 3).
     The fewest-hops stage bounds the movement with them (:mod:`.hops_bound`).
     """
     if "fixed_parents" in reductions.stats:
@@ -175,9 +178,12 @@ def prune_keeping_bounds(
         )
         return rebuilt, None
     threshold = float(upper_bound) + rtol * abs(float(upper_bound))
+    if team_only:
+        row_bounds, placement_bounds = 0, False
     pb = _PlacementBounds(
         instance, reductions, row_bounds=row_bounds, placement_bounds=placement_bounds, deadline=deadline
     )
+    pb.team_only = team_only
     forced = reductions.forced.copy()
     anchors = {v: list(a) for v, a in reductions.anchors.items()}
     cap = dict(reductions.level_cap)
@@ -192,6 +198,8 @@ def prune_keeping_bounds(
 
 class _PlacementBounds:
     """The parts of the placement bounds computed once per instance: the base bounds and the node rows."""
+
+    team_only = False  # only the team budget's per-placement bounds (prune_keeping_bounds)
 
     def __init__(
         self, instance: Instance, red: Reductions, *, row_bounds: int | None, placement_bounds: bool, deadline: Deadline
@@ -260,6 +268,9 @@ class _PlacementBounds:
                 if at:
                     self.fixed[v] = {key: b * scale for key, b in at.items()}
                     self.first_fixed[v] = {key: b * scale for key, b in table.first_at(v).items()}
+        self.team = team_placement_gains(instance, red.root, deadline)  # models/team_budget.md 3
+        if self.team is not None:
+            values.append(self.team.value * instance.flow_scale)
         self.best_base = max(values)  # the best bound on the whole cost, before any placement
         self.row_base: dict[int, float] = {}  # v -> the bound on every pair not involving v
         self.rows_tried = False
@@ -396,6 +407,8 @@ class _PlacementBounds:
         placement's row as one more entry (for the spread that orders the rows).
         """
         S = self.S
+        if self.team_only and not rows_only:  # a robot without a table keeps every placement
+            return team_table(self.team, v, A, [cap[v, w] for w in A], self.instance.flow_scale, -np.inf), None
         ell = placement_distances(v, A, [cap[v, w] for w in A], forced, inA, CAP, E, self.D, self.zi, self.Lb)
         Sv = S[v]
         V = ell @ Sv  # (k, lmax)
@@ -420,6 +433,9 @@ class _PlacementBounds:
             at = self.first_fixed.get(v, {})
             first = np.array([[at.get((w, lv), self.first_value) for lv in range(1, lmax + 1)] for w in A])
             lb = np.maximum(lb, self.row_base[v] + first + ell @ rv)
+        team = team_table(self.team, v, A, [lmax] * len(A), self.instance.flow_scale)
+        if team is not None:
+            lb = np.maximum(lb, team)
         levels = np.arange(1, lmax + 1)[None, :]
         caps = np.array([cap[v, w] for w in A])[:, None]
         lb = np.where(big, np.inf, lb)

@@ -82,11 +82,12 @@ class MilpRun:
         cutoff = self.settings.cutoff
         return None if cutoff is None else float(cutoff) / self.scale
 
-    def misfit(self) -> Misfit | None:
-        """Why the model of the settings' formulation on ``red`` will not fit what is left, or ``None``."""
+    def misfit(self, share: float = 1.0) -> Misfit | None:
+        """Why the model of the settings' formulation on ``red`` will not fit ``share`` of what is left, or ``None``."""
         assert self.red is not None
         s = self.settings
-        return misfit(self.red, s.formulation, self.deadline, s.memory_limit, cpu_share=self.cpu_share())
+        left = self.deadline.share(share) if share < 1.0 else self.deadline
+        return misfit(self.red, s.formulation, left, s.memory_limit, cpu_share=self.cpu_share())
 
     def check_start(self) -> None:
         """A start tree given as an array must be a feasible tree of this root: checked before any stage runs."""
@@ -196,12 +197,16 @@ class MilpRun:
 
     def pruned(self, upper: float) -> None:
         """``red`` without the placements no tree of cost at most ``upper`` uses (the model-size lever)."""
-        from .prune import prune
+        from .prune import prune_keeping_bounds
 
         assert self.red is not None
         size = FORMULATIONS[self.settings.formulation].estimate_size
         before = size(self.red)[0]
-        smaller = prune(self.red, self.inst, upper, deadline=self.deadline)
+        # Where the team budget's knapsack is the best bound its per-placement bounds do the
+        # pruning: the other bounds (distance, split, placement split, node rows) then remove
+        # nothing more, at 3-6 times the cost (models/team_budget.md section 3).
+        lean = self.info.get("bound_first", {}).get("source") == "team_budget"
+        smaller = prune_keeping_bounds(self.red, self.inst, upper, team_only=lean, deadline=self.deadline)[0]
         keys = ("pruned_anchor_pairs", "pruned_levels", "pruned_forced", "pruned_parent_arcs")
         self.info["prune"] = {
             "upper_bound": upper * self.scale,

@@ -14,11 +14,16 @@ Run from the repository root::
     python benchmarks/make_known_optima.py --check    # rebuild and compare, write nothing
     python benchmarks/make_known_optima.py --only traffic_   # only the files whose name holds this
 
+    python benchmarks/make_known_optima.py --min-n 20  # only the specs with n >= 20
+
 The set covers n = 3..14, h_max in 1, 3, 10 and unlimited, paper-style dense
 flows, sparse flows, integer rates with many ties, several roots of the same
 instance, OCST benchmark requirement matrices, and degree limits on the traffic
 patterns robot teams produce (``make_instance``: uniform, hotspot, teams) at
-n = 10-14 (issue 24).
+n = 10-14 (issue 24); and n = 20-100 (issue 29, :data:`TRAFFIC_LARGE`): uniform,
+hotspot, teams, mixed and gravity traffic, h_max 1, 3 and 10, team budgets and
+degree limits at n = 20-40.  Files written since issue 29 also record the versions
+and each method's seconds (``known_optimum.certified_with``).
 """
 
 from __future__ import annotations
@@ -47,6 +52,54 @@ TRAFFIC_DEGREE = (
     ("teams", 14, 62, 3, 3),
     ("hotspot", 14, 64, 10, 4),
     ("uniform", 14, 88, 3, 3),
+)
+
+# (traffic, n, seed, h_max, limits): make_instance's patterns at n = 20-100 (issue 29).  Each
+# was certified by both methods (certify, --time-limit 120 per method, 2 cores); the specs that
+# were tried and not certified within that limit (the bnb's own search did not finish; the MILP
+# alone proved every one) are kept out: teams n30 s212 h10, mixed n30 s218 h10, hotspot n30 s222
+# h10 T8, uniform n30 s230 h10 T6, uniform n60 s236 h3 T10.
+TRAFFIC_LARGE: tuple[tuple[str, int, int, int, dict[str, int]], ...] = (
+    # h_max 1, up to n = 100
+    ("uniform", 40, 202, 1, {}),
+    ("hotspot", 60, 223, 1, {}),
+    ("teams", 80, 216, 1, {}),
+    ("uniform", 100, 205, 1, {}),
+    ("hotspot", 100, 206, 1, {}),
+    ("mixed", 100, 207, 1, {}),
+    # h_max 3, up to n = 100
+    ("uniform", 20, 201, 3, {}),
+    ("teams", 30, 225, 3, {}),
+    ("mixed", 40, 224, 3, {}),
+    ("gravity", 40, 237, 3, {}),
+    ("teams", 50, 215, 3, {}),
+    ("uniform", 60, 208, 3, {}),
+    ("hotspot", 60, 209, 3, {}),
+    ("mixed", 80, 214, 3, {}),
+    ("uniform", 100, 213, 3, {}),
+    ("hotspot", 100, 210, 3, {}),
+    # h_max 10, n = 20-50
+    ("hotspot", 20, 203, 10, {}),
+    ("teams", 20, 226, 10, {}),
+    ("mixed", 20, 227, 10, {}),
+    ("uniform", 30, 211, 10, {}),
+    ("hotspot", 30, 228, 10, {}),
+    ("uniform", 50, 217, 10, {}),
+    # degree limits (PROBLEM.md section 9)
+    ("uniform", 20, 220, 3, {"default_max_degree": 4}),
+    ("hotspot", 20, 229, 3, {"default_max_degree": 4}),
+    ("teams", 20, 232, 3, {"default_max_degree": 3}),
+    ("hotspot", 25, 219, 3, {"default_max_degree": 3}),
+    ("mixed", 30, 234, 3, {"default_max_degree": 4}),
+    ("hotspot", 40, 235, 1, {"default_max_degree": 3}),
+    # team budgets (max_total_hops), and both limits
+    ("hotspot", 20, 239, 10, {"max_total_hops": 4}),
+    ("hotspot", 25, 231, 10, {"max_total_hops": 5}),
+    ("teams", 25, 221, 3, {"max_total_hops": 6}),
+    ("uniform", 30, 238, 3, {"max_total_hops": 6}),
+    ("teams", 40, 240, 1, {"max_total_hops": 5}),
+    ("mixed", 20, 204, 3, {"max_total_hops": 5, "default_max_degree": 4}),
+    ("uniform", 25, 233, 3, {"max_total_hops": 4, "default_max_degree": 4}),
 )
 
 
@@ -184,6 +237,12 @@ def specs() -> Iterator[dict[str, Any]]:
     # No tree meets the limits: proven infeasible by both exact methods.
     for n, seed, hmax, degree in ((6, 56, 3, 1), (7, 57, 1, 2), (8, 58, 0, 2)):
         yield {"kind": "paper", "n": n, "seed": seed, "hmax": hmax, "limits": {"default_max_degree": degree}}
+    # n = 20-100 on the traffic patterns of milp-topo generate (issue 29).
+    for traffic, n, seed, hmax, limits in TRAFFIC_LARGE:
+        spec: dict[str, Any] = {"kind": "traffic", "traffic": traffic, "n": n, "seed": seed, "hmax": hmax}
+        if limits:
+            spec["limits"] = dict(limits)
+        yield spec
 
 
 def file_name(spec: dict[str, Any]) -> str:
@@ -242,6 +301,30 @@ def build(spec: dict[str, Any]):
     return dataclasses.replace(inst, name=name, meta={"generator": dict(spec)})
 
 
+def _provenance(cert, args: argparse.Namespace) -> dict[str, Any]:
+    """How a file was certified: the versions, certify's limit and workers, each method's wall seconds."""
+    import subprocess
+    from importlib.metadata import version
+
+    import milp_topo
+
+    try:  # the revision the methods ran at (None outside a git checkout)
+        rev = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        rev = None
+    return {
+        "milp_topo": milp_topo.__version__,
+        "revision": rev,
+        "highspy": version("highspy"),
+        "python": sys.version.split()[0],
+        "time_limit": args.time_limit,
+        "workers": args.workers,
+        "seconds": {name: round(run.seconds, 2) for name, run in cert.runs.items()},
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     from milp_topo.experiments.certify import Verdict, certify
 
@@ -249,7 +332,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="rebuild and compare with the files; write nothing")
     parser.add_argument("--time-limit", type=float, default=300.0, help="seconds per method and instance")
     parser.add_argument("--only", help="certify and write only the files whose name contains this (no stale removal)")
+    parser.add_argument(
+        "--min-n", type=int, default=None, metavar="N", help="only the specs with n >= N (no stale removal)"
+    )
+    parser.add_argument(
+        "--workers", type=int, choices=(1, 2), default=2, help="certify's workers: 2 runs both methods at once"
+    )
     args = parser.parse_args(argv)
+    partial = args.only is not None or args.min_n is not None
     OUT.mkdir(parents=True, exist_ok=True)
     wanted: set[str] = set()
     failures = tried = 0
@@ -258,17 +348,24 @@ def main(argv: list[str] | None = None) -> int:
         wanted.add(name)
         if args.only is not None and args.only not in name:
             continue
+        if args.min_n is not None and spec.get("n", 0) < args.min_n:  # OCST specs (no "n") are small
+            continue
         tried += 1
         inst = build(spec)
         t0 = time.perf_counter()
-        cert = certify(inst, time_limit=args.time_limit)
+        cert = certify(inst, time_limit=args.time_limit, workers=args.workers)
         secs = time.perf_counter() - t0
         if cert.verdict != Verdict.CERTIFIED:
             failures += 1
             print(f"{name}: {cert.verdict}: {cert.reason} -- not written", file=sys.stderr)
             continue
         if not cert.bnb.has_tree:  # both proved that no tree meets the limits
-            known = {"status": "infeasible", "objective": None, "certified_by": ["milp", "bnb"]}
+            known = {
+                "status": "infeasible",
+                "objective": None,
+                "certified_by": ["milp", "bnb"],
+                "certified_with": _provenance(cert, args),
+            }
             if args.check:
                 old = json.loads((OUT / name).read_text())["known_optimum"] if (OUT / name).exists() else {}
                 ok = old.get("status") == "infeasible"
@@ -290,12 +387,11 @@ def main(argv: list[str] | None = None) -> int:
             failures += not ok
             print(f"{name}: {'ok' if ok else 'CHANGED'} {objective!r} (file {old!r})  {secs:.2f} s")
             continue
-        inst = dataclasses.replace(
-            inst, meta={**inst.meta, "known_optimum": {"objective": objective, "certified_by": ["milp", "bnb"]}}
-        )
+        known = {"objective": objective, "certified_by": ["milp", "bnb"], "certified_with": _provenance(cert, args)}
+        inst = dataclasses.replace(inst, meta={**inst.meta, "known_optimum": known})
         inst.to_json(path)
         print(f"{name}: n={inst.n} objective {objective:.12g} (initial {cert.bnb.initial_objective:.6g})  {secs:.2f} s")
-    if not args.check and args.only is None:
+    if not args.check and not partial:
         for stale in sorted(OUT.glob("*.json")):
             if stale.name not in wanted:
                 stale.unlink()

@@ -136,7 +136,7 @@ KNOWN = sorted(Path(__file__).resolve().parents[1].glob("instances/known_optima/
 
 
 def test_never_above_a_known_optimum_with_degree_limits():
-    """The certified optima of instances/known_optima (degree limits at n = 5-14, some with team budgets)."""
+    """The certified optima of instances/known_optima (degree limits at n = 5-40, some with team budgets)."""
     checked = 0
     for path in KNOWN:
         inst = read_instance(path)
@@ -147,7 +147,7 @@ def test_never_above_a_known_optimum_with_degree_limits():
         assert degree_counting_bound(inst, root)[0] <= value * (1 + 1e-9)
         assert reported_bound(inst, root).value <= value * (1 + 1e-9)
         checked += 1
-    assert checked >= 25
+    assert checked >= 42  # every degree-limited file there (a lost file, or a skipped one, fails)
 
 
 def _tree_counts(n):

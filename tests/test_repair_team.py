@@ -13,9 +13,12 @@ from milp_topo.heuristics.repair import _free_link, repair
 from milp_topo.heuristics.repair_team import best_team_move
 
 
-def _loop_fix_team(state: TreeState) -> np.ndarray | None:
-    """The step as it was written before (one hang and one move_deltas per candidate): the reference."""
-    free = _free_link(state)
+def _loop_fix_team(state: TreeState, free: np.ndarray | None = None) -> np.ndarray | None:
+    """The step as it was written before (one hang and one move_deltas per candidate): the reference.
+
+    ``free`` (default: the repair's own) marks the robots with a free link.
+    """
+    free = _free_link(state) if free is None else free
     targets = np.flatnonzero(state.nonmoving)
     best = None  # (-saving, delta, v, u)
     for v in state.moving_order:

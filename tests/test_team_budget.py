@@ -29,6 +29,7 @@ from milp_topo.generators.patterns import make_instance
 from milp_topo.heuristics.local import local_search
 from milp_topo.heuristics.repair_team import best_team_move
 from milp_topo.heuristics.team_moves import best_team_exchange
+from tests.test_repair_team import _loop_fix_team
 
 _KINDS = ("uniform", "hotspot", "teams")
 _SMALL = [(n, seed, kind) for n in (5, 6) for seed in range(5) for kind in _KINDS] + [
@@ -220,29 +221,6 @@ def test_no_exchange_without_a_team_budget():
     assert best_team_exchange(free, free.move_delta_matrix()[0], Deadline.never()) is None
 
 
-def _reference_team_step(state: TreeState, free: np.ndarray):
-    """The repair's team step as it was: one ``hang`` per (robot, target)."""
-    targets = np.flatnonzero(state.nonmoving)
-    best = None
-    for v in state.moving_order:
-        before = int(state.movement[state.z[v]].sum())
-        delta = state.move_deltas(v)
-        for u in {int(state.initial_parent[v]), *targets.tolist()}:
-            if not np.isfinite(delta[u]) or not free[u]:
-                continue
-            moved = state.hang(v, u)
-            if moved is None or moved >= before:
-                continue
-            key = (moved - before, float(delta[u]), v, u)
-            if best is None or key < best:
-                best = key
-    if best is None:
-        return None
-    par = state.parent.copy()
-    par[best[2]] = best[3]
-    return par
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_the_vectorised_team_step_makes_the_same_choice(seed):
     rng = np.random.default_rng([seed, 24, 6])
@@ -254,7 +232,7 @@ def test_the_vectorised_team_step_makes_the_same_choice(seed):
         state = TreeState(inst.normalized, parent)
         free = np.ones(inst.n, dtype=bool)
         free[rng.integers(0, inst.n, 3)] = False
-        ref = _reference_team_step(state, free)
+        ref = _loop_fix_team(state, free)  # the old loop (tests/test_repair_team.py)
         move = best_team_move(state, free)  # the repair's step 3 (heuristics/repair_team.py)
         got = None if move is None else state.parent.copy()
         if got is not None:

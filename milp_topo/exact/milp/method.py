@@ -337,7 +337,11 @@ STAGES: tuple[PolicyStage, ...] = (
         "gomory_hu_row",
         _gomory_hu,
         applies=lambda run: (
-            run.settings.shortcut and run.settings.gomory_hu_cut and not run.gomory_hu_done and not _team_led(run)
+            run.settings.shortcut
+            and run.settings.gomory_hu_cut
+            and not run.gomory_hu_done
+            and not _team_led(run)
+            and not _bound_above_gomory_hu(run)
         ),
     ),
     PolicyStage("prune", _prune, applies=lambda run: run.settings.prune and run.settings.shortcut),
@@ -457,9 +461,28 @@ def _objective_floor(run: MilpRun) -> float | None:
     (the team bound is far above the Gomory-Hu value there: uniform n = 200, team budget
     20: 15.50 against 1.99), a hair below it so that rounding never cuts off the optimum.
     """
-    if _team_led(run) and run.settings.gomory_hu_cut and np.isfinite(run.bound):
+    if (_team_led(run) or _bound_above_gomory_hu(run)) and run.settings.gomory_hu_cut and np.isfinite(run.bound):
         return run.bound * (1.0 - CUTOFF_RTOL)
     return _gomory_hu_cut(run.instance) if run.gomory_hu_row else None
+
+
+def _bound_above_gomory_hu(run: MilpRun) -> bool:
+    """Whether the cascade's bound already exceeds the Gomory-Hu value, known without computing it.
+
+    The Gomory-Hu value is the least traffic of any spanning tree (eq. 3), so it is at
+    most that of the best star, ``2 W - max_c S(c)`` (``W`` the total requirement; the
+    centre's pairs one hop apart, every other pair two): ``models/exact_speed.md`` 4c.
+    A bound above that makes the tree's row ``traffic >= GH`` and the shortcut of a
+    feasible Gomory-Hu tree (which would be optimal, so equal to the bound) useless:
+    the ``n - 1`` maximum flows are skipped and the row is the cascade's bound
+    (hotspot n = 500, h_max 10: 50 s of max-flows under load for a row 10x below it).
+    Only with the shortcuts (``shortcut=True``): the MILP alone keeps its own row.
+    """
+    if not run.settings.shortcut or not np.isfinite(run.bound):
+        return False
+    sym = run.inst.sym_flows
+    star = float(sym.sum()) - float(sym.sum(axis=1).max())  # sym.sum() counts each pair twice: 2 W
+    return run.bound > star * (1.0 + CUTOFF_RTOL)
 
 
 def _gomory_hu_cut(instance: Instance) -> float:

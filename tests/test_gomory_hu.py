@@ -61,3 +61,37 @@ def test_gomory_hu_is_a_lower_bound_for_every_root():
         _, best, _ = brute_force(inst, r)
         assert gh <= best + 1e-12
     assert np.isclose(gomory_hu(inst).cost, gh)  # cached
+
+
+def _check_cut_tree(cap: np.ndarray, parent: np.ndarray, weight: np.ndarray) -> None:
+    """Every tree edge's weight is the minimum cut between its ends and the split it makes."""
+    n = len(cap)
+    g = nx.Graph()
+    g.add_nodes_from(range(n))
+    for a in range(n):
+        for b in range(a + 1, n):
+            if cap[a, b] > 0:
+                g.add_edge(a, b, capacity=float(cap[a, b]))
+    tree = nx.Graph([(v, int(parent[v])) for v in range(1, n)])
+    for v in range(1, n):
+        u = int(parent[v])
+        cut_value, _ = nx.minimum_cut(g, u, v)
+        t2 = tree.copy()
+        t2.remove_edge(u, v)
+        side = list(nx.node_connected_component(t2, v))
+        rest = [b for b in range(n) if b not in side]
+        split = float(cap[np.ix_(side, rest)].sum())
+        assert weight[v] == pytest.approx(cut_value, rel=1e-12, abs=1e-15)
+        assert split == pytest.approx(cut_value, rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("kind", ["uniform", "hotspot", "teams", "gravity", "convergecast", "mixed"])
+@pytest.mark.parametrize("seed", range(3))
+def test_gusfield_makes_a_cut_tree_on_every_traffic_pattern(kind, seed):
+    """Every edge of the tree is a minimum cut, and the certified flows are below the cuts."""
+    from milp_topo.generators.patterns import make_instance
+
+    cap = make_instance(kind, 12, seed=seed, hmax=None).normalized.sym_flows
+    parent, weight, flows = gusfield_cut_tree(cap, certified=True)
+    _check_cut_tree(cap, parent, weight)
+    assert np.all(flows <= weight * (1 + 1e-12))  # certified flows: lower bounds on the cuts

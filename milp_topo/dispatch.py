@@ -243,6 +243,11 @@ FIRST_SHARE = 0.5
 LAST_SHARE = 0.9
 #: A root is not started with less time than this (seconds); it is then counted as not reached.
 MIN_ROOT_SECONDS = 0.02
+#: Seconds kept from the own root's solve, under a limit, for the root classes after it:
+#: importing scipy's csgraph (0.4 s measured) and the forced sets (0.01 s at n = 100);
+#: at most this share of the time left.
+CLASSES_RESERVE = 0.5
+CLASSES_RESERVE_SHARE = 0.2
 #: At most this many roots left unreached get their cheap bound at the end (else the bound is -inf).
 FEW_UNREACHED = 4
 
@@ -306,6 +311,7 @@ class RootSearch:
         self.width = max(1, min(int(self.width), self.instance.n)) if self.executor is not None else 1
         self._rest: list[int] = []  # roots not yet ordered (the instance's own root goes first)
         self._own_first = False  # the next job is the instance's own root, under a limit
+        self._classes_pending = False  # the root classes wait for the own root's solve
 
     def run(self) -> Solution:
         """Search every root; the best tree with the least bound over the roots."""
@@ -318,24 +324,43 @@ class RootSearch:
         return self._result()
 
     def _order(self) -> None:
-        """The instance's own root first under a limit; the others wait for :meth:`_order_rest`."""
+        """The instance's own root first under a limit; the others wait for :meth:`_order_rest`.
+
+        Under a limit the classes too are computed only after the own root's solve: they
+        take a one-time set-up (about 0.5 s at n = 100 under load, of a 2 s limit) that
+        the own root's solve needs more.
+        """
         own = self.instance.root_index() if self.instance.root is not None else None
-        roots = list(range(self.instance.n))
-        if self.uses_classes:  # the file's own root stands for its class when it can
-            classes = root_classes(self.instance, prefer=[] if own is None else [own], deadline=self.deadline)
-            first = own if self.deadline.limited else None  # solved first under a limit, even if contained
-            self.dominated = {r: s for r, s in classes.dominated.items() if r != first}
-            roots = [r for r in range(self.instance.n) if r not in self.dominated]
+        self._rest = list(range(self.instance.n))
         if self.deadline.limited and own is not None:
             self._own_first = True
             self.queue = deque([own])
-            self._rest = [r for r in roots if r != own]
+            self._rest.remove(own)
+            self._classes_pending = self.uses_classes
         else:
-            self._rest = roots
+            self._classes(own, first=None)
             self._order_rest()
+
+    def _classes(self, own: int | None, *, first: int | None, deadline: Deadline | None = None) -> None:
+        """Drop the roots another root's problem contains (``first``: solved already, never dropped)."""
+        self._classes_pending = False
+        if not self.uses_classes:
+            return
+        prefer = [] if own is None else [own]
+        classes = root_classes(self.instance, prefer=prefer, deadline=deadline or self.deadline)
+        self.dominated = {r: s for r, s in classes.dominated.items() if r != first}
+        self._rest = [r for r in self._rest if r not in self.dominated]
+        self.queue = deque(r for r in self.queue if r not in self.dominated)
+
+    def _classes_deadline(self) -> Deadline:
+        """After the own root: the time left, and at least the final check's grace (the classes settle the bound)."""
+        return Deadline(max(self.deadline.at, time.perf_counter()) + FINAL_GRACE)
 
     def _order_rest(self) -> None:
         """The roots not yet queued, by their cheap bound (computed while the time lasts; the rest by index)."""
+        if self._classes_pending:
+            own = self.instance.root_index()
+            self._classes(own, first=own, deadline=self._classes_deadline())
         rest, self._rest = self._rest, []
         for r in rest:
             if self.deadline.expired():
@@ -366,6 +391,8 @@ class RootSearch:
             return None
         if self._own_first:  # the instance's own root, first: the time a solve of it alone would have
             self._own_first = False
+            if self._classes_pending:  # less what the classes after it take (an import, then O(n^3))
+                left -= min(CLASSES_RESERVE, CLASSES_RESERVE_SHARE * left)
             return left if left >= MIN_ROOT_SECONDS else 0.0
         per_worker = -(-(len(self.queue) + 1 + running) // self.width)
         share = left * min(LAST_SHARE, max(FIRST_SHARE, 1.0 / per_worker))
@@ -446,6 +473,9 @@ class RootSearch:
                 fut.cancel()
 
     def _result(self) -> Solution:
+        if self._classes_pending:  # the time ran out after the own root: the roots its problem contains
+            own = self.instance.root_index()
+            self._classes(own, first=own, deadline=self._classes_deadline())
         left = [*self.queue, *self._rest]
         if len(left) <= FEW_UNREACHED:  # a few roots the time did not reach: their cheap bound, O(n^2) each
             for r in left:

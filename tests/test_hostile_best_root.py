@@ -23,7 +23,7 @@ from milp_topo import solve
 from milp_topo.cli.main import main
 from milp_topo.core.bounds.cascade import cheap_bound
 from milp_topo.core.contract.result import Deadline
-from milp_topo.dispatch import RootJob, RootSearch
+from milp_topo.dispatch import CLASSES_RESERVE, RootJob, RootSearch
 from milp_topo.experiments.executors import process_pool
 from milp_topo.generators.patterns import make_instance
 
@@ -82,7 +82,9 @@ def test_the_instances_own_root_goes_first_under_a_limit(h60):
     assert list(search.queue) == [h60.root_index()]
     job = search._next_job()
     assert isinstance(job, RootJob) and job.root == h60.root_index()
-    assert job.seconds is not None and job.seconds >= 4.8  # the own root: the time its own solve would have
+    # the own root: the time its own solve would have, less the reserve for the classes after it
+    assert job.seconds is not None and job.seconds >= 4.8 - CLASSES_RESERVE
+    assert search._classes_pending and not search.dominated  # the classes wait for the own root
     unlimited = RootSearch("milp", h60, Deadline.never(), None, {}, time.perf_counter())
     unlimited.uses_classes = False  # the order of every root (the classes keep one root here)
     unlimited._order()
@@ -204,3 +206,18 @@ def test_ctrl_c_reaches_idle_workers_without_a_traceback():
     )
     assert "interrupted" in proc.stderr
     assert "Traceback" not in proc.stderr and "KeyboardInterrupt" not in proc.stderr, proc.stderr
+
+
+def test_the_classes_after_the_own_root_still_settle_the_bound_when_the_time_ran_out(h60):
+    """Under a limit the classes come after the own root; a limit that ends with it still gets them."""
+    search = RootSearch("milp", h60, Deadline.after(0.5), None, {}, time.perf_counter())
+    search._order()
+    first = search.queue.popleft()
+    search._record(first, solve(h60, root=h60.nodes[first]))
+    time.sleep(0.6)
+    assert search.deadline.expired() and search._next_job() is None
+    sol = search._result()
+    # two sink classes on this instance (models/exact_speed.md 4b): the other's root is left, with its cheap bound
+    assert sol.info["roots"]["dominated"] == h60.n - 2
+    assert sol.info["roots"]["not_reached"] + sol.info["roots"]["skipped_by_bound"] == 1
+    assert math.isfinite(sol.lower_bound) and sol.lower_bound <= search.done[first].lower_bound * (1 + 1e-12)

@@ -243,10 +243,10 @@ FIRST_SHARE = 0.5
 LAST_SHARE = 0.9
 #: A root is not started with less time than this (seconds); it is then counted as not reached.
 MIN_ROOT_SECONDS = 0.02
-#: Seconds kept from the own root's solve, under a limit, for the root classes after it:
-#: importing scipy's csgraph (0.4 s measured) and the forced sets (0.01 s at n = 100);
-#: at most this share of the time left.
-CLASSES_RESERVE = 0.5
+#: Seconds kept from the own root's solve, under a limit, for the root classes after it
+#: (0.05 s at n = 100, 0.6 s at n = 300 under load: one forced set per root); at most
+#: this share of the time left.
+CLASSES_RESERVE = 0.2
 CLASSES_RESERVE_SHARE = 0.2
 #: At most this many roots left unreached get their cheap bound at the end (else the bound is -inf).
 FEW_UNREACHED = 4
@@ -326,9 +326,9 @@ class RootSearch:
     def _order(self) -> None:
         """The instance's own root first under a limit; the others wait for :meth:`_order_rest`.
 
-        Under a limit the classes too are computed only after the own root's solve: they
-        take a one-time set-up (about 0.5 s at n = 100 under load, of a 2 s limit) that
-        the own root's solve needs more.
+        Under a limit the classes too are computed only after the own root's solve: one
+        forced set per root, ``O(n^3)`` in all (seconds at n = 2000), is time the own
+        root's solve needs more.
         """
         own = self.instance.root_index() if self.instance.root is not None else None
         self._rest = list(range(self.instance.n))
@@ -391,7 +391,7 @@ class RootSearch:
             return None
         if self._own_first:  # the instance's own root, first: the time a solve of it alone would have
             self._own_first = False
-            if self._classes_pending:  # less what the classes after it take (an import, then O(n^3))
+            if self._classes_pending:  # less what the classes after it take
                 left -= min(CLASSES_RESERVE, CLASSES_RESERVE_SHARE * left)
             return left if left >= MIN_ROOT_SECONDS else 0.0
         per_worker = -(-(len(self.queue) + 1 + running) // self.width)

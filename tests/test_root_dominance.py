@@ -102,3 +102,32 @@ def test_the_text_says_how_the_roots_were_settled():
     dominated = len(root_classes(inst, deadline=Deadline.never()).dominated)
     assert "best of 8:" in line and f"{dominated} contained in another root's problem" in line
     assert not any(x.startswith("roots") for x in format_solution(solve(inst)).splitlines())
+
+
+@pytest.mark.parametrize("kind", ["uniform", "hotspot", "teams"])
+@pytest.mark.parametrize("hmax", [1, 3, 10])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_numpy_closure_gives_scipys_classes(monkeypatch, kind, hmax, seed):
+    """The closure (no scipy import) against scipy's strong components on the same forced sets."""
+    from milp_topo.core.bounds import root_dominance
+    from milp_topo.generators.patterns import make_instance
+
+    inst = make_instance(kind, 40, seed=seed, hmax=hmax)
+    if seed == 2:
+        inst = inst.with_limits(max_total_hops=6)
+    prefer = [inst.root_index()]
+    by_closure = root_dominance.root_classes(inst, deadline=Deadline.never(), prefer=prefer)
+    monkeypatch.setattr(root_dominance, "CLOSURE_MAX_GROUPS", 0)
+    by_scipy = root_dominance.root_classes(inst, deadline=Deadline.never(), prefer=prefer)
+    assert by_closure.kept == by_scipy.kept
+    assert set(by_closure.dominated) == set(by_scipy.dominated)
+    # the root each dominated root maps to may differ (any sink class it reaches will do):
+    # it must be kept and reached by a chain of forced roots (the lemma, applied along it)
+    forced = [set(np.flatnonzero(forced_nonmoving(inst, r)).tolist()) for r in range(inst.n)]
+    for r, s in by_closure.dominated.items():
+        seen, todo = {r}, [r]
+        while todo:
+            for x in forced[todo.pop()] - seen:
+                seen.add(x)
+                todo.append(x)
+        assert s in by_closure.kept and s != r and s in seen

@@ -91,39 +91,79 @@ def root_classes(instance: Instance, *, deadline: Deadline, prefer: Sequence[int
     >>> classes.kept, len(classes.dominated)
     ((0,), 5)
     """
-    from scipy.sparse import csr_matrix  # lazily: a small solve does not load scipy
-    from scipy.sparse.csgraph import connected_components
-
     n = instance.n
-    rows: list[np.ndarray] = []
-    cols: list[np.ndarray] = []
+    forced = np.zeros((n, n), dtype=bool)  # forced[r, s]: s stays in every tree feasible for root r
     complete = True
     for r in range(n):
         if deadline.expired():
             complete = False
+            forced[np.arange(r, n), np.arange(r, n)] = True  # the roots not reached: no edge, kept
             break
-        forced = np.flatnonzero(forced_nonmoving(instance, r))
-        forced = forced[forced != r]
-        rows.append(np.full(forced.size, r))
-        cols.append(forced)
-    src = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
-    dst = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
+        forced[r] = forced_nonmoving(instance, r)
+        forced[r, r] = True
+    groups, group = np.unique(forced, axis=0, return_inverse=True)
+    if len(groups) <= CLOSURE_MAX_GROUPS:
+        cls, target = _classes_by_closure(groups, group.ravel())
+    else:
+        cls, target = _classes_by_scipy(forced)
+    rep: dict[int, int] = {}
+    for r in [*prefer, *range(n)]:  # the preferred roots first, then the least index
+        if cls[r] == target[r]:  # r is in a sink class
+            rep.setdefault(int(target[r]), int(r))
+    dominated = {r: rep[int(target[r])] for r in range(n) if rep[int(target[r])] != r}
+    kept = tuple(r for r in range(n) if r not in dominated)
+    return RootClasses(kept, dominated, complete)
+
+
+#: Most distinct forced sets for the numpy closure; past it scipy's strong components
+#: (whose import, 0.4-0.9 s measured, is small against the forced sets at that size).
+CLOSURE_MAX_GROUPS = 1500
+
+
+def _classes_by_closure(groups: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each root's class and the sink class it reaches, by the transitive closure in numpy.
+
+    Roots with the same forced set are in one class (each is in the other's set: a root
+    is in its own), so the graph is contracted to the ``k`` distinct sets first; the
+    closure is ``log2(k)`` boolean products.  Why not scipy's strong components here:
+    importing ``scipy.sparse.csgraph`` takes 0.4-0.9 s (it loads ``scipy.sparse.linalg``),
+    more than everything else a ``--root best`` under a 2 s limit can spare, and nothing
+    else in a solve imports scipy.  Both give the same classes (``tests/test_root_dominance.py``).
+    """
+    k, n = groups.shape
+    member = np.zeros((n, k), dtype=np.float32)
+    member[np.arange(n), group] = 1.0
+    reach = (groups.astype(np.float32) @ member) > 0  # reach[g, h]: a root of g forces one of h
+    while True:
+        wider = (reach.astype(np.float32) @ reach.astype(np.float32)) > 0
+        if np.array_equal(wider, reach):
+            break
+        reach = wider
+    mutual = reach & reach.T
+    _, label = np.unique(mutual, axis=0, return_inverse=True)
+    label = label.ravel()
+    sink = ~(reach & ~reach.T).any(axis=1)
+    target = np.where(sink, label, label[np.argmax(reach & sink[None, :], axis=1)])
+    return label[group], target[group]
+
+
+def _classes_by_scipy(forced: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_classes_by_closure` by scipy's strong components, walking the condensation to a sink."""
+    from scipy.sparse import csr_matrix  # lazily: a small solve does not load scipy
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(forced)
+    src, dst = np.nonzero(forced & ~np.eye(n, dtype=bool))
     graph = csr_matrix((np.ones(src.size, dtype=np.int8), (src, dst)), shape=(n, n))
     _, label = connected_components(graph, directed=True, connection="strong")
     leaves = label[src] != label[dst]  # edges out of a class
     sink = np.ones(label.max() + 1, dtype=bool)
     sink[label[src[leaves]]] = False
-    rep: dict[int, int] = {}
-    for r in [*prefer, *range(n)]:  # the preferred roots first, then the least index
-        if sink[label[r]]:
-            rep.setdefault(int(label[r]), int(r))
     step = {int(label[a]): int(label[b]) for a, b in zip(src[leaves], dst[leaves], strict=True)}
-    dominated: dict[int, int] = {}
+    target = np.empty(n, dtype=np.int64)
     for r in range(n):
         c = int(label[r])
         while not sink[c]:  # down the condensation (acyclic) to a sink class
             c = step[c]
-        if rep[c] != r:
-            dominated[r] = rep[c]
-    kept = tuple(r for r in range(n) if r not in dominated)
-    return RootClasses(kept, dominated, complete)
+        target[r] = c
+    return label, target

@@ -229,6 +229,7 @@ def test_bnb_imports_only_the_core_it_may_certify_with():
                     "collections",
                     "networkx",
                     "igraph",  # its own Gomory-Hu tree and max-flows (cuttree.py, flows.py), not OR-Tools
+                    "threadpoolctl",  # one BLAS thread for its numpy bounds (search.py)
                 }, (module.__name__, name)
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from ...core.contract.result import Deadline, TimeUp
 
-__all__ = ["least_cut", "FLOW_RTOL", "FlowCounter"]
+__all__ = ["least_cut", "least_cuts", "FLOW_RTOL", "FlowCounter"]
 
 FLOW_RTOL = 1e-13
 
@@ -67,14 +67,58 @@ def least_cut(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline: 
     ca = a_row[free]
     cb = b_row[free]
     two_hop = direct + float(np.minimum(ca, cb).sum())
-    sub = S[np.ix_(free, free)]
     # The trivial cuts X = A and X = V - B in the contracted graph.
     trivial = direct + min(float(ca.sum()), float(cb.sum()))
     if two_hop >= trivial:
         return two_hop
+    return _max_flow(S, free, ca, cb, direct, two_hop, deadline)
+
+
+def least_cuts(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline: Deadline) -> np.ndarray:
+    """:func:`least_cut` for many pairs of sets at once: row ``i`` of ``inside`` against row ``i`` of ``outside``.
+
+    The two-hop flows and the trivial cuts of all rows are a few matrix products
+    (one Python call instead of one per cut: at ``n = 100`` a stay-state bound asks
+    for 50-100 cuts, of which 95% are settled by the two-hop flow, and each call's
+    numpy overhead was most of the bound's time); only the rows where the two-hop
+    flow falls short of the trivial cut get a maximum flow, exactly as
+    :func:`least_cut` does.  Every value is a flow, at most its least cut.
+
+    Examples
+    --------
+    >>> S = np.array([[0.0, 2.0, 0.0], [2.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+    >>> least_cuts(S, np.array([[True, False, False]]), np.array([[False, False, True]]), Deadline.never())
+    array([1.])
+    """
+    inside = np.asarray(inside, dtype=bool)
+    outside = np.asarray(outside, dtype=bool)
+    k = len(inside)
+    if k == 0:
+        return np.zeros(0)
+    _COUNT.cuts += k
+    A = inside.astype(float) @ S  # [i, w] = S(A_i, w)
+    B = outside.astype(float) @ S
+    direct = (A * outside).sum(axis=1)
+    free = ~inside & ~outside
+    ca = np.where(free, A, 0.0)
+    cb = np.where(free, B, 0.0)
+    two_hop = direct + np.minimum(ca, cb).sum(axis=1)
+    trivial = direct + np.minimum(ca.sum(axis=1), cb.sum(axis=1))
+    out = two_hop.copy()
+    for i in np.flatnonzero((two_hop < trivial) & free.any(axis=1)):
+        f = np.flatnonzero(free[i])
+        out[i] = _max_flow(S, f, ca[i, f], cb[i, f], float(direct[i]), float(two_hop[i]), deadline)
+    return out
+
+
+def _max_flow(
+    S: np.ndarray, free: np.ndarray, ca: np.ndarray, cb: np.ndarray, direct: float, two_hop: float, deadline: Deadline
+) -> float:
+    """The least cut's flow by igraph, on ``S`` over ``free`` with the two sides contracted (capacities ``ca``, ``cb``)."""
     if deadline.expired():
         raise TimeUp
     _COUNT.max_flows += 1
+    sub = S[np.ix_(free, free)]
     k = len(free)
     iu, ju = np.nonzero(np.triu(sub, 1) > 0)
     src, snk = k, k + 1

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .flows import least_cut
+from .flows import least_cuts
 from .problem import Problem
 from .state import Search
 from .staybound import contracted_cut_tree
@@ -219,16 +219,25 @@ class Placement:
                 return _INF
 
         D = self.D
-        Doff = np.where(self.eye, _INF, D)
-        # placed q, unplaced x, not adjacent: through x's first placed ancestor o.
-        via = (Doff[:, None, :] + J[None, :, :]).min(axis=2)  # [q, x]
+        # The n^3 minimisations over first placed ancestors o run over the live o only
+        # (J is inf in every other column, D inf outside the placed nodes), the placed q
+        # and the unplaced x only: the same values, on |P| x |U| x |live| arrays.
+        p_idx = np.flatnonzero(P)
+        u_idx = np.flatnonzero(U)
+        o_idx = np.flatnonzero(live.any(axis=0))
+        Ju = J[np.ix_(u_idx, o_idx)]  # [x, o]
+        # placed q, unplaced x, not adjacent: through x's first placed ancestor o (o != q).
+        Doff = np.where(self.eye[np.ix_(p_idx, o_idx)], _INF, D[np.ix_(p_idx, o_idx)])
+        via = np.full((n, n), _INF)
+        via[np.ix_(p_idx, u_idx)] = (Doff[:, None, :] + Ju[None, :, :]).min(axis=2)  # [q, x]
         lb2 = np.minimum(via, J2.T)
         adj = (J == 1.0).T  # [q, x]: x may become a child of q
         # two unplaced nodes: adjacent only if they can share a first placed ancestor.
         rf = reach.astype(float)
         share = (rf @ rf.T) > 0
-        K = (J[:, :, None] + D[None, :, :]).min(axis=1)  # [x, o']
-        far = (K[:, None, :] + J[None, :, :]).min(axis=2)  # [x, y]
+        K = (Ju[:, :, None] + D[np.ix_(o_idx, o_idx)][None, :, :]).min(axis=1)  # [x, o']
+        far = np.full((n, n), _INF)
+        far[np.ix_(u_idx, u_idx)] = (K[:, None, :] + Ju[None, :, :]).min(axis=2)  # [x, y]
         lbuu = np.where(share, 2.0, far)
 
         PU = P[:, None] & U[None, :]
@@ -244,7 +253,6 @@ class Placement:
         save = np.where(ADJ, S * (LB2 - 1.0), -1.0)
         save.sort(axis=1)
         save = save[:, ::-1]
-        u_idx = np.flatnonzero(U)
         first = save[u_idx, 0]
         if (first < 0).any():
             return _INF  # an unplaced node cannot be adjacent to anyone
@@ -316,21 +324,22 @@ class Placement:
         """
         prob = self.prob
         n = prob.n
-        U = ~self.placed
+        P = self.placed
+        U = ~P
         deadline = self.search.deadline
-        total = 0.0
         may = share | self.eye
-        for x in u_idx:
-            inside = self.eye[x]
-            outside = self.placed | (U & ~may[x])
-            total += least_cut(prob.S, inside, outside, deadline)
+        # Unplaced x: x inside, the placed nodes and what cannot share x's first placed ancestor outside.
+        x_out = P[None, :] | (U[None, :] & ~may[u_idx])
+        total = float(least_cuts(prob.S, self.eye[u_idx], x_out, deadline).sum())
         total = max(total, self._unplaced_cut_tree())
-        r = reach.astype(float)
-        for v in np.flatnonzero(self.placed & (np.arange(n) != prob.root)):
-            below = self.Z[v]
-            can = U & ((r @ below.astype(float)) > 0)
-            must = U & ((r @ (~below).astype(float)) == 0)
-            total += least_cut(prob.S, below | must, (self.placed & ~below) | (U & ~can), deadline)
+        # Placed v: its placed descendants and what must hang below them inside, the rest outside.
+        v_idx = np.flatnonzero(P & (np.arange(n) != prob.root))
+        if len(v_idx):
+            below = self.Z[v_idx]  # [i, o]
+            r = reach.astype(float)  # [x, o]
+            can = U[None, :] & ((below.astype(float) @ r.T) > 0)
+            must = U[None, :] & (((~below).astype(float) @ r.T) == 0)
+            total += float(least_cuts(prob.S, below | must, (P[None, :] & ~below) | (U[None, :] & ~can), deadline).sum())
         return total
 
     def _unplaced_cut_tree(self) -> float:

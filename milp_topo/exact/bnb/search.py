@@ -46,6 +46,7 @@ import sys
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ...core.contract.result import NEVER, Deadline, TimeUp
 from ...core.instance.instance import Instance
@@ -184,6 +185,24 @@ def branch_and_bound(
     ----------
     .. [1] ``models/bnb.md``; Navaravong et al., eq. 6.
     """
+    # One BLAS thread: the bounds' matrix products are small (n x n at n <= 200), and BLAS's
+    # worker threads spin for them; on the shared 2-core machine, with the MILP in the other
+    # process of certify, the root stay-state bound of hotspot n = 100, h 10 took 0.42 s of
+    # wall (0.28 s of CPU) with OpenBLAS's default threads and 0.18-0.22 s (0.10 s) with one
+    # (benchmarks/results/bench_bnb_kernels.md).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _branch_and_bound(instance, root, deadline, heuristic, shortcut, memory_limit)
+
+
+def _branch_and_bound(
+    instance: Instance,
+    root: int,
+    deadline: Deadline,
+    heuristic: bool,
+    shortcut: bool,
+    memory_limit: int | None,
+) -> BnbResult:
+    """:func:`branch_and_bound` with the BLAS threads limited."""
     if memory_limit is None:
         memory_limit = default_memory_limit()
     scale = instance.flow_scale

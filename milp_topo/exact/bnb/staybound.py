@@ -35,7 +35,7 @@ import igraph
 import numpy as np
 
 from ...core.contract.result import Deadline, TimeUp
-from .flows import FLOW_RTOL, least_cut
+from .flows import FLOW_RTOL, least_cuts
 from .problem import Problem
 
 __all__ = ["homes", "stay_bound"]
@@ -78,8 +78,7 @@ def stay_bound(
         cnt = Cf @ below.T  # [u, v]: possible homes of u inside v's Gi subtree
         inside = cnt >= size[:, None]
         outside = cnt <= 0
-        for i in range(len(fixed)):
-            total += least_cut(S, inside[:, i], outside[:, i], deadline)
+        total += float(least_cuts(S, inside.T, outside.T, deadline).sum())
     free = np.flatnonzero(~stay)
     if len(free):
         total += max(_node_cuts(prob, S, C, Cf, stay, move, free, deadline), contracted_cut_tree(S, stay, deadline))
@@ -130,18 +129,17 @@ def _node_cuts(
 ) -> float:
     """The edges not fixed by ``stay``, one least cut per node outside ``stay`` (its parent edge)."""
     n = prob.n
-    total = 0.0
-    if len(free):
-        may_stay = ~move
-        P = C | (prob.gi_desc & may_stay[:, None])  # [u, a]: where homes of nodes below u lie
-        overlap = (Cf @ P.astype(float).T) > 0  # [y, u]: y's home may be where u's subtree's homes are
-        for u in free:
-            inside = np.zeros(n, dtype=bool)
-            inside[u] = True
-            outside = stay | ~overlap[:, u]
-            outside[u] = False
-            total += least_cut(S, inside, outside, deadline)
-    return total
+    if not len(free):
+        return 0.0
+    may_stay = ~move
+    P = C[free] | (prob.gi_desc[free] & may_stay[free][:, None])  # [i, a]: where homes of nodes below u lie
+    overlap = (Cf @ P.astype(float).T) > 0  # [y, i]: y's home may be where free[i]'s subtree's homes are
+    rows = np.arange(len(free))
+    inside = np.zeros((len(free), n), dtype=bool)
+    inside[rows, free] = True
+    outside = stay[None, :] | ~overlap.T
+    outside[rows, free] = False
+    return float(least_cuts(S, inside, outside, deadline).sum())
 
 
 def pair_distances(prob: Problem, C: np.ndarray, pairs: np.ndarray) -> np.ndarray:

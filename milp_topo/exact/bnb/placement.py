@@ -26,7 +26,7 @@ from .problem import Problem
 from .state import Search
 from .staybound import contracted_cut_tree
 
-__all__ = ["Placement", "CUT_MAX_UNPLACED"]
+__all__ = ["Placement", "CUT_MAX_UNPLACED", "through_ancestors"]
 
 _INF = np.inf
 # The edge-form bound enumerates the subsets of the unplaced nodes: only up to this many.
@@ -41,6 +41,32 @@ def _subset_bits(u: int) -> tuple[np.ndarray, np.ndarray]:
         bits = ((codes[:, None] >> np.arange(u, dtype=np.int64)[None, :]) & 1).astype(float)
         _SUBSETS[u] = (bits, codes)
     return _SUBSETS[u]
+
+
+def through_ancestors(D: np.ndarray, J: np.ndarray, placed: np.ndarray, live: np.ndarray) -> tuple:
+    """The least distances through first placed ancestors (``models/bnb.md`` section 3, valid minimum distances).
+
+    ``via[q, x] = min over o != q of D[q, o] + J[x, o]`` (placed ``q``, unplaced ``x``) and
+    ``far[x, y] = min over o, o' of J[x, o] + D[o, o'] + J[y, o']`` (unplaced ``x, y``);
+    ``inf`` elsewhere.  ``J[x, o]`` is finite only where ``o`` is ``live`` (open, with room),
+    so the minimisations run over the live ``o`` only, and only the placed ``q`` and the
+    unplaced ``x, y`` are computed: ``|P| |U| |live|`` and ``|U|^2 |live|`` entries where
+    the full arrays were ``n^3`` (hotspot ``n = 100``: 0.036 s to 0.013 s of CPU a bound).
+    """
+    n = len(D)
+    p_idx = np.flatnonzero(placed)
+    u_idx = np.flatnonzero(~placed)
+    o_idx = np.flatnonzero(live)
+    Ju = J[np.ix_(u_idx, o_idx)]  # [x, o]
+    Dpo = D[np.ix_(p_idx, o_idx)]
+    Dpo = np.where(p_idx[:, None] == o_idx[None, :], _INF, Dpo)  # o != q
+    via = np.full((n, n), _INF)
+    far = np.full((n, n), _INF)
+    if len(o_idx) and len(u_idx):
+        via[np.ix_(p_idx, u_idx)] = (Dpo[:, None, :] + Ju[None, :, :]).min(axis=2)
+        K = (Ju[:, :, None] + D[np.ix_(o_idx, o_idx)][None, :, :]).min(axis=1)  # [x, o']
+        far[np.ix_(u_idx, u_idx)] = (K[:, None, :] + Ju[None, :, :]).min(axis=2)
+    return via, far
 
 
 class Placement:
@@ -219,25 +245,12 @@ class Placement:
                 return _INF
 
         D = self.D
-        # The n^3 minimisations over first placed ancestors o run over the live o only
-        # (J is inf in every other column, D inf outside the placed nodes), the placed q
-        # and the unplaced x only: the same values, on |P| x |U| x |live| arrays.
-        p_idx = np.flatnonzero(P)
-        u_idx = np.flatnonzero(U)
-        o_idx = np.flatnonzero(live.any(axis=0))
-        Ju = J[np.ix_(u_idx, o_idx)]  # [x, o]
-        # placed q, unplaced x, not adjacent: through x's first placed ancestor o (o != q).
-        Doff = np.where(self.eye[np.ix_(p_idx, o_idx)], _INF, D[np.ix_(p_idx, o_idx)])
-        via = np.full((n, n), _INF)
-        via[np.ix_(p_idx, u_idx)] = (Doff[:, None, :] + Ju[None, :, :]).min(axis=2)  # [q, x]
+        via, far = through_ancestors(D, J, P, live.any(axis=0))
         lb2 = np.minimum(via, J2.T)
         adj = (J == 1.0).T  # [q, x]: x may become a child of q
         # two unplaced nodes: adjacent only if they can share a first placed ancestor.
         rf = reach.astype(float)
         share = (rf @ rf.T) > 0
-        K = (Ju[:, :, None] + D[np.ix_(o_idx, o_idx)][None, :, :]).min(axis=1)  # [x, o']
-        far = np.full((n, n), _INF)
-        far[np.ix_(u_idx, u_idx)] = (K[:, None, :] + Ju[None, :, :]).min(axis=2)  # [x, y]
         lbuu = np.where(share, 2.0, far)
 
         PU = P[:, None] & U[None, :]
@@ -253,6 +266,7 @@ class Placement:
         save = np.where(ADJ, S * (LB2 - 1.0), -1.0)
         save.sort(axis=1)
         save = save[:, ::-1]
+        u_idx = np.flatnonzero(U)
         first = save[u_idx, 0]
         if (first < 0).any():
             return _INF  # an unplaced node cannot be adjacent to anyone
@@ -269,6 +283,11 @@ class Placement:
         else:
             top = pool.sum()
         degree_bound = self.known + 0.5 * (rows - mandatory - top)
+        if degree_bound >= self.search.cutoff():
+            # Pruned whatever the cut bound adds: the state is cut either way, and the cut bound
+            # is 60% of a state's cost (hotspot n = 100, h 3: the degree bound is the larger in
+            # 80% of the states and prunes 40% of them alone).
+            return degree_bound
         return max(degree_bound, self._cut_bound(reach, share))
 
     def _cut_bound(self, reach: np.ndarray, share: np.ndarray) -> float:
@@ -339,7 +358,9 @@ class Placement:
             r = reach.astype(float)  # [x, o]
             can = U[None, :] & ((below.astype(float) @ r.T) > 0)
             must = U[None, :] & (((~below).astype(float) @ r.T) == 0)
-            total += float(least_cuts(prob.S, below | must, (P[None, :] & ~below) | (U[None, :] & ~can), deadline).sum())
+            total += float(
+                least_cuts(prob.S, below | must, (P[None, :] & ~below) | (U[None, :] & ~can), deadline).sum()
+            )
         return total
 
     def _unplaced_cut_tree(self) -> float:

@@ -294,6 +294,8 @@ def _solve(
         why = f"memory_limit {memory_limit} bytes is below the search's working memory (about {working} bytes)"
         return result(False, floor, "memory_limit", None if search.best_parent is None else why)
     must = forced_of(prob)
+    descended: list[tuple[np.ndarray, float]] = []  # the descent's trees, for the local search
+    share = deadline
     if heuristic and search.best_parent is not None:
         left = deadline.remaining()
         many = count_stay_sets(prob, must)
@@ -307,9 +309,8 @@ def _solve(
             starts.append((built, prob.cost(built)))
         for start, cost in starts:
             p, c = descend(prob, start, cost, share)
-            if n <= _SLOW_DESCENT_MAX:  # one tree at a time: O(n^4) a sweep
-                p, c = local_search(prob, p, c, share)
             search.offer(p, c, "local_search")
+            descended.append((p, c))
 
     # One recursion level per decision: at most n candidates for each of n nodes.
     sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
@@ -320,6 +321,14 @@ def _solve(
     except TimeUp:
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         return result(False, floor, "time_limit")
+    if root_bound < search.cutoff() and n <= _SLOW_DESCENT_MAX:
+        # The one-tree-at-a-time local search (O(n^4) a sweep) from each descended tree, only
+        # where the root bound does not already prove the descent's tree (uniform n = 50, h 10:
+        # 1.1 s of its 1.2 s).  The root bound is the same either way: short of the cutoff it
+        # tried every split, and the cutoff only falls.
+        for p, c in descended:
+            p, c = local_search(prob, p, c, share)
+            search.offer(p, c, "local_search")
     if root_bound >= search.cutoff():
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0, stay_states=1, stay_states_pruned=1)
         return result(True, search.best_cost)

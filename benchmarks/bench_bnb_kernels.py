@@ -57,14 +57,16 @@ def main(argv: list[str] | None = None) -> int:
         prob = Problem(inst, inst.root_index())
         must = forced_of(prob)
         none = np.zeros(prob.n, dtype=bool)
-        t, v = _cpu(lambda: split_stay_detail(prob, must, none, never)[0], args.reps)
+        t, v = _cpu(lambda prob=prob, must=must, none=none: split_stay_detail(prob, must, none, never)[0], args.reps)
         print(f"| {cell} | root stay state | {t:.4f} | {v:.12g} |")
         frontier = np.flatnonzero(~must & (prob.pi >= 0) & must[np.maximum(prob.pi, 0)])
         if len(frontier):
             u = int(frontier[np.argmax(prob.total[frontier])])
             stay = must.copy()
             stay[u] = True
-            t, v = _cpu(lambda: split_stay_detail(prob, stay, none, never)[0], args.reps)
+            t, v = _cpu(
+                lambda prob=prob, stay=stay, none=none: split_stay_detail(prob, stay, none, never)[0], args.reps
+            )
             print(f"| {cell} | first child (node {u} stays) | {t:.4f} | {v:.12g} |")
         pl = Placement(prob, must, Search(prob, never))
         if pl.qi < len(pl.queue):

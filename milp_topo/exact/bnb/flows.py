@@ -114,7 +114,7 @@ def least_cuts(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline:
 def _max_flow(
     S: np.ndarray, free: np.ndarray, ca: np.ndarray, cb: np.ndarray, direct: float, two_hop: float, deadline: Deadline
 ) -> float:
-    """The least cut's flow by igraph, on ``S`` over ``free`` with the two sides contracted (capacities ``ca``, ``cb``)."""
+    """The least cut's flow by igraph: ``S`` over ``free``, the two sides contracted (capacities ``ca``, ``cb``)."""
     if deadline.expired():
         raise TimeUp
     _COUNT.max_flows += 1

@@ -106,3 +106,25 @@ def test_through_ancestors_equals_the_full_arrays_where_the_bound_reads_them():
         UU = U[:, None] & U[None, :]
         np.testing.assert_array_equal(via[PU], ref_via[PU])
         np.testing.assert_array_equal(far[UU], ref_far[UU])
+
+
+def test_the_bnb_imports_igraph_without_matplotlib_and_leaves_matplotlib_usable():
+    """igraph's import pulled in matplotlib.pyplot (1.3 of 1.4 s, most of the bnb's command at n = 50)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import milp_topo.exact.bnb as bnb\n"
+        "from milp_topo.exact.bnb._igraph import igraph\n"
+        "assert 'matplotlib' not in sys.modules, 'matplotlib was imported with igraph'\n"
+        "assert igraph.Graph(n=3, edges=[(0, 1), (1, 2)]).maxflow_value(0, 2, capacity=[1.0, 2.0]) == 1.0\n"
+        "import matplotlib\n"
+        "matplotlib.use('Agg')\n"
+        "import matplotlib.pyplot as plt\n"
+        "plt.plot([0, 1], [1, 0])\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"

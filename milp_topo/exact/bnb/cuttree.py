@@ -20,10 +20,10 @@ References
 
 from __future__ import annotations
 
-import igraph
 import numpy as np
 
 from ...core.contract.result import Deadline
+from ._igraph import igraph
 from .flows import FLOW_RTOL
 
 __all__ = ["gomory_hu_edges"]

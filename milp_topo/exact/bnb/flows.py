@@ -23,10 +23,10 @@ pruning tolerance (``1e-12``), so a bound that is exact still prunes.
 
 from __future__ import annotations
 
-import igraph
 import numpy as np
 
 from ...core.contract.result import Deadline, TimeUp
+from ._igraph import igraph
 
 __all__ = ["least_cut", "least_cuts", "FLOW_RTOL", "FlowCounter"]
 

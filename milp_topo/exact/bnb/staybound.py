@@ -31,10 +31,10 @@ The sum over the terms is a lower bound on every tree of the state; with
 
 from __future__ import annotations
 
-import igraph
 import numpy as np
 
 from ...core.contract.result import Deadline, TimeUp
+from ._igraph import igraph
 from .flows import FLOW_RTOL, least_cuts
 from .problem import Problem
 

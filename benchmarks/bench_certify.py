@@ -36,12 +36,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-STORE = RESULTS / "bench_certify.json"
+STORE = RESULTS / "bench_certify.json"  # --results STEM: RESULTS / STEM.json and STEM.md instead
 
 
 def _run(tree: Path, args: list[str], kill_after: float) -> dict:
     """One CLI call in a fresh process on the code in ``tree``: wall seconds and the parsed JSON."""
     env = dict(os.environ, PYTHONPATH=str(tree))
+    load = os.getloadavg()[0]  # the 1-minute load average as the call starts (the machine is shared)
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         t0 = time.perf_counter()
         # cwd is the temporary folder: ``python -m`` puts the cwd first on sys.path, ahead of PYTHONPATH.
@@ -60,7 +61,7 @@ def _run(tree: Path, args: list[str], kill_after: float) -> dict:
         text = out.read().decode()
         err.seek(0)
         errtext = err.read().decode()
-    row: dict = {"wall": wall, "killed": killed}
+    row: dict = {"wall": wall, "killed": killed, "load": load}
     if not killed:
         try:
             row["json"] = json.loads(text)
@@ -71,7 +72,7 @@ def _run(tree: Path, args: list[str], kill_after: float) -> dict:
 
 def _summary(run: dict) -> dict:
     """What the table shows of one certify run."""
-    out = {"wall": run["wall"], "killed": run["killed"]}
+    out = {"wall": run["wall"], "killed": run["killed"], "load": run.get("load")}
     if "error" in run:
         out["error"] = run["error"]
     js = run.get("json")
@@ -127,7 +128,8 @@ def _table(rows: dict, limit_of: dict) -> list[str]:
             elif "error" in r:
                 cells += [f"{r['wall']:.1f}", "error: " + r["error"][:60], "-", "-"]
             else:
-                cells += [f"{r['wall']:.1f}", r["verdict"], _method_cell(r.get("milp")), _method_cell(r.get("bnb"))]
+                wall = f"{r['wall']:.1f}" + ("" if r.get("load") is None else f" (load {r['load']:.1f})")
+                cells += [wall, r["verdict"], _method_cell(r.get("milp")), _method_cell(r.get("bnb"))]
         lim = limit_of.get(f"{pattern}/{n}/{h}/{seed}", "-")
         lines.append(f"| {pattern} | {n} | {h} | {lim} | " + " | ".join(cells) + " |")
     return lines
@@ -139,11 +141,11 @@ def _text(rows: dict, limits: dict, args: argparse.Namespace) -> str:
         "",
         "One instance a cell (`milp-topo generate --traffic T --nodes N --hmax H --seed 0`), one",
         "`milp-topo certify FILE --time-limit L --json` in a fresh process per column, whole-command",
-        f"wall seconds on the shared 2-core machine. before = `{args.baseline}` (main when this work",
-        "started: the methods one after the other, half the limit each); now = this tree (the",
-        "two methods at once, `--workers 2`, each with the whole limit less its reserve). A method's",
+        f"wall seconds on the shared 2-core machine (the 1-minute load average as each call started in"
+        f" brackets). before = `{args.baseline}`; now = this tree; the two columns of a cell run one"
+        " after the other. A method's",
         "cell says whether its own search proved the optimum, its seconds, and when it did not, the gap",
-        "to its own bound (now only: before reported no own bound).",
+        "to its own bound.",
         "",
         *_table(rows, limits),
         "",
@@ -153,8 +155,9 @@ def _text(rows: dict, limits: dict, args: argparse.Namespace) -> str:
 
 def _write(stored: dict, rows: dict, limits: dict, columns: list, args: argparse.Namespace, final: bool = False):
     """Merge this run's rows into the store (another column may have written since) and write the table."""
-    if STORE.exists():
-        again = json.loads(STORE.read_text())
+    store, table = _paths(args)
+    if store.exists():
+        again = json.loads(store.read_text())
         mine = {k: v for k, v in rows.items() if k.split("/")[0] in {w for w, _ in columns}}
         again["rows"].update(mine)
         again["limits"].update(limits)
@@ -165,9 +168,14 @@ def _write(stored: dict, rows: dict, limits: dict, columns: list, args: argparse
             {"which": args.which, "time_limit": args.time_limit, "ended": time.strftime("%Y-%m-%d %H:%M")}
         )
     if not args.no_write:
-        STORE.write_text(json.dumps(stored, indent=1, sort_keys=True))
-        (RESULTS / "bench_certify.md").write_text(_text(rows, limits, args))
+        store.write_text(json.dumps(stored, indent=1, sort_keys=True))
+        table.write_text(_text(rows, limits, args))
     return stored, rows, limits
+
+
+def _paths(args: argparse.Namespace) -> tuple[Path, Path]:
+    """The store and the table of this run (``--results STEM``)."""
+    return RESULTS / f"{args.results}.json", RESULTS / f"{args.results}.md"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -181,9 +189,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline", default="e6012b3", help="the revision 'before' runs (default: main before this work)")
     p.add_argument("--baseline-tree", type=Path, help="an unpacked copy of the baseline instead of git archive")
     p.add_argument("--no-write", action="store_true", help="print the table, keep the results files as they are")
+    p.add_argument("--results", default="bench_certify", help="stem of the results files in benchmarks/results/")
     args = p.parse_args(argv)
 
-    stored = json.loads(STORE.read_text()) if STORE.exists() else {"rows": {}, "limits": {}, "runs": []}
+    store, table = _paths(args)
+    stored = json.loads(store.read_text()) if store.exists() else {"rows": {}, "limits": {}, "runs": []}
     rows, limits = stored["rows"], stored["limits"]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -214,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
                         if not args.no_write:  # after every cell: a stopped run keeps what it measured
                             _write(stored, rows, limits, columns, args)
     stored, rows, limits = _write(stored, rows, limits, columns, args, final=True)
-    print((RESULTS / "bench_certify.md").read_text() if not args.no_write else _text(rows, limits, args))
+    print(table.read_text() if not args.no_write else _text(rows, limits, args))
     return 0
 
 

@@ -16,6 +16,12 @@ The issue's grid (the before column runs to its limits from n = 50 on)::
 
     nice -n 10 python benchmarks/bench_certify.py --baseline e6012b3 --which both
 
+This session's cells (``benchmarks/results/bench_certify.md``; the grid of the session
+before, with ``e6012b3`` as before, is kept as ``bench_certify_s3.md``)::
+
+    nice -n 5 python benchmarks/bench_certify.py --baseline 316f7f4 --which both \
+        --sizes 50 100 --patterns uniform hotspot --hmax 3 10 --time-limit 60
+
 One cell::
 
     python benchmarks/bench_certify.py --sizes 100 --patterns hotspot --hmax 3 --which now --no-write

@@ -46,6 +46,7 @@ import sys
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ...core.contract.result import NEVER, Deadline, TimeUp
 from ...core.instance.instance import Instance
@@ -184,6 +185,24 @@ def branch_and_bound(
     ----------
     .. [1] ``models/bnb.md``; Navaravong et al., eq. 6.
     """
+    # One BLAS thread: the bounds' matrix products are small (n x n at n <= 200), and BLAS's
+    # worker threads spin for them; on the shared 2-core machine, with the MILP in the other
+    # process of certify, the root stay-state bound of hotspot n = 100, h 10 took 0.42 s of
+    # wall (0.28 s of CPU) with OpenBLAS's default threads and 0.18-0.22 s (0.10 s) with one
+    # (benchmarks/results/bench_bnb_kernels.md).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _branch_and_bound(instance, root, deadline, heuristic, shortcut, memory_limit)
+
+
+def _branch_and_bound(
+    instance: Instance,
+    root: int,
+    deadline: Deadline,
+    heuristic: bool,
+    shortcut: bool,
+    memory_limit: int | None,
+) -> BnbResult:
+    """:func:`branch_and_bound` with the BLAS threads limited."""
     if memory_limit is None:
         memory_limit = default_memory_limit()
     scale = instance.flow_scale
@@ -275,6 +294,8 @@ def _solve(
         why = f"memory_limit {memory_limit} bytes is below the search's working memory (about {working} bytes)"
         return result(False, floor, "memory_limit", None if search.best_parent is None else why)
     must = forced_of(prob)
+    descended: list[tuple[np.ndarray, float]] = []  # the descent's trees, for the local search
+    share = deadline
     if heuristic and search.best_parent is not None:
         left = deadline.remaining()
         many = count_stay_sets(prob, must)
@@ -288,9 +309,8 @@ def _solve(
             starts.append((built, prob.cost(built)))
         for start, cost in starts:
             p, c = descend(prob, start, cost, share)
-            if n <= _SLOW_DESCENT_MAX:  # one tree at a time: O(n^4) a sweep
-                p, c = local_search(prob, p, c, share)
             search.offer(p, c, "local_search")
+            descended.append((p, c))
 
     # One recursion level per decision: at most n candidates for each of n nodes.
     sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
@@ -301,6 +321,14 @@ def _solve(
     except TimeUp:
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
         return result(False, floor, "time_limit")
+    if root_bound < search.cutoff() and n <= _SLOW_DESCENT_MAX:
+        # The one-tree-at-a-time local search (O(n^4) a sweep) from each descended tree, only
+        # where the root bound does not already prove the descent's tree (uniform n = 50, h 10:
+        # 1.1 s of its 1.2 s).  The root bound is the same either way: short of the cutoff it
+        # tried every split, and the cutoff only falls.
+        for p, c in descended:
+            p, c = local_search(prob, p, c, share)
+            search.offer(p, c, "local_search")
     if root_bound >= search.cutoff():
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0, stay_states=1, stay_states_pruned=1)
         return result(True, search.best_cost)

@@ -183,11 +183,14 @@ def pareto_frontier(
     reuse = not method_spec(method).exact and method not in _OWN_BOUND
     root_index = resolve_root(instance, root) if reuse else None
     known: LowerBound | None = None  # the strongest bound proven at a larger budget so far
+    sweep: dict[str, Any] = {}  # what a method carries from one budget to the next (InstanceMemo.sweep)
     while True:
         # each point has fewer hops than the last: budgets budget, ..., 0 are left at most
         k = solves + 1
         progress.reset(note=f"{method} point {k}" + ("" if budget is None else f" of at most {k + budget}"))
         point = instance.with_limits(max_total_hops=budget)
+        point.memo.tree = instance.memo.tree  # the same Gi: one copy of its distances
+        point.memo.sweep = sweep
         if known is not None and not deadline.expired():
             _reuse_bound(point, int(root_index), known)  # O(n^2): before the time left is read
         left = deadline.remaining()  # read once: expired() then remaining() may straddle the deadline

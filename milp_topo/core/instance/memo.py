@@ -67,6 +67,12 @@ class InstanceMemo:
         The placement split bound's best multipliers and, once asked for, its per-placement
         bounds, per root index, in normalised units (the multipliers are kept on the
         normalised copy's memo too: :mod:`milp_topo.core.bounds.placement_split`).
+    sweep : dict or None
+        Shared by the instances of one team budget sweep
+        (:func:`milp_topo.experiments.pareto.pareto_frontier` sets the same dict on every
+        point): what a method carries from one budget to the next, each entry checked by
+        the method that reads it (the greedy's steps:
+        :class:`~milp_topo.heuristics.paper.greedy_trace.GreedyTrace`).  ``None`` outside a sweep.
     """
 
     __slots__ = (
@@ -79,6 +85,7 @@ class InstanceMemo:
         "strong_bound",
         "partial_bound",
         "placement_split",
+        "sweep",
     )
 
     def __init__(self) -> None:
@@ -91,10 +98,11 @@ class InstanceMemo:
         self.strong_bound: dict[int, Any] = {}
         self.partial_bound: dict[int, tuple[Any, float | None]] = {}
         self.placement_split: dict[int, Any] = {}
+        self.sweep: dict[str, Any] | None = None
 
     def __reduce__(self) -> tuple[type, tuple[()]]:
         return (InstanceMemo, ())  # a memo is rebuilt, never shipped to another process
 
     def __repr__(self) -> str:
-        per_root = {name: len(getattr(self, name)) for name in self.__slots__[2:]}
+        per_root = {name: len(getattr(self, name)) for name in self.__slots__[2:] if name != "sweep"}
         return f"InstanceMemo(gomory_hu={self.gomory_hu is not None}, per root: {per_root})"

@@ -47,10 +47,10 @@ from ..contract.result import NEVER, Deadline
 from ..instance.instance import Instance
 from ..tolerances import FILTER_RTOL, SAME_TRAFFIC_RTOL
 from .evaluate import check_parent_array, evaluate
-from .parent_array import ancestor_matrix, is_rooted_tree
+from .parent_array import ancestor_matrix, depths, is_rooted_tree, preorder
 from .state import TreeState
 
-__all__ = ["undo_neutral_moves", "exhaustive_fits", "changed_nodes"]
+__all__ = ["undo_neutral_moves", "exhaustive_fits", "changed_nodes", "PreorderTree"]
 
 # Every subset of the changed nodes is tried when 2^|C| * n^2 (about the work of pricing
 # them all) is at most this, and |C| at most _EXHAUSTIVE_MAX_CHANGED.
@@ -283,11 +283,12 @@ def _neutral_undos(
             group = tuple(int(x) for x in np.flatnonzero(members))
             if 1 < len(group) <= most:
                 groups.add(group)
+    base = PreorderTree(parent) if groups else None
     for group in sorted(groups, key=lambda g: (len(g), g)):
         if deadline.expired():
             break
         if len(group) <= _SMALL_GROUP:
-            delta = _group_delta(parent, pi, group, S)
+            delta = _group_delta(parent, pi, group, S, base)
             if delta is None or abs(state.cost + delta - ref) > near:
                 continue
         tree = _undo(parent, pi, group)
@@ -331,35 +332,32 @@ def _move_delta(state: TreeState, lca: _LcaDepths, S: np.ndarray, v: int, u: int
     return float(sx @ (lca.distances(u)[outside] - lca.distances(p)[outside]))
 
 
-def _group_delta(parent: np.ndarray, pi: np.ndarray, group: tuple[int, ...], S: np.ndarray) -> float | None:
+def _group_delta(
+    parent: np.ndarray, pi: np.ndarray, group: tuple[int, ...], S: np.ndarray, base: PreorderTree | None = None
+) -> float | None:
     """Traffic change of putting back ``group``, as subtree moves one after another (``None``: no order works).
 
     Each step is :func:`_move_delta`'s formula on the tree the steps before left,
-    with distances by breadth-first search (``O(n)`` each).
+    with the subtree and the distances from the tree kept in preorder
+    (:class:`PreorderTree`, ``base``: ``parent``'s, built once per round).  The
+    same numbers as the breadth-first searches it replaced (integer distances,
+    then the same float products in the same order; tested against them in
+    ``tests/test_neutral_group.py``), without a Python loop over the nodes.
     """
-    n = len(parent)
-    tree = parent.copy()
-    children: list[set[int]] = [set() for _ in range(n)]
-    for v, p in enumerate(tree):
-        if p >= 0:
-            children[int(p)].add(v)
+    tree = (PreorderTree(parent) if base is None else base).copy()
     todo = list(group)
     delta = 0.0
     while todo:
         progress = False
         for v in list(todo):
-            u, p = int(pi[v]), int(tree[v])
-            inside = _subtree(children, v)
-            if inside[u]:
+            u, p = int(pi[v]), int(tree.parent[v])
+            if tree.contains(v, u):
                 continue
+            inside = tree.inside(v)
             outside = ~inside
             sx = S[inside].sum(axis=0)[outside]
-            delta += float(
-                sx @ (_bfs_distances(tree, children, u)[outside] - _bfs_distances(tree, children, p)[outside])
-            )
-            children[p].discard(v)
-            children[u].add(v)
-            tree[v] = u
+            delta += float(sx @ (tree.distances(u)[outside] - tree.distances(p)[outside]))
+            tree.move(v, u)
             todo.remove(v)
             progress = True
         if not progress:
@@ -367,25 +365,61 @@ def _group_delta(parent: np.ndarray, pi: np.ndarray, group: tuple[int, ...], S: 
     return delta
 
 
-def _subtree(children: list[set[int]], v: int) -> np.ndarray:
-    inside = np.zeros(len(children), dtype=bool)
-    stack = [v]
-    while stack:
-        b = stack.pop()
-        inside[b] = True
-        stack.extend(children[b])
-    return inside
+class PreorderTree:
+    """A rooted tree kept in depth-first preorder, for subtree moves one after another.
 
+    A subtree is a contiguous run of the preorder (:func:`~milp_topo.core.tree.parent_array.preorder`),
+    so its members, and the depth of every node's lowest common ancestor with a
+    source (the source's root path marks nested runs), are numpy slices: no Python
+    loop over the nodes, only over one root path.  Hanging a subtree below another
+    node moves its run right after that node's position.
+    """
 
-def _bfs_distances(tree: np.ndarray, children: list[set[int]], src: int) -> np.ndarray:
-    dist = np.full(len(tree), -1, dtype=np.int64)
-    dist[src] = 0
-    queue = [src]
-    for b in queue:
-        d = dist[b] + 1
-        p = int(tree[b])
-        for w in (*children[b], p) if p >= 0 else children[b]:
-            if dist[w] < 0:
-                dist[w] = d
-                queue.append(w)
-    return dist
+    def __init__(self, parent: np.ndarray) -> None:
+        self.parent = np.array(parent, dtype=np.int64)
+        self.order, self.first, end = preorder(self.parent)
+        self.size = end - self.first
+        self.depth = depths(self.parent)
+
+    def copy(self) -> PreorderTree:
+        out = object.__new__(PreorderTree)
+        out.parent, out.order, out.first = self.parent.copy(), self.order.copy(), self.first.copy()
+        out.size, out.depth = self.size.copy(), self.depth.copy()
+        return out
+
+    def contains(self, v: int, b: int) -> bool:
+        """``b`` is in ``v``'s subtree."""
+        return bool(self.first[v] <= self.first[b] < self.first[v] + self.size[v])
+
+    def inside(self, v: int) -> np.ndarray:
+        """The membership mask of ``v``'s subtree."""
+        mask = np.zeros(len(self.parent), dtype=bool)
+        mask[self.order[self.first[v] : self.first[v] + self.size[v]]] = True
+        return mask
+
+    def _root_path(self, v: int) -> list[int]:
+        path = []
+        while v >= 0:
+            path.append(v)
+            v = int(self.parent[v])
+        return path
+
+    def distances(self, src: int) -> np.ndarray:
+        """Hop distance from ``src`` to every node (``int64``): ``d(src) + d(w) - 2 d(lca)``."""
+        lca = np.zeros(len(self.parent), dtype=np.int64)  # by preorder position
+        for a in reversed(self._root_path(src)):  # outermost run first, the deepest ancestor last
+            lca[self.first[a] : self.first[a] + self.size[a]] = self.depth[a]
+        return self.depth[src] + self.depth - 2 * lca[self.first]
+
+    def move(self, v: int, u: int) -> None:
+        """Hang ``v``'s subtree below ``u`` (not inside it)."""
+        lo, k = int(self.first[v]), int(self.size[v])
+        block = self.order[lo : lo + k]
+        rest = np.concatenate((self.order[:lo], self.order[lo + k :]))
+        at = int(self.first[u]) + 1 - (k if self.first[u] > lo else 0)
+        self.order = np.concatenate((rest[:at], block, rest[at:]))
+        self.depth[block] += self.depth[u] + 1 - self.depth[v]
+        self.size[self._root_path(int(self.parent[v]))] -= k
+        self.size[self._root_path(u)] += k
+        self.parent[v] = u
+        self.first[self.order] = np.arange(len(self.order))

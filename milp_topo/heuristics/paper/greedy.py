@@ -14,6 +14,7 @@ import numpy as np
 from ...core.contract.result import NEVER, Deadline
 from ...core.instance.instance import Instance
 from ...core.tree.evaluate import traffic
+from .greedy_trace import GreedyState, GreedyTrace
 from .passive import reposition_passive
 from .selection import MovingSets, select_moving_nodes
 from .working import RTOL, WorkingTree, limit_mask, traffic_within
@@ -62,7 +63,9 @@ class GreedyResult:
 _BLOCK_ENTRIES = 1 << 30  # multiply-adds of the first product between deadline checks
 
 
-def greedy_tree(instance: Instance, root: int, *, deadline: Deadline = NEVER) -> GreedyResult:
+def greedy_tree(
+    instance: Instance, root: int, *, deadline: Deadline = NEVER, trace: GreedyTrace | None = None
+) -> GreedyResult:
     """Algorithm 5 (greedy) with Algorithms 2 and 4, in ``O(n^3)`` time.
 
     Starting from ``G'``, each step evaluates every unplaced ``A_M`` node ``u``
@@ -103,6 +106,13 @@ def greedy_tree(instance: Instance, root: int, *, deadline: Deadline = NEVER) ->
         it passes, the ``A_M`` nodes not yet attached hang below their nearest
         ``G'`` ancestors (always within their budgets, Algorithm 2) and
         :attr:`GreedyResult.timed_out` is set.
+    trace : GreedyTrace, optional
+        The steps of an earlier run on the same instance at a team budget at
+        least this one's (a team budget sweep): the steps that fit this budget
+        are taken from it, not made again (the same result, proven in
+        :mod:`~milp_topo.heuristics.paper.greedy_trace`), and this run's steps are
+        kept in it for the next.  A trace of another instance or root, or of a
+        smaller budget, is started again.
 
     Returns
     -------
@@ -120,37 +130,20 @@ def greedy_tree(instance: Instance, root: int, *, deadline: Deadline = NEVER) ->
     >>> round(res.cost, 6), res.cost_evaluations  # the optimum is 1.85: E grabs F first
     (2.15, 13)
     """
-    n = instance.n
-    sets = select_moving_nodes(instance, root)
-    tree = WorkingTree(instance, sets)
+    state, timed_out = _start(instance, root, deadline, trace)
+    sets, tree, C, s = state.sets, state.tree, state.C, state.s
+    unplaced, attach_order = state.unplaced, state.attach_order
     S = instance.sym_flows
     caps = instance.budget_caps()
-    unplaced = list(sets.active)
-    members = np.asarray(tree.members)
-    # C[u, v] = sum_{w in tree} S[u, w] * d(v, w); s[u] = sum_{w in tree} S[u, w].
-    C = np.zeros((n, n))
-    timed_out = False
-    if unplaced:
-        # in row blocks with the deadline checked between them (at n = 5000 the one
-        # product took seconds unchecked)
-        dist_g = tree.dist[np.ix_(members, members)].astype(float)
-        block = max(1, _BLOCK_ENTRIES // max(len(members) ** 2, 1))
-        for start in range(0, len(unplaced), block):
-            if deadline.expired():
-                timed_out = True
-                break
-            rows = unplaced[start : start + block]
-            C[np.ix_(rows, members)] = S[np.ix_(rows, members)] @ dist_g
-    s = S[:, members].sum(axis=1)
-    cost = traffic_within(instance, members, tree.dist)
-    evaluations = feasible_pairs = 0
     limited = instance.has_limits
+    team = instance.max_total_hops
     blocked = None
-    attach_order: list[tuple[int, int]] = []
     while unplaced and not timed_out:
         if deadline.expired():
             timed_out = True
             break
+        if trace is not None:
+            trace.save(state)
         U = np.asarray(unplaced)
         members = np.asarray(tree.members)
         delta = C[np.ix_(U, members)] + s[U, None]
@@ -158,13 +151,17 @@ def greedy_tree(instance: Instance, root: int, *, deadline: Deadline = NEVER) ->
         move = instance.gi_distances[np.ix_(U, a)] + (tree.depth[members] - tree.depth[a] - 1)[None, :]
         ok = move <= caps[U, None]
         if limited:
-            ok &= limit_mask(instance, tree, U, move)
+            ok &= limit_mask(instance, tree, U, move, team=False)
+        if trace is not None:  # the pairs allowed but for the team budget, by movement (at most m)
+            allowed = np.cumsum(np.bincount(move[ok], minlength=1))
+        if team is not None:
+            ok &= tree.hops + move <= team
         # Order the candidates as the pseudocode loops: u by index, then v by index.
         by_u = np.argsort(U, kind="stable")
         by_v = np.argsort(members, kind="stable")
         delta, ok = delta[np.ix_(by_u, by_v)], ok[np.ix_(by_u, by_v)]
-        evaluations += delta.size
-        feasible_pairs += int(ok.sum())
+        state.evaluations += delta.size
+        state.feasible_pairs += int(ok.sum())
         masked = np.where(ok, delta, np.inf)
         best = masked.min()
         if not np.isfinite(best):
@@ -173,11 +170,12 @@ def greedy_tree(instance: Instance, root: int, *, deadline: Deadline = NEVER) ->
             ids = ", ".join(repr(instance.nodes[x]) for x in sorted(unplaced))
             blocked = f"the degree limits or the team budget leave no feasible attachment for {ids}"
             break
-        flat = int(np.flatnonzero(masked.ravel() <= best + RTOL * abs(cost + best))[0])
+        flat = int(np.flatnonzero(masked.ravel() <= best + RTOL * abs(state.cost + best))[0])
         iu, iv = divmod(flat, masked.shape[1])
         u, v = int(U[by_u[iu]]), int(members[by_v[iv]])
-        cost += float(delta[iu, iv])
-        tree.attach(u, v, int(move[by_u[iu], by_v[iv]]))
+        moved, hops_before = int(move[by_u[iu], by_v[iv]]), tree.hops
+        state.cost += float(delta[iu, iv])
+        tree.attach(u, v, moved)
         attach_order.append((u, v))
         unplaced.remove(u)
         if unplaced:
@@ -188,6 +186,11 @@ def greedy_tree(instance: Instance, root: int, *, deadline: Deadline = NEVER) ->
             # Existing columns gain u's term: S[r, u] * d(w, u).
             C[np.ix_(R, old)] += np.outer(S[R, u], tree.dist[u, old])
         s += S[:, u]
+        if trace is not None:
+            trace.record(u, v, moved, hops_before, state, allowed)
+    if trace is not None:
+        trace.finish(tree)
+    cost = state.cost
     par = tree.parent.copy()
     par[sets.root] = -1
     for u in unplaced:  # only when the limits blocked or time ran out: below the nearest G' ancestor
@@ -206,8 +209,50 @@ def greedy_tree(instance: Instance, root: int, *, deadline: Deadline = NEVER) ->
         cost=float(cost) if blocked is None and not timed_out else traffic(instance, par),
         sets=sets,
         attach_order=tuple(attach_order),
-        cost_evaluations=int(evaluations),
-        feasible_pairs=int(feasible_pairs),
+        cost_evaluations=int(state.evaluations),
+        feasible_pairs=int(state.feasible_pairs),
         blocked=blocked,
         timed_out=timed_out,
     )
+
+
+def _start(instance: Instance, root: int, deadline: Deadline, trace: GreedyTrace | None) -> tuple[GreedyState, bool]:
+    """The state before the first step to make: from ``trace`` when it fits, else ``G'`` alone.
+
+    Returns the state and whether the deadline stopped the sums' first product.
+    """
+    if trace is not None and trace.fits(instance, root):
+        shared = trace.shared_steps(instance.max_total_hops)
+        resumed = trace.resume(instance, shared, instance.max_total_hops)
+        if resumed is not None:
+            trace.keep_from(instance, shared)
+            return resumed, False
+    n = instance.n
+    sets = select_moving_nodes(instance, root)
+    tree = WorkingTree(instance, sets)
+    S = instance.sym_flows
+    unplaced = list(sets.active)
+    members = np.asarray(tree.members)
+    # C[u, v] = sum_{w in tree} S[u, w] * d(v, w); s[u] = sum_{w in tree} S[u, w].
+    C = np.zeros((n, n))
+    timed_out = False
+    if unplaced:
+        # in row blocks with the deadline checked between them (at n = 5000 the one
+        # product took seconds unchecked)
+        dist_g = tree.dist[np.ix_(members, members)].astype(float)
+        block = max(1, _BLOCK_ENTRIES // max(len(members) ** 2, 1))
+        for start in range(0, len(unplaced), block):
+            if deadline.expired():
+                timed_out = True
+                break
+            rows = unplaced[start : start + block]
+            C[np.ix_(rows, members)] = S[np.ix_(rows, members)] @ dist_g
+    s = S[:, members].sum(axis=1)
+    cost = traffic_within(instance, members, tree.dist)
+    state = GreedyState(sets, tree, C, s, cost, unplaced, 0, 0, [])
+    if trace is not None:
+        if timed_out:
+            trace.drop()
+        else:
+            trace.begin(instance, root, state)
+    return state, timed_out

@@ -21,6 +21,7 @@ from ...core.tree.state import TreeState
 from ..repair import feasible_or_repaired
 from .branch_and_bound import paper_branch_and_bound
 from .greedy import greedy_tree
+from .greedy_trace import GreedyTrace
 
 __all__ = ["solve_greedy", "solve_paper_bnb"]
 
@@ -43,7 +44,10 @@ def solve_greedy(instance: Instance, root: int, *, deadline: Deadline, seed: int
     (<Status.FEASIBLE: 'feasible'>, 2.15, ['D', 'E'])
     """
     work = instance.normalized
-    res = greedy_tree(work, root, deadline=deadline)
+    # In a team budget sweep the greedy resumes from the steps of the last budget's run.
+    sweep = instance.memo.sweep
+    trace = None if sweep is None else sweep.setdefault("greedy", GreedyTrace())
+    res = greedy_tree(work, root, deadline=deadline, trace=trace)
     ids = instance.nodes
     done = Termination.TIME_LIMIT if res.timed_out else Termination.COMPLETED
     info: dict[str, Any] = {

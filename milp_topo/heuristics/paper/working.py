@@ -62,14 +62,16 @@ class WorkingTree:
         a = self.gprime_anchor[m]
         return instance.gi_distances[x, a] + self.depth[m] - self.depth[a] - 1
 
-    def attach(self, x: int, u: int, move: int = 0) -> None:
+    def attach(self, x: int, u: int, move: int = 0, *, distances: bool = True) -> None:
+        """Attach the leaf ``x`` below ``u`` (``distances=False``: ``dist`` already holds its entries)."""
         self.parent[x] = u
         self.depth[x] = self.depth[u] + 1
         self.gprime_anchor[x] = self.gprime_anchor[u]
         m = self.members
-        self.dist[x, m] = self.dist[u, m] + 1
-        self.dist[m, x] = self.dist[x, m]
-        self.dist[x, x] = 0
+        if distances:
+            self.dist[x, m] = self.dist[u, m] + 1
+            self.dist[m, x] = self.dist[x, m]
+            self.dist[x, x] = 0
         self.inside[x] = True
         m.append(x)
         self.degree[u] += 1
@@ -93,8 +95,12 @@ class WorkingTree:
         return int(over[0]) if len(over) else None
 
 
-def limit_mask(instance: Instance, tree: WorkingTree, xs: np.ndarray, move: np.ndarray) -> np.ndarray:
+def limit_mask(
+    instance: Instance, tree: WorkingTree, xs: np.ndarray, move: np.ndarray, *, team: bool = True
+) -> np.ndarray:
     """``ok[i, j]``: ``xs[i]`` below ``tree.members[j]`` keeps the degree limits and the team budget.
+
+    ``team=False`` leaves the team budget out (the greedy's trace counts its pairs per movement).
 
     ``move`` holds the ``G'``-anchored movements (rows ``xs``, columns the
     members).  A degree limit needs a free link at the new parent and at least
@@ -106,7 +112,7 @@ def limit_mask(instance: Instance, tree: WorkingTree, xs: np.ndarray, move: np.n
         caps = instance.degree_caps()
         ok &= (tree.degree[members] < caps[members])[None, :]
         ok &= (caps[xs] >= 1)[:, None]
-    if instance.max_total_hops is not None:
+    if team and instance.max_total_hops is not None:
         ok &= tree.hops + move <= instance.max_total_hops
     return ok
 

@@ -35,6 +35,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from threadpoolctl import threadpool_limits
+
 from ..core.bounds.cascade import LowerBound, cheap_bound
 from ..core.contract import progress
 from ..core.contract.result import Deadline, Status
@@ -174,14 +176,40 @@ def pareto_frontier(
         raise OptionError("root", "the frontier is computed for one root; give a node id")
     deadline = Deadline.after(check_time_limit(time_limit))
     t0 = time.perf_counter()
-    found: list[ParetoPoint] = []
-    budget = instance.max_total_hops
-    solves = 0
-    complete = True
     # An exact method's proof starts from the cascade at its own budget, and lns reads the
     # cascade during its run (its start and stopping rule): they keep their own bounds.
     reuse = not method_spec(method).exact and method not in _OWN_BOUND
     root_index = resolve_root(instance, root) if reuse else None
+    # One BLAS thread: a sweep makes thousands of small products (n x n at most), where
+    # starting BLAS's threads costs more than the product (on the loaded 2-core machine
+    # move_deltas took 0.29 ms with two threads, 0.07 ms with one); the frontier is the same.
+    with threadpool_limits(limits=1, user_api="blas"):
+        found, solves, complete = _sweep(instance, method, root, options, deadline, reuse, root_index)
+    points = _pareto_optimal(found)
+    return Frontier(
+        method=method,
+        points=tuple(points),
+        solves=solves,
+        seconds=time.perf_counter() - t0,
+        complete=complete,
+        proven=complete and all(p.status == Status.OPTIMAL for p in found),
+    )
+
+
+def _sweep(
+    instance: Instance,
+    method: str,
+    root: Any,
+    options: dict[str, Any],
+    deadline: Deadline,
+    reuse: bool,
+    root_index: int | None,
+) -> tuple[list[ParetoPoint], int, bool]:
+    """The epsilon-constraint loop: the points found, the solves made, and whether it reached its end."""
+    found: list[ParetoPoint] = []
+    budget = instance.max_total_hops
+    solves = 0
+    complete = True
     known: LowerBound | None = None  # the strongest bound proven at a larger budget so far
     sweep: dict[str, Any] = {}  # what a method carries from one budget to the next (InstanceMemo.sweep)
     while True:
@@ -214,15 +242,7 @@ def pareto_frontier(
         if hops == 0:
             break
         budget = hops - 1
-    points = _pareto_optimal(found)
-    return Frontier(
-        method=method,
-        points=tuple(points),
-        solves=solves,
-        seconds=time.perf_counter() - t0,
-        complete=complete,
-        proven=complete and all(p.status == Status.OPTIMAL for p in found),
-    )
+    return found, solves, complete
 
 
 #: Heuristic methods that read the bound cascade during their run, not only in the final check.

@@ -64,23 +64,33 @@ def best_team_move(state: TreeState, free: np.ndarray) -> tuple[int, int] | None
     z = state.z
     depth = state.depth
     pi = state.initial_parent
-    zx = z[moving]  # zx[i, b]: b in the subtree of moving[i]
-    before = zx.astype(np.int64) @ state.movement
     targets = np.flatnonzero(state.nonmoving)
-    dist = inst.gi_distances[:, targets].astype(np.int64)
-    # The subtree's hops below each non-moving target.
-    size = zx.sum(axis=1)
-    depth_sum = zx.astype(np.int64) @ depth
-    moved = zx.astype(np.int64) @ dist  # integer product: exact, and no BLAS thread start-up
+    dist = inst.gi_distances[np.ix_(moving, targets)].astype(np.int64)
+    # Sums and maxima over each moving node's subtree, bottom-up over the moving nodes only:
+    # below a moving node everyone moves, so a moving subtree holds moving nodes alone.
+    # Integers and maxima: exact in any order (they were products with the ancestor rows).
+    at = np.full(len(state.parent), -1, dtype=np.int64)
+    at[moving] = np.arange(len(moving))
+    before = state.movement[moving].astype(np.int64)  # the subtree's hops now
+    size = np.ones(len(moving), dtype=np.int64)
+    depth_sum = depth[moving].astype(np.int64)
+    moved = dist.copy()  # the subtree's sum of d_Gi(b, u), then its hops below each target
+    # Budgets: the subtree's largest d_Gi(b, u) + d(b) - cap(b).
+    budgeted = np.array([b is not None for b in inst.budgets], dtype=bool)[moving]
+    worst = np.where(budgeted[:, None], dist + (depth - inst._budget_caps)[moving][:, None], -np.inf)
+    at_of, parent_of = at.tolist(), state.parent.tolist()
+    for b in reversed(state.order):
+        i = at_of[b]
+        j = at_of[parent_of[b]] if i >= 0 and parent_of[b] >= 0 else -1
+        if j < 0:
+            continue
+        before[j] += before[i]
+        size[j] += size[i]
+        depth_sum[j] += depth_sum[i]
+        moved[j] += moved[i]
+        np.maximum(worst[j], worst[i], out=worst[j])
     moved += (depth_sum - size * (depth[moving] + 1))[:, None]
-    # Budgets: the subtree's largest d_Gi(b, u) + d(b) - cap(b), bottom-up over the tree.
-    budgeted = np.array([b is not None for b in inst.budgets], dtype=bool)
-    worst = np.where(budgeted[:, None], dist + (depth - inst._budget_caps)[:, None], -np.inf)
-    for b in state.order[::-1]:
-        p = int(state.parent[b])
-        if p >= 0:
-            np.maximum(worst[p], worst[b], out=worst[p])
-    ok = worst[moving] <= (depth[moving] + 1)[:, None]
+    ok = worst <= (depth[moving] + 1)[:, None]
     ok &= free[targets][None, :]
     ok &= ~z[np.ix_(moving, targets)]  # a target inside the subtree (none: the subtree moves) and ...
     ok &= targets[None, :] != state.parent[moving][:, None]  # ... the current parent are no moves

@@ -44,6 +44,7 @@ CHILD = (
 def run_once(source: Path, where: Path, args: list[str], timeout: float) -> dict:
     """One whole command in a fresh interpreter with ``source`` first on the path."""
     env = {**os.environ, "PYTHONPATH": str(source)}
+    load = os.getloadavg()[0]  # the machine is shared: each figure goes with its load
     t = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-c", CHILD, *args], cwd=where, env=env, capture_output=True, text=True, timeout=timeout
@@ -55,6 +56,7 @@ def run_once(source: Path, where: Path, args: list[str], timeout: float) -> dict
     doc = json.loads(done.stdout)
     return {
         "seconds": seconds,
+        "load": (load + os.getloadavg()[0]) / 2,
         "peak_mib": report["peak_kib"] / 1024,
         "solves": doc["solves"],
         "complete": doc["complete"],
@@ -92,7 +94,11 @@ def main(argv: list[str] | None = None) -> int:
                 args += ["--time-limit", str(limit)] if limit else []
                 runs[label].append(run_once(source.resolve(), where, args, timeout=3600))
                 r = runs[label][-1]
-                print(f"{label}: {r['seconds']:.1f} s, {r['peak_mib']:.0f} MiB, {r['solves']} solves", flush=True)
+                print(
+                    f"{label}: {r['seconds']:.1f} s, {r['peak_mib']:.0f} MiB, {r['solves']} solves,"
+                    f" load {r['load']:.1f}",
+                    flush=True,
+                )
     lines = write_report(a, runs)
     a.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
@@ -113,14 +119,16 @@ def write_report(a: argparse.Namespace, runs: dict[str, list[dict]]) -> list[str
         f"Whole command in a fresh process, medians of {a.repeat} runs each, alternating with the baseline",
         f"(`{a.before}`); baseline time limit {a.before_time_limit or 'none'}, this tree's {a.time_limit or 'none'}.",
         "",
-        "| tree | seconds | peak MiB | solves | complete | points | s / solve | statuses |",
-        "|---|---:|---:|---:|---|---:|---:|---|",
+        "| tree | seconds | peak MiB | solves | complete | points | s / solve | statuses | load (1 min, per run) |",
+        "|---|---:|---:|---:|---|---:|---:|---|---|",
     ]
     for label in ("before", "after"):
         last = runs[label][-1]
         lines.append(
             f"| {label} | {med(label, 'seconds'):.1f} | {med(label, 'peak_mib'):.0f} | {last['solves']} | "
-            f"{last['complete']} | {last['points']} | {per_solve[label]:.3f} | {', '.join(last['statuses'])} |"
+            f"{last['complete']} | {last['points']} | {per_solve[label]:.3f} | {', '.join(last['statuses'])} | "
+            + ", ".join(f"{r['load']:.1f}" for r in runs[label])
+            + " |"
         )
     lines += [
         "",
@@ -129,6 +137,13 @@ def write_report(a: argparse.Namespace, runs: dict[str, list[dict]]) -> list[str
         f"peak memory {med('after', 'peak_mib') / med('before', 'peak_mib'):.2f}.",
         f"The baseline's last run's {len(b['frontier'])} points (complete: {b['complete']}): "
         f"{again} of them are points of this tree's last frontier (same hops, same traffic to the last bit).",
+        "Per run (before, after alternating): "
+        + "; ".join(
+            f"{label} {r['seconds']:.1f} s at load {r['load']:.1f}"
+            for pair in zip(runs["before"], runs["after"], strict=False)
+            for label, r in zip(("before", "after"), pair, strict=True)
+        )
+        + ".",
     ]
     return lines
 

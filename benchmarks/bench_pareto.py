@@ -31,13 +31,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 
-# A child that runs the command and reports its own peak resident memory (KiB on Linux).
+# A child that runs the command and reports its own peak resident memory (KiB on Linux) and
+# CPU seconds (user + system: what the command cost, whatever the load on the shared machine).
 CHILD = (
     "import json, resource, sys, time\n"
     "from milp_topo.cli.main import main\n"
     "code = main(sys.argv[1:])\n"
-    "sys.stderr.write(json.dumps({'code': code,"
-    " 'peak_kib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}) + '\\n')\n"
+    "use = resource.getrusage(resource.RUSAGE_SELF)\n"
+    "sys.stderr.write(json.dumps({'code': code, 'peak_kib': use.ru_maxrss,"
+    " 'cpu': use.ru_utime + use.ru_stime}) + '\\n')\n"
 )
 
 
@@ -58,6 +60,7 @@ def run_once(source: Path, where: Path, args: list[str], timeout: float) -> dict
         "seconds": seconds,
         "load": (load + os.getloadavg()[0]) / 2,
         "peak_mib": report["peak_kib"] / 1024,
+        "cpu": report["cpu"],
         "solves": doc["solves"],
         "complete": doc["complete"],
         "points": len(doc["points"]),
@@ -95,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
                 runs[label].append(run_once(source.resolve(), where, args, timeout=3600))
                 r = runs[label][-1]
                 print(
-                    f"{label}: {r['seconds']:.1f} s, {r['peak_mib']:.0f} MiB, {r['solves']} solves,"
-                    f" load {r['load']:.1f}",
+                    f"{label}: {r['seconds']:.1f} s ({r['cpu']:.1f} s CPU), {r['peak_mib']:.0f} MiB,"
+                    f" {r['solves']} solves, load {r['load']:.1f}",
                     flush=True,
                 )
     lines = write_report(a, runs)
@@ -119,13 +122,14 @@ def write_report(a: argparse.Namespace, runs: dict[str, list[dict]]) -> list[str
         f"Whole command in a fresh process, medians of {a.repeat} runs each, alternating with the baseline",
         f"(`{a.before}`); baseline time limit {a.before_time_limit or 'none'}, this tree's {a.time_limit or 'none'}.",
         "",
-        "| tree | seconds | peak MiB | solves | complete | points | s / solve | statuses | load (1 min, per run) |",
-        "|---|---:|---:|---:|---|---:|---:|---|---|",
+        "| tree | seconds | CPU s | peak MiB | solves | complete | points | s / solve | statuses | load (per run) |",
+        "|---|---:|---:|---:|---:|---|---:|---:|---|---|",
     ]
     for label in ("before", "after"):
         last = runs[label][-1]
         lines.append(
-            f"| {label} | {med(label, 'seconds'):.1f} | {med(label, 'peak_mib'):.0f} | {last['solves']} | "
+            f"| {label} | {med(label, 'seconds'):.1f} | {med(label, 'cpu'):.1f} | {med(label, 'peak_mib'):.0f} | "
+            f"{last['solves']} | "
             f"{last['complete']} | {last['points']} | {per_solve[label]:.3f} | {', '.join(last['statuses'])} | "
             + ", ".join(f"{r['load']:.1f}" for r in runs[label])
             + " |"
@@ -133,6 +137,7 @@ def write_report(a: argparse.Namespace, runs: dict[str, list[dict]]) -> list[str
     lines += [
         "",
         f"Ratio after / before: whole command {med('after', 'seconds') / med('before', 'seconds'):.3f}, "
+        f"CPU {med('after', 'cpu') / med('before', 'cpu'):.3f}, "
         f"seconds per solve {per_solve['after'] / per_solve['before']:.3f}, "
         f"peak memory {med('after', 'peak_mib') / med('before', 'peak_mib'):.2f}.",
         f"The baseline's last run's {len(b['frontier'])} points (complete: {b['complete']}): "

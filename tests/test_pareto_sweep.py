@@ -140,3 +140,33 @@ def test_a_time_limit_stops_the_heuristic_sweep_with_checked_points():
     for p in stopped.points:
         assert p.solution.evaluation.feasible
         assert p.budget is None or p.total_hops <= p.budget
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_greedy_sweep_resumes_its_steps_and_gives_the_per_point_points(seed, monkeypatch):
+    """Larger n, where the greedy runs into the team budget: the sweep's points resume the last budget's steps.
+
+    Every point (tree, traffic to the bit, status, the greedy's work counts) is the
+    one a plain ``solve`` at its budget gives (a fresh greedy, no trace).
+    """
+    from milp_topo.heuristics.paper.greedy_trace import GreedyTrace
+
+    resumed = []
+    real = GreedyTrace.resume
+
+    def counting(self, instance, steps, budget):
+        state = real(self, instance, steps, budget)
+        resumed.append(steps)
+        return state
+
+    monkeypatch.setattr(GreedyTrace, "resume", counting)
+    inst = paper_instance(24 + 6 * seed, seed, 10)
+    frontier = pareto_frontier(inst, method="greedy")
+    monkeypatch.setattr(GreedyTrace, "resume", real)
+    expected = _per_point_sweep(inst, "greedy")
+    assert frontier.complete and len(frontier.points) >= 3
+    assert [(p.total_hops, p.objective) for p in frontier.points] == [(h, o) for h, o, _ in expected]
+    for p, (_, _, sol) in zip(frontier.points, expected, strict=True):
+        assert np.array_equal(p.solution.evaluation.parent, sol.evaluation.parent)
+        assert p.solution.info["greedy"] == sol.info["greedy"]
+    assert len(resumed) == frontier.solves - 1 and any(s > 0 for s in resumed)

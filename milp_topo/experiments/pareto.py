@@ -20,6 +20,14 @@ of the sweep's time.  The point is then ``optimal`` only if that bound meets
 its traffic, else ``feasible`` with its gap.  An exact method's points keep
 their own bounds (the MILP's proof starts from the cascade at its budget).
 
+**What else a point reuses.**  The points share ``Gi``'s distances and one
+dict (``InstanceMemo.sweep``) in which a method may carry work from one budget
+to the next, checked by the method that reads it: the greedy resumes from the
+last budget's steps while they fit the new budget
+(:mod:`milp_topo.heuristics.paper.greedy_trace`, the same tree as a fresh run).
+The sweep runs with one BLAS thread (its products are small; thread start-up
+cost more than they did).
+
 References
 ----------
 .. [1] Navaravong et al., eq. 5 (movement), eq. 6; ``PROBLEM.md`` section 9.

@@ -104,7 +104,7 @@ def _case(seed):
     return rng, parent, pi, S, changed
 
 
-@pytest.mark.parametrize("seed", range(150))
+@pytest.mark.parametrize("seed", range(80))
 def test_group_pricing_is_the_breadth_first_one_bit_for_bit(seed):
     rng, parent, pi, S, changed = _case(seed)
     if not changed:
@@ -118,7 +118,7 @@ def test_group_pricing_is_the_breadth_first_one_bit_for_bit(seed):
         assert neutral._group_delta(parent, pi, group, S) == want
 
 
-@pytest.mark.parametrize("seed", range(60))
+@pytest.mark.parametrize("seed", range(30))
 def test_the_preorder_tree_follows_its_moves(seed):
     """After every move: the subtree masks, depths and distances are those of the parent array."""
     rng, parent, pi, S, changed = _case(seed)

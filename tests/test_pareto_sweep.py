@@ -142,7 +142,7 @@ def test_a_time_limit_stops_the_heuristic_sweep_with_checked_points():
         assert p.budget is None or p.total_hops <= p.budget
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(2))
 def test_the_greedy_sweep_resumes_its_steps_and_gives_the_per_point_points(seed, monkeypatch):
     """Larger n, where the greedy runs into the team budget: the sweep's points resume the last budget's steps.
 

@@ -20,6 +20,14 @@ of the sweep's time.  The point is then ``optimal`` only if that bound meets
 its traffic, else ``feasible`` with its gap.  An exact method's points keep
 their own bounds (the MILP's proof starts from the cascade at its budget).
 
+**What else a point reuses.**  The points share ``Gi``'s distances and one
+dict (``InstanceMemo.sweep``) in which a method may carry work from one budget
+to the next, checked by the method that reads it: the greedy resumes from the
+last budget's steps while they fit the new budget
+(:mod:`milp_topo.heuristics.paper.greedy_trace`, the same tree as a fresh run).
+The sweep runs with one BLAS thread (its products are small; thread start-up
+cost more than they did).
+
 References
 ----------
 .. [1] Navaravong et al., eq. 5 (movement), eq. 6; ``PROBLEM.md`` section 9.
@@ -34,6 +42,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+from threadpoolctl import threadpool_limits
 
 from ..core.bounds.cascade import LowerBound, cheap_bound
 from ..core.contract import progress
@@ -174,20 +184,49 @@ def pareto_frontier(
         raise OptionError("root", "the frontier is computed for one root; give a node id")
     deadline = Deadline.after(check_time_limit(time_limit))
     t0 = time.perf_counter()
-    found: list[ParetoPoint] = []
-    budget = instance.max_total_hops
-    solves = 0
-    complete = True
     # An exact method's proof starts from the cascade at its own budget, and lns reads the
     # cascade during its run (its start and stopping rule): they keep their own bounds.
     reuse = not method_spec(method).exact and method not in _OWN_BOUND
     root_index = resolve_root(instance, root) if reuse else None
+    # One BLAS thread: a sweep makes thousands of small products (n x n at most), where
+    # starting BLAS's threads costs more than the product (on the loaded 2-core machine
+    # move_deltas took 0.29 ms with two threads, 0.07 ms with one); the frontier is the same.
+    with threadpool_limits(limits=1, user_api="blas"):
+        found, solves, complete = _sweep(instance, method, root, options, deadline, reuse, root_index)
+    points = _pareto_optimal(found)
+    return Frontier(
+        method=method,
+        points=tuple(points),
+        solves=solves,
+        seconds=time.perf_counter() - t0,
+        complete=complete,
+        proven=complete and all(p.status == Status.OPTIMAL for p in found),
+    )
+
+
+def _sweep(
+    instance: Instance,
+    method: str,
+    root: Any,
+    options: dict[str, Any],
+    deadline: Deadline,
+    reuse: bool,
+    root_index: int | None,
+) -> tuple[list[ParetoPoint], int, bool]:
+    """The epsilon-constraint loop: the points found, the solves made, and whether it reached its end."""
+    found: list[ParetoPoint] = []
+    budget = instance.max_total_hops
+    solves = 0
+    complete = True
     known: LowerBound | None = None  # the strongest bound proven at a larger budget so far
+    sweep: dict[str, Any] = {}  # what a method carries from one budget to the next (InstanceMemo.sweep)
     while True:
         # each point has fewer hops than the last: budgets budget, ..., 0 are left at most
         k = solves + 1
         progress.reset(note=f"{method} point {k}" + ("" if budget is None else f" of at most {k + budget}"))
         point = instance.with_limits(max_total_hops=budget)
+        point.memo.tree = instance.memo.tree  # the same Gi: one copy of its distances
+        point.memo.sweep = sweep
         if known is not None and not deadline.expired():
             _reuse_bound(point, int(root_index), known)  # O(n^2): before the time left is read
         left = deadline.remaining()  # read once: expired() then remaining() may straddle the deadline
@@ -211,15 +250,7 @@ def pareto_frontier(
         if hops == 0:
             break
         budget = hops - 1
-    points = _pareto_optimal(found)
-    return Frontier(
-        method=method,
-        points=tuple(points),
-        solves=solves,
-        seconds=time.perf_counter() - t0,
-        complete=complete,
-        proven=complete and all(p.status == Status.OPTIMAL for p in found),
-    )
+    return found, solves, complete
 
 
 #: Heuristic methods that read the bound cascade during their run, not only in the final check.

@@ -170,3 +170,32 @@ def test_the_greedy_sweep_resumes_its_steps_and_gives_the_per_point_points(seed,
         assert np.array_equal(p.solution.evaluation.parent, sol.evaluation.parent)
         assert p.solution.info["greedy"] == sol.info["greedy"]
     assert len(resumed) == frontier.solves - 1 and any(s > 0 for s in resumed)
+
+
+def test_a_solve_stopped_without_a_tree_leaves_the_sweep_incomplete(monkeypatch):
+    """A point the time limit stopped before any tree is no proof that no tree exists at that budget."""
+    from milp_topo.core.contract.result import RawResult, Status, Termination
+    from milp_topo.core.contract.solution import finalize
+    from milp_topo.experiments import pareto
+
+    inst = paper_instance(7, 0, 3)
+    real = pareto.solve
+    calls = []
+
+    def stopped_at_the_second_point(point, **kwargs):
+        sol = real(point, **kwargs)
+        calls.append(sol)
+        if len(calls) < 2:
+            return sol
+        # what a time-limited exact solve returns when it found no tree in time
+        raw = RawResult(None, Termination.TIME_LIMIT, reason="the time limit ran out before any tree was found")
+        stopped = finalize(point, raw, method="local", root=point.root_index())
+        assert not stopped.has_tree and stopped.status == Status.INFEASIBLE
+        return stopped
+
+    monkeypatch.setattr(pareto, "solve", stopped_at_the_second_point)
+    front = pareto_frontier(inst, method="local")
+    assert len(calls) == 2 and not front.complete and not front.proven
+    # a proven "no tree" still ends the sweep complete
+    monkeypatch.setattr(pareto, "solve", real)
+    assert pareto_frontier(inst, method="local").complete

@@ -47,7 +47,7 @@ from threadpoolctl import threadpool_limits
 
 from ..core.bounds.cascade import LowerBound, cheap_bound
 from ..core.contract import progress
-from ..core.contract.result import Deadline, Status
+from ..core.contract.result import Deadline, Status, Termination
 from ..core.contract.solution import Solution
 from ..core.instance.instance import Instance
 from ..dispatch import check_time_limit, resolve_root, solve
@@ -242,7 +242,10 @@ def _sweep(
         )
         solves += 1
         if not sol.has_tree:
-            break  # no tree within this team budget (nor, then, any smaller one)
+            # no tree within this team budget (nor, then, any smaller one) only when proven so;
+            # a solve the time limit stopped without a tree leaves the sweep incomplete
+            complete = sol.status == Status.INFEASIBLE and sol.termination == Termination.PROVEN
+            break
         hops = int(sol.total_hops)
         found.append(ParetoPoint(hops, sol.objective, str(sol.status), budget, sol))
         if reuse and math.isfinite(sol.lower_bound) and (known is None or sol.lower_bound > known.value):

@@ -40,6 +40,8 @@ Only with degree limits: without them the model is unchanged.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -48,12 +50,32 @@ from ...core.instance.instance import Instance
 from .presolve import Reductions
 from .rows import Assembly, Key, Rows
 
-__all__ = ["add_degree_rows", "place_start_values"]
+__all__ = ["ROOT_LP_OPTIONS", "add_degree_rows", "has_placement_rows", "place_start_values", "root_lp_options"]
+
+#: HiGHS's options for a model with the placement rows: its root LP by the interior point
+#: method (IPX, ``mip_lp_solver``: the first LP of the root only; the cut rounds and the
+#: nodes re-solve by the dual simplex from the basis it crosses over to).  The rows make
+#: the root LP degenerate for the dual simplex: uniform traffic n = 50, d = 4, h_max 10,
+#: 38.7k rows, the LP alone 16.3 s by the dual simplex (10110 iterations), 7.3-12.3 s by
+#: IPX (38-40 iterations), 0.8 s without the rows, whose LP is 6.3 points of gap weaker
+#: (8.76% against 2.50% below the incumbent); inside HiGHS at a 60 s limit the root bound
+#: arrived at 15.5 s instead of 39.7 s (``models/degree_limits.md`` section 6).
+ROOT_LP_OPTIONS: Mapping[str, Any] = MappingProxyType({"mip_lp_solver": "ipm"})
+
+
+def has_placement_rows(instance: Instance, red: Reductions) -> bool:
+    """Whether :func:`add_degree_rows` adds anything: degree limits and a robot that may move."""
+    return bool(instance.has_degree_limits and red.movable)
+
+
+def root_lp_options(instance: Instance, red: Reductions) -> dict[str, Any]:
+    """:data:`ROOT_LP_OPTIONS` for a model with the placement rows, else none (the model is unchanged)."""
+    return dict(ROOT_LP_OPTIONS) if has_placement_rows(instance, red) else {}
 
 
 def add_degree_rows(asm: Assembly, instance: Instance, red: Reductions) -> None:
     """Add ``place`` and the rows ``place_def``, ``depth_room``, ``depth_branch`` (nothing without degree limits)."""
-    if not instance.has_degree_limits or not red.movable:
+    if not has_placement_rows(instance, red):
         return
     caps = instance.degree_caps()
     movable = red.movable

@@ -17,6 +17,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ from ...core.tolerances import CUTOFF_RTOL, agrees
 from ...core.tree.evaluate import evaluate, traffic
 from ...core.tree.parent_array import root_tree
 from ...errors import SolverBug
+from .degree_rows import root_lp_options
 from .formulations import DEFAULT_FORMULATION, FORMULATIONS
 from .highs import HighsResult
 from .run import MilpRun
@@ -294,8 +296,18 @@ def _build(run: MilpRun) -> RawResult | None:
 
 
 def _highs(run: MilpRun) -> RawResult:
-    """HiGHS on the model, from the incumbent; its outcome as the method's result."""
+    """HiGHS on the model, from the incumbent; its outcome as the method's result.
+
+    With the placement rows of degree limits in the model (the anchor formulation), HiGHS
+    solves its root LP by the interior point method
+    (:data:`~.degree_rows.ROOT_LP_OPTIONS`); the caller's ``options`` come last and win.
+    """
     s = run.settings
+    assert run.red is not None
+    extra = root_lp_options(run.inst, run.red) if s.formulation == "anchor" else {}
+    if extra:
+        s = dataclasses.replace(s, options=MappingProxyType({**extra, **s.options}))
+        run.info["highs_options"] = dict(extra)
     upper = run.upper()
     # The cutoff sits a hair above the incumbent, so the start itself stays admissible.
     cutoff = None if not s.shortcut or not np.isfinite(upper) else upper * (1 + CUTOFF_RTOL)

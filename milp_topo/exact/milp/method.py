@@ -307,7 +307,7 @@ def _highs(run: MilpRun) -> RawResult:
     extra = root_lp_options(run.inst, run.red) if s.formulation == "anchor" else {}
     if extra:
         s = dataclasses.replace(s, options=MappingProxyType({**extra, **s.options}))
-        run.info["highs_options"] = dict(extra)
+        run.info["highs_options"] = {key: s.options[key] for key in extra}  # as applied (the caller's win)
     upper = run.upper()
     # The cutoff sits a hair above the incumbent, so the start itself stays admissible.
     cutoff = None if not s.shortcut or not np.isfinite(upper) else upper * (1 + CUTOFF_RTOL)

@@ -1,21 +1,23 @@
-"""HiGHS's options for a model with the placement rows of degree limits (``exact/milp/degree_rows.py``).
+"""The method's policy with degree limits: HiGHS's root LP and the heuristic start's time.
 
 With degree limits the method hands HiGHS ``mip_lp_solver = "ipm"`` (its root LP by the
-interior point method, ``ROOT_LP_OPTIONS``); without them nothing changes; the caller's
-own ``options`` win; and the answer is the brute force's.
+interior point method, ``exact/milp/degree_rows.py::ROOT_LP_OPTIONS``); without them nothing
+changes; the caller's own ``options`` win; and the answer is the brute force's.  The
+heuristic start may take 0.3 of the time left with degree limits, a tenth without.
 """
 
 from __future__ import annotations
 
 import pytest
 
-from milp_topo.core.contract.result import NEVER
+from milp_topo.core.contract.result import NEVER, Deadline
 from milp_topo.core.tree.evaluate import traffic
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.exact.milp import direct
 from milp_topo.exact.milp.degree_rows import ROOT_LP_OPTIONS, has_placement_rows, root_lp_options
-from milp_topo.exact.milp.method import solve_milp
+from milp_topo.exact.milp.method import DEGREE_START_SHARE, START_SHARE, solve_milp
 from milp_topo.exact.milp.presolve import reduce
+from milp_topo.exact.milp.run import MilpRun
 from milp_topo.generators.paper_instances import paper_instance
 
 LIMITED = [
@@ -74,3 +76,22 @@ def test_only_where_the_rows_are():
     inst = paper_instance(6, 1, 0).with_limits(default_max_degree=3)
     red = reduce(inst, inst.root_index())
     assert not has_placement_rows(inst, red) and root_lp_options(inst, red) == {}
+
+
+@pytest.mark.parametrize("limited", [True, False])
+def test_the_heuristic_start_gets_more_time_with_degree_limits(monkeypatch, limited):
+    """0.3 of the time left with degree limits (the kicks need it at n = 100), a tenth without."""
+    shares: list[float] = []
+    real = MilpRun.start_tree
+
+    def spy(self, share):
+        shares.append(share)
+        return real(self, share)
+
+    monkeypatch.setattr(MilpRun, "start_tree", spy)
+    inst = paper_instance(8, 3, 10)
+    if limited:
+        inst = inst.with_limits(default_max_degree=2)
+    solve_milp(inst, inst.root_index(), deadline=Deadline.after(30.0), gomory_hu_cut=False)
+    assert shares == [DEGREE_START_SHARE if limited else START_SHARE]
+    assert DEGREE_START_SHARE > START_SHARE

@@ -205,8 +205,23 @@ def _start(run: MilpRun) -> RawResult | None:
     """
     # With a team budget that binds the size is judged after the pruning (_team_led).
     run.start_misfit = None if run.red is None or _team_led(run) else run.misfit()
-    run.start_tree(share=0.1 if run.start_misfit is None else 1.0)
+    if run.start_misfit is not None:
+        share = 1.0
+    else:
+        share = DEGREE_START_SHARE if run.inst.has_degree_limits else START_SHARE
+    run.start_tree(share=share)
     return None
+
+
+#: The share of the time left the heuristic start may take when the model will fit.
+START_SHARE = 0.1
+#: The same with degree limits, where the local search's kicks need longer and HiGHS gains
+#: little in the time it loses: at n = 100, d = 4, h_max 10 (uniform / hotspot, a 60 s
+#: limit) the start stopped at 7.823 / 5.336 after 6 s with a tenth, at 7.775 / 5.279
+#: (what local alone reaches) after 18 s with 0.3, and HiGHS did not finish its root LP
+#: in the rest either way; where the search ends sooner (n <= 50: 2-5 s) nothing changes
+#: (``models/degree_limits.md`` section 6).
+DEGREE_START_SHARE = 0.3
 
 
 def _bound(run: MilpRun) -> RawResult | None:

@@ -17,6 +17,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ from ...core.tolerances import CUTOFF_RTOL, agrees
 from ...core.tree.evaluate import evaluate, traffic
 from ...core.tree.parent_array import root_tree
 from ...errors import SolverBug
+from .degree_rows import root_lp_options
 from .formulations import DEFAULT_FORMULATION, FORMULATIONS
 from .highs import HighsResult
 from .run import MilpRun
@@ -203,8 +205,23 @@ def _start(run: MilpRun) -> RawResult | None:
     """
     # With a team budget that binds the size is judged after the pruning (_team_led).
     run.start_misfit = None if run.red is None or _team_led(run) else run.misfit()
-    run.start_tree(share=0.1 if run.start_misfit is None else 1.0)
+    if run.start_misfit is not None:
+        share = 1.0
+    else:
+        share = DEGREE_START_SHARE if run.inst.has_degree_limits else START_SHARE
+    run.start_tree(share=share)
     return None
+
+
+#: The share of the time left the heuristic start may take when the model will fit.
+START_SHARE = 0.1
+#: The same with degree limits, where the local search's kicks need longer and HiGHS gains
+#: little in the time it loses: at n = 100, d = 4, h_max 10 (uniform / hotspot, a 60 s
+#: limit) the start stopped at 7.823 / 5.336 after 6 s with a tenth, at 7.775 / 5.279
+#: (what local alone reaches) after 18 s with 0.3, and HiGHS did not finish its root LP
+#: in the rest either way; where the search ends sooner (n <= 50: 2-5 s) nothing changes
+#: (``models/degree_limits.md`` section 6).
+DEGREE_START_SHARE = 0.3
 
 
 def _bound(run: MilpRun) -> RawResult | None:
@@ -294,8 +311,18 @@ def _build(run: MilpRun) -> RawResult | None:
 
 
 def _highs(run: MilpRun) -> RawResult:
-    """HiGHS on the model, from the incumbent; its outcome as the method's result."""
+    """HiGHS on the model, from the incumbent; its outcome as the method's result.
+
+    With the placement rows of degree limits in the model (the anchor formulation), HiGHS
+    solves its root LP by the interior point method
+    (:data:`~.degree_rows.ROOT_LP_OPTIONS`); the caller's ``options`` come last and win.
+    """
     s = run.settings
+    assert run.red is not None
+    extra = root_lp_options(run.inst, run.red) if s.formulation == "anchor" else {}
+    if extra:
+        s = dataclasses.replace(s, options=MappingProxyType({**extra, **s.options}))
+        run.info["highs_options"] = {key: s.options[key] for key in extra}  # as applied (the caller's win)
     upper = run.upper()
     # The cutoff sits a hair above the incumbent, so the start itself stays admissible.
     cutoff = None if not s.shortcut or not np.isfinite(upper) else upper * (1 + CUTOFF_RTOL)

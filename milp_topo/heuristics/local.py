@@ -47,6 +47,8 @@ from ..core.tree.parent_array import root_tree
 from ..core.tree.state import TreeState
 from .degree_moves import best_freeing_move
 from .kicks import kicked_search
+from .local_matrices import PassMatrices, pass_matrices
+from .local_steps import feasible_among, moved_state
 from .paper.greedy import greedy_tree
 from .repair import feasible_or_repaired, repair
 from .swaps import best_matrix_swap, best_sampled_swap
@@ -154,7 +156,7 @@ def local_search(
             continue
         # hub moves before swaps: one pass is a few products, a swap pass up to max_swap_pairs full
         # evaluations (20 s at n = 1000)
-        moved_hub = _best_hub_move(state, deadline) if hubs else None
+        moved_hub = _best_hub_move(state, deadline, mats) if hubs else None
         if moved_hub is not None:
             state = moved_hub
             n_hubs += 1
@@ -218,10 +220,12 @@ def _root_of(parent: np.ndarray) -> int:
     return int(roots[0]) if len(roots) else 0
 
 
-MATRIX_MAX_N = 3000  # up to this many nodes a pass computes every node's move deltas at once (3 n x n arrays)
+# up to this many nodes a pass computes every node's move deltas at once (local_matrices: O(n^2) time, five
+# n x n float arrays, 1 GB at n = 5000; 3000 when they were O(n^3) products)
+MATRIX_MAX_N = 8000
 
 
-def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState, int, bool, tuple | None]:
+def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState, int, bool, PassMatrices | None]:
     """One pass over the nodes, applying each node's best improving feasible subtree move at once.
 
     Returns (the tree after the pass, the moves made, whether the deadline cut it
@@ -229,7 +233,8 @@ def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState
     :meth:`~milp_topo.core.tree.state.TreeState.move_delta_matrix` for the swaps).
 
     Up to :data:`MATRIX_MAX_N` nodes the pass starts from every node's deltas at once
-    (three ``O(n^3)`` BLAS products) and visits only the nodes with an improving move
+    (:func:`~milp_topo.heuristics.local_matrices.pass_matrices`, ``O(n^2)``; three
+    ``O(n^3)`` BLAS products before, 5 s of each pass at n = 2000) and visits only the nodes with an improving move
     there, best first; after a move a node's deltas are computed again on the new
     tree (two ``O(n^2)`` products).  A node that the pass's moves make improving waits
     for the next pass, so the search stops only after a pass that found nothing on an
@@ -242,7 +247,7 @@ def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState
     n = len(state.parent)
     if n <= MATRIX_MAX_N:
         try:
-            mats = state.move_delta_matrix(check=lambda: _check(deadline))
+            mats = pass_matrices(state, check=lambda: _check(deadline))
         except TimeUp:
             return state, 0, True, None
         delta_all = mats[0]
@@ -258,9 +263,7 @@ def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState
         delta = mats[0][v] if (mats is not None and moves == 0) else state.move_deltas(v)
         u = _best_feasible_move(state, v, delta)
         if u is not None:
-            parent = state.parent.copy()
-            parent[v] = u
-            state = TreeState(state.instance, parent, initial_parent=state.initial_parent)
+            state = moved_state(state, v, u)  # the edges off the move's path carried over
             moves += 1
     return state, moves, False, (mats if moves == 0 else None)
 
@@ -270,7 +273,7 @@ def _best_feasible_move(state: TreeState, v: int, delta: np.ndarray) -> int | No
     improving = np.flatnonzero(delta < -SEARCH_RTOL * state.cost)
     if len(improving) == 0:
         return None
-    improving = improving[state.move_feasible_mask(v)[improving]]
+    improving = improving[feasible_among(state, v, improving)]  # the limits of these moves only
     if len(improving) == 0:
         return None
     return int(improving[np.argmin(delta[improving])])
@@ -285,7 +288,7 @@ HUB_TARGETS = 16  # per hub, besides its parent and children: the new hubs for w
 HUB_CHECKS = 20  # improving hub moves checked against the limits per pass, best first
 
 
-def _best_hub_move(state: TreeState, deadline: Deadline) -> TreeState | None:
+def _best_hub_move(state: TreeState, deadline: Deadline, mats: PassMatrices | None = None) -> TreeState | None:
     """The tree after the best improving feasible hub move; None if there is none.
 
     A hub move hangs several children ``S`` of one node ``x`` below one other
@@ -308,7 +311,9 @@ def _best_hub_move(state: TreeState, deadline: Deadline) -> TreeState | None:
     ``S`` and ``y`` are chosen.
     Candidates are checked against the limits (budgets, ``y``'s degree, the
     team total) by a full :class:`TreeState`, best first.  A pass costs three
-    ``O(n^2 k)`` products per node with ``k >= 3`` children.
+    ``O(n^2 k)`` products per node with ``k >= 3`` children, or, given the pass's
+    matrices ``mats`` of ``state`` (:func:`~milp_topo.heuristics.local_matrices.pass_matrices`),
+    ``O(n k)`` read from them.
     """
     children = state.children
     hubs = [x for x in range(len(state.parent)) if len(children[x]) >= 3]
@@ -317,7 +322,7 @@ def _best_hub_move(state: TreeState, deadline: Deadline) -> TreeState | None:
     for x in hubs:
         if deadline.expired():
             break
-        found += [(gain, x, y, moved) for gain, y, moved in _hub_candidates(state, x) if gain > tol]
+        found += [(gain, x, y, moved) for gain, y, moved in _hub_candidates(state, x, mats) if gain > tol]
     found.sort(key=lambda t: (-t[0], t[1], t[2]))
     for _, _, y, moved in found[:HUB_CHECKS]:
         after = _feasible_hub_move(state, y, list(moved))
@@ -326,7 +331,9 @@ def _best_hub_move(state: TreeState, deadline: Deadline) -> TreeState | None:
     return None
 
 
-def _hub_candidates(state: TreeState, x: int) -> list[tuple[float, int, tuple[int, ...]]]:
+def _hub_candidates(
+    state: TreeState, x: int, mats: PassMatrices | None = None
+) -> list[tuple[float, int, tuple[int, ...]]]:
     """Hub moves of ``x``'s children, as ``(gain, y, S)`` (limits not checked).
 
     Targets ``y``: ``x``'s parent and children, and the :data:`HUB_TARGETS` nodes
@@ -334,15 +341,21 @@ def _hub_candidates(state: TreeState, x: int) -> list[tuple[float, int, tuple[in
     largest ``gain`` (:func:`_best_hub_move`; exact, :func:`_best_subset`) among
     the children that may hang below ``y``: not ``y``'s ancestor-or-self, and
     within their budgets there (a child's movements below ``y`` do not depend on
-    which siblings move with it).
+    which siblings move with it).  ``mats`` (the pass's matrices of ``state``, optional)
+    give ``F(subtree of w, C_c) = A[w, c]`` and its sums over ancestors ``q[c, v]``
+    without the products.
     """
-    zf = state.zf
     kids = np.array(state.children[x], dtype=np.int64)
     if len(kids) < 3:
         return []
     z, depth = state.z, state.depth
-    flows_to = zf @ (state.instance.sym_flows @ zf[kids].T)  # [w, c]: F(subtree of w, C_c)
-    above = zf.T @ flows_to  # [v, c]: the sum of flows_to over v's ancestors-or-self
+    if mats is not None:
+        flows_to = mats[1][:, kids]  # [w, c]: F(subtree of w, C_c)
+        above = mats.q[kids].T  # [v, c]: the sum of flows_to over v's ancestors-or-self
+    else:
+        zf = state.zf
+        flows_to = zf @ (state.instance.sym_flows @ zf[kids].T)
+        above = zf.T @ flows_to
     f = flows_to[kids]  # [c', c]: F(C_c', C_c); on the diagonal the flows inside C_c (both orders)
     inner = np.diag(f).copy()
     between = f - np.diag(inner)

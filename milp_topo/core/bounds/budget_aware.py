@@ -13,7 +13,7 @@ import numpy as np
 from ..contract.result import NEVER, Deadline, TimeUp
 from ..instance.instance import Instance
 from ..tolerances import MAX_FLOW_RTOL
-from ..tree.parent_array import ancestor_matrix
+from ..tree.parent_array import ancestor_matrix, bfs_order
 from .gomory_hu import DEFAULT_BACKEND, CutTreeBound
 from .min_cut import FlowNetwork
 from .nonmoving import forced_nonmoving
@@ -90,6 +90,13 @@ def budget_aware_bound(
     if not exact:
         raise TimeUp
     return value
+
+
+def _sparse_rows(mask: np.ndarray):
+    """A boolean ``k x n`` mask as a sparse float matrix (``scipy.sparse``, loaded only here)."""
+    import scipy.sparse as sp
+
+    return sp.csr_matrix(mask, dtype=np.float64)
 
 
 def partial_budget_aware_bound(
@@ -192,18 +199,26 @@ class BudgetAwareBound:
         self.complete = True
         # Per block of fixed edges: (start, inside as float, B_v as float, free nodes per edge)
         self.blocks: list[tuple[int, np.ndarray, np.ndarray, list[np.ndarray]]] = []
+        self._sparse: list[tuple] = []  # per block: A_v and the free nodes as sparse rows, for terms()
         try:
             # cand[j, a]: a is a possible anchor of movable[j] (C(u) above)
-            cand_t = (~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])).T.astype(np.float32)
+            cand_t = (~zi[movable] & (dist[movable] <= (h[movable] + 1)[:, None])).T.astype(np.float32, order="C")
             size = cand_t.sum(axis=0)
-            # In blocks: the products below cost |block| n^2 each, and the deadline is
-            # checked between blocks (at n = 5000 all at once took 7 s unchecked).
+            # hits[v, j] = |C(movable[j]) below v| for every v: the rows of cand_t summed over
+            # each Gi subtree, n row additions in reverse breadth-first order (exact: integers
+            # < 2^24).  It was the product zi[fixed] @ cand_t, O(n^3): 1.4 s at n = 2000.
+            hits_all = cand_t
+            for x in reversed(bfs_order(pi)):
+                if pi[x] >= 0:
+                    hits_all[pi[x]] += hits_all[x]
+            # In blocks, the deadline checked between them (at n = 5000 all at once took 7 s
+            # unchecked when each block was a product).
             block = max(1, _BLOCK_ENTRIES // (n * n)) if n else 1
             for start in range(0, len(fixed), block):
                 deadline.check()
                 rows = fixed[start : start + block]
                 below = zi[rows]  # below[i, x]: x is in v = rows[i]'s Gi subtree
-                hits = below.astype(np.float32) @ cand_t  # |C(u) below v|, exact < 2^24
+                hits = hits_all[rows]  # |C(u) below v|
                 inside = below.copy()
                 outside = ~below
                 inside[:, movable] = hits == size[None, :]
@@ -212,12 +227,29 @@ class BudgetAwareBound:
                 self.blocks.append(
                     (start, inside.astype(float), outside.astype(float), [np.flatnonzero(f) for f in free])
                 )
+                self._sparse.append((_sparse_rows(inside), _sparse_rows(free)))
         except TimeUp:
             self.complete = False  # the fixed edges not reached count 0
 
     def terms(self, S: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
-        """``(S, [(S(A_v, x), S(B_v, x)) per block], contracted capacities)``: what :meth:`without` updates."""
-        sums = [(inside @ S, b @ S) for _, inside, b, _ in self.blocks]
+        """``(S, [(S(A_v, x), S(B_v, x)) per block], contracted capacities)``: what :meth:`without` updates.
+
+        ``A_v`` is small (4% of the entries at uniform n = 2000, h_max 10) and so are the
+        free nodes (0.8%), so ``S(A_v, x)`` is a sparse product and ``S(B_v, x) = S(V, x) -
+        S(A_v, x) - S(free_v, x)`` (the three sets partition ``V``), clipped at 0: two
+        dense ``|fixed| x n x n`` products before, 1.7 s of every bound at n = 2000
+        (``O(n^3)``).  The subtraction rounds relative to ``S(V, x)`` (``~1e-16``), as
+        :meth:`without`'s updates do; a sum that rounds below its true value only lowers
+        the bound.
+        """
+        col = S.sum(axis=0)
+        sums = []
+        for inside, free in self._sparse:
+            a_s = np.asarray(inside @ S)
+            b_s = col[None, :] - a_s
+            b_s -= np.asarray(free @ S)
+            np.maximum(b_s, 0.0, out=b_s)
+            sums.append((a_s, b_s))
         return S, sums, self._contracted(S)
 
     def value(self, S: np.ndarray, *, deadline: Deadline = NEVER) -> tuple[float, bool]:

@@ -35,7 +35,7 @@ from .highs import HighsResult
 from .run import MilpRun
 from .settings import MilpSettings
 
-__all__ = ["solve_milp", "STAGES", "PolicyStage", "stages"]
+__all__ = ["solve_milp", "STAGES", "PolicyStage", "stages", "presolve_seconds"]
 
 
 def solve_milp(
@@ -190,7 +190,16 @@ def _gomory_hu(run: MilpRun) -> RawResult | None:
 
 
 def _presolve(run: MilpRun) -> RawResult | None:
-    """The budget reductions (``presolve.reduce``); they may prove the answer (no tree, only the initial one)."""
+    """The budget reductions (``presolve.reduce``); they may prove the answer (no tree, only the initial one).
+
+    Put after the start and the bound (:func:`stages`) because it would not fit, it is
+    not begun when its estimate exceeds the time left: the best tree so far, with its
+    bound, stopped by the time limit (no model of that size would fit either).
+    """
+    deferred = run.info.get("presolve_deferred")
+    left = run.deadline.remaining()
+    if deferred and left is not None and presolve_seconds(run.inst.n) > left:
+        return run.stopped("presolve", why="no time left for the presolve")
     return run.presolved()
 
 
@@ -201,6 +210,9 @@ def _start(run: MilpRun) -> RawResult | None:
     (measured: n = 1000 with 20 s, a tenth of the time cut the greedy short and the
     method returned a tree 13% worse than the greedy's).
     """
+    if run.info.get("presolve_deferred"):  # no size estimate: the start shares the time with the bound
+        run.start_tree(share=DEFERRED_START_SHARE)
+        return None
     # With a team budget that binds the size is judged after the pruning (_team_led).
     run.start_misfit = None if run.red is None or _team_led(run) else run.misfit()
     run.start_tree(share=0.1 if run.start_misfit is None else 1.0)
@@ -330,7 +342,11 @@ def _gomory_hu_first(run: MilpRun) -> bool:
 STAGES: tuple[PolicyStage, ...] = (
     PolicyStage("gomory_hu", _gomory_hu, applies=_gomory_hu_first),
     PolicyStage("presolve", _presolve),
-    PolicyStage("start", _start, stop_when_late=lambda run: run.start_misfit is None),
+    PolicyStage(
+        "start",
+        _start,
+        stop_when_late=lambda run: run.start_misfit is None and not run.info.get("presolve_deferred"),
+    ),
     PolicyStage("bound", _bound, applies=lambda run: run.settings.shortcut),
     PolicyStage("estimate", _estimate, applies=lambda run: not _team_led(run)),
     PolicyStage(
@@ -346,16 +362,39 @@ STAGES: tuple[PolicyStage, ...] = (
 )
 
 
-def stages(settings: MilpSettings, deadline: Deadline) -> tuple[PolicyStage, ...]:
+#: Seconds of the presolve per ``n^3`` (``presolve.reduce``, CPU time on the shared 2-core
+#: machine, uniform h_max 10: 1.8 s at n = 1000, 9.3 s at n = 2000; fitted at n = 2000, so
+#: above the n = 1000 figure; at n = 5000 the presolve ran the whole 120 s limit).
+PRESOLVE_SECONDS_PER_N3 = 1.2e-9
+
+#: Under a time limit the presolve runs before the start only if its estimate is at most
+#: this share of the time left.
+PRESOLVE_FIRST_SHARE = 0.25
+
+#: The start's share (of the time left, for each of its two stages) when the presolve is
+#: put after it: the bound cascade (anytime) gets the rest.
+DEFERRED_START_SHARE = 0.6
+
+
+def presolve_seconds(n: int) -> float:
+    """The presolve's estimated seconds at ``n`` nodes (:data:`PRESOLVE_SECONDS_PER_N3`)."""
+    return PRESOLVE_SECONDS_PER_N3 * float(n) ** 3
+
+
+def stages(settings: MilpSettings, deadline: Deadline, n: int = 0) -> tuple[PolicyStage, ...]:
     """:data:`STAGES` in the order they run.
 
     With a time limit (or the MILP alone) as listed: the presolve's size estimate
     decides how much of the time the heuristic start may take, so it comes before the
-    start.  Without one the bound comes before the presolve, whose sets only the model
-    needs (measured: 0.07-0.13 s at n = 200-300, where the whole command takes 1-3 s
-    when the bound proves the tree).
+    start, unless its own estimate (:func:`presolve_seconds` of ``n``) exceeds
+    :data:`PRESOLVE_FIRST_SHARE` of the time left (n = 5000, 120 s: the presolve took it
+    all and the answer was the initial tree).  Without a limit, and then, the bound comes
+    before the presolve, whose sets only the model needs (measured: 0.07-0.13 s at n =
+    200-300, where the whole command takes 1-3 s when the bound proves the tree).
     """
-    if deadline.limited or not settings.shortcut:
+    left = deadline.remaining()
+    cheap = left is None or presolve_seconds(n) <= PRESOLVE_FIRST_SHARE * left
+    if not settings.shortcut or (deadline.limited and cheap):
         return STAGES
     by_name = {stage.name: stage for stage in STAGES}
     order = ("gomory_hu", "start", "bound", "presolve", "estimate", "gomory_hu_row", "prune", "build", "highs")
@@ -364,7 +403,10 @@ def stages(settings: MilpSettings, deadline: Deadline) -> tuple[PolicyStage, ...
 
 def _run_stages(run: MilpRun) -> RawResult:
     """Run the stages in order until one gives the result; a deadline passed stops at the stage's end."""
-    for stage in stages(run.settings, run.deadline):
+    order = stages(run.settings, run.deadline, run.inst.n)
+    if run.deadline.limited and order is not STAGES:  # the presolve would not fit first
+        run.info["presolve_deferred"] = f"estimated {presolve_seconds(run.inst.n):.0f} s, after the start and the bound"
+    for stage in order:
         if not stage.applies(run):
             continue
         progress.update(stage.name.replace("_", "-"))

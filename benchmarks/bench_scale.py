@@ -36,10 +36,15 @@ from milp_topo.generators.patterns import make_instance  # noqa: E402
 
 
 def _stages(run: dict) -> str:
-    """The stage seconds of a run's JSON (the milp policy's ``stage_seconds``), largest first."""
+    """The stage seconds of a run's JSON (the milp policy's ``stage_seconds``, or local's start and search),
+    largest first, then the final check's."""
     js = run.get("json") or {}
-    stages = js.get("stage_seconds") or {}
+    stages = dict(js.get("stage_seconds") or {})
+    if not stages and js.get("method_seconds") is not None:
+        stages["method"] = js["method_seconds"]
     parts = [f"{k} {v:.1f}" for k, v in sorted(stages.items(), key=lambda kv: -kv[1]) if v >= 0.05]
+    if js.get("final_check_seconds") is not None:
+        parts.append(f"final check {js['final_check_seconds']:.1f}")
     return ", ".join(parts) or "-"
 
 
@@ -51,6 +56,20 @@ def _status(run: dict) -> str:
     return js.get("status", "?") + ("" if not gap else f" (gap {100 * gap:.2f}%)")
 
 
+def _load() -> str:
+    """The 1-minute load average (``/proc/loadavg``), as ``uptime`` prints it first."""
+    try:
+        return Path("/proc/loadavg").read_text().split()[0]
+    except OSError:
+        return "?"
+
+
+def _ratio(a: dict | None, b: dict | None) -> str:
+    if not a or not b or "json" not in a or "json" not in b:
+        return "-"
+    return f"{a['wall'] / b['wall']:.2f}"
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--patterns", nargs="+", default=["uniform", "hotspot", "teams"])
@@ -59,7 +78,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--npy-from", type=int, default=2000, help="write the flows as a .npy side file from this n up")
     p.add_argument("--time-limit", type=float, default=None, help="--time-limit of every run (default: none)")
+    p.add_argument(
+        "--limit-from", type=int, default=None, help="pass --time-limit only from this n up (default: every n)"
+    )
     p.add_argument("--baseline", default="4ef87df", help="the revision 'before' runs")
+    p.add_argument("--baseline-tree", type=Path, help="an unpacked copy of the baseline to run instead of git archive")
     p.add_argument("--no-baseline", action="store_true", help="skip the 'before' column")
     p.add_argument("--baseline-limit", type=float, default=900.0, help="kill a 'before' run after this many seconds")
     p.add_argument("--baseline-local", action="store_true", help="also run --method local on the baseline")
@@ -68,46 +91,68 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     work = Path(tempfile.mkdtemp(prefix="bench_scale_"))
-    base = None if args.no_baseline else _baseline_tree(args.baseline, work / "baseline")
-    limit = [] if args.time_limit is None else ["--time-limit", str(args.time_limit)]
+    if args.no_baseline:
+        base = None
+    elif args.baseline_tree is not None:
+        base = args.baseline_tree
+    else:
+        base = _baseline_tree(args.baseline, work / "baseline")
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     lines = [
         "# bench_scale: the default command beside local at scale (issue 25)",
         "",
         f"`python benchmarks/bench_scale.py {' '.join(argv if argv is not None else sys.argv[1:])}`; "
-        f"before = `{args.baseline}`" + ("" if base else " (not run)") + f"; h_max {args.hmax}, seed {args.seed};"
-        f" one fresh process per run, the columns alternately, medians of {args.repeats}; "
-        f"started {time.strftime('%Y-%m-%d %H:%M')} (`uptime`: {load}).",
+        f"before = `{args.baseline_tree or args.baseline}`" + ("" if base else " (not run)") + f"; h_max {args.hmax}, "
+        f"seed {args.seed}; one fresh process per run, the columns alternately, medians of {args.repeats}; "
+        f"started {time.strftime('%Y-%m-%d %H:%M')} (`uptime`: {load}).  Whole-command wall time; "
+        "`load` is the 1-minute load average just before the run.",
         "",
-        "| pattern | n | before | now | local before | local | now / local | now: status | now: stages (s) "
-        "| peak MB now / local |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| pattern | n | command | code | wall | status | stages (s) | peak MB | load |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    ratios = [
+        "",
+        "| pattern | n | default now / before | local now / before | now: default / local |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for n in args.sizes:
         for pattern in args.patterns:
             inst = make_instance(pattern, n, seed=args.seed, hmax=args.hmax)
             path = work / f"{pattern}-n{n}.json"
             inst.to_json(path, flows_as="npy" if n >= args.npy_from else "list")
-            nows, locals_, befores, local_befores = [], [], [], []
+            use_limit = args.time_limit is not None and (args.limit_from is None or n >= args.limit_from)
+            limit = ["--time-limit", str(args.time_limit)] if use_limit else []
+            columns = [("default", "now", ROOT, [])]
+            if base:
+                columns.append(("default", "before", base, []))
+            columns.append(("local", "now", ROOT, ["--method", "local"]))
+            if base and args.baseline_local:
+                columns.append(("local", "before", base, ["--method", "local"]))
+            runs: dict[tuple[str, str], list[tuple[dict, str]]] = {}
             for _ in range(args.repeats):
-                nows.append(_run(ROOT, ["solve", str(path), "--json", *limit]))
-                locals_.append(_run(ROOT, ["solve", str(path), "--json", "--method", "local", *limit]))
-                if base:
-                    befores.append(_run(base, ["solve", str(path), "--json", *limit], kill_after=args.baseline_limit))
-                if base and args.baseline_local:
-                    local_args = ["solve", str(path), "--json", "--method", "local", *limit]
-                    local_befores.append(_run(base, local_args, kill_after=args.baseline_limit))
-            now, local = _median_run(nows), _median_run(locals_)
-            before = _median_run(befores) if befores else None
-            local_before = _median_run(local_befores) if local_befores else None
-            ratio = f"{now['wall'] / local['wall']:.2f}" if "json" in now and "json" in local else "-"
-            lines.append(
-                f"| {pattern} | {n} | {_cell(before) if before else '-'} | {_cell(now)} "
-                f"| {_cell(local_before) if local_before else '-'} | {_cell(local)} | {ratio} "
-                f"| {_status(now)} | {_stages(now)} | {now['peak_mb']:.0f} / {local['peak_mb']:.0f} |"
+                for command, code, tree, extra in columns:
+                    before_load = _load()
+                    kill = args.baseline_limit if code == "before" else None
+                    run = _run(tree, ["solve", str(path), "--json", *extra, *limit], kill_after=kill)
+                    runs.setdefault((command, code), []).append((run, before_load))
+            best: dict[tuple[str, str], dict] = {}
+            for (command, code), got in runs.items():
+                run = _median_run([r for r, _ in got])
+                at = next(lo for r, lo in got if r is run)
+                best[(command, code)] = run
+                peak = f"{run['peak_mb']:.0f}" if "peak_mb" in run else "-"
+                lines.append(
+                    f"| {pattern} | {n} | {command}{' ' + ' '.join(limit) if limit else ''} | {code} | {_cell(run)} "
+                    f"| {_status(run)} | {_stages(run)} | {peak} | {at} |"
+                )
+                print(lines[-1], flush=True)
+            ratios.append(
+                f"| {pattern} | {n} | {_ratio(best.get(('default', 'now')), best.get(('default', 'before')))} "
+                f"| {_ratio(best.get(('local', 'now')), best.get(('local', 'before')))} "
+                f"| {_ratio(best.get(('default', 'now')), best.get(('local', 'now')))} |"
             )
-            print(lines[-1], flush=True)
-    args.out.write_text("\n".join(lines) + "\n")
+            print(ratios[-1], flush=True)
+            args.out.write_text("\n".join(lines + ratios) + "\n")  # after every cell: a stopped run keeps its rows
     print(f"written {args.out}")
     return 0
 

@@ -87,8 +87,13 @@ def test_pass_matrices_equal_the_products(seed):
         assert (new[2] == old[2]).all()  # the common-ancestor depths are small integers: exact
 
 
+@pytest.mark.parametrize("distinct_anchors", [False, True])
 @pytest.mark.parametrize("seed", range(40))
-def test_feasible_among_equals_the_full_mask(seed):
+def test_feasible_among_equals_the_full_mask(seed, distinct_anchors, monkeypatch):
+    from milp_topo.heuristics import local_steps
+
+    if distinct_anchors:  # the branch large subtrees take, on every call
+        monkeypatch.setattr(local_steps, "_GATHER_ENTRIES", 0)
     rng, inst, root = _case(seed)
     parent = inst.initial_parent(root)
     if inst.has_limits:

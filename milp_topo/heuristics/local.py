@@ -46,6 +46,7 @@ from ..core.tree.evaluate import as_parent
 from ..core.tree.parent_array import root_tree
 from ..core.tree.state import TreeState
 from .degree_moves import best_freeing_move
+from .final_check import before_final_check
 from .kicks import kicked_search
 from .local_matrices import PassMatrices, pass_matrices
 from .local_steps import feasible_among, moved_state
@@ -54,7 +55,14 @@ from .repair import feasible_or_repaired, repair
 from .swaps import best_matrix_swap, best_sampled_swap
 from .team_moves import best_team_exchange
 
-__all__ = ["LocalResult", "NoFeasibleStart", "local_search", "repair", "best_start", "solve_local"]
+__all__ = [
+    "LocalResult",
+    "NoFeasibleStart",
+    "local_search",
+    "repair",
+    "best_start",
+    "solve_local",
+]
 
 
 class NoFeasibleStart(ValueError):
@@ -273,10 +281,19 @@ def _best_feasible_move(state: TreeState, v: int, delta: np.ndarray) -> int | No
     improving = np.flatnonzero(delta < -SEARCH_RTOL * state.cost)
     if len(improving) == 0:
         return None
-    improving = improving[feasible_among(state, v, improving)]  # the limits of these moves only
-    if len(improving) == 0:
-        return None
-    return int(improving[np.argmin(delta[improving])])
+    # Best first (stable: ties by index, as argmin over the feasible ones took them): the first
+    # feasible is the answer, so a first few are checked alone before the rest (n = 5000: 1800
+    # checks of every improving parent took 13 s of a 120 s limit).
+    ranked = improving[np.argsort(delta[improving], kind="stable")]
+    for chunk in (ranked[:FIRST_CHECKS], ranked[FIRST_CHECKS:]):
+        if len(chunk):
+            ok = feasible_among(state, v, chunk)  # the limits of these moves only
+            if ok.any():
+                return int(chunk[np.argmax(ok)])
+    return None
+
+
+FIRST_CHECKS = 32  # improving parents of a node checked against the limits before the rest
 
 
 def _check(deadline: Deadline) -> None:
@@ -540,6 +557,7 @@ def solve_local(
 
     (The heuristic proves nothing; the budget-aware bound meets its cost.)
     """
+    deadline = before_final_check(deadline, instance.n)
     try:
         start, name, costs = best_start(instance, root, deadline=deadline.share(0.5))
     except NoFeasibleStart as exc:

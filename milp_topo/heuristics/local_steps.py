@@ -26,6 +26,9 @@ from ..core.tree.state import TreeState
 __all__ = ["feasible_among", "moved_state"]
 
 
+_GATHER_ENTRIES = 1 << 16  # above this many (subtree node, candidate) pairs the anchors are made distinct first
+
+
 def feasible_among(state: TreeState, v: int, cands: np.ndarray) -> np.ndarray:
     """``state.move_feasible_mask(v)[cands]``, computed for ``cands`` alone.
 
@@ -52,13 +55,17 @@ def feasible_among(state: TreeState, v: int, cands: np.ndarray) -> np.ndarray:
     anchor_u = np.where(stays, cands, state.anchor[cands])
     lev_u = np.where(stays, 0, state.depth[cands] - state.depth[anchor_u])
     rd = state.depth[x_nodes] - state.depth[v]
-    # [b, candidate]: a column per candidate, not per distinct anchor: |X| k never exceeds the full mask's |X| n,
-    # and np.unique cost more than the repeats at n = 2000 (most visited nodes are leaves)
-    dist = inst.gi_distances[np.ix_(x_nodes, anchor_u)]
+    # [b, anchor]: a column per candidate for a small subtree (np.unique cost more than the repeats
+    # at n = 2000, where most visited nodes are leaves), per distinct anchor for a large one
+    if len(x_nodes) * len(cands) > _GATHER_ENTRIES:
+        anchors, which = np.unique(anchor_u, return_inverse=True)
+    else:
+        anchors, which = anchor_u, slice(None)
+    dist = inst.gi_distances[np.ix_(x_nodes, anchors)]
     lim = (inst._budget_caps[x_nodes] + 1 - rd)[:, None] - dist  # unlimited budgets are 2n: never binding
-    ok = lev_u <= lim.min(axis=0)
+    ok = lev_u <= lim.min(axis=0)[which]
     if inst.max_total_hops is not None:
-        moved = dist.sum(axis=0) + len(x_nodes) * (lev_u - 1) + int(rd.sum())
+        moved = dist.sum(axis=0)[which] + len(x_nodes) * (lev_u - 1) + int(rd.sum())
         ok &= state.total_hops - int(state.movement[x_nodes].sum()) + moved <= inst.max_total_hops
     if inst.has_degree_limits:
         room = state.degree[cands] + 1 <= inst.degree_caps()[cands]

@@ -138,7 +138,9 @@ def solve_milp(
         fewest_hops=fewest_hops,
         start=start,
     )
-    run = MilpRun(instance, root, deadline, settings)
+    from ...heuristics.final_check import before_final_check
+
+    run = MilpRun(instance, root, before_final_check(deadline, instance.n), settings)
     run.check_start()
     raw = _run_stages(run)
     if settings.fewest_hops:

@@ -84,7 +84,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline", default="4ef87df", help="the revision 'before' runs")
     p.add_argument("--baseline-tree", type=Path, help="an unpacked copy of the baseline to run instead of git archive")
     p.add_argument("--no-baseline", action="store_true", help="skip the 'before' column")
-    p.add_argument("--baseline-limit", type=float, default=900.0, help="kill a 'before' run after this many seconds")
     p.add_argument("--baseline-local", action="store_true", help="also run --method local on the baseline")
     p.add_argument("--repeats", type=int, default=1, help="runs of each column per cell; the median is shown")
     p.add_argument("--out", type=Path, default=RESULTS / "bench_scale.md")
@@ -132,8 +131,9 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(args.repeats):
                 for command, code, tree, extra in columns:
                     before_load = _load()
-                    kill = args.baseline_limit if code == "before" else None
-                    run = _run(tree, ["solve", str(path), "--json", *extra, *limit], kill_after=kill)
+                    # no kill_after: bench_exact's runner reads the peak memory only of a process it
+                    # did not wait for (a killed one has none); a stuck run is the outer timeout's
+                    run = _run(tree, ["solve", str(path), "--json", *extra, *limit])
                     runs.setdefault((command, code), []).append((run, before_load))
             best: dict[tuple[str, str], dict] = {}
             for (command, code), got in runs.items():

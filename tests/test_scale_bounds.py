@@ -63,7 +63,10 @@ def test_sets_equal_the_product_hits(seed):
 
 
 @pytest.mark.parametrize("seed", range(40))
-def test_terms_and_value_equal_the_dense_products(seed):
+def test_terms_and_value_equal_the_dense_products(seed, monkeypatch):
+    from milp_topo.core.bounds import budget_aware
+
+    monkeypatch.setattr(budget_aware, "SPARSE_FROM_N", 0)  # the sparse sums at every size
     inst, root = _case(seed)
     aware = BudgetAwareBound(inst, root)
     rng = np.random.default_rng(seed)
@@ -85,8 +88,8 @@ def test_terms_and_value_equal_the_dense_products(seed):
 
 
 def test_the_bound_of_a_known_instance_is_unchanged():
-    """The paper example's value, and a generated one's against the dense computation."""
-    inst = make_instance("hotspot", 80, seed=3, hmax=3)
+    """A generated instance past SPARSE_FROM_N: the value against the dense computation."""
+    inst = make_instance("hotspot", 320, seed=3, hmax=3)
     root = inst.root_index()
     aware = BudgetAwareBound(inst, root)
     S = inst.normalized.sym_flows

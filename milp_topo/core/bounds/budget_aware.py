@@ -21,6 +21,9 @@ from .nonmoving import forced_nonmoving
 __all__ = ["budget_aware_bound", "partial_budget_aware_bound", "BudgetAwareBound", "SATURATED_RTOL"]
 
 
+#: From this many nodes :meth:`BudgetAwareBound.terms` sums by sparse products (below, the dense
+#: ones are fast and a small solve does not import scipy).
+SPARSE_FROM_N = 300
 _BLOCK_ENTRIES = 1 << 31  # budget_aware_bound: about this many multiply-adds between deadline checks
 #: A flow this close to an upper bound on its cut leaves nothing to refine.
 SATURATED_RTOL = MAX_FLOW_RTOL  # a module name, so a benchmark can set -1 (every cut by a max-flow)
@@ -227,21 +230,24 @@ class BudgetAwareBound:
                 self.blocks.append(
                     (start, inside.astype(float), outside.astype(float), [np.flatnonzero(f) for f in free])
                 )
-                self._sparse.append((_sparse_rows(inside), _sparse_rows(free)))
+                if n >= SPARSE_FROM_N:
+                    self._sparse.append((_sparse_rows(inside), _sparse_rows(free)))
         except TimeUp:
             self.complete = False  # the fixed edges not reached count 0
 
     def terms(self, S: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
         """``(S, [(S(A_v, x), S(B_v, x)) per block], contracted capacities)``: what :meth:`without` updates.
 
-        ``A_v`` is small (4% of the entries at uniform n = 2000, h_max 10) and so are the
-        free nodes (0.8%), so ``S(A_v, x)`` is a sparse product and ``S(B_v, x) = S(V, x) -
-        S(A_v, x) - S(free_v, x)`` (the three sets partition ``V``), clipped at 0: two
-        dense ``|fixed| x n x n`` products before, 1.7 s of every bound at n = 2000
-        (``O(n^3)``).  The subtraction rounds relative to ``S(V, x)`` (``~1e-16``), as
-        :meth:`without`'s updates do; a sum that rounds below its true value only lowers
-        the bound.
+        From :data:`SPARSE_FROM_N` nodes: ``A_v`` is small (4% of the entries at uniform
+        n = 2000, h_max 10) and so are the free nodes (0.8%), so ``S(A_v, x)`` is a sparse
+        product and ``S(B_v, x) = S(V, x) - S(A_v, x) - S(free_v, x)`` (the three sets
+        partition ``V``), clipped at 0: two dense ``|fixed| x n x n`` products before, 1.7 s
+        of every bound at n = 2000 (``O(n^3)``).  The subtraction rounds relative to
+        ``S(V, x)`` (``~1e-16``), as :meth:`without`'s updates do; a sum that rounds below
+        its true value only lowers the bound.
         """
+        if not self._sparse:  # small n: the dense products, and no scipy import
+            return S, [(inside @ S, b @ S) for _, inside, b, _ in self.blocks], self._contracted(S)
         col = S.sum(axis=0)
         sums = []
         for inside, free in self._sparse:

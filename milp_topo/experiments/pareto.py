@@ -242,9 +242,9 @@ def _sweep(
         )
         solves += 1
         if not sol.has_tree:
-            # no tree within this team budget (nor, then, any smaller one) only when proven so;
-            # a solve the time limit stopped without a tree leaves the sweep incomplete
-            complete = sol.status == Status.INFEASIBLE and sol.termination == Termination.PROVEN
+            # no tree within this team budget (nor, then, any smaller one): the sweep's end, when
+            # the method ran to its end; one a time or memory limit stopped leaves it incomplete
+            complete = sol.termination in (Termination.PROVEN, Termination.COMPLETED)
             break
         hops = int(sol.total_hops)
         found.append(ParetoPoint(hops, sol.objective, str(sol.status), budget, sol))

@@ -18,7 +18,9 @@ __all__ = ["FINAL_CHECK_SECONDS_PER_N2", "FINAL_CHECK_GRACE", "before_final_chec
 #: pass): 7 s at n = 5000 on the shared machine (2.0 s and 4.9 s), of which the dispatcher's
 #: grace covers :data:`FINAL_CHECK_GRACE`; the methods ``local`` and ``milp`` end the rest earlier.
 FINAL_CHECK_SECONDS_PER_N2 = 2.8e-7
-FINAL_CHECK_GRACE = 2.0  # dispatch.FINAL_GRACE (a method module does not import the dispatcher)
+#: Seconds the final check may run past a method's deadline: ``dispatch.FINAL_GRACE`` (a
+#: method module does not import the dispatcher).
+FINAL_CHECK_GRACE = 2.0
 
 
 def before_final_check(deadline: Deadline, n: int) -> Deadline:

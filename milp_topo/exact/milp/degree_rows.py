@@ -52,7 +52,7 @@ from .rows import Assembly, Key, Rows
 
 __all__ = ["ROOT_LP_OPTIONS", "add_degree_rows", "has_placement_rows", "place_start_values", "root_lp_options"]
 
-#: HiGHS's options for a model with the placement rows: its root LP by the interior point
+#: HiGHS's options for a model with the placement rows, its root LP by the interior point
 #: method (IPX, ``mip_lp_solver``: the first LP of the root only; the cut rounds and the
 #: nodes re-solve by the dual simplex from the basis it crosses over to).  The rows make
 #: the root LP degenerate for the dual simplex: uniform traffic n = 50, d = 4, h_max 10,

@@ -206,3 +206,20 @@ def test_the_trace_is_used():
     assert hops > 1 and trace.fits(inst.with_limits(max_total_hops=hops - 1).normalized, root)
     assert trace.shared_steps(None) == len(first.attach_order)
     assert 0 < trace.shared_steps(hops - 1) < len(first.attach_order)  # resumed part-way
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_the_tie_break_is_the_pseudocodes_loop_order(seed):
+    """The first tied pair in (u, v) order, found among the ties only, as the old reordered matrix's first."""
+    from milp_topo.heuristics.paper.greedy import _first_in_loop_order
+
+    rng = np.random.default_rng(seed)
+    rows, cols = int(rng.integers(1, 9)), int(rng.integers(1, 9))
+    U = rng.permutation(40)[:rows]
+    members = rng.permutation(40)[:cols]
+    tied = rng.random((rows, cols)) < rng.choice([0.05, 0.3, 0.9])
+    tied[rng.integers(rows), rng.integers(cols)] = True
+    by_u, by_v = np.argsort(U, kind="stable"), np.argsort(members, kind="stable")
+    flat = int(np.flatnonzero(tied[np.ix_(by_u, by_v)].ravel())[0])
+    iu, iv = divmod(flat, cols)
+    assert _first_in_loop_order(tied, U, members) == (int(by_u[iu]), int(by_v[iv]))

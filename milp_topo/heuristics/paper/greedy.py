@@ -156,10 +156,6 @@ def greedy_tree(
             allowed = np.cumsum(np.bincount(move[ok], minlength=1))
         if team is not None:
             ok &= tree.hops + move <= team
-        # Order the candidates as the pseudocode loops: u by index, then v by index.
-        by_u = np.argsort(U, kind="stable")
-        by_v = np.argsort(members, kind="stable")
-        delta, ok = delta[np.ix_(by_u, by_v)], ok[np.ix_(by_u, by_v)]
         state.evaluations += delta.size
         state.feasible_pairs += int(ok.sum())
         masked = np.where(ok, delta, np.inf)
@@ -170,10 +166,11 @@ def greedy_tree(
             ids = ", ".join(repr(instance.nodes[x]) for x in sorted(unplaced))
             blocked = f"the degree limits or the team budget leave no feasible attachment for {ids}"
             break
-        flat = int(np.flatnonzero(masked.ravel() <= best + RTOL * abs(state.cost + best))[0])
-        iu, iv = divmod(flat, masked.shape[1])
-        u, v = int(U[by_u[iu]]), int(members[by_v[iv]])
-        moved, hops_before = int(move[by_u[iu], by_v[iv]]), tree.hops
+        # Among the ties, the first as the pseudocode loops: u by index, then v by index
+        # (the few tied pairs are ordered, not the whole matrix: two copies of it a step).
+        iu, iv = _first_in_loop_order(masked <= best + RTOL * abs(state.cost + best), U, members)
+        u, v = int(U[iu]), int(members[iv])
+        moved, hops_before = int(move[iu, iv]), tree.hops
         state.cost += float(delta[iu, iv])
         tree.attach(u, v, moved)
         attach_order.append((u, v))
@@ -214,6 +211,13 @@ def greedy_tree(
         blocked=blocked,
         timed_out=timed_out,
     )
+
+
+def _first_in_loop_order(tied: np.ndarray, U: np.ndarray, members: np.ndarray) -> tuple[int, int]:
+    """The row and column of the tied pair with the least ``(U[row], members[col])``."""
+    rows, cols = np.nonzero(tied)
+    k = np.lexsort((members[cols], U[rows]))[0]
+    return int(rows[k]), int(cols[k])
 
 
 def _start(instance: Instance, root: int, deadline: Deadline, trace: GreedyTrace | None) -> tuple[GreedyState, bool]:

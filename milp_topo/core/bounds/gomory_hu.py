@@ -24,6 +24,7 @@ from ..contract.result import NEVER, Deadline, TimeUp
 from ..instance.instance import Instance
 from ..tolerances import MAX_FLOW_RTOL
 from .min_cut import FlowNetwork
+from .trivial_cut import TRIVIAL_CUT_MIN_N, IntegerCapacities, trivial_cut_flow
 
 __all__ = [
     "GOMORY_HU_CHEAP_SECONDS",
@@ -204,6 +205,7 @@ def gusfield_cut_tree(
     certified: bool = False,
     deadline: Deadline = NEVER,
     backend: str = DEFAULT_BACKEND,
+    trivial_cuts: bool | None = None,
 ):
     """Gomory-Hu cut tree of a symmetric capacity matrix (Gusfield's program MGH).
 
@@ -222,6 +224,15 @@ def gusfield_cut_tree(
     estimate of the work (:func:`optimistic_seconds`) does not fit the time left,
     and after :data:`GIVE_UP_AFTER` cuts as soon as their mean seconds times the
     cuts left exceed :data:`GIVE_UP_FACTOR` times the time left.
+
+    ``trivial_cuts`` (default: from :data:`~milp_topo.core.bounds.trivial_cut.TRIVIAL_CUT_MIN_N`
+    nodes on): each cut is first tried as a trivial one, its smaller end alone, proven by a
+    flow on short paths (:mod:`milp_topo.core.bounds.trivial_cut`); the max-flow decides the
+    rest.  Gusfield's program is correct with any minimum cut, so the tree is a cut tree
+    either way (where the larger end is ``s``'s partner, its side is every node but the
+    partner, which may differ from the max-flow's side: another cut tree of the same value).
+    After :data:`TRIVIAL_CUT_PROBE` tries the shortcut is tried only while at least a tenth
+    of the tries so far proved their cut (on hotspot traffic none does).
     """
     n = len(capacity)
     cap = np.asarray(capacity, dtype=float)
@@ -230,6 +241,8 @@ def gusfield_cut_tree(
         if optimistic_seconds(n, edges) > deadline.remaining():
             raise TimeUp
     net = FlowNetwork(cap, backend=backend)
+    caps = IntegerCapacities(cap) if (n >= TRIVIAL_CUT_MIN_N if trivial_cuts is None else trivial_cuts) else None
+    tried = proved = 0
     parent = np.zeros(n, dtype=np.int64)
     weight = np.zeros(n, dtype=float)
     flows = np.zeros(n, dtype=float)
@@ -243,7 +256,12 @@ def gusfield_cut_tree(
             if per_cut * (n - s) > GIVE_UP_FACTOR * deadline.remaining():
                 raise TimeUp
         t = int(parent[s])
-        side, flow_value = net.min_cut(s, t)
+        found = None
+        if caps is not None and (tried < TRIVIAL_CUT_PROBE or 10 * proved >= tried):
+            tried += 1
+            found = _trivial_cut(caps, net, s, t)
+            proved += found is not None
+        side, flow_value = found if found is not None else net.min_cut(s, t)
         value = net.cut_value(side)
         weight[s] = value
         flows[s] = flow_value
@@ -253,6 +271,28 @@ def gusfield_cut_tree(
     if certified:
         return parent, weight, flows
     return parent, weight
+
+
+TRIVIAL_CUT_PROBE = 20  #: tries of the trivial-cut shortcut before its success rate decides
+
+
+def _trivial_cut(caps: IntegerCapacities, net: FlowNetwork, s: int, t: int) -> tuple[np.ndarray, float] | None:
+    """The cut around the smaller of ``s`` and ``t`` and its certified flow, when short paths prove it least."""
+    small, large = (s, t) if caps.degree[s] <= caps.degree[t] else (t, s)
+    if caps.degree[small] <= 0:
+        return None  # an isolated end: FlowNetwork.min_cut's own case
+    enough = int(caps.degree[small] * (0.5 * net.rtol))  # units that may stay unsent
+    flow_value = caps.to_flow(trivial_cut_flow(caps, small, large, enough=enough))
+    side = np.zeros(len(caps.units), dtype=bool)
+    if small == s:
+        side[s] = True
+    else:
+        side[:] = True
+        side[t] = False
+    cut = net.cut_value(side)
+    if cut - flow_value > net.rtol * cut:
+        return None
+    return side, flow_value
 
 
 def gusfield_relink(parent: np.ndarray, side: np.ndarray, s: int, t: int) -> bool:

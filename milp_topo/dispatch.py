@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .core.bounds.cascade import cheap_bound, reported_bound
+from .core.bounds.gomory_hu import cut_workers
 from .core.bounds.root_dominance import root_classes
 from .core.contract import progress
 from .core.contract.result import Deadline, RawResult, Status, Termination, TimeUp, is_positive_seconds
@@ -126,7 +127,10 @@ def solve(
         best tree known when it starts.
     workers : int, optional
         For ``root="best"`` with ``executor``: how many roots run at once
-        (default 2; at most the number of roots).
+        (default 2; at most the number of roots).  For one root: the Gomory-Hu
+        tree's minimum cuts run on this many processes, where the method computes
+        it (from :data:`~milp_topo.core.bounds.cut_workers.CUT_WORKERS_MIN_N` nodes
+        on; the same tree value, see :func:`~milp_topo.core.bounds.gomory_hu.gusfield_cut_tree`).
     **options
         The method's declared options (``milp_topo.METHODS[method].options``).
 
@@ -168,11 +172,12 @@ def solve(
     deadline = Deadline.after(None if limit is None else 0.97 * limit)
     fn = spec.load()
     r = resolve_root(instance, root, seed)
-    if r != "best":
-        return _run(fn, spec.name, instance, r, deadline, seed, opts, t0)
-
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1):
         raise OptionError("workers", f"expected a positive integer, got {workers!r}")
+    if r != "best":
+        with cut_workers(1 if workers is None else int(workers)):
+            return _run(fn, spec.name, instance, r, deadline, seed, opts, t0)
+
     width = (2 if workers is None else int(workers)) if executor is not None else 1
     return RootSearch(spec.name, instance, deadline, seed, opts, t0, executor=executor, width=width).run()
 

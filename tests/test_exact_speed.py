@@ -167,6 +167,16 @@ def test_the_best_root_skips_and_cuts_off_roots(tmp_path: Path):
     roots = json.loads(out.stdout)["roots"]
     assert roots["dominated"] == 0 and roots["solved"] < 30 and roots["skipped_by_bound"] + roots["cut_off"] > 0
     bad = subprocess.run(
-        [sys.executable, "-m", "milp_topo", "solve", str(path), "--workers", "2"], capture_output=True, text=True
+        [sys.executable, "-m", "milp_topo", "solve", str(path), "--scheduler", "localhost:1"],
+        capture_output=True,
+        text=True,
     )
     assert bad.returncode == 2 and "only with --root best" in bad.stderr
+    # without --root best, --workers is the Gomory-Hu tree's (tests/test_cut_workers.py): the same answer
+    one = subprocess.run(
+        [sys.executable, "-m", "milp_topo", "solve", str(path), "--workers", "2", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert json.loads(one.stdout)["status"] == "optimal"

@@ -6,7 +6,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from milp_topo.core.bounds import gomory_hu as gh_module
+from milp_topo.core.bounds import trivial_cut as tc_module
 from milp_topo.core.bounds.gomory_hu import gusfield_cut_tree
 from milp_topo.core.bounds.trivial_cut import IntegerCapacities, trivial_cut_flow
 from milp_topo.generators.patterns import make_instance
@@ -70,8 +70,8 @@ def test_the_integer_matrix_never_exceeds_the_capacities():
 def test_gusfield_with_the_shortcut_makes_a_cut_tree(kind, seed, monkeypatch):
     cap = make_instance(kind, 24, seed=seed, hmax=None).normalized.sym_flows
     calls = []
-    shortcut = gh_module._trivial_cut
-    monkeypatch.setattr(gh_module, "_trivial_cut", lambda *a: calls.append(found := shortcut(*a)) or found)
+    shortcut = tc_module.proven_trivial_cut
+    monkeypatch.setattr(tc_module, "proven_trivial_cut", lambda *a: calls.append(found := shortcut(*a)) or found)
     parent, weight, flows = gusfield_cut_tree(cap, certified=True, trivial_cuts=True)
     _check_cut_tree(cap, parent, weight)
     assert np.all(flows <= weight * (1 + 1e-12))
@@ -88,14 +88,14 @@ def test_both_sides_of_a_trivial_cut_are_used(monkeypatch):
     cap[0] *= 0.2  # node 0, every node's first partner, is the smaller end
     cap[:, 0] *= 0.2
     sizes = []
-    shortcut = gh_module._trivial_cut
+    shortcut = tc_module.proven_trivial_cut
 
     def counted(*args):
         found = shortcut(*args)
         sizes.append(None if found is None else int(found[0].sum()))
         return found
 
-    monkeypatch.setattr(gh_module, "_trivial_cut", counted)
+    monkeypatch.setattr(tc_module, "proven_trivial_cut", counted)
     parent, weight = gusfield_cut_tree(cap, trivial_cuts=True)
     _check_cut_tree(cap, parent, weight)
     assert 1 in sizes and 39 in sizes

@@ -152,7 +152,11 @@ def add_root_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=seed_type, default=None, metavar="S", help="seed (an integer >= 0) for random roots")
     p.add_argument(
-        "--workers", type=positive_int, default=None, metavar="N", help="with --root best: solve N roots at once"
+        "--workers",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="with --root best: solve N roots at once; else: the Gomory-Hu tree's cuts on N processes (n >= 300)",
     )
     p.add_argument(
         "--scheduler",
@@ -164,6 +168,8 @@ def add_root_options(p: argparse.ArgumentParser) -> None:
 def root_executor(args: argparse.Namespace, stack: contextlib.ExitStack, roots: int) -> tuple[Any, int | None]:
     """The executor ``--workers`` / ``--scheduler`` ask for and how many roots it runs at once.
 
+    Without ``--root best``, ``(None, N)``: no executor, and ``--workers`` (capped at the
+    cores) goes to :func:`~milp_topo.solve` for the Gomory-Hu tree's cuts.
     ``(None, None)``: the roots one by one, here.  ``--workers N`` is capped at the
     ``roots`` there are and at the cores this process may use, with a note on
     stderr saying so (more processes than cores only share the cores).
@@ -171,8 +177,16 @@ def root_executor(args: argparse.Namespace, stack: contextlib.ExitStack, roots: 
     workers, scheduler = getattr(args, "workers", None), getattr(args, "scheduler", None)
     if workers is None and scheduler is None:
         return None, None
+    if args.root != "best" and scheduler is not None:
+        raise OptionError("--scheduler", "only with --root best")
     if args.root != "best":
-        raise OptionError("--workers" if workers is not None else "--scheduler", "only with --root best")
+        from ...experiments.executors import cores
+
+        usable = min(workers, cores())
+        if usable < workers:
+            note = f"--workers {workers}: using {usable} (the cores this process may use)"
+            print(f"milp-topo: note: {note}", file=sys.stderr)
+        return None, usable
     if workers is not None and scheduler is not None:
         raise OptionError("--workers", "give --workers or --scheduler, not both")
     from ...experiments.executors import cores, dask_executor, process_pool

@@ -13,8 +13,11 @@ References
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
+from collections.abc import Iterator
+from contextvars import ContextVar
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -24,7 +27,7 @@ from ..contract.result import NEVER, Deadline, TimeUp
 from ..instance.instance import Instance
 from ..tolerances import MAX_FLOW_RTOL
 from .min_cut import FlowNetwork
-from .trivial_cut import TRIVIAL_CUT_MIN_N, IntegerCapacities, trivial_cut_flow
+from .trivial_cut import TRIVIAL_CUT_MIN_N, CutSolver
 
 __all__ = [
     "GOMORY_HU_CHEAP_SECONDS",
@@ -40,7 +43,22 @@ __all__ = [
     "certified_min_cut",
     "two_hop_flows",
     "CutTreeBound",
+    "cut_workers",
 ]
+
+#: Processes for the Gomory-Hu tree's cuts, set by :func:`cut_workers` (``solve(..., workers=N)``).
+_CUT_WORKERS: ContextVar[int] = ContextVar("milp_topo_cut_workers", default=1)
+
+
+@contextlib.contextmanager
+def cut_workers(workers: int) -> Iterator[None]:
+    """Within the block, :func:`gomory_hu` cuts on ``workers`` processes (from
+    :data:`~milp_topo.core.bounds.cut_workers.CUT_WORKERS_MIN_N` nodes on)."""
+    token = _CUT_WORKERS.set(max(1, int(workers)))
+    try:
+        yield
+    finally:
+        _CUT_WORKERS.reset(token)
 
 
 @dataclass(frozen=True)
@@ -134,8 +152,11 @@ def _normalised_gomory_hu(unit: Instance, deadline: Deadline, backend: str) -> G
     n = unit.n
     if n == 1:
         return GomoryHu([], 0.0, 0.0, 0.0)
+    from .cut_workers import CUT_WORKERS_MIN_N
+
     S = unit.sym_flows
-    parent, weight, flow = gusfield_cut_tree(S, certified=True, deadline=deadline, backend=backend)
+    workers = _CUT_WORKERS.get() if n >= CUT_WORKERS_MIN_N else 1
+    parent, weight, flow = gusfield_cut_tree(S, certified=True, deadline=deadline, backend=backend, workers=workers)
     edges = [(v, int(parent[v])) for v in range(1, n)]
     cost = traffic(unit, root_tree(n, edges, 0))
     if cost - float(flow.sum()) > MAX_FLOW_RTOL * cost:
@@ -206,6 +227,7 @@ def gusfield_cut_tree(
     deadline: Deadline = NEVER,
     backend: str = DEFAULT_BACKEND,
     trivial_cuts: bool | None = None,
+    workers: int = 1,
 ):
     """Gomory-Hu cut tree of a symmetric capacity matrix (Gusfield's program MGH).
 
@@ -233,6 +255,10 @@ def gusfield_cut_tree(
     partner, which may differ from the max-flow's side: another cut tree of the same value).
     After :data:`TRIVIAL_CUT_PROBE` tries the shortcut is tried only while at least a tenth
     of the tries so far proved their cut (on hotspot traffic none does).
+
+    ``workers`` (default 1): with more, the cuts of the next nodes run ahead of their turn
+    on that many processes (:mod:`milp_topo.core.bounds.cut_workers`); a node whose partner
+    changed meanwhile is cut again, so the tree is the program's own with those cuts.
     """
     n = len(capacity)
     cap = np.asarray(capacity, dtype=float)
@@ -240,34 +266,25 @@ def gusfield_cut_tree(
         edges = int(np.count_nonzero(np.triu(cap, k=1)))
         if optimistic_seconds(n, edges) > deadline.remaining():
             raise TimeUp
-    net = FlowNetwork(cap, backend=backend)
-    caps = IntegerCapacities(cap) if (n >= TRIVIAL_CUT_MIN_N if trivial_cuts is None else trivial_cuts) else None
-    tried = proved = 0
+    trivial = n >= TRIVIAL_CUT_MIN_N if trivial_cuts is None else trivial_cuts
     parent = np.zeros(n, dtype=np.int64)
     weight = np.zeros(n, dtype=float)
     flows = np.zeros(n, dtype=float)
-    started = time.perf_counter()
-    for s in range(1, n):
-        deadline.check()
-        if deadline.limited and s > GIVE_UP_AFTER:
-            # the cuts so far say the rest cannot fit: stop now rather than at the deadline
-            # (dense n = 1000: 0.3 s a cut, 5 minutes in all, against a 60 s limit)
-            per_cut = (time.perf_counter() - started) / (s - 1)
-            if per_cut * (n - s) > GIVE_UP_FACTOR * deadline.remaining():
-                raise TimeUp
-        t = int(parent[s])
-        found = None
-        if caps is not None and (tried < TRIVIAL_CUT_PROBE or 10 * proved >= tried):
-            tried += 1
-            found = _trivial_cut(caps, net, s, t)
-            proved += found is not None
-        side, flow_value = found if found is not None else net.min_cut(s, t)
-        value = net.cut_value(side)
-        weight[s] = value
-        flows[s] = flow_value
-        if gusfield_relink(parent, side, s, t):
-            weight[s], weight[t] = weight[t], value
-            flows[s], flows[t] = flows[t], flow_value
+    if workers > 1 and n > 2:
+        from .cut_workers import CutWorkers
+
+        with CutWorkers(cap, backend=backend, trivial=trivial, workers=workers) as pool:
+            _gusfield_ahead(pool, workers, parent, weight, flows, deadline)
+    else:
+        cuts = CutSolver(cap, backend=backend, trivial=trivial)
+        rule = _ShortcutRule()
+        started = time.perf_counter()
+        for s in range(1, n):
+            _check_time(deadline, started, s, n)
+            t = int(parent[s])
+            side, flow_value, value, proved = cuts.cut(s, t, rule.worth_trying())
+            rule.count(proved)
+            _record(parent, weight, flows, s, t, side, flow_value, value)
     if certified:
         return parent, weight, flows
     return parent, weight
@@ -276,23 +293,72 @@ def gusfield_cut_tree(
 TRIVIAL_CUT_PROBE = 20  #: tries of the trivial-cut shortcut before its success rate decides
 
 
-def _trivial_cut(caps: IntegerCapacities, net: FlowNetwork, s: int, t: int) -> tuple[np.ndarray, float] | None:
-    """The cut around the smaller of ``s`` and ``t`` and its certified flow, when short paths prove it least."""
-    small, large = (s, t) if caps.degree[s] <= caps.degree[t] else (t, s)
-    if caps.degree[small] <= 0:
-        return None  # an isolated end: FlowNetwork.min_cut's own case
-    enough = int(caps.degree[small] * (0.5 * net.rtol))  # units that may stay unsent
-    flow_value = caps.to_flow(trivial_cut_flow(caps, small, large, enough=enough))
-    side = np.zeros(len(caps.units), dtype=bool)
-    if small == s:
-        side[s] = True
-    else:
-        side[:] = True
-        side[t] = False
-    cut = net.cut_value(side)
-    if cut - flow_value > net.rtol * cut:
-        return None
-    return side, flow_value
+class _ShortcutRule:
+    """Whether the next cut tries the shortcut: the first :data:`TRIVIAL_CUT_PROBE`, then while a tenth succeed."""
+
+    def __init__(self) -> None:
+        self.tried = self.proved = 0
+
+    def worth_trying(self) -> bool:
+        return self.tried < TRIVIAL_CUT_PROBE or 10 * self.proved >= self.tried
+
+    def count(self, proved: bool) -> None:
+        self.tried += 1
+        self.proved += proved
+
+
+def _check_time(deadline: Deadline, started: float, s: int, n: int) -> None:
+    """The deadline before cut ``s``, and :data:`GIVE_UP_AFTER`'s projection of the cuts left."""
+    deadline.check()
+    if deadline.limited and s > GIVE_UP_AFTER:
+        # the cuts so far say the rest cannot fit: stop now rather than at the deadline
+        # (dense n = 1000: 0.3 s a cut, 5 minutes in all, against a 60 s limit)
+        per_cut = (time.perf_counter() - started) / (s - 1)
+        if per_cut * (n - s) > GIVE_UP_FACTOR * deadline.remaining():
+            raise TimeUp
+
+
+def _record(parent, weight, flows, s: int, t: int, side: np.ndarray, flow_value: float, value: float) -> None:
+    """Cut ``s`` from ``t`` into the program's arrays (Gusfield's relink and the edge values)."""
+    weight[s] = value
+    flows[s] = flow_value
+    if gusfield_relink(parent, side, s, t):
+        weight[s], weight[t] = weight[t], value
+        flows[s], flows[t] = flows[t], flow_value
+
+
+def _gusfield_ahead(pool, workers: int, parent, weight, flows, deadline: Deadline) -> None:
+    """Gusfield's program with the next nodes' cuts computed ahead on ``pool`` (see :mod:`.cut_workers`)."""
+    import multiprocessing
+
+    n = len(parent)
+    rule = _ShortcutRule()
+    pending: dict[int, tuple[int, bool, object]] = {}  # node -> (partner, shortcut tried, its cut)
+    ahead = 2 * workers
+    next_node = 1
+    started = time.perf_counter()
+    for s in range(1, n):
+        _check_time(deadline, started, s, n)
+        while next_node < n and next_node < s + ahead:
+            pending[next_node] = (int(parent[next_node]), rule.worth_trying(), None)
+            next_node += 1
+        for v, (t_v, flag, job) in pending.items():
+            if job is None:
+                pending[v] = (t_v, flag, pool.submit(v, t_v, flag))
+        t = int(parent[s])
+        t_s, flag, job = pending.pop(s)
+        if t_s != t:  # its partner changed since: cut again
+            job = pool.submit(s, t, flag)
+        try:
+            packed = job.get(timeout=deadline.remaining() if deadline.limited else None)
+        except multiprocessing.TimeoutError:
+            raise TimeUp from None
+        side, flow_value, value, proved = pool.unpack(packed)
+        rule.count(proved)
+        _record(parent, weight, flows, s, t, side, flow_value, value)
+        for v, (t_v, flag_v, _) in list(pending.items()):
+            if int(parent[v]) != t_v:
+                pending[v] = (int(parent[v]), flag_v, None)  # resubmitted at the next step
 
 
 def gusfield_relink(parent: np.ndarray, side: np.ndarray, s: int, t: int) -> bool:

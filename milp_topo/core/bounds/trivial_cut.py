@@ -42,7 +42,16 @@ import math
 
 import numpy as np
 
-__all__ = ["IntegerCapacities", "trivial_cut_flow", "TRIVIAL_CUT_MIN_N", "TRIVIAL_CUT_ROUNDS"]
+from .min_cut import FlowNetwork
+
+__all__ = [
+    "IntegerCapacities",
+    "trivial_cut_flow",
+    "proven_trivial_cut",
+    "CutSolver",
+    "TRIVIAL_CUT_MIN_N",
+    "TRIVIAL_CUT_ROUNDS",
+]
 
 #: Gusfield's program tries the shortcut from this many nodes on (below it a maximum
 #: flow costs milliseconds and the program's cuts stay the C max-flow's own).
@@ -138,3 +147,36 @@ def trivial_cut_flow(
         if not keep_a.all() or not keep_b.all():
             av, bv, R = av[keep_a], bv[keep_b], R[np.ix_(keep_a, keep_b)]
     return total
+
+
+def proven_trivial_cut(caps: IntegerCapacities, net: FlowNetwork, s: int, t: int) -> tuple[np.ndarray, float] | None:
+    """The cut around the smaller of ``s`` and ``t`` and its certified flow, when short paths prove it least."""
+    small, large = (s, t) if caps.degree[s] <= caps.degree[t] else (t, s)
+    if caps.degree[small] <= 0:
+        return None  # an isolated end: FlowNetwork.min_cut's own case
+    enough = int(caps.degree[small] * (0.5 * net.rtol))  # units that may stay unsent
+    flow_value = caps.to_flow(trivial_cut_flow(caps, small, large, enough=enough))
+    side = np.zeros(len(caps.units), dtype=bool)
+    if small == s:
+        side[s] = True
+    else:
+        side[:] = True
+        side[t] = False
+    cut = net.cut_value(side)
+    if cut - flow_value > net.rtol * cut:
+        return None
+    return side, flow_value
+
+
+class CutSolver:
+    """One process's minimum cuts: a :class:`FlowNetwork`, and the trivial-cut shortcut in front of it."""
+
+    def __init__(self, cap: np.ndarray, *, backend: str, trivial: bool):
+        self.net = FlowNetwork(cap, backend=backend)
+        self.caps = IntegerCapacities(cap) if trivial else None
+
+    def cut(self, s: int, t: int, try_trivial: bool) -> tuple[np.ndarray, float, float, bool]:
+        """A minimum ``s``-``t`` cut: its side, its certified flow, its value, and whether the shortcut proved it."""
+        found = proven_trivial_cut(self.caps, self.net, s, t) if try_trivial and self.caps is not None else None
+        side, flow_value = found if found is not None else self.net.min_cut(s, t)
+        return side, flow_value, self.net.cut_value(side), found is not None

@@ -70,3 +70,25 @@ def test_solve_passes_its_workers_to_the_gomory_hu_tree(monkeypatch):
     assert seen == [1, 2]
     assert with_workers.objective == pytest.approx(plain.objective, rel=1e-12)
     assert gh._CUT_WORKERS.get() == 1  # the setting ends with the solve
+
+
+def test_a_lost_worker_leaves_the_rest_to_this_process(monkeypatch):
+    """A worker killed mid-tree (out of memory, a signal): the tree is finished here, and it is right."""
+    import os
+    import signal
+
+    cap = make_instance("hotspot", 40, seed=1, hmax=None).normalized.sym_flows
+    real = cw.CutWorkers.submit
+    calls = []
+
+    def submit(self, s, t, flag):
+        calls.append(s)
+        if len(calls) == 12:
+            os.kill(self._workers[0].pid, signal.SIGKILL)
+        return real(self, s, t, flag)
+
+    monkeypatch.setattr(cw.CutWorkers, "submit", submit)
+    monkeypatch.setattr(cw, "_POLL_SECONDS", 0.05)
+    alone = gusfield_cut_tree(cap, trivial_cuts=False)
+    parent, weight = gusfield_cut_tree(cap, trivial_cuts=False, workers=2)
+    assert np.array_equal(parent, alone[0]) and np.array_equal(weight, alone[1])

@@ -30,13 +30,26 @@ import numpy as np
 
 from .trivial_cut import CutSolver
 
-__all__ = ["CutWorkers", "CUT_WORKERS_MIN_N"]
+__all__ = ["CutWorkers", "WorkerLost", "CUT_WORKERS_MIN_N"]
 
 #: :func:`~milp_topo.core.bounds.gomory_hu.gomory_hu` uses workers from this many nodes on
 #: (below, a cut takes milliseconds and a worker's start costs more).
 CUT_WORKERS_MIN_N = 300
 
 _WORKER: dict[str, Any] = {}
+_POLL_SECONDS = 1.0  # how often a wait looks at the workers' health
+
+
+class WorkerLost(RuntimeError):
+    """A worker process ended before its cut came back (killed, out of memory).
+
+    ``node``: the first node of Gusfield's program not cut yet; the caller goes on from it
+    in its own process (the program's arrays hold every cut before it).
+    """
+
+    def __init__(self, node: int):
+        super().__init__(f"a cut worker ended before node {node}'s cut came back")
+        self.node = node
 
 
 def _start(cap: np.ndarray, backend: str, trivial: bool) -> None:
@@ -71,10 +84,29 @@ class CutWorkers:
         self._pool = multiprocessing.get_context(method).Pool(
             processes=workers, initializer=_start, initargs=(np.asarray(cap, dtype=float), backend, trivial)
         )
+        self._workers = list(self._pool._pool)  # the processes as started (a Pool replaces dead ones)
 
     def submit(self, s: int, t: int, try_trivial: bool):
         """Start the cut of ``s`` from ``t``; ``.get(timeout)`` gives what :meth:`unpack` reads."""
         return self._pool.apply_async(_cut, (int(s), int(t), bool(try_trivial)))
+
+    def wait(self, job, deadline, *, node: int) -> tuple[np.ndarray, float, float, bool]:
+        """The cut of ``job`` once it is back, unpacked (:meth:`unpack`).
+
+        Raises :class:`~milp_topo.core.contract.result.TimeUp` when ``deadline`` passes first,
+        and :class:`WorkerLost` (with ``node``) when a worker process has ended: a lost task
+        never comes back from a :class:`multiprocessing.pool.Pool`.
+        """
+        from ..contract.result import TimeUp
+
+        while not job.ready():
+            if deadline.limited and deadline.remaining() <= 0.0:
+                raise TimeUp
+            wait = _POLL_SECONDS if not deadline.limited else max(0.0, min(_POLL_SECONDS, deadline.remaining()))
+            job.wait(wait)
+            if not job.ready() and any(proc.exitcode is not None for proc in self._workers):
+                raise WorkerLost(node)
+        return self.unpack(job.get())
 
     def unpack(self, packed: tuple) -> tuple[np.ndarray, float, float, bool]:
         """A finished cut as ``CutSolver.cut`` returns it: side, certified flow, cut value, by the shortcut."""

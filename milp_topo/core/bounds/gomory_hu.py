@@ -270,16 +270,20 @@ def gusfield_cut_tree(
     parent = np.zeros(n, dtype=np.int64)
     weight = np.zeros(n, dtype=float)
     flows = np.zeros(n, dtype=float)
+    rule = _ShortcutRule()
+    started = time.perf_counter()
+    first = 1  # the first node this process cuts itself
     if workers > 1 and n > 2:
-        from .cut_workers import CutWorkers
+        from .cut_workers import CutWorkers, WorkerLost
 
-        with CutWorkers(cap, backend=backend, trivial=trivial, workers=workers) as pool:
-            _gusfield_ahead(pool, workers, parent, weight, flows, deadline)
-    else:
+        try:
+            with CutWorkers(cap, backend=backend, trivial=trivial, workers=workers) as pool:
+                first = _gusfield_ahead(pool, workers, rule, parent, weight, flows, deadline, started)
+        except WorkerLost as lost:  # a worker died (memory, a signal): the rest here, one cut at a time
+            first = lost.node
+    if first < n:
         cuts = CutSolver(cap, backend=backend, trivial=trivial)
-        rule = _ShortcutRule()
-        started = time.perf_counter()
-        for s in range(1, n):
+        for s in range(first, n):
             _check_time(deadline, started, s, n)
             t = int(parent[s])
             side, flow_value, value, proved = cuts.cut(s, t, rule.worth_trying())
@@ -327,16 +331,15 @@ def _record(parent, weight, flows, s: int, t: int, side: np.ndarray, flow_value:
         flows[s], flows[t] = flows[t], flow_value
 
 
-def _gusfield_ahead(pool, workers: int, parent, weight, flows, deadline: Deadline) -> None:
-    """Gusfield's program with the next nodes' cuts computed ahead on ``pool`` (see :mod:`.cut_workers`)."""
-    import multiprocessing
+def _gusfield_ahead(pool, workers: int, rule, parent, weight, flows, deadline: Deadline, started: float) -> int:
+    """Gusfield's program with the next nodes' cuts computed ahead on ``pool`` (see :mod:`.cut_workers`).
 
+    Returns ``n`` (every node cut); :class:`~.cut_workers.WorkerLost` carries the node to go on from.
+    """
     n = len(parent)
-    rule = _ShortcutRule()
     pending: dict[int, tuple[int, bool, object]] = {}  # node -> (partner, shortcut tried, its cut)
     ahead = 2 * workers
     next_node = 1
-    started = time.perf_counter()
     for s in range(1, n):
         _check_time(deadline, started, s, n)
         while next_node < n and next_node < s + ahead:
@@ -349,16 +352,13 @@ def _gusfield_ahead(pool, workers: int, parent, weight, flows, deadline: Deadlin
         t_s, flag, job = pending.pop(s)
         if t_s != t:  # its partner changed since: cut again
             job = pool.submit(s, t, flag)
-        try:
-            packed = job.get(timeout=deadline.remaining() if deadline.limited else None)
-        except multiprocessing.TimeoutError:
-            raise TimeUp from None
-        side, flow_value, value, proved = pool.unpack(packed)
+        side, flow_value, value, proved = pool.wait(job, deadline, node=s)
         rule.count(proved)
         _record(parent, weight, flows, s, t, side, flow_value, value)
         for v, (t_v, flag_v, _) in list(pending.items()):
             if int(parent[v]) != t_v:
                 pending[v] = (int(parent[v]), flag_v, None)  # resubmitted at the next step
+    return n
 
 
 def gusfield_relink(parent: np.ndarray, side: np.ndarray, s: int, t: int) -> bool:

@@ -10,6 +10,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import orjson
+
 from ...errors import WHOLE_FILE, InstanceError
 from .checks import show
 
@@ -55,12 +57,19 @@ def load_json(path: str | Path, what: str = "JSON file") -> Any:
     """Decode a JSON file, turning every way it can fail into one :class:`InstanceError`.
 
     Covers missing, unreadable, non-regular, empty, non-UTF-8, invalid and
-    too deeply nested files, and integers too long to convert.
+    too deeply nested files, and integers too long to convert.  orjson decodes first (a
+    317 MB file of 4M flow entries: about three times faster than :mod:`json`); what it
+    refuses goes to :mod:`json`, which accepts the same documents as before (``NaN``,
+    integers of any length) and words every error.
     """
     source = str(path)
     text = read_text(path, what)
-    if not text.strip():
+    if not text or text.isspace():  # (no copy of a large file, as strip() would make)
         raise InstanceError(source, WHOLE_FILE, f"empty file (expected a JSON {what})")
+    try:
+        return orjson.loads(text)
+    except orjson.JSONDecodeError:
+        pass  # the standard decoder reads what orjson refuses (NaN, integers past 64 bits) or says why not
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:

@@ -180,18 +180,10 @@ def _flow_item(item: Any, where: str, source: str, lookup: Callable[[Any, str], 
     return s, t, check_rate(item["rate"], source, f"{where}.rate")
 
 
-def flow_list_field(
-    raw_flows: Any, n: int, source: str, index: Mapping[Any, int], lookup: Callable[[Any, str], int]
-) -> np.ndarray:
-    """The document's ``flows``: a list of ``{source, target, rate}``.
-
-    Plain entries (a dict of exactly the three keys, ``str``/``int`` ids, a
-    ``float``/``int`` rate) take a fast path and are checked together with numpy
-    afterwards; anything else gets the full per-entry check.  A million entries
-    thus cost a few seconds, not a minute.
-    """
-    if not isinstance(raw_flows, list):
-        raise InstanceError(source, "flows", f"expected a list of {{source, target, rate}}, got {show(raw_flows)}")
+def _checked_flow_columns(
+    raw_flows: list, source: str, index: Mapping[Any, int], lookup: Callable[[Any, str], int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sources, targets and rates entry by entry, each odd entry fully checked (:func:`_flow_item`)."""
     m = len(raw_flows)
     src = np.empty(m, dtype=np.int64)
     dst = np.empty(m, dtype=np.int64)
@@ -207,6 +199,50 @@ def flow_list_field(
             src[k], dst[k], rate[k] = index[a], index[b], r
         except (KeyError, OverflowError, TypeError):
             src[k], dst[k], rate[k] = _flow_item(item, f"flows[{k}]", source, lookup)
+    return src, dst, rate
+
+
+def _plain_flow_columns(raw_flows: list, index: Mapping[Any, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The columns at once when every entry is plain (see :func:`flow_list_field`), else ``None``.
+
+    Column by column with list comprehensions and :func:`numpy.fromiter` (about four times
+    faster than the entry loop on 4M entries); any entry that is not plain sends the whole
+    list to the checked loop, which names it.
+    """
+    try:
+        if set(map(type, raw_flows)) - {dict} or set(map(len, raw_flows)) - {3}:
+            return None
+        a = [item["source"] for item in raw_flows]
+        b = [item["target"] for item in raw_flows]
+        r = [item["rate"] for item in raw_flows]
+        if (set(map(type, a)) | set(map(type, b))) - {str, int} or set(map(type, r)) - {float, int}:
+            return None
+        m = len(raw_flows)
+        src = np.fromiter(map(index.__getitem__, a), dtype=np.int64, count=m)
+        dst = np.fromiter(map(index.__getitem__, b), dtype=np.int64, count=m)
+        rate = np.array(r, dtype=np.float64) if m else np.empty(0)
+    except (KeyError, OverflowError, TypeError, ValueError):
+        return None
+    return src, dst, rate
+
+
+def flow_list_field(
+    raw_flows: Any, n: int, source: str, index: Mapping[Any, int], lookup: Callable[[Any, str], int]
+) -> np.ndarray:
+    """The document's ``flows``: a list of ``{source, target, rate}``.
+
+    Plain entries (a dict of exactly the three keys, ``str``/``int`` ids, a
+    ``float``/``int`` rate) take a fast path and are checked together with numpy
+    afterwards; anything else gets the full per-entry check.  A million entries
+    thus cost a few seconds, not a minute.
+    """
+    if not isinstance(raw_flows, list):
+        raise InstanceError(source, "flows", f"expected a list of {{source, target, rate}}, got {show(raw_flows)}")
+    plain = _plain_flow_columns(raw_flows, index)
+    if plain is not None:
+        src, dst, rate = plain
+    else:
+        src, dst, rate = _checked_flow_columns(raw_flows, source, index, lookup)
 
     def item_name(k: int) -> tuple[str, Any, Any]:
         item = raw_flows[k]

@@ -71,6 +71,9 @@ SETS: dict[str, dict[str, Any]] = {
     "simplex_root": {"mip_lp_solver": "choose"},
 }
 
+#: An outer branching with more children than this is not run (each child pays a whole root).
+MAX_CHILDREN = 12
+
 DEFAULT_CELLS = ["hotspot:20:3", "hotspot:30:3", "uniform:30:3", "hotspot:50:4", "uniform:50:4"]
 
 
@@ -137,6 +140,9 @@ def children(cap: Captured, inst: milp_topo.Instance, k: int, seconds: float) ->
     sym = inst.normalized.sym_flows
     heavy = sorted(red.movable, key=lambda v: -float(sym[v].sum()))[:k]
     choices = [[("anchor", (v, int(w))) for w in red.anchors[v]] + [("nonmoving", v)] for v in heavy]
+    count = int(np.prod([len(c) for c in choices]))
+    if count > MAX_CHILDREN:
+        return [f"{count} children (more than {MAX_CHILDREN}): not run"]
     root = run_highs(cap, {"mip_max_nodes": 1}, seconds)
     lines = [
         f"heaviest moving robots {[inst.label(v) for v in heavy]} (anchors {[len(c) - 1 for c in choices]}); "
@@ -175,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--highs-limit", type=float, default=55.0, help="HiGHS's seconds per run (default 55)")
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--children", type=int, default=0, help="the outer branching on the K heaviest movers' anchors")
+    ap.add_argument("--child-limit", type=float, default=40.0, help="HiGHS's seconds per child root (default 40)")
     ap.add_argument("--out", type=Path, default=RESULTS / "bench_degree_options.md")
     args = ap.parse_args(argv)
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
@@ -210,15 +217,21 @@ def main(argv: list[str] | None = None) -> int:
             cells.append(f"{gap} ({nodes:g} nodes)")
         lines.append(f"| {cell} | {load} | " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
+        _write(args.out, lines + extra_lines)
         if args.children:
             extra_lines += ["", f"## Outer branching, {cell}", ""] + children(
-                cap, inst, args.children, args.highs_limit
+                cap, inst, args.children, args.child_limit
             )
-    lines += extra_lines
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+            _write(args.out, lines + extra_lines)
+    _write(args.out, lines + extra_lines)
+    print("\n".join(lines + extra_lines))
     return 0
+
+
+def _write(out: Path, lines: list[str]) -> None:
+    """The table so far (after every cell: a run stopped early keeps what it measured)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

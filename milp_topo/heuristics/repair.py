@@ -16,6 +16,7 @@ import numpy as np
 from ..core.contract.result import NEVER, Deadline
 from ..core.instance.instance import Instance
 from ..core.tree.state import TreeState
+from .repair_state import moved_state
 from .repair_team import best_team_move
 
 __all__ = ["repair", "feasible_or_repaired"]
@@ -63,7 +64,7 @@ def repair(
         steps += 1
         if fixed is None or steps > limit or deadline.expired():
             return None
-        state = TreeState(work, fixed, initial_parent=state.initial_parent)
+        state = _next_state(work, state, fixed)
 
 
 def feasible_or_repaired(
@@ -75,6 +76,15 @@ def feasible_or_repaired(
     if TreeState(instance.normalized, parent).feasible:
         return np.asarray(parent, dtype=np.int64)
     return repair(instance, parent, deadline=deadline)
+
+
+def _next_state(work: Instance, state: TreeState, fixed: np.ndarray) -> TreeState:
+    """The state of the tree ``fixed``: one subtree move updates ``state`` (:func:`moved_state`), else a rebuild."""
+    changed = np.flatnonzero(fixed != state.parent)
+    if len(changed) == 1:
+        v = int(changed[0])
+        return moved_state(state, v, int(fixed[v]))
+    return TreeState(work, fixed, initial_parent=state.initial_parent)
 
 
 def _free_link(state: TreeState) -> np.ndarray:

@@ -115,11 +115,76 @@ def best_team_move(state: TreeState, free: np.ndarray) -> tuple[int, int] | None
         if s == best:
             ties.setdefault(v, []).append(u)
     key: tuple[float, int, int] | None = None
-    for v, us in ties.items():
+    for v in _contenders(state, ties):
         delta = state.move_deltas(v)
-        for u in us:
+        for u in ties[v]:
             k = (float(delta[u]), v, u)
             if key is None or k < key:
                 key = k
     assert key is not None  # best < _NONE: some move has that saving
     return key[1], key[2]
+
+
+#: The tie-break's margin, in units of ``n^2 eps F`` (``F`` the sum of the flows): twice the
+#: two computations' rounding bounds (:func:`_contenders`), and a factor 2.5 to spare.
+_MARGIN = 256.0
+
+
+def _contenders(state: TreeState, ties: dict[int, list[int]]) -> list[int]:
+    """The tied ``v`` whose least traffic change may be the least: the others cannot win the tie-break.
+
+    The tie-break is the least ``(move_deltas(v)[u], v, u)`` over the tied moves,
+    on :meth:`~milp_topo.core.tree.state.TreeState.move_deltas`' floats (the ones
+    the loop compared).  One call costs five ``n x n`` products; a step of a
+    Pareto sweep at n = 200 had some 19 tied ``v``.  So every tied move's change is
+    first estimated at once, by the formula of ``core/tree/neutral.py``'s
+    ``_move_delta``: ``sum_{y not in X} S(X, y) (d(u, y) - d(p, y))`` (``X`` the
+    subtree, ``p`` its parent; tree distances from common-ancestor counts, exact
+    integers), and :meth:`move_deltas` is called only for the ``v`` with an
+    estimate within ``margin`` of the least.
+
+    **Why no winner is dropped.**  Let ``e1`` bound the rounding error of a
+    :meth:`move_deltas` entry and ``e2`` that of an estimate, both against the
+    exact change, and ``m`` the least estimate, at some move ``a``.  If the
+    winner ``w`` had every estimate above ``m + margin``, then ``fl(w) >= est(w) -
+    e1 - e2 > m + margin - e1 - e2`` while ``fl(a) <= m + e1 + e2``, so with
+    ``margin >= 2 (e1 + e2)`` ``fl(a) < fl(w)``: ``w`` was not the least.  The
+    bounds (flows non-negative, ``F = sum S``, ``g = n eps`` and ``n eps`` small):
+    an estimate sums ``n`` terms, each a sum of at most ``n`` flows times an
+    integer below ``2 n``, so ``e2 <= 4 n g F``; :meth:`move_deltas` sums at
+    most ``n`` terms ``lose``/``gain`` (each ``2 a - tot - sxx``, an error of at
+    most ``9 g F``, magnitude at most ``2 F``) in each of four sums, so
+    ``e1 <= 4 (9 n g + 2 n g) F + 24 n eps F <= 46 n g F``.  ``2 (e1 + e2) <= 100
+    n^2 eps F``; the margin is :data:`_MARGIN` ``n^2 eps F``.
+    """
+    vs = list(ties)
+    if len(vs) == 1:
+        return vs
+    least = np.array([est.min() for est in _estimates(state, ties).values()])
+    S = state.instance.sym_flows
+    n = len(state.parent)
+    margin = _MARGIN * n * n * np.finfo(float).eps * float(np.abs(S).sum())
+    return [v for v, est in zip(vs, least.tolist(), strict=True) if est <= least.min() + margin]
+
+
+def _estimates(state: TreeState, ties: dict[int, list[int]]) -> dict[int, np.ndarray]:
+    """``est[v][i]``: the traffic change of hanging ``v``'s subtree below ``ties[v][i]``, all at once.
+
+    ``sum_{y not in X} S(X, y) (d(u, y) - d(p, y))``, with the tree distances
+    ``d(a, y) = d(a) + d(y) - 2 (c(a, y) - 1)``, ``c`` the number of common
+    ancestors-or-self (one product of 0/1 matrices: exact integers).
+    """
+    zf = state.zf
+    vs = list(ties)
+    rows = np.asarray(vs, dtype=np.int64)
+    parents = state.parent[rows].tolist()
+    sx = zf[rows] @ state.instance.sym_flows  # sx[i, y] = S(X_i, y)
+    sx[state.z[rows]] = 0.0  # only y outside X_i
+    nodes = sorted({*parents, *(u for v in vs for u in ties[v])})
+    at = {w: i for i, w in enumerate(nodes)}
+    cols = np.asarray(nodes, dtype=np.int64)
+    common = zf[:, cols].T @ zf
+    dist = state.depth[cols][:, None] + state.depth[None, :] - 2.0 * (common - 1.0)
+    return {
+        v: (dist[[at[u] for u in ties[v]]] - dist[at[parents[i]]]) @ sx[i] for i, v in enumerate(vs)
+    }

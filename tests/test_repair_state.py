@@ -110,12 +110,8 @@ def test_the_contenders_hold_the_tie_breaks_winner(seed):
     """The least ``(move_deltas(v)[u], v, u)`` over all tied moves is a contender's, and most are dropped."""
     dropped = kept = 0
     for state, ties in _tie_cases([seed]):
-        def key(v, u, _d={}):
-            if v not in _d:
-                _d[v] = state.move_deltas(v)
-            return (float(_d[v][u]), v, u)
-
-        winner = min(key(v, u) for v in ties for u in ties[v])
+        deltas = {v: state.move_deltas(v) for v in ties}
+        winner = min((float(deltas[v][u]), v, u) for v in ties for u in ties[v])
         contenders = _contenders(state, ties)
         assert winner[1] in contenders
         dropped += len(ties) - len(contenders)
@@ -139,9 +135,11 @@ def test_the_repair_with_updated_states_returns_the_rebuilt_repairs_tree(seed, m
     root = inst.root_index()
     trees = [_random_tree(rng, inst.n, root), greedy_tree(inst, root).parent]
     fast = [repair(inst, t) for t in trees]
-    monkeypatch.setattr(
-        repair_module, "_next_state", lambda work, state, fixed: TreeState(work, fixed, initial_parent=state.initial_parent)
-    )
+
+    def rebuilt(work, state, fixed):
+        return TreeState(work, fixed, initial_parent=state.initial_parent)
+
+    monkeypatch.setattr(repair_module, "_next_state", rebuilt)
     slow = [repair(inst, t) for t in trees]
     for a, b in zip(fast, slow, strict=True):
         assert (a is None and b is None) or np.array_equal(a, b)

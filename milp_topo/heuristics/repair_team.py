@@ -185,6 +185,4 @@ def _estimates(state: TreeState, ties: dict[int, list[int]]) -> dict[int, np.nda
     cols = np.asarray(nodes, dtype=np.int64)
     common = zf[:, cols].T @ zf
     dist = state.depth[cols][:, None] + state.depth[None, :] - 2.0 * (common - 1.0)
-    return {
-        v: (dist[[at[u] for u in ties[v]]] - dist[at[parents[i]]]) @ sx[i] for i, v in enumerate(vs)
-    }
+    return {v: (dist[[at[u] for u in ties[v]]] - dist[at[parents[i]]]) @ sx[i] for i, v in enumerate(vs)}

@@ -96,10 +96,10 @@ def _tie_cases(seeds):
 
 @pytest.mark.parametrize("seed", range(30))
 def test_the_estimates_are_within_their_proven_error_of_move_deltas(seed):
-    """``|est - move_deltas| <= e1 + e2 <= 50 n^2 eps F`` (the bound ``_contenders`` proves), on every move."""
+    """``|est - move_deltas| <= e1 + e2 <= 51 n^2 eps F`` (the bound ``_contenders`` proves), on every move."""
     for state, ties in _tie_cases([seed]):
         n = len(state.parent)
-        bound = 50 * n * n * np.finfo(float).eps * float(np.abs(state.instance.sym_flows).sum())
+        bound = 51 * n * n * np.finfo(float).eps * float(np.abs(state.instance.sym_flows).sum())
         for v, est in _estimates(state, ties).items():
             exact = state.move_deltas(v)[ties[v]]
             assert np.all(np.abs(est - exact) <= bound), (v, np.abs(est - exact).max(), bound)

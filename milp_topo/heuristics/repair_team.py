@@ -65,30 +65,18 @@ def best_team_move(state: TreeState, free: np.ndarray) -> tuple[int, int] | None
     depth = state.depth
     pi = state.initial_parent
     targets = np.flatnonzero(state.nonmoving)
-    dist = inst.gi_distances[np.ix_(moving, targets)].astype(np.int64)
-    # Sums and maxima over each moving node's subtree, bottom-up over the moving nodes only:
-    # below a moving node everyone moves, so a moving subtree holds moving nodes alone.
-    # Integers and maxima: exact in any order (they were products with the ancestor rows).
-    at = np.full(len(state.parent), -1, dtype=np.int64)
-    at[moving] = np.arange(len(moving))
-    before = state.movement[moving].astype(np.int64)  # the subtree's hops now
-    size = np.ones(len(moving), dtype=np.int64)
-    depth_sum = depth[moving].astype(np.int64)
-    moved = dist.copy()  # the subtree's sum of d_Gi(b, u), then its hops below each target
+    dist = inst.gi_distances[np.ix_(moving, targets)].astype(np.float64)  # small integers
+    # Sums and maxima over each moving node's subtree: below a moving node everyone moves, so a
+    # moving subtree holds moving nodes alone.  Sums: products of its 0/1 membership rows with
+    # integers, exact in floats (every partial sum an integer below 2^53, in any order).
+    sub = z[np.ix_(moving, moving)].astype(np.float64)  # sub[i, j]: moving[j] in moving[i]'s subtree
+    own = np.column_stack((state.movement[moving], np.ones(len(moving)), depth[moving])).astype(np.float64)
+    before, size, depth_sum = (sub @ own).astype(np.int64).T  # the subtree's hops now, size, sum of depths
+    moved = (sub @ dist).astype(np.int64)  # the subtree's sum of d_Gi(b, u), then its hops below each target
     # Budgets: the subtree's largest d_Gi(b, u) + d(b) - cap(b).
     budgeted = np.array([b is not None for b in inst.budgets], dtype=bool)[moving]
     worst = np.where(budgeted[:, None], dist + (depth - inst._budget_caps)[moving][:, None], -np.inf)
-    at_of, parent_of = at.tolist(), state.parent.tolist()
-    for b in reversed(state.order):
-        i = at_of[b]
-        j = at_of[parent_of[b]] if i >= 0 and parent_of[b] >= 0 else -1
-        if j < 0:
-            continue
-        before[j] += before[i]
-        size[j] += size[i]
-        depth_sum[j] += depth_sum[i]
-        moved[j] += moved[i]
-        np.maximum(worst[j], worst[i], out=worst[j])
+    _subtree_maxima(worst, state, moving)
     moved += (depth_sum - size * (depth[moving] + 1))[:, None]
     ok = worst <= (depth[moving] + 1)[:, None]
     ok &= free[targets][None, :]
@@ -125,7 +113,28 @@ def best_team_move(state: TreeState, free: np.ndarray) -> tuple[int, int] | None
     return key[1], key[2]
 
 
-#: The tie-break's margin, in units of ``n^2 eps F`` (``F`` the sum of the flows): twice the
+def _subtree_maxima(rows: np.ndarray, state: TreeState, moving: np.ndarray) -> None:
+    """``rows[i]`` becomes the maximum of ``rows[j]`` over ``moving[i]``'s subtree (all moving), in place.
+
+    Level by level from the deepest, each node's children (one level below, done
+    already) folded into it at once (:func:`numpy.maximum.reduceat` over the
+    children sorted by parent): maxima are exact in any order.
+    """
+    parent = state.parent[moving]
+    at = np.full(len(state.parent), -1, dtype=np.int64)
+    at[moving] = np.arange(len(moving))
+    up = np.where(parent >= 0, at[np.maximum(parent, 0)], -1)  # the parent's row, -1 if it stays
+    level = state.depth[moving]
+    for d in np.unique(level[up >= 0])[::-1]:
+        kids = np.flatnonzero((level == d) & (up >= 0))
+        kids = kids[np.argsort(up[kids], kind="stable")]
+        into = up[kids]
+        starts = np.flatnonzero(np.r_[True, into[1:] != into[:-1]])
+        heads = into[starts]
+        rows[heads] = np.maximum(rows[heads], np.maximum.reduceat(rows[kids], starts, axis=0))
+
+
+#: The tie-break's margin, in units of ``n^2 eps F`` (``F`` the sum of the flows' magnitudes): twice the
 #: two computations' rounding bounds (:func:`_contenders`), and a factor 2.5 to spare.
 _MARGIN = 256.0
 
@@ -149,12 +158,12 @@ def _contenders(state: TreeState, ties: dict[int, list[int]]) -> list[int]:
     winner ``w`` had every estimate above ``m + margin``, then ``fl(w) >= est(w) -
     e1 - e2 > m + margin - e1 - e2`` while ``fl(a) <= m + e1 + e2``, so with
     ``margin >= 2 (e1 + e2)`` ``fl(a) < fl(w)``: ``w`` was not the least.  The
-    bounds (flows non-negative, ``F = sum S``, ``g = n eps`` and ``n eps`` small):
-    an estimate sums ``n`` terms, each a sum of at most ``n`` flows times an
-    integer below ``2 n``, so ``e2 <= 4 n g F``; :meth:`move_deltas` sums at
+    bounds (``F = sum |S|``, ``g = n eps`` and ``n eps`` small): an estimate is the
+    difference of two sums of ``n`` terms, each a sum of at most ``n`` flows times an
+    integer below ``n``, so ``e2 <= 5 n g F``; :meth:`move_deltas` sums at
     most ``n`` terms ``lose``/``gain`` (each ``2 a - tot - sxx``, an error of at
     most ``9 g F``, magnitude at most ``2 F``) in each of four sums, so
-    ``e1 <= 4 (9 n g + 2 n g) F + 24 n eps F <= 46 n g F``.  ``2 (e1 + e2) <= 100
+    ``e1 <= 4 (9 n g + 2 n g) F + 24 n eps F <= 46 n g F``.  ``2 (e1 + e2) <= 102
     n^2 eps F``; the margin is :data:`_MARGIN` ``n^2 eps F``.
     """
     vs = list(ties)
@@ -170,7 +179,7 @@ def _contenders(state: TreeState, ties: dict[int, list[int]]) -> list[int]:
 def _estimates(state: TreeState, ties: dict[int, list[int]]) -> dict[int, np.ndarray]:
     """``est[v][i]``: the traffic change of hanging ``v``'s subtree below ``ties[v][i]``, all at once.
 
-    ``sum_{y not in X} S(X, y) (d(u, y) - d(p, y))``, with the tree distances
+    ``sum_{y not in X} S(X, y) d(u, y) - sum_{y not in X} S(X, y) d(p, y)``, with the tree distances
     ``d(a, y) = d(a) + d(y) - 2 (c(a, y) - 1)``, ``c`` the number of common
     ancestors-or-self (one product of 0/1 matrices: exact integers).
     """
@@ -185,4 +194,5 @@ def _estimates(state: TreeState, ties: dict[int, list[int]]) -> dict[int, np.nda
     cols = np.asarray(nodes, dtype=np.int64)
     common = zf[:, cols].T @ zf
     dist = state.depth[cols][:, None] + state.depth[None, :] - 2.0 * (common - 1.0)
-    return {v: (dist[[at[u] for u in ties[v]]] - dist[at[parents[i]]]) @ sx[i] for i, v in enumerate(vs)}
+    far = sx @ dist.T  # far[i, j] = sum_y S(X_i, y) d(nodes[j], y), y outside X_i: one product
+    return {v: far[i, [at[u] for u in ties[v]]] - far[i, at[parents[i]]] for i, v in enumerate(vs)}

@@ -20,7 +20,7 @@ of the sweep's time.  The point is then ``optimal`` only if that bound meets
 its traffic, else ``feasible`` with its gap.  An exact method's points keep
 their own bounds (the MILP's proof starts from the cascade at its budget).
 
-**What else a point reuses.**  The points share ``Gi``'s distances and one
+**What else a point reuses.**  The points share ``Gi``'s distances and traffic, and one
 dict (``InstanceMemo.sweep``) in which a method may carry work from one budget
 to the next, checked by the method that reads it: the greedy resumes from the
 last budget's steps while they fit the new budget
@@ -226,6 +226,7 @@ def _sweep(
         progress.reset(note=f"{method} point {k}" + ("" if budget is None else f" of at most {k + budget}"))
         point = instance.with_limits(max_total_hops=budget)
         point.memo.tree = instance.memo.tree  # the same Gi: one copy of its distances
+        point.memo.initial_cost = instance.memo.initial_cost  # T(Gi) per root: the limits do not enter it
         point.memo.sweep = sweep
         if known is not None and not deadline.expired():
             _reuse_bound(point, int(root_index), known)  # O(n^2): before the time left is read

@@ -22,7 +22,7 @@ from ..bounds.cascade import LowerBound, reported_bound
 from ..instance.instance import Instance
 from ..tolerances import agrees, proves
 from ..tree.evaluate import Evaluation, evaluate, format_label
-from ..tree.neutral import undo_neutral_moves
+from ..tree.neutral import neutral_pass
 from . import progress
 from .result import NEVER, Deadline, RawResult, Status, Termination, relative_gap
 
@@ -439,9 +439,10 @@ def finalize(
     # No robot moves for nothing: put back every move that changes neither the traffic nor
     # feasibility (core/tree/neutral.py), whichever method found the tree.
     progress.update("final check: the cost-neutral pass")
-    kept, info["neutral"] = undo_neutral_moves(instance, ev.parent, ev.root_index, deadline=deadline)
-    if info["neutral"].get("undone"):
-        ev = evaluate(instance, kept)
+    # The pass re-checks a tree it changed with the evaluator: that evaluation is the one reported.
+    _, info["neutral"], checked = neutral_pass(instance, ev.parent, ev.root_index, deadline=deadline, evaluation=ev)
+    if checked is not None:
+        ev = checked
     # A tree the method proved (its search, or its own bound meeting the cost) needs no final
     # bound: the proof is reused, the cascade not run again (at n = 200 it can cost seconds).
     proven = raw.termination == Termination.PROVEN or bound_meets(own, ev.cost)

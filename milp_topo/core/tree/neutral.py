@@ -46,11 +46,12 @@ from ...errors import InstanceError, SolverBug
 from ..contract.result import NEVER, Deadline
 from ..instance.instance import Instance
 from ..tolerances import FILTER_RTOL, SAME_TRAFFIC_RTOL
-from .evaluate import check_parent_array, evaluate
+from .cost import traffic
+from .evaluate import Evaluation, check_parent_array, evaluate
 from .parent_array import ancestor_matrix, depths, is_rooted_tree, preorder
 from .state import TreeState
 
-__all__ = ["undo_neutral_moves", "exhaustive_fits", "changed_nodes", "PreorderTree"]
+__all__ = ["undo_neutral_moves", "neutral_pass", "exhaustive_fits", "changed_nodes", "PreorderTree"]
 
 # Every subset of the changed nodes is tried when 2^|C| * n^2 (about the work of pricing
 # them all) is at most this, and |C| at most _EXHAUSTIVE_MAX_CHANGED.
@@ -133,20 +134,54 @@ def undo_neutral_moves(
     >>> tree.tolist(), info["hops_before"], info["hops_after"], info["undone"]
     ([-1, 0, 0, 1, 3, 2], 2, 0, ['D', 'E'])
     """
+    kept, info, _ = neutral_pass(instance, parent, root, deadline=deadline)
+    return kept, info
+
+
+def neutral_pass(
+    instance: Instance,
+    parent: np.ndarray,
+    root: int,
+    *,
+    deadline: Deadline = NEVER,
+    evaluation: Evaluation | None = None,
+) -> tuple[np.ndarray, dict[str, Any], Evaluation | None]:
+    """:func:`undo_neutral_moves`, with the evaluator's check of the result returned too.
+
+    Parameters
+    ----------
+    instance, parent, root, deadline
+        As for :func:`undo_neutral_moves`.
+    evaluation : Evaluation, optional
+        The evaluator's evaluation of ``parent`` (at ``root``), when the caller
+        has one: its traffic is then the reference (the same float the pass
+        would compute, ``TreeState(instance, parent).cost``), not summed again.
+
+    Returns
+    -------
+    parent, info
+        As for :func:`undo_neutral_moves`.
+    checked : Evaluation or None
+        The evaluator's evaluation of the returned tree when the pass changed
+        it (the check it made), else ``None``: the tree is ``parent`` itself.
+    """
     p0 = check_parent_array(np.asarray(parent), instance.n)
     if not (0 <= root < instance.n) or p0[root] != -1 or not is_rooted_tree(p0):
         raise InstanceError("<tree>", "parent", f"not a tree rooted at node index {root}")
+    if evaluation is not None and (evaluation.root_index != root or not np.array_equal(evaluation.parent, p0)):
+        raise ValueError("the evaluation given is not of this tree")
     pi = instance.initial_parent(root)
     start = TreeState(instance, p0, initial_parent=pi)
     info: dict[str, Any] = {"hops_before": start.total_hops, "hops_after": start.total_hops, "undone": []}
     changed = changed_nodes(p0, pi)
     if not changed or not start.feasible:
         info["search"] = "none"
-        return p0.copy(), info
+        return p0.copy(), info, None
+    if evaluation is not None:
+        start.cost = evaluation.cost  # the float the cached property would compute: the same sum on the same tree
     ref = start.cost
     tol = SAME_TRAFFIC_RTOL * abs(ref)
-    gi = evaluate(instance, pi)
-    if gi.feasible and abs(gi.cost - ref) <= tol:
+    if _initial_tree_fits(instance, root, pi, ref, tol):
         best = pi  # every move goes back: nothing can move fewer than 0 hops
         info["search"] = "initial"
     elif exhaustive_fits(instance.n, len(changed)):
@@ -155,6 +190,8 @@ def undo_neutral_moves(
     else:
         info["search"] = "local"
         best = _local(instance, p0, pi, start, ref, tol, deadline, info)
+    if np.array_equal(best, p0):
+        return p0.copy(), info, None  # nothing undone: the tree handed in, as it was checked
     ev = evaluate(instance, best)
     if not ev.feasible or abs(ev.cost - ref) > tol or ev.total_hops > start.total_hops:
         raise SolverBug(
@@ -163,7 +200,22 @@ def undo_neutral_moves(
         )
     info["hops_after"] = ev.total_hops
     info["undone"] = [instance.nodes[v] for v in changed if best[v] != p0[v]]
-    return best, info
+    return best, info, ev
+
+
+def _initial_tree_fits(instance: Instance, root: int, pi: np.ndarray, ref: float, tol: float) -> bool:
+    """``Gi`` meets every limit and has the traffic ``ref`` (within ``tol``).
+
+    The same answer as :func:`evaluate` of ``Gi`` (its feasibility is
+    :class:`TreeState`'s; its traffic the evaluator's ``T(Gi)``, kept on the
+    instance's memo by the evaluator, the same float: ``traffic`` sums the same
+    edge flows as ``TreeState.cost``), without the evaluator's labels: a Pareto
+    sweep asked this of the same ``Gi`` at every point.
+    """
+    memo = instance.memo.initial_cost  # filled as the evaluator fills it (evaluate.py, _initial_cost)
+    if root not in memo:
+        memo[root] = traffic(instance, pi)
+    return abs(memo[root] - ref) <= tol and TreeState(instance, pi, initial_parent=pi).feasible
 
 
 def _undo(parent: np.ndarray, pi: np.ndarray, nodes: Any) -> np.ndarray | None:

@@ -114,8 +114,9 @@ def test_the_contenders_hold_the_tie_breaks_winner(seed):
         winner = min((float(deltas[v][u]), v, u) for v in ties for u in ties[v])
         contenders = _contenders(state, ties)
         assert winner[1] in contenders
-        dropped += len(ties) - len(contenders)
-        kept += len(contenders)
+        if len(ties) > repair_team._FEW:  # fewer are all kept: their move_deltas cost what the estimate costs
+            dropped += len(ties) - len(contenders)
+            kept += len(contenders)
     assert dropped >= kept  # the estimate does its work: the tie-break calls move_deltas for few
 
 

@@ -85,15 +85,19 @@ def best_team_move(state: TreeState, free: np.ndarray) -> tuple[int, int] | None
     ok &= targets[None, :] != pi[moving][:, None]  # below pi(v): asked of hang() below
     saving = np.where(ok, moved - before[:, None], _NONE)
     saving[saving >= 0] = _NONE  # only moves that lower the total
+    best = int(saving.min()) if saving.size else _NONE
+    # The moves below pi(v), asked of hang(): only where the subtree could save as much as the
+    # best move so far (a saving is at least -before, all of the subtree's hops).
+    up = pi[moving]
+    ask = (up >= 0) & (-before <= best)
+    ask &= ~z[moving, np.maximum(up, 0)] & (up != state.parent[moving]) & free[np.maximum(up, 0)]
     candidates: list[tuple[int, int, int]] = []  # (saving, v, u) of the moves below pi(v)
-    for i, v in enumerate(moving.tolist()):
-        u = int(pi[v])
-        if u < 0 or z[v, u] or u == state.parent[v] or not free[u]:
-            continue
+    for i in np.flatnonzero(ask).tolist():
+        v, u = int(moving[i]), int(up[i])
         hung = state.hang(v, u)
         if hung is not None and hung < before[i]:
             candidates.append((int(hung - before[i]), v, u))
-    best = min(int(saving.min()) if saving.size else _NONE, min((c[0] for c in candidates), default=_NONE))
+    best = min(best, min((c[0] for c in candidates), default=_NONE))
     if best == _NONE:
         return None
     ties: dict[int, list[int]] = {}
@@ -134,6 +138,10 @@ def _subtree_maxima(rows: np.ndarray, state: TreeState, moving: np.ndarray) -> N
         rows[heads] = np.maximum(rows[heads], np.maximum.reduceat(rows[kids], starts, axis=0))
 
 
+#: Up to this many tied ``v`` each gets its :meth:`~TreeState.move_deltas` call: the estimates'
+#: three products cost about as much (measured at n = 200 on the sweep's states).
+_FEW = 3
+
 #: The tie-break's margin, in units of ``n^2 eps F`` (``F`` the sum of the flows' magnitudes): twice the
 #: two computations' rounding bounds (:func:`_contenders`), and a factor 2.5 to spare.
 _MARGIN = 256.0
@@ -167,7 +175,7 @@ def _contenders(state: TreeState, ties: dict[int, list[int]]) -> list[int]:
     n^2 eps F``; the margin is :data:`_MARGIN` ``n^2 eps F``.
     """
     vs = list(ties)
-    if len(vs) == 1:
+    if len(vs) <= _FEW:
         return vs
     least = np.array([est.min() for est in _estimates(state, ties).values()])
     S = state.instance.sym_flows

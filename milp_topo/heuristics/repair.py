@@ -16,6 +16,7 @@ import numpy as np
 from ..core.contract.result import NEVER, Deadline
 from ..core.instance.instance import Instance
 from ..core.tree.state import TreeState
+from .repair_memo import BUDGET, TEAM, RepairMemo
 from .repair_state import moved_state
 from .repair_team import best_team_move
 
@@ -45,26 +46,54 @@ def repair(
     With no degree limits and no team budget only step 1 runs.  At most
     ``max_steps`` steps (default ``4 n``, plus ``4 n`` for the limits), and
     none once ``deadline`` has passed (each step costs ``O(n^2)``: measured, a
-    Gomory-Hu tree at n = 1000 took minutes to repair).
+    Gomory-Hu tree at n = 1000 took minutes to repair).  In a team budget sweep
+    the budget and team steps are kept and followed again from a tree met before
+    (:mod:`milp_topo.heuristics.repair_memo`: the same steps).
     """
     work = instance.normalized  # only the traffic order is used, in normalised units
     state = TreeState(work, np.asarray(parent, dtype=np.int64))
+    memo = _sweep_memo(instance, state.root)
     steps = 0
     limit = max_steps if max_steps is not None else 4 * instance.n * (2 if instance.has_limits else 1)
     while True:
+        if memo is not None:  # the steps kept from this tree earlier in a sweep (repair_memo.py)
+            tree = state.parent
+            while True:
+                known, after = memo.step(tree, work.max_total_hops)
+                if not known:
+                    break
+                steps += 1
+                if after is None or steps > limit or deadline.expired():
+                    return None
+                tree = after
+            if tree is not state.parent:
+                state = TreeState(work, tree, initial_parent=state.initial_parent)
+        kind = None
         bad = state.budget_violators()
         if bad:
-            fixed = _fix_budget(state, bad[0])
+            kind, fixed = BUDGET, _fix_budget(state, bad[0])
         elif state.degree_violators():
-            fixed = _fix_degree(state, state.degree_violators()[0])
+            fixed = _fix_degree(state, state.degree_violators()[0])  # reads the team budget: not kept
         elif state.team_excess():
-            fixed = _fix_team(state)
+            kind, fixed = TEAM, _fix_team(state)
         else:
             return state.parent
+        if memo is not None and kind is not None:
+            memo.keep(state.parent, kind, state.total_hops, fixed)
         steps += 1
         if fixed is None or steps > limit or deadline.expired():
             return None
         state = _next_state(work, state, fixed)
+
+
+def _sweep_memo(instance: Instance, root: int) -> RepairMemo | None:
+    """The sweep's kept repair steps for this instance and root (``None`` outside a sweep)."""
+    sweep = instance.memo.sweep
+    if sweep is None:
+        return None
+    memo = sweep.setdefault("repair", RepairMemo())
+    memo.claim(instance, root)
+    return memo
 
 
 def feasible_or_repaired(

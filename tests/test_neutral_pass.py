@@ -143,3 +143,39 @@ def test_the_solution_layer_evaluates_each_tree_once(seed, monkeypatch):
         inst, RawResult(parent=sol.evaluation.parent, termination=Termination.COMPLETED), method="greedy", root=0
     )
     assert not sol.info["neutral"]["undone"] and len(calls) == 1
+
+
+def _large_group_cases():
+    """Trees of n = 20-60 with many moves: the local search, whose large groups are built."""
+    for seed in range(10):
+        rng = np.random.default_rng(100 + seed)
+        n = int(rng.integers(40, 80))
+        inst = random_instance(n, seed, hmax=[3, None][seed % 2], density=0.4)
+        root = inst.root_index()
+        yield inst, _feasible_tree(inst, root, rng, 6 * n), root
+
+
+def test_the_pair_form_traffic_is_within_its_margin_of_the_edge_form():
+    for inst, tree, _ in _large_group_cases():
+        cost = TreeState(inst, tree).cost
+        assert neutral._may_be_near(tree, inst.sym_flows, cost, 0.0)  # within the margin of itself
+        assert not neutral._may_be_near(tree, inst.sym_flows, cost * (1 + 1e-6), 1e-9 * cost)
+
+
+def test_the_large_group_filter_changes_no_tree(monkeypatch):
+    asked = []
+    real = neutral._may_be_near
+
+    def counted(*args):
+        asked.append(real(*args))
+        return asked[-1]
+
+    monkeypatch.setattr(neutral, "_EXHAUSTIVE_WORK", 0)  # the local search at every size
+    monkeypatch.setattr(neutral, "_may_be_near", counted)
+    cases = list(_large_group_cases())
+    got = [undo_neutral_moves(inst, tree, root) for inst, tree, root in cases]
+    assert len(asked) >= 20 and asked.count(False) > len(asked) / 2  # it does reject
+    monkeypatch.setattr(neutral, "_may_be_near", lambda *args: True)
+    for (inst, tree, root), (kept, info) in zip(cases, got, strict=True):
+        want, want_info = undo_neutral_moves(inst, tree, root)
+        assert np.array_equal(kept, want) and info == want_info

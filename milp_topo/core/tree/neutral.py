@@ -346,11 +346,39 @@ def _neutral_undos(
         tree = _undo(parent, pi, group)
         if tree is None:
             continue
+        if len(group) > _SMALL_GROUP and not _may_be_near(tree, S, ref, near):
+            continue  # its traffic is provably not near ref: the check below would fail
         after = TreeState(instance, tree, initial_parent=pi)
         if after.total_hops < total and after.feasible and abs(after.cost - ref) <= near:
             found.append((after.total_hops, group))
     found.sort()
     return [group for after, group in found if after < total]
+
+
+def _may_be_near(parent: np.ndarray, S: np.ndarray, ref: float, near: float) -> bool:
+    """False only if the tree's traffic (:attr:`TreeState.cost`) is surely more than ``near`` from ``ref``.
+
+    The traffic in pair form, ``P = sum_{u<v} S[u, v] d(u, v)`` (eq. 1), from the
+    tree's distances in ``O(n^2)`` whole-row steps (as
+    :func:`~milp_topo.core.tree.parent_array.tree_distances` makes them), without
+    :class:`TreeState` (its Python loops and the edge sums cost ten times as much;
+    a sweep at n = 200 built some 600 such trees, nearly all far from ``ref``).
+    Both are sums of non-negative terms (the instance checks its rates): ``P`` rounds by at most ``n^2 eps P``,
+    the edge form (each edge's flow a sum of at most ``n`` rows, then ``n`` edges) by at
+    most ``3 n eps P``, so they differ by at most ``4 n^2 eps P``; a margin of twice
+    that is added to ``near``.
+    """
+    n = len(parent)
+    order, first, end = preorder(parent)
+    rows = np.empty((n, n), dtype=np.int64)  # rows[i, j] = d(order[i], order[j])
+    rows[0] = depths(parent)[order]
+    pos_parent = first[parent[order]]
+    for i in range(1, n):
+        np.add(rows[pos_parent[i]], 1, out=rows[i])
+        rows[i, i : end[order[i]]] -= 2
+    pair = 0.5 * float((S[np.ix_(order, order)] * rows).sum())
+    margin = 8.0 * n * n * np.finfo(float).eps * abs(pair)
+    return abs(pair - ref) <= near + margin
 
 
 class _LcaDepths:

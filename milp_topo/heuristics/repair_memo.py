@@ -19,7 +19,7 @@ when the step is a budget step, or a team step with ``H > B'``.
 budget and over their degree limit (neither depends on the team budget) and
 then on whether ``H`` exceeds the team budget: so a budget step stays a budget
 step, and a team step stays a team step when ``H > B'``.  Neither step reads
-the team budget: the budget step (:func:`~milp_topo.heuristics.repair._fix_budget`)
+the team budget: the budget step (``_fix_budget`` in :mod:`milp_topo.heuristics.repair`)
 reads the tree, the traffic, the budgets and the degree limits; the team step
 (:func:`~milp_topo.heuristics.repair_team.best_team_move`) the move that lowers
 ``H`` the most, its traffic and the degree limits.  Both are deterministic, so

@@ -159,7 +159,9 @@ def neutral_pass(
 
     Returns
     -------
-    parent, info
+    parent : numpy.ndarray
+        As for :func:`undo_neutral_moves`.
+    info : dict
         As for :func:`undo_neutral_moves`.
     checked : Evaluation or None
         The evaluator's evaluation of the returned tree when the pass changed

@@ -21,7 +21,7 @@ from milp_topo.core.instance.instance import Instance
 from milp_topo.core.tolerances import SAME_TRAFFIC_RTOL
 from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.core.tree.neutral import neutral_pass, undo_neutral_moves
-from milp_topo.core.tree.parent_array import random_tree_edges
+from milp_topo.core.tree.parent_array import random_tree_edges, root_tree
 from milp_topo.core.tree.state import TreeState
 from milp_topo.generators.paper_instances import random_instance
 
@@ -179,3 +179,31 @@ def test_the_large_group_filter_changes_no_tree(monkeypatch):
     for (inst, tree, root), (kept, info) in zip(cases, got, strict=True):
         want, want_info = undo_neutral_moves(inst, tree, root)
         assert np.array_equal(kept, want) and info == want_info
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_kept_distances_are_those_of_the_tree_as_it_is(seed):
+    """A copy shares its tree's distances until it moves; then neither sees the other's."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 30))
+    parent = root_tree(n, random_tree_edges(n, rng), 0)
+    base = neutral.PreorderTree(parent)
+    asked = [int(x) for x in rng.integers(n, size=6)]
+    before = {s: base.distances(s).copy() for s in asked}
+    tree = base.copy()
+    for _ in range(5):
+        v = int(rng.integers(1, n))
+        u = int(rng.integers(n))
+        if tree.contains(v, u) or tree.parent[v] == u:
+            continue
+        for s in asked:  # asked before the move: kept for the tree before it
+            tree.distances(s)
+        tree.move(v, u)
+        fresh = neutral.PreorderTree(tree.parent)
+        for s in asked:
+            assert np.array_equal(tree.distances(s), fresh.distances(s))
+    for s in asked:
+        assert np.array_equal(base.distances(s), before[s])
+        assert np.array_equal(base.distances(s), neutral.PreorderTree(parent).distances(s))
+    with pytest.raises(ValueError):
+        base.distances(asked[0])[0] = 99  # read-only: a caller cannot spoil the kept rows

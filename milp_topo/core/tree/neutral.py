@@ -462,11 +462,16 @@ class PreorderTree:
         self.order, self.first, end = preorder(self.parent)
         self.size = end - self.first
         self.depth = depths(self.parent)
+        # Distances from sources asked while the tree is unchanged (read-only arrays), shared
+        # with copies until they move: a round's groups start from one tree and ask it about
+        # the same nodes again and again.
+        self.known: dict[int, np.ndarray] = {}
 
     def copy(self) -> PreorderTree:
         out = object.__new__(PreorderTree)
         out.parent, out.order, out.first = self.parent.copy(), self.order.copy(), self.first.copy()
         out.size, out.depth = self.size.copy(), self.depth.copy()
+        out.known = self.known  # the same tree: the same distances, until one of them moves
         return out
 
     def contains(self, v: int, b: int) -> bool:
@@ -487,14 +492,20 @@ class PreorderTree:
         return path
 
     def distances(self, src: int) -> np.ndarray:
-        """Hop distance from ``src`` to every node (``int64``): ``d(src) + d(w) - 2 d(lca)``."""
-        lca = np.zeros(len(self.parent), dtype=np.int64)  # by preorder position
-        for a in reversed(self._root_path(src)):  # outermost run first, the deepest ancestor last
-            lca[self.first[a] : self.first[a] + self.size[a]] = self.depth[a]
-        return self.depth[src] + self.depth - 2 * lca[self.first]
+        """Hop distance from ``src`` to every node (``int64``, read-only): ``d(src) + d(w) - 2 d(lca)``."""
+        out = self.known.get(src)
+        if out is None:
+            lca = np.zeros(len(self.parent), dtype=np.int64)  # by preorder position
+            for a in reversed(self._root_path(src)):  # outermost run first, the deepest ancestor last
+                lca[self.first[a] : self.first[a] + self.size[a]] = self.depth[a]
+            out = self.depth[src] + self.depth - 2 * lca[self.first]
+            out.setflags(write=False)
+            self.known[src] = out
+        return out
 
     def move(self, v: int, u: int) -> None:
         """Hang ``v``'s subtree below ``u`` (not inside it)."""
+        self.known = {}  # a new tree (the copies it shared distances with keep theirs)
         lo, k = int(self.first[v]), int(self.size[v])
         block = self.order[lo : lo + k]
         rest = np.concatenate((self.order[:lo], self.order[lo + k :]))

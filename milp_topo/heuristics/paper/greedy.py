@@ -14,6 +14,7 @@ import numpy as np
 from ...core.contract.result import NEVER, Deadline
 from ...core.instance.instance import Instance
 from ...core.tree.evaluate import traffic
+from .greedy_sums import CandidateSums
 from .greedy_trace import GreedyState, GreedyTrace
 from .passive import reposition_passive
 from .selection import MovingSets, select_moving_nodes
@@ -58,9 +59,6 @@ class GreedyResult:
     feasible_pairs: int
     blocked: str | None = None
     timed_out: bool = False  # the deadline stopped the attachments; the rest hang below G' as in Gi
-
-
-_BLOCK_ENTRIES = 1 << 30  # multiply-adds of the first product between deadline checks
 
 
 def greedy_tree(
@@ -131,12 +129,12 @@ def greedy_tree(
     (2.15, 13)
     """
     state, timed_out = _start(instance, root, deadline, trace)
-    sets, tree, C, s = state.sets, state.tree, state.C, state.s
+    sets, tree, sums = state.sets, state.tree, state.sums
     unplaced, attach_order = state.unplaced, state.attach_order
-    S = instance.sym_flows
-    caps = instance.budget_caps()
+    gi = instance.gi_distances
     limited = instance.has_limits
     team = instance.max_total_hops
+    masks = limited or trace is not None  # the per-step masks need the kept movements
     blocked = None
     while unplaced and not timed_out:
         if deadline.expired():
@@ -144,22 +142,23 @@ def greedy_tree(
             break
         if trace is not None:
             trace.save(state)
-        U = np.asarray(unplaced)
         members = np.asarray(tree.members)
-        delta = C[np.ix_(U, members)] + s[U, None]
-        a = tree.gprime_anchor[members]
-        move = instance.gi_distances[np.ix_(U, a)] + (tree.depth[members] - tree.depth[a] - 1)[None, :]
-        ok = move <= caps[U, None]
-        if limited:
-            ok &= limit_mask(instance, tree, U, move, team=False)
-        if trace is not None:  # the pairs allowed but for the team budget, by movement (at most m)
-            allowed = np.cumsum(np.bincount(move[ok], minlength=1))
-        if team is not None:
-            ok &= tree.hops + move <= team
-        state.evaluations += delta.size
-        state.feasible_pairs += int(ok.sum())
-        masked = np.where(ok, delta, np.inf)
-        best = masked.min()
+        ok = None
+        if masks:  # the pairs within the budget (finite sums), then the limits
+            move = sums.move_block()
+            ok = np.isfinite(sums.block())
+            if limited:
+                ok &= limit_mask(instance, tree, sums.rows, move, team=False)
+            if trace is not None:  # the pairs allowed but for the team budget, by movement (at most m)
+                allowed = np.cumsum(np.bincount(move[ok], minlength=1))
+            if team is not None:
+                ok &= tree.hops + move <= team
+            feasible = int(ok.sum())
+        else:
+            feasible = sums.pairs_ok
+        state.evaluations += sums.k * sums.m
+        state.feasible_pairs += feasible
+        row_min, best = sums.least(ok)
         if not np.isfinite(best):
             if not limited:  # impossible by Algorithm 2 (see the docstring)
                 raise AssertionError("greedy: no feasible attachment left")
@@ -167,22 +166,23 @@ def greedy_tree(
             blocked = f"the degree limits or the team budget leave no feasible attachment for {ids}"
             break
         # Among the ties, the first as the pseudocode loops: u by index, then v by index
-        # (the few tied pairs are ordered, not the whole matrix: two copies of it a step).
-        iu, iv = _first_in_loop_order(masked <= best + RTOL * abs(state.cost + best), U, members)
-        u, v = int(U[iu]), int(members[iv])
-        moved, hops_before = int(move[iu, iv]), tree.hops
-        state.cost += float(delta[iu, iv])
+        # (only the rows that reach the threshold are summed, and their few tied pairs ordered).
+        cand, tied = sums.ties(row_min, best + RTOL * abs(state.cost + best), ok)
+        iu, iv = _first_in_loop_order(tied, sums.rows[cand], members)
+        i = int(cand[iu])
+        u, v = int(sums.rows[i]), int(members[iv])
+        if masks:
+            moved = int(move[i, iv])
+        else:
+            a = int(tree.gprime_anchor[v])
+            moved = int(gi[u, a] + tree.depth[v] - tree.depth[a] - 1)
+        hops_before = tree.hops
+        state.cost += sums.value(i, iv)
         tree.attach(u, v, moved)
         attach_order.append((u, v))
         unplaced.remove(u)
-        if unplaced:
-            R = np.asarray(unplaced)
-            old = members
-            # The new column: d(u, w) = d(v, w) + 1 for w already in the tree.
-            C[R, u] = C[R, v] + s[R]
-            # Existing columns gain u's term: S[r, u] * d(w, u).
-            C[np.ix_(R, old)] += np.outer(S[R, u], tree.dist[u, old])
-        s += S[:, u]
+        a = int(tree.gprime_anchor[u])
+        sums.attach(instance, u, iv, tree.dist[u, members], a, int(tree.depth[u] - tree.depth[a] - 1))
         if trace is not None:
             trace.record(u, v, moved, hops_before, state, allowed)
     if trace is not None:
@@ -231,29 +231,15 @@ def _start(instance: Instance, root: int, deadline: Deadline, trace: GreedyTrace
         if resumed is not None:
             trace.keep_from(instance, shared)
             return resumed, False
-    n = instance.n
     sets = select_moving_nodes(instance, root)
     tree = WorkingTree(instance, sets)
-    S = instance.sym_flows
     unplaced = list(sets.active)
-    members = np.asarray(tree.members)
-    # C[u, v] = sum_{w in tree} S[u, w] * d(v, w); s[u] = sum_{w in tree} S[u, w].
-    C = np.zeros((n, n))
-    timed_out = False
-    if unplaced:
-        # in row blocks with the deadline checked between them (at n = 5000 the one
-        # product took seconds unchecked)
-        dist_g = tree.dist[np.ix_(members, members)].astype(float)
-        block = max(1, _BLOCK_ENTRIES // max(len(members) ** 2, 1))
-        for start in range(0, len(unplaced), block):
-            if deadline.expired():
-                timed_out = True
-                break
-            rows = unplaced[start : start + block]
-            C[np.ix_(rows, members)] = S[np.ix_(rows, members)] @ dist_g
-    s = S[:, members].sum(axis=1)
-    cost = traffic_within(instance, members, tree.dist)
-    state = GreedyState(sets, tree, C, s, cost, unplaced, 0, 0, [])
+    masks = instance.has_limits or trace is not None
+    # in row blocks with the deadline checked between them (at n = 5000 the one
+    # product took seconds unchecked)
+    sums, timed_out = CandidateSums.start(instance, tree, unplaced, deadline, moves=masks)
+    cost = traffic_within(instance, np.asarray(tree.members), tree.dist)
+    state = GreedyState(sets, tree, sums, cost, unplaced, 0, 0, [])
     if trace is not None:
         if timed_out:
             trace.drop()

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...core.instance.instance import Instance
+from .greedy_sums import CandidateSums
 from .selection import MovingSets
 from .working import WorkingTree
 
@@ -63,8 +64,7 @@ class GreedyState:
 
     sets: MovingSets
     tree: WorkingTree
-    C: np.ndarray  # C[u, v] = sum_{w in tree} S[u, w] d(v, w), read for unplaced u and members v
-    s: np.ndarray  # s[u] = sum_{w in tree} S[u, w]
+    sums: CandidateSums  # C[u, v] = sum_{w in tree} S[u, w] d(v, w) for unplaced u and members v; s[u]
     cost: float
     unplaced: list[int]
     evaluations: int
@@ -95,7 +95,7 @@ class GreedyTrace:
         self._key: tuple | None = None
         self._budget = math.inf  # the budget of the run the steps are from
         self._steps: list[_Step] = []
-        self._saved: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # step -> (C entries, s)
+        self._saved: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # step -> (rows, C entries, s)
         self._stride = 1
         self._sets: MovingSets | None = None
         self._dist: np.ndarray | None = None
@@ -149,8 +149,8 @@ class GreedyTrace:
         """Keep the state before the next step when it is a stride step (the sums' read entries)."""
         t = len(self._steps)
         if t % self._stride == 0 and t not in self._saved:
-            rows, cols = np.asarray(state.unplaced), np.asarray(state.tree.members)
-            self._saved[t] = (state.C[np.ix_(rows, cols)].copy(), state.s.copy())
+            sums = state.sums
+            self._saved[t] = (sums.rows.copy(), sums.block().copy(), sums.s.copy())
 
     def record(self, u: int, v: int, move: int, hops_before: int, state: GreedyState, allowed: np.ndarray) -> None:
         """Keep one step, made from the state ``state`` is now after it."""
@@ -206,27 +206,21 @@ class GreedyTrace:
         for step in self._steps[:t0]:
             tree.attach(step.u, step.v, step.move, distances=False)
             unplaced.remove(step.u)
-        entries, s = self._saved[t0]
-        n = instance.n
-        C = np.zeros((n, n))
-        C[np.ix_(np.asarray(unplaced), np.asarray(tree.members))] = entries
-        s = s.copy()
-        S = instance.sym_flows
+        rows, entries, s = self._saved[t0]
+        # a run with a trace keeps the movements (its histogram of allowed pairs)
+        sums = CandidateSums.from_block(instance, tree, rows, entries, s, moves=True)
         for step in self._steps[t0:steps]:  # replayed as greedy_tree makes them
             old = np.asarray(tree.members)
+            j_v = int(np.flatnonzero(old == step.v)[0])  # v's column: members in joining order
             tree.attach(step.u, step.v, step.move, distances=False)
             unplaced.remove(step.u)
-            if unplaced:
-                R = np.asarray(unplaced)
-                C[R, step.u] = C[R, step.v] + s[R]
-                C[np.ix_(R, old)] += np.outer(S[R, step.u], tree.dist[step.u, old])
-            s += S[:, step.u]
+            a = int(tree.gprime_anchor[step.u])
+            sums.attach(instance, step.u, j_v, tree.dist[step.u, old], a, int(tree.depth[step.u] - tree.depth[a] - 1))
         last = self._steps[steps - 1] if steps else None
         return GreedyState(
             sets=sets,
             tree=tree,
-            C=C,
-            s=s,
+            sums=sums,
             cost=cost0 if last is None else last.cost_after,
             unplaced=unplaced,
             evaluations=0 if last is None else last.evaluations_after,

@@ -1,8 +1,9 @@
 """Local search's O(n^2) kernels equal the computations they replace (issue 25 item 2).
 
 References kept here: :meth:`TreeState.move_delta_matrix` (the O(n^3) products, with
-``q = A Z`` as one more product), :meth:`TreeState.move_feasible_mask` (every parent
-at once) and a fresh :class:`TreeState` after each move.  The last test runs the
+``q = A Z`` as one more product), :meth:`TreeState.move_deltas` (one node's deltas by
+products with ``Z``), :meth:`TreeState.move_feasible_mask` (every parent at once) and a
+fresh :class:`TreeState` after each move.  The last test runs the
 whole search both ways on many random instances and trees and wants the same tree.
 """
 
@@ -16,6 +17,7 @@ from milp_topo.generators.paper_instances import paper_instance
 from milp_topo.generators.patterns import make_instance
 from milp_topo.heuristics import local as local_module
 from milp_topo.heuristics.local import local_search
+from milp_topo.heuristics.local_deltas import node_move_deltas
 from milp_topo.heuristics.local_matrices import PassMatrices, pass_matrices
 from milp_topo.heuristics.local_steps import feasible_among, moved_state
 from milp_topo.heuristics.paper.greedy import greedy_tree
@@ -87,6 +89,25 @@ def test_pass_matrices_equal_the_products(seed):
         assert (new[2] == old[2]).all()  # the common-ancestor depths are small integers: exact
 
 
+def _reference_deltas(state: TreeState, v: int) -> np.ndarray:
+    return state.move_deltas(v)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_node_move_deltas_equal_the_products(seed):
+    rng, inst, root = _case(seed)
+    for parent in (inst.initial_parent(root), _random_tree(rng, inst.n, root)):
+        state = TreeState(inst, parent)
+        scale = max(state.cost, 1e-300) + float(inst.sym_flows.sum())
+        for v in range(inst.n):
+            if v == root:
+                continue
+            got, want = node_move_deltas(state, v), _reference_deltas(state, v)
+            fin = np.isfinite(want)
+            assert (np.isfinite(got) == fin).all(), (seed, v)
+            assert np.abs(got[fin] - want[fin]).max(initial=0.0) <= 1e-12 * scale, (seed, v)
+
+
 @pytest.mark.parametrize("distinct_anchors", [False, True])
 @pytest.mark.parametrize("seed", range(40))
 def test_feasible_among_equals_the_full_mask(seed, distinct_anchors, monkeypatch):
@@ -150,6 +171,7 @@ def test_local_search_finds_the_same_tree_as_before(seed, monkeypatch):
             m.setattr(local_module, "feasible_among", _reference_feasible)
             m.setattr(local_module, "moved_state", _reference_moved)
             m.setattr(local_module, "_best_hub_move", _reference_hub_move)
+            m.setattr(local_module, "node_move_deltas", _reference_deltas)
             before = local_search(inst, parent, seed=seed)
         assert (now.parent == before.parent).all(), seed
         assert now.cost == pytest.approx(before.cost, rel=1e-12)

@@ -48,6 +48,7 @@ from ..core.tree.state import TreeState
 from .degree_moves import best_freeing_move
 from .final_check import before_final_check
 from .kicks import kicked_search
+from .local_deltas import node_move_deltas
 from .local_matrices import PassMatrices, pass_matrices
 from .local_steps import feasible_among, moved_state
 from .paper.greedy import greedy_tree
@@ -242,14 +243,17 @@ def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState
 
     Up to :data:`MATRIX_MAX_N` nodes the pass starts from every node's deltas at once
     (:func:`~milp_topo.heuristics.local_matrices.pass_matrices`, ``O(n^2)``; three
-    ``O(n^3)`` BLAS products before, 5 s of each pass at n = 2000) and visits only the nodes with an improving move
-    there, best first; after a move a node's deltas are computed again on the new
-    tree (two ``O(n^2)`` products).  A node that the pass's moves make improving waits
-    for the next pass, so the search stops only after a pass that found nothing on an
-    unchanged tree.  Larger trees visit every node with fresh deltas.  (The first
-    version visited every node with fresh deltas and checked each candidate parent's
-    limits one by one: 12 s a pass at n = 1000, 7 s of it in the deltas and 3.7 s in
-    the limit checks, now one vectorised mask per node.)
+    ``O(n^3)`` BLAS products before, 5 s of each pass at n = 2000) and visits only the
+    nodes with an improving move there, best first; after a move a node's deltas are
+    computed again on the new tree
+    (:func:`~milp_topo.heuristics.local_deltas.node_move_deltas`, sums along the tree:
+    2.4 ms at n = 2000 where four ``O(n^2)`` products took 38-52 ms).  A node that the
+    pass's moves make improving waits for the next pass, so the search stops only
+    after a pass that found nothing on an unchanged tree.  Larger trees visit every
+    node with fresh deltas.  (The first version visited every node with fresh deltas
+    and checked each candidate parent's limits one by one: 12 s a pass at n = 1000,
+    7 s of it in the deltas and 3.7 s in the limit checks, now one vectorised mask
+    per node.)
     """
     moves = 0
     n = len(state.parent)
@@ -268,7 +272,7 @@ def _subtree_move_sweep(state: TreeState, deadline: Deadline) -> tuple[TreeState
     for v in visit.tolist():
         if deadline.expired():
             return state, moves, True, None
-        delta = mats[0][v] if (mats is not None and moves == 0) else state.move_deltas(v)
+        delta = mats[0][v] if (mats is not None and moves == 0) else node_move_deltas(state, v)
         u = _best_feasible_move(state, v, delta)
         if u is not None:
             state = moved_state(state, v, u)  # the edges off the move's path carried over

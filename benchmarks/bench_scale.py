@@ -9,7 +9,9 @@ time (median of ``--repeats``), the child's peak resident memory, the status, th
 method's stage seconds as its JSON reports them, and ``now / local``, the ratio
 issue 25's first target is about (at most 1.2 where local's tree is proven).
 
-The runner (fresh process, ``ru_maxrss``, kill after a limit) is ``bench_exact``'s.
+Each run is one fresh process under ``/usr/bin/time -v`` (wall clock, peak resident
+memory, user + system CPU seconds), cwd a temporary folder so ``PYTHONPATH`` picks
+the code; ``--no-local`` leaves the ``--method local`` columns out.
 
 Examples
 --------
@@ -22,6 +24,9 @@ Examples
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -30,9 +35,39 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_exact import RESULTS, ROOT, _baseline_tree, _cell, _median_run, _run  # noqa: E402
+from bench_exact import RESULTS, ROOT, _baseline_tree, _cell, _median_run  # noqa: E402
 
 from milp_topo.generators.patterns import make_instance  # noqa: E402
+
+
+def _run(tree: Path, args: list[str]) -> dict:
+    """One CLI call under ``/usr/bin/time -v`` on the code in ``tree``: wall, peak MB, CPU seconds, the JSON."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    with tempfile.TemporaryFile() as out, tempfile.NamedTemporaryFile() as err:
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            ["/usr/bin/time", "-v", "-o", err.name, sys.executable, "-m", "milp_topo", *args],
+            stdout=out,
+            stderr=subprocess.DEVNULL,
+            env=env,
+            cwd=tempfile.gettempdir(),
+        )
+        wall = time.perf_counter() - t0
+        out.seek(0)
+        text = out.read().decode()
+        report = Path(err.name).read_text()
+    field = {k.strip(): v.strip() for k, _, v in (line.partition(": ") for line in report.splitlines()) if v}
+    row: dict = {"wall": wall, "killed": False, "code": proc.returncode}
+    try:
+        row["peak_mb"] = int(field["Maximum resident set size (kbytes)"]) / 1024
+        row["cpu"] = float(field["User time (seconds)"]) + float(field["System time (seconds)"])
+    except (KeyError, ValueError):
+        pass
+    try:
+        row["json"] = json.loads(text)
+    except json.JSONDecodeError:
+        row["error"] = [re.sub(r"\s+", " ", report.strip().splitlines()[0] if report.strip() else "no output")]
+    return row
 
 
 def _stages(run: dict) -> str:
@@ -86,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-baseline", action="store_true", help="skip the 'before' column")
     p.add_argument("--baseline-local", action="store_true", help="also run --method local on the baseline")
     p.add_argument("--repeats", type=int, default=1, help="runs of each column per cell; the median is shown")
+    p.add_argument("--no-local", action="store_true", help="skip the --method local columns")
     p.add_argument("--out", type=Path, default=RESULTS / "bench_scale.md")
     args = p.parse_args(argv)
 
@@ -106,8 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         f"started {time.strftime('%Y-%m-%d %H:%M')} (`uptime`: {load}).  Whole-command wall time; "
         "`load` is the 1-minute load average just before the run.",
         "",
-        "| pattern | n | command | code | wall | status | stages (s) | peak MB | load |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| pattern | n | command | code | wall | CPU s | status | stages (s) | peak MB | load |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     ratios = [
         "",
@@ -124,15 +160,15 @@ def main(argv: list[str] | None = None) -> int:
             columns = [("default", "now", ROOT, [])]
             if base:
                 columns.append(("default", "before", base, []))
-            columns.append(("local", "now", ROOT, ["--method", "local"]))
-            if base and args.baseline_local:
+            if not args.no_local:
+                columns.append(("local", "now", ROOT, ["--method", "local"]))
+            if base and args.baseline_local and not args.no_local:
                 columns.append(("local", "before", base, ["--method", "local"]))
             runs: dict[tuple[str, str], list[tuple[dict, str]]] = {}
             for _ in range(args.repeats):
                 for command, code, tree, extra in columns:
                     before_load = _load()
-                    # no kill_after: bench_exact's runner reads the peak memory only of a process it
-                    # did not wait for (a killed one has none); a stuck run is the outer timeout's
+                    # a stuck run is the outer timeout's
                     run = _run(tree, ["solve", str(path), "--json", *extra, *limit])
                     runs.setdefault((command, code), []).append((run, before_load))
             best: dict[tuple[str, str], dict] = {}
@@ -141,8 +177,10 @@ def main(argv: list[str] | None = None) -> int:
                 at = next(lo for r, lo in got if r is run)
                 best[(command, code)] = run
                 peak = f"{run['peak_mb']:.0f}" if "peak_mb" in run else "-"
+                cpu = f"{run['cpu']:.1f}" if "cpu" in run else "-"
                 lines.append(
                     f"| {pattern} | {n} | {command}{' ' + ' '.join(limit) if limit else ''} | {code} | {_cell(run)} "
+                    f"| {cpu} "
                     f"| {_status(run)} | {_stages(run)} | {peak} | {at} |"
                 )
                 print(lines[-1], flush=True)

@@ -84,11 +84,10 @@ def test_a_lost_worker_leaves_the_rest_to_this_process(monkeypatch):
     def submit(self, s, t, flag):
         calls.append(s)
         if len(calls) == 12:
-            os.kill(self._workers[0].pid, signal.SIGKILL)
+            os.kill(self.processes[0].pid, signal.SIGKILL)
         return real(self, s, t, flag)
 
     monkeypatch.setattr(cw.CutWorkers, "submit", submit)
-    monkeypatch.setattr(cw, "_POLL_SECONDS", 0.05)
     alone = gusfield_cut_tree(cap, trivial_cuts=False)
     parent, weight = gusfield_cut_tree(cap, trivial_cuts=False, workers=2)
     assert np.array_equal(parent, alone[0]) and np.array_equal(weight, alone[1])

@@ -21,9 +21,11 @@ other threads or has HiGHS loaded, whose native threads a fork would not carry).
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import multiprocessing
 import sys
 import threading
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import numpy as np
@@ -37,7 +39,6 @@ __all__ = ["CutWorkers", "WorkerLost", "CUT_WORKERS_MIN_N"]
 CUT_WORKERS_MIN_N = 300
 
 _WORKER: dict[str, Any] = {}
-_POLL_SECONDS = 1.0  # how often a wait looks at the workers' health
 
 
 class WorkerLost(RuntimeError):
@@ -65,6 +66,11 @@ def _cut(s: int, t: int, try_trivial: bool) -> tuple[int, int, bool, bytes, floa
 class CutWorkers:
     """A pool of ``workers`` processes answering Gusfield's cuts (a context manager).
 
+    A :class:`concurrent.futures.ProcessPoolExecutor`: a worker that dies breaks the pool
+    and every cut still out (:class:`WorkerLost`), where a :class:`multiprocessing.pool.Pool`
+    would wait for its lost task for ever, and stopping it would wait on a lock the dead
+    worker held.
+
     Parameters
     ----------
     cap : numpy.ndarray
@@ -81,32 +87,41 @@ class CutWorkers:
         forkable = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
         method = "fork" if forkable and "highspy" not in sys.modules else "spawn"
         self.n = len(cap)
-        self._pool = multiprocessing.get_context(method).Pool(
-            processes=workers, initializer=_start, initargs=(np.asarray(cap, dtype=float), backend, trivial)
+        self._pool = cf.ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context(method),
+            initializer=_start,
+            initargs=(np.asarray(cap, dtype=float), backend, trivial),
         )
-        self._workers = list(self._pool._pool)  # the processes as started (a Pool replaces dead ones)
 
-    def submit(self, s: int, t: int, try_trivial: bool):
-        """Start the cut of ``s`` from ``t``; ``.get(timeout)`` gives what :meth:`unpack` reads."""
-        return self._pool.apply_async(_cut, (int(s), int(t), bool(try_trivial)))
+    @property
+    def processes(self) -> list:
+        """The worker processes started so far."""
+        return list((getattr(self._pool, "_processes", None) or {}).values())
 
-    def wait(self, job, deadline, *, node: int) -> tuple[np.ndarray, float, float, bool]:
+    def submit(self, s: int, t: int, try_trivial: bool) -> cf.Future:
+        """Start the cut of ``s`` from ``t``; :meth:`wait` reads it (a broken pool: when it is waited for)."""
+        try:
+            return self._pool.submit(_cut, int(s), int(t), bool(try_trivial))
+        except BrokenProcessPool as exc:
+            job: cf.Future = cf.Future()
+            job.set_exception(exc)
+            return job
+
+    def wait(self, job: cf.Future, deadline, *, node: int) -> tuple[np.ndarray, float, float, bool]:
         """The cut of ``job`` once it is back, unpacked (:meth:`unpack`).
 
         Raises :class:`~milp_topo.core.contract.result.TimeUp` when ``deadline`` passes first,
-        and :class:`WorkerLost` (with ``node``) when a worker process has ended: a lost task
-        never comes back from a :class:`multiprocessing.pool.Pool`.
+        and :class:`WorkerLost` (with ``node``) when a worker process has ended.
         """
         from ..contract.result import TimeUp
 
-        while not job.ready():
-            if deadline.limited and deadline.remaining() <= 0.0:
-                raise TimeUp
-            wait = _POLL_SECONDS if not deadline.limited else max(0.0, min(_POLL_SECONDS, deadline.remaining()))
-            job.wait(wait)
-            if not job.ready() and any(proc.exitcode is not None for proc in self._workers):
-                raise WorkerLost(node)
-        return self.unpack(job.get())
+        try:
+            return self.unpack(job.result(timeout=max(0.0, deadline.remaining()) if deadline.limited else None))
+        except cf.TimeoutError:
+            raise TimeUp from None
+        except BrokenProcessPool:
+            raise WorkerLost(node) from None
 
     def unpack(self, packed: tuple) -> tuple[np.ndarray, float, float, bool]:
         """A finished cut as ``CutSolver.cut`` returns it: side, certified flow, cut value, by the shortcut."""
@@ -116,8 +131,13 @@ class CutWorkers:
 
     def close(self) -> None:
         """End the workers now (nothing they still compute is wanted)."""
-        self._pool.terminate()
-        self._pool.join()
+        procs = self.processes
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
 
     def __enter__(self) -> CutWorkers:
         return self

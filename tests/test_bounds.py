@@ -333,7 +333,7 @@ def test_budget_aware_bound_at_n200_hmax1():
 
 def test_a_hopeless_gomory_hu_is_refused_before_the_network_is_built(monkeypatch):
     """Dense n = 1000 needs minutes (benchmarks/bench_bounds.py): with 1 s left it stops at once."""
-    import milp_topo.core.bounds.gomory_hu as bounds_module
+    import milp_topo.core.bounds.trivial_cut as cuts_module
     from milp_topo.core.bounds.gomory_hu import optimistic_seconds
 
     n = 1000
@@ -344,7 +344,7 @@ def test_a_hopeless_gomory_hu_is_refused_before_the_network_is_built(monkeypatch
     def no_network(*args, **kwargs):
         raise AssertionError("the network was built")
 
-    monkeypatch.setattr(bounds_module, "FlowNetwork", no_network)
+    monkeypatch.setattr(cuts_module, "FlowNetwork", no_network)  # where Gusfield's program builds it
     with pytest.raises(TimeUp):
         gusfield_cut_tree(S, certified=True, deadline=Deadline.after(1.0))
     with pytest.raises(AssertionError, match="was built"):  # without a limit it is tried

@@ -67,7 +67,7 @@ class CutWorkers:
     """A pool of ``workers`` processes answering Gusfield's cuts (a context manager).
 
     A :class:`concurrent.futures.ProcessPoolExecutor`: a worker that dies breaks the pool
-    and every cut still out (:class:`WorkerLost`), where a :class:`multiprocessing.pool.Pool`
+    and every cut still out (:class:`WorkerLost`), where a ``multiprocessing.pool.Pool``
     would wait for its lost task for ever, and stopping it would wait on a lock the dead
     worker held.
 

@@ -58,8 +58,8 @@ def load_json(path: str | Path, what: str = "JSON file") -> Any:
 
     Covers missing, unreadable, non-regular, empty, non-UTF-8, invalid and
     too deeply nested files, and integers too long to convert.  orjson decodes first (a
-    317 MB file of 4M flow entries: about three times faster than :mod:`json`); what it
-    refuses goes to :mod:`json`, which accepts the same documents as before (``NaN``,
+    317 MB file of 4M flow entries: about three times faster than ``json``); what it
+    refuses goes to ``json``, which accepts the same documents as before (``NaN``,
     integers of any length) and words every error.
     """
     source = str(path)

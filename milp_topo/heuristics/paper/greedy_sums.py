@@ -142,7 +142,7 @@ class CandidateSums:
         return instance.gi_distances[np.ix_(xs, a)] + (tree.depth[members] - tree.depth[a] - 1)[None, :]
 
     def block(self) -> np.ndarray:
-        """The sums read by the next step (a view: rows :attr:`rows`, columns the members)."""
+        """The sums read by the next step (a view: rows ``rows``, columns the members)."""
         return self.C[: self.k, : self.m]
 
     def move_block(self) -> np.ndarray:

@@ -71,6 +71,24 @@ def test_many_phases_end_within_the_limit(policy):
     assert len(result.phases) == 300  # every phase has a checked tree (out of time: it keeps its tree)
 
 
+def test_lookahead_keeps_the_tree_where_a_sweep_cut_short_has_no_point(monkeypatch):
+    """Under load a phase's sweep may end with no point at all (its share spent before the first
+    tree): the phase keeps its tree instead of the mission ending there (CI: 17 of 300 phases)."""
+    from milp_topo.mission import lookahead
+
+    real = lookahead.candidates
+    calls = []
+
+    def sometimes_empty(runner, inst, deadline, k):
+        calls.append(1)
+        return [] if len(calls) % 5 == 3 else real(runner, inst, deadline, k)
+
+    monkeypatch.setattr(lookahead, "candidates", sometimes_empty)
+    result = run_mission(mission_from_dict(_many(40)), policy="lookahead", time_limit=30)
+    assert len(result.phases) == 40 and all(p.feasible for p in result.phases)
+    assert np.isfinite(result.total)
+
+
 BASE = {"nodes": [0, 1, 2], "edges": [[0, 1], [1, 2]], "root": 0, "default_budget": 2}
 FLOW = [{"source": 0, "target": 2, "rate": 1.0}]
 

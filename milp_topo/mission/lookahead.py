@@ -66,12 +66,21 @@ def plan_lookahead(runner: PhaseRunner, k: int) -> tuple[list[np.ndarray], str |
         if t == P - 1:
             got = runner.best_tree(inst, phase_deadline)
             if isinstance(got, Solution):
-                return trees, f"phase {m.phases[t].name!r}: {got.reason or 'no tree'}"
+                kept = runner.stay(t, parent, budgets, spent)  # a solve stopped by its share: the kept tree
+                if kept is None:
+                    return trees, f"phase {m.phases[t].name!r}: {got.reason or 'no tree'}"
+                got = kept
             trees.append(got.parent)
             break
         points = candidates(runner, inst, phase_deadline.share(0.3), k)
         if not points:
-            return trees, f"phase {m.phases[t].name!r}: no tree meets the phase's limits"
+            # a sweep cut short by its share may have no point; the phase's kept tree is one when it fits
+            kept = runner.stay(t, parent, budgets, spent)
+            if kept is None:
+                return trees, f"phase {m.phases[t].name!r}: no tree meets the phase's limits"
+            trees.append(kept.parent)
+            parent = kept.parent
+            continue
         best = None
         for j, p in enumerate(points):
             if best is not None and phase_deadline.expired():

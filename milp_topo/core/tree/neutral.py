@@ -48,7 +48,7 @@ from ..instance.instance import Instance
 from ..tolerances import FILTER_RTOL, SAME_TRAFFIC_RTOL
 from .cost import traffic
 from .evaluate import Evaluation, check_parent_array, evaluate
-from .parent_array import ancestor_matrix, depths, is_rooted_tree, preorder
+from .parent_array import ancestor_matrix, depths, is_rooted_tree, preorder, preorder_distance_rows
 from .state import TreeState
 
 __all__ = ["undo_neutral_moves", "neutral_pass", "exhaustive_fits", "changed_nodes", "PreorderTree"]
@@ -371,13 +371,7 @@ def _may_be_near(parent: np.ndarray, S: np.ndarray, ref: float, near: float) -> 
     that is added to ``near``.
     """
     n = len(parent)
-    order, first, end = preorder(parent)
-    rows = np.empty((n, n), dtype=np.int64)  # rows[i, j] = d(order[i], order[j])
-    rows[0] = depths(parent)[order]
-    pos_parent = first[parent[order]]
-    for i in range(1, n):
-        np.add(rows[pos_parent[i]], 1, out=rows[i])
-        rows[i, i : end[order[i]]] -= 2
+    order, rows = preorder_distance_rows(parent)  # rows[i, j] = d(order[i], order[j])
     pair = 0.5 * float((S[np.ix_(order, order)] * rows).sum())
     margin = 8.0 * n * n * np.finfo(float).eps * abs(pair)
     return abs(pair - ref) <= near + margin

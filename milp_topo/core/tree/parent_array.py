@@ -23,6 +23,7 @@ __all__ = [
     "depths",
     "tree_degrees",
     "ancestor_matrix",
+    "preorder_distance_rows",
     "tree_distances",
     "preorder",
     "subtree_cut_flows",
@@ -214,17 +215,23 @@ def tree_distances(n: int, edges: Iterable[tuple[int, int]]) -> np.ndarray:
     """
     if n == 0:
         return np.zeros((0, 0), dtype=np.int64)
-    parent = root_tree(n, edges, 0)
+    order, rows = preorder_distance_rows(root_tree(n, edges, 0))
+    dist = np.empty_like(rows)
+    dist[np.ix_(order, order)] = rows
+    return dist
+
+
+def preorder_distance_rows(parent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A rooted tree's preorder ``order`` and ``rows[i, j] = d(order[i], order[j])`` (:func:`tree_distances`)."""
+    n = len(parent)
     order, first, end = preorder(parent)
-    rows = np.empty((n, n), dtype=np.int64)  # rows[i, j] = d(order[i], order[j])
+    rows = np.empty((n, n), dtype=np.int64)
     rows[0] = depths(parent)[order]
     pos_parent = first[parent[order]]
     for i in range(1, n):
         np.add(rows[pos_parent[i]], 1, out=rows[i])
         rows[i, i : end[order[i]]] -= 2
-    dist = np.empty_like(rows)
-    dist[np.ix_(order, order)] = rows
-    return dist
+    return order, rows
 
 
 def subtree_cut_flows(parent: np.ndarray, sym_flows: np.ndarray) -> np.ndarray:

@@ -224,8 +224,7 @@ def _sweep(
         # each point has fewer hops than the last: budgets budget, ..., 0 are left at most
         k = solves + 1
         progress.reset(note=f"{method} point {k}" + ("" if budget is None else f" of at most {k + budget}"))
-        point = instance.with_limits(max_total_hops=budget)
-        point.memo.tree = instance.memo.tree  # the same Gi: one copy of its distances
+        point = instance.with_limits(max_total_hops=budget)  # shares Gi's and the flows' facts
         point.memo.initial_cost = instance.memo.initial_cost  # T(Gi) per root: the limits do not enter it
         point.memo.sweep = sweep
         if known is not None and not deadline.expired():

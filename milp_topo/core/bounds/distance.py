@@ -36,9 +36,13 @@ def max_spanning_tree_bound(instance: Instance) -> float:
     n = instance.n
     if n <= 2:
         return float(np.triu(instance.sym_flows, 1).sum())
-    S = instance.normalized.sym_flows
-    total = float(np.triu(S, 1).sum())
-    return max(2.0 * total - max_spanning_weight(S), 0.0) * instance.flow_scale
+    unit = instance.normalized
+    memo = unit.memo.flows  # shared by the instance's limit copies: a sweep computes this once
+    if memo.max_spanning_weight is None:
+        S = unit.sym_flows
+        memo.max_spanning_weight = (float(np.triu(S, 1).sum()), max_spanning_weight(S))
+    total, weight = memo.max_spanning_weight
+    return max(2.0 * total - weight, 0.0) * instance.flow_scale
 
 
 def max_spanning_weight(W: np.ndarray) -> float:

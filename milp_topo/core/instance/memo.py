@@ -9,15 +9,16 @@ documented below; the modules that fill them are the ones named there.
 Growth is bounded: the per-root slots are keyed by a root index ``0..n-1``, so each
 holds at most ``n`` entries (the forced-nonmoving masks, the largest, at most ``n^2``
 bytes); the others hold one value.  A memo is never pickled (an unpickled or
-copied-by-``dataclasses.replace`` instance starts with an empty one) and takes no
-part in equality.
+copied-by-``dataclasses.replace`` instance starts with an empty one; a
+:meth:`~milp_topo.core.instance.instance.Instance.with_limits` copy shares the
+:class:`TreeMemo` and the :class:`FlowMemo`) and takes no part in equality.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["InstanceMemo", "TreeMemo"]
+__all__ = ["FlowMemo", "InstanceMemo", "TreeMemo"]
 
 
 class TreeMemo:
@@ -27,15 +28,43 @@ class TreeMemo:
     ----------
     gi_distances : numpy.ndarray or None
         All-pairs hop distances in ``Gi`` (:attr:`~milp_topo.core.instance.instance.Instance.gi_distances`).
+    parents : dict of int to numpy.ndarray
+        ``Gi``'s parent array per root index, read-only
+        (:meth:`~milp_topo.core.instance.instance.Instance.initial_parent` hands out copies); the last
+        few roots' only.
     """
 
-    __slots__ = ("gi_distances",)
+    __slots__ = ("gi_distances", "parents")
 
     def __init__(self) -> None:
         self.gi_distances: Any = None
+        self.parents: dict[int, Any] = {}
 
     def __reduce__(self) -> tuple[type, tuple[()]]:
         return (TreeMemo, ())
+
+
+class FlowMemo:
+    """Facts of the flows alone, shared by the copies of an instance that differ only in their limits.
+
+    :meth:`~milp_topo.core.instance.instance.Instance.with_limits` hands its copy the same
+    :class:`FlowMemo` (a team budget sweep makes one copy per point); the
+    :attr:`~milp_topo.core.instance.instance.Instance.normalized` copy, whose flows differ, has its own.
+
+    Attributes
+    ----------
+    max_spanning_weight : tuple of float or None
+        ``(sum_{u<v} S[u, v], weight of a maximum spanning tree of S)`` for the symmetric flows ``S``
+        (:func:`milp_topo.core.bounds.distance.max_spanning_tree_bound`).
+    """
+
+    __slots__ = ("max_spanning_weight",)
+
+    def __init__(self) -> None:
+        self.max_spanning_weight: tuple[float, float] | None = None
+
+    def __reduce__(self) -> tuple[type, tuple[()]]:
+        return (FlowMemo, ())
 
 
 class InstanceMemo:
@@ -44,7 +73,9 @@ class InstanceMemo:
     Attributes
     ----------
     tree : TreeMemo
-        Facts of ``Gi`` (shared with the normalised copy, whose tree is the same).
+        Facts of ``Gi`` (shared with the normalised copy and the limit copies, whose tree is the same).
+    flows : FlowMemo
+        Facts of the flows (shared with the limit copies, whose flows are the same).
     gomory_hu : GomoryHu or None
         The Gomory-Hu tree in the instance's units (:func:`milp_topo.core.bounds.gomory_hu.gomory_hu`);
         only a completed one is kept.
@@ -77,6 +108,7 @@ class InstanceMemo:
 
     __slots__ = (
         "tree",
+        "flows",
         "gomory_hu",
         "initial_cost",
         "forced_nonmoving",
@@ -90,6 +122,7 @@ class InstanceMemo:
 
     def __init__(self) -> None:
         self.tree = TreeMemo()
+        self.flows = FlowMemo()
         self.gomory_hu: Any = None
         self.initial_cost: dict[int, float] = {}
         self.forced_nonmoving: dict[int, Any] = {}
@@ -104,5 +137,5 @@ class InstanceMemo:
         return (InstanceMemo, ())  # a memo is rebuilt, never shipped to another process
 
     def __repr__(self) -> str:
-        per_root = {name: len(getattr(self, name)) for name in self.__slots__[2:] if name != "sweep"}
+        per_root = {name: len(getattr(self, name)) for name in self.__slots__[3:] if name != "sweep"}
         return f"InstanceMemo(gomory_hu={self.gomory_hu is not None}, per root: {per_root})"

@@ -407,8 +407,8 @@ class Instance:
         for name in _LIMIT_FREE:
             if name in kept:
                 new.__dict__[name] = kept[name]
-        unit = kept.get("normalized")
-        if unit is not None and unit is not self:
+        unit = self.normalized  # built here once, so that every copy's own is a copy of it too
+        if unit is not self:
             new.__dict__["normalized"] = unit._limits_copy(hops, degrees)
         return new
 

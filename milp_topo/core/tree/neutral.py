@@ -48,7 +48,7 @@ from ..instance.instance import Instance
 from ..tolerances import FILTER_RTOL, SAME_TRAFFIC_RTOL
 from .cost import traffic
 from .evaluate import Evaluation, check_parent_array, evaluate
-from .parent_array import ancestor_matrix, depths, is_rooted_tree, preorder, preorder_distance_rows
+from .parent_array import ancestor_matrix, depths, is_rooted_tree, preorder
 from .state import TreeState
 
 __all__ = ["undo_neutral_moves", "neutral_pass", "exhaustive_fits", "changed_nodes", "PreorderTree"]
@@ -360,21 +360,31 @@ def _neutral_undos(
 def _may_be_near(parent: np.ndarray, S: np.ndarray, ref: float, near: float) -> bool:
     """False only if the tree's traffic (:attr:`TreeState.cost`) is surely more than ``near`` from ``ref``.
 
-    The traffic in pair form, ``P = sum_{u<v} S[u, v] d(u, v)`` (eq. 1), from the
-    tree's distances in ``O(n^2)`` whole-row steps (as
-    :func:`~milp_topo.core.tree.parent_array.tree_distances` makes them), without
-    :class:`TreeState` (its Python loops and the edge sums cost ten times as much;
-    a sweep at n = 200 built some 600 such trees, nearly all far from ``ref``).
-    Both are sums of non-negative terms (the instance checks its rates): ``P`` rounds by at most ``n^2 eps P``,
-    the edge form (each edge's flow a sum of at most ``n`` rows, then ``n`` edges) by at
-    most ``3 n eps P``, so they differ by at most ``4 n^2 eps P``; a margin of twice
-    that is added to ``near``.
+    The traffic in edge form, ``sum_v S(sub(v), V - sub(v))``, with every subtree
+    a run ``[i, e)`` of the preorder: on ``P = S`` in preorder and its 2-D prefix
+    sums ``C``, a cut is ``(C[e, n] - C[i, n]) - (C[e, e] - C[i, e] - C[e, i] + C[i, i])``,
+    so the whole tree costs ``O(n^2)`` whole-array steps and one preorder, with no
+    Python loop over the nodes (a sweep at n = 200 asks some 600 such trees, nearly
+    all far from ``ref``).  Rounding: every prefix sum adds at most ``2n``
+    non-negative terms, so each is within ``2 n eps C[n, n]`` of its value; a cut
+    combines six with five subtractions, so it is within ``(12 n + 5) eps C[n, n]``,
+    and the ``n - 1`` cuts' sum within ``(12 n^2 + 6 n) eps C[n, n]``;
+    :attr:`TreeState.cost` (non-negative row sums, then ``n`` edges) is within
+    ``3 n eps T`` of the same value, and ``T <= (n - 1) C[n, n] / 2`` (no distance
+    exceeds ``n - 1``).  So the two differ by less than ``20 n^2 eps C[n, n]``, and a
+    margin of ``32 n^2 eps C[n, n]`` covers it.
     """
     n = len(parent)
-    order, rows = preorder_distance_rows(parent)  # rows[i, j] = d(order[i], order[j])
-    pair = 0.5 * float((S[np.ix_(order, order)] * rows).sum())
-    margin = 8.0 * n * n * np.finfo(float).eps * abs(pair)
-    return abs(pair - ref) <= near + margin
+    order, first, end = preorder(parent)
+    C = np.zeros((n + 1, n + 1))
+    np.cumsum(S[np.ix_(order, order)], axis=0, out=C[1:, 1:])
+    np.cumsum(C[1:, 1:], axis=1, out=C[1:, 1:])
+    below = parent >= 0
+    i, e = first[below], end[below]
+    cuts = (C[e, n] - C[i, n]) - (C[e, e] - C[i, e] - C[e, i] + C[i, i])
+    traffic = float(cuts.sum())
+    margin = 32.0 * n * n * np.finfo(float).eps * float(C[n, n])
+    return abs(traffic - ref) <= near + margin
 
 
 class _LcaDepths:

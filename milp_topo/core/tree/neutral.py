@@ -443,8 +443,9 @@ def _group_delta(
             outside = ~inside
             sx = S[inside].sum(axis=0)[outside]
             delta += float(sx @ (tree.distances(u)[outside] - tree.distances(p)[outside]))
-            tree.move(v, u)
             todo.remove(v)
+            if todo:  # the last move's tree is never read
+                tree.move(v, u)
             progress = True
         if not progress:
             return None

@@ -155,7 +155,7 @@ def _large_group_cases():
         yield inst, _feasible_tree(inst, root, rng, 6 * n), root
 
 
-def test_the_pair_form_traffic_is_within_its_margin_of_the_edge_form():
+def test_the_filters_prefix_sum_traffic_is_within_its_margin_of_the_edge_form():
     for inst, tree, _ in _large_group_cases():
         cost = TreeState(inst, tree).cost
         assert neutral._may_be_near(tree, inst.sym_flows, cost, 0.0)  # within the margin of itself

@@ -57,8 +57,8 @@ from .descent import descend, greedy_start
 from .placement import Placement
 from .polish import local_search
 from .problem import Problem
+from .shares import shared_stay_detail
 from .state import Search
-from .staybound import split_stay_detail
 from .staysets import count_stay_sets, forced_of, iter_stay_sets
 from .staytree import stay_tree_search
 from .store import RootStore, default_memory_limit, entry_bytes, working_bytes
@@ -314,9 +314,10 @@ def _solve(
 
     # One recursion level per decision: at most n candidates for each of n nodes.
     sys.setrecursionlimit(max(sys.getrecursionlimit(), n * n + 200))
-    # The edge-form bound over the stay decisions, before any stay set is listed (section 3b).
+    # The edge-form bound over the stay decisions, before any stay set is listed (section 3b), its
+    # split's shares searched (section 3d: hotspot n = 100, h 3, from 0.20% below the optimum to it).
     try:
-        value, root_split = split_stay_detail(prob, must, np.zeros(n, dtype=bool), deadline, target=search.cutoff())
+        value, root_split = shared_stay_detail(prob, must, np.zeros(n, dtype=bool), deadline, target=search.cutoff())
         root_bound = max(floor, value)
     except TimeUp:
         counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)

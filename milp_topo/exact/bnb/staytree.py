@@ -6,7 +6,7 @@ paper's instances).  Instead of listing them all and bounding each, the search
 decides them one node at a time, depth first: a state is a set that stays
 (closed under ``Gi`` parents) and a set that moves (closed under ``Gi``
 children), and the node decided next is an undecided node whose ``Gi`` parent
-stays.  Every state gets :func:`~.staybound.split_stay_bound`, valid for every
+stays.  Every state gets :func:`~.shares.shared_stay_detail`, valid for every
 tree whose stay set the state allows, and is pruned when that reaches the
 incumbent; the child with the lower bound is searched first.  A state with
 nothing left to decide is one stay set, searched by the placement search.
@@ -26,8 +26,8 @@ import numpy as np
 from ...core.contract.result import Deadline, TimeUp
 from .placement import Placement
 from .problem import Problem
+from .shares import CHILD_GRID, CHILD_STEPS, shared_stay_detail
 from .state import Search
-from .staybound import split_stay_detail
 
 __all__ = ["StayState", "stay_tree_search"]
 
@@ -42,7 +42,7 @@ class StayState:
     move: np.ndarray
     moved: int
     bound: float
-    split: tuple | None = None  # the split of the requirements that gave the bound (staybound)
+    split: np.ndarray | None = None  # the shares of the split that gave the bound (shares.py)
 
 
 def _children(prob: Problem, state: StayState, u: int, must: np.ndarray) -> list[StayState]:
@@ -70,7 +70,7 @@ def stay_tree_search(
     must: np.ndarray,
     root_bound: float,
     counts: dict[str, int],
-    root_split: tuple | None = None,
+    root_split: np.ndarray | None = None,
 ) -> tuple[bool, float]:
     """Search every stay state below the root state (``must`` stays, nothing moves yet).
 
@@ -110,9 +110,19 @@ def stay_tree_search(
                 counts["stay_states"] += 1
                 if deadline.expired():
                     raise TimeUp
-                # Every split: trying only the parent's best one halved the cost of a state but
-                # doubled the states on hotspot n = 50 (85 against 43).
-                value, kid.split = split_stay_detail(prob, kid.stay, kid.move, deadline, target=search.cutoff())
+                # Every fixed split: trying only the parent's best one halved the cost of a state but
+                # doubled the states on hotspot n = 50 (85 against 43).  Then the parent's shares and
+                # a few steps around them (section 3d).
+                value, kid.split = shared_stay_detail(
+                    prob,
+                    kid.stay,
+                    kid.move,
+                    deadline,
+                    start=state.split,
+                    steps=CHILD_STEPS,
+                    grid=CHILD_GRID,
+                    target=search.cutoff(),
+                )
                 kid.bound = max(state.bound, value)
         except TimeUp:
             pending = search.pending_bound() if search.stack else state.bound

@@ -1,0 +1,214 @@
+"""The split bound over stay decisions with its shares searched: one multiplier per band of heavy pairs.
+
+``models/bnb.md`` section 3d.  :func:`~.staybound.split_stay_detail` splits the
+requirements ``S = S1 + S2`` with ``S1`` a share ``t`` (1 or 0.5) of the heavy pairs
+that every tree of the state keeps ``L >= 2`` apart, ``S1`` bounded by its least
+distances, ``S2`` by the cut bound.  Every ``t`` in ``[0, 1]`` gives a valid bound
+(``T`` is linear in the requirements), and the best ``t`` is rarely 1 or 0.5: on
+hotspot traffic (``milp-topo generate --traffic hotspot --nodes 100 --hmax 3``, seed 0)
+the root bound is 7.72624 at ``t = 1`` and 7.74187, the optimum, at ``t = 0.96``
+(the cut bound gains as the heavy pairs are taken out of it until the least cut of
+some tree edge switches sides).
+
+Here the heavy pairs fall in bands by their requirement relative to the largest
+(:data:`BANDS`), each band with its own share ``t_g`` (the multipliers of a
+Lagrangian decomposition of ``T`` into a distance part and a cut part); the shares
+are searched on a grid and then by golden-section steps, one band at a time, starting from the best of
+the fixed splits or from the parent state's shares (a child's best shares are
+close to its parent's).  Only the value found is used, never a claim that it is the
+maximum over ``t``: the bound is valid at every ``t``, so an imperfect search
+only weakens it.
+
+Written for the bnb from its own facts (its possible homes per node and its own
+least cuts); nothing is imported from the package's bounds (``core/bounds``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...core.contract.result import Deadline
+from .problem import Problem
+from .staybound import homes, pair_distances, split_stay_detail, stay_bound
+
+__all__ = ["BANDS", "share_bound", "shared_stay_detail"]
+
+_INF = np.inf
+#: Lower edges of the bands of heavy pairs, relative to the largest requirement:
+#: ``[0.5, 1]``, ``[0.1, 0.5)`` and ``[0.02, 0.1)`` (the fixed splits' 0.1 and 0.02 among them).
+BANDS = (0.5, 0.1, 0.02)
+# At most this many heavy pairs per node on average (as the fixed splits): more, and the
+# distance part's per-pair minimum costs more than the cut bound it sharpens.
+_PAIRS_PER_NODE = 4
+# Per band at the root: a grid over (0, 1], then golden-section steps around its best point
+# (each point one cut bound); a child starts from its parent's shares and gets fewer.
+ROOT_GRID = 10
+ROOT_STEPS = 6
+CHILD_GRID = 0
+CHILD_STEPS = 3
+_GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+
+
+class _Split:
+    """The heavy far pairs of one stay state in bands, and the split bound at given shares."""
+
+    def __init__(self, prob: Problem, stay: np.ndarray, move: np.ndarray, deadline: Deadline):
+        self.prob, self.stay, self.move, self.deadline = prob, stay, move, deadline
+        S = prob.S
+        top = float(S.max())
+        edges = [top * b for b in BANDS]
+        iu, ju = np.nonzero(np.triu(S >= edges[-1], 1)) if top > 0 else (np.zeros(0, int), np.zeros(0, int))
+        if len(iu) > _PAIRS_PER_NODE * prob.n:
+            iu, ju = iu[:0], ju[:0]
+        if len(iu):
+            L = pair_distances(prob, homes(prob, stay, move), np.column_stack([iu, ju]))
+            far = L >= 2
+            iu, ju, L = iu[far], ju[far], L[far]
+        else:
+            L = np.zeros(0)
+        self.iu, self.ju, self.L = iu, ju, L
+        s = S[iu, ju]
+        # band g: edges[g] <= s < edges[g - 1] (the first band up to the largest requirement)
+        self.band = np.searchsorted(-np.asarray(edges), -s, side="left") if len(s) else np.zeros(0, int)
+        self.band = np.minimum(self.band, len(BANDS) - 1) if len(s) else self.band
+        self.present = np.array([bool((self.band == g).any()) for g in range(len(BANDS))])
+        self.evaluations = 0
+
+    def value(self, t: np.ndarray) -> float:
+        """``sum over heavy far pairs of t_g S L`` plus the cut bound of what is left of ``S``."""
+        self.evaluations += 1
+        S = self.prob.S
+        w = np.clip(t, 0.0, 1.0)[self.band] * S[self.iu, self.ju]
+        S1 = np.zeros_like(S)
+        S1[self.iu, self.ju] = w
+        S1[self.ju, self.iu] = w
+        rest = np.maximum(S - S1, 0.0)  # w <= S on every pair: only rounding can make this bite
+        return float((w * self.L).sum()) + stay_bound(self.prob, self.stay, self.move, self.deadline, rest)
+
+
+def share_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, t: np.ndarray, deadline: Deadline) -> float:
+    """The split bound of the stay state at the shares ``t`` (one per band of :data:`BANDS`).
+
+    Valid for every tree of the state at every ``t`` in ``[0, 1]`` (``models/bnb.md``
+    section 3d); ``t = 0`` is :func:`~.staybound.stay_bound`.
+    """
+    return _Split(prob, stay, move, deadline).value(np.asarray(t, dtype=float))
+
+
+def _from_fixed(which: tuple | None) -> np.ndarray:
+    """The shares of one of :func:`~.staybound.split_stay_detail`'s fixed splits ``(heavy, t)``."""
+    t = np.zeros(len(BANDS))
+    if which is not None:
+        heavy, share = which
+        t[np.asarray(BANDS) >= heavy - 1e-15] = share
+    return t
+
+
+def shared_stay_detail(
+    prob: Problem,
+    stay: np.ndarray,
+    move: np.ndarray,
+    deadline: Deadline,
+    *,
+    start: np.ndarray | None = None,
+    steps: int = ROOT_STEPS,
+    grid: int = ROOT_GRID,
+    target: float = _INF,
+) -> tuple[float, np.ndarray]:
+    """A lower bound on every tree of the stay state, and the shares that gave it.
+
+    The larger of :func:`~.staybound.split_stay_detail` (its fixed splits) and the
+    split bound at shares found by golden-section search, band by band, from the
+    better of that split's shares and ``start`` (the parent state's).  Stops once the
+    bound reaches ``target`` (the state is pruned whatever more would add).
+
+    Parameters
+    ----------
+    prob, stay, move, deadline
+        The problem and the stay state (``stay`` closed under ``Gi`` parents, ``move``
+        under ``Gi`` children); the deadline of every cut.
+    start : numpy.ndarray, optional
+        Shares to start from (one per band of :data:`BANDS`).
+    steps : int
+        Golden-section steps per band around the best grid point.
+    grid : int
+        Grid points per band over ``(0, 1]`` (``steps = grid = 0``: the fixed splits and
+        ``start`` only).
+    target : float
+        Stop once the bound reaches it.
+
+    Returns
+    -------
+    (float, numpy.ndarray)
+        The bound (``inf`` when no tree of the state meets eq. 5) and the best shares.
+
+    Raises
+    ------
+    TimeUp
+        Once ``deadline`` has passed, from a cut.
+    """
+    best, which = split_stay_detail(prob, stay, move, deadline, target=target)
+    t_best = _from_fixed(which)
+    if not np.isfinite(best) or best >= target:
+        return best, t_best
+    split = _Split(prob, stay, move, deadline)
+    if not split.present.any():
+        return best, t_best
+    if start is not None and not np.array_equal(start, t_best):
+        f = split.value(start)
+        if f > best:
+            best, t_best = f, np.asarray(start, dtype=float).copy()
+    for g in np.flatnonzero(split.present):
+        if best >= target or steps + grid <= 0:
+            break
+        best, t_best = _golden(split, t_best, best, int(g), steps, target, grid)
+    return best, t_best
+
+
+def _golden(
+    split: _Split, t: np.ndarray, f: float, g: int, steps: int, target: float, grid: int
+) -> tuple[float, np.ndarray]:
+    """Band ``g``'s share: a grid over ``[0, 1]``, then golden-section steps around its best point.
+
+    The split bound is a sum of least cuts of ``S - S1`` (each concave in ``t``) plus
+    a linear part, with one ``max`` (the per-node cuts or the contracted cut tree), so
+    it is not concave: on hotspot ``n = 100, h 3`` it is flat from 0 to 0.7 (where the
+    other term of the ``max`` holds it), rises to 7.74187 at 0.96 and falls to 7.72624
+    at 1; a golden search from ``[0, 1]`` stalls on the flat part.  Hence the grid
+    first.  The value returned is the bound at a point evaluated, whatever the shape.
+    """
+    best_f, best_t = f, t.copy()
+
+    def at(x: float) -> float:
+        nonlocal best_f, best_t
+        trial = best_t.copy()
+        trial[g] = x
+        value = split.value(trial)
+        if value > best_f:
+            best_f, best_t = value, trial
+        return value
+
+    width = 1.0 / max(grid, 1)
+    for x in np.linspace(width, 1.0, grid) if grid > 0 else ():
+        if best_f >= target:
+            return best_f, best_t
+        if x != t[g]:
+            at(float(x))
+    centre = float(best_t[g])
+    lo, hi = max(0.0, centre - width), min(1.0, centre + width)
+    a = hi - _GOLDEN * (hi - lo)
+    b = lo + _GOLDEN * (hi - lo)
+    fa = at(a) if steps > 0 and best_f < target else -_INF
+    fb = at(b) if steps > 1 and best_f < target else -_INF
+    for _ in range(max(0, steps - 2)):
+        if best_f >= target:
+            break
+        if fa < fb:
+            lo, a, fa = a, b, fb
+            b = lo + _GOLDEN * (hi - lo)
+            fb = at(b)
+        else:
+            hi, b, fb = b, a, fa
+            a = hi - _GOLDEN * (hi - lo)
+            fa = at(a)
+    return best_f, best_t

@@ -1,0 +1,105 @@
+"""The split bound with its shares searched (``models/bnb.md`` section 3d), held to enumeration.
+
+For random stay states of small instances (paper-style, sparse and hotspot traffic,
+budgets 1..unlimited), the bound at every share tried, and the searched bound, are
+below every feasible labelled tree whose non-moving set the state allows (the
+evaluator decides feasibility and the non-moving set); the search is never weaker
+than the fixed splits; and on hotspot ``n = 100, h 3`` (seed 0) it proves the
+optimum at the root, where the fixed splits stopped 0.20% short (issue 29).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from milp_topo import solve
+from milp_topo.core.contract.result import Deadline
+from milp_topo.exact.bnb.problem import Problem
+from milp_topo.exact.bnb.shares import BANDS, share_bound, shared_stay_detail
+from milp_topo.exact.bnb.staybound import split_stay_detail, stay_bound
+from milp_topo.exact.bnb.staysets import forced_of
+from milp_topo.generators.patterns import make_instance
+from tests.cases import make_case
+from tests.test_bnb_scale import all_trees, stay_states
+
+NEVER = Deadline.never()
+
+CASES = [(gen, n, h, seed) for n in (5, 6) for h in (1, 2, None) for gen in ("paper", "sparse") for seed in (0, 1)]
+# Hotspot traffic: a few heavy pairs far apart in Gi, the case the shares are for.
+# n = 7 is 16,807 labelled trees (4-10 s a case): one in the default run, the rest under `slow`.
+HOTSPOT = [(n, h, seed) for n in (5, 6) for h in (1, 2, 3) for seed in range(2)] + [(7, 2, 0)]
+HOTSPOT_SLOW = [(7, h, seed) for h in (1, 2, 3) for seed in range(2) if (h, seed) != (2, 0)]
+
+
+def _instance(kind, *args):
+    if kind == "hotspot":
+        n, h, seed = args
+        return make_instance("hotspot", n, seed=seed, hmax=h).normalized
+    return make_case(*args, density=0.4, unlimited_share=0.2).normalized
+
+
+def _check(inst, seed):
+    r = inst.root_index()
+    prob = Problem(inst, r)
+    trees = [ev for ev in all_trees(inst, r) if ev.feasible]
+    rng = np.random.default_rng(seed + 10 * inst.n)
+    grid = [np.array(t, dtype=float) for t in ((1, 1, 1), (0.5, 1, 0), (1, 0, 0.25), (0.95, 0.3, 1))]
+    grid += [rng.random(len(BANDS)) for _ in range(3)]
+    checked = 0
+    for stay, move in stay_states(prob, forced_of(prob), rng, 6):
+        inside = [ev.cost for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
+        if not inside:
+            continue  # no tree of the state: any value is valid (inf included)
+        best = min(inside) * (1 + 1e-12)
+        for t in grid:
+            assert share_bound(prob, stay, move, t, NEVER) <= best, (t.tolist(), stay.tolist(), move.tolist())
+        value, shares = shared_stay_detail(prob, stay, move, NEVER, steps=3, grid=4)
+        assert value <= best, (stay.tolist(), move.tolist())
+        assert ((0 <= shares) & (shares <= 1)).all()
+        # never weaker than the fixed splits, and the shares returned give the value returned
+        assert value >= split_stay_detail(prob, stay, move, NEVER)[0] * (1 - 1e-12)
+        assert share_bound(prob, stay, move, shares, NEVER) == pytest.approx(value, rel=1e-12)
+        checked += 1
+    return checked
+
+
+@pytest.mark.parametrize(("gen", "n", "h", "seed"), CASES)
+def test_the_shared_split_is_below_every_tree_of_its_state(gen, n, h, seed):
+    _check(_instance("case", gen, n, h, seed), seed)
+
+
+@pytest.mark.parametrize(("n", "h", "seed"), HOTSPOT)
+def test_the_shared_split_is_below_every_tree_on_hotspot_traffic(n, h, seed):
+    assert _check(_instance("hotspot", n, h, seed), seed) >= 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("n", "h", "seed"), HOTSPOT_SLOW)
+def test_the_shared_split_is_below_every_tree_on_hotspot_traffic_at_n_7(n, h, seed):
+    assert _check(_instance("hotspot", n, h, seed), seed) >= 1
+
+
+def test_share_zero_is_the_cut_bound():
+    inst = make_instance("hotspot", 7, seed=0, hmax=2).normalized
+    prob = Problem(inst, inst.root_index())
+    must = forced_of(prob)
+    move = np.zeros(prob.n, dtype=bool)
+    assert share_bound(prob, must, move, np.zeros(len(BANDS)), NEVER) == pytest.approx(
+        stay_bound(prob, must, move, NEVER), rel=1e-12
+    )
+
+
+def test_the_shares_prove_hotspot_n_100_at_the_root():
+    """Issue 29: hotspot n = 100, h 3, seed 0.  The fixed splits (shares 1 and 0.5) reach 7.72624 at
+    the root and the bnb did not finish in 873 s; the shares searched reach the MILP's optimum."""
+    inst = make_instance("hotspot", 100, seed=0, hmax=3)
+    sol = solve(inst, method="bnb", shortcut=False, time_limit=30)
+    assert sol.termination == "proven"
+    assert sol.info["bnb_nodes"]["stay_states"] == 1  # the root bound meets the descent's tree
+    assert sol.objective == pytest.approx(7.741872857339425, rel=1e-9)
+    work = inst.normalized
+    prob = Problem(work, work.root_index())
+    must = forced_of(prob)
+    fixed = split_stay_detail(prob, must, np.zeros(prob.n, dtype=bool), NEVER)[0] * inst.flow_scale
+    assert fixed < 7.7263  # what the shares add: the fixed splits alone stop 0.20% short

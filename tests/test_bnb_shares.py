@@ -15,9 +15,10 @@ import pytest
 
 from milp_topo import solve
 from milp_topo.core.contract.result import Deadline
+from milp_topo.core.tree.parent_array import tree_distance_matrix
 from milp_topo.exact.bnb.problem import Problem
-from milp_topo.exact.bnb.shares import BANDS, share_bound, shared_stay_detail
-from milp_topo.exact.bnb.staybound import split_stay_detail, stay_bound
+from milp_topo.exact.bnb.shares import BANDS, depth_distances, share_bound, shared_stay_detail
+from milp_topo.exact.bnb.staybound import homes, pair_distances, split_stay_detail, stay_bound
 from milp_topo.exact.bnb.staysets import forced_of
 from milp_topo.generators.patterns import make_instance
 from tests.cases import make_case
@@ -78,6 +79,41 @@ def test_the_shared_split_is_below_every_tree_on_hotspot_traffic(n, h, seed):
 @pytest.mark.parametrize(("n", "h", "seed"), HOTSPOT_SLOW)
 def test_the_shared_split_is_below_every_tree_on_hotspot_traffic_at_n_7(n, h, seed):
     assert _check(_instance("hotspot", n, h, seed), seed) >= 1
+
+
+def _depth_check(n, h, seed):
+    """Lemma 6 on random stay states of one hotspot instance; how many pairs the depths raised."""
+    inst = make_instance("hotspot", n, seed=seed, hmax=h).normalized
+    r = inst.root_index()
+    prob = Problem(inst, r)
+    trees = [ev for ev in all_trees(inst, r) if ev.feasible]
+    dist = {id(ev): tree_distance_matrix(ev.parent) for ev in trees}
+    pairs = np.argwhere(np.triu(np.ones((n, n), dtype=bool), 1))
+    rng = np.random.default_rng(seed)
+    raised = 0
+    for stay, move in stay_states(prob, forced_of(prob), rng, 6):
+        inside = [ev for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
+        if not inside:
+            continue
+        C = homes(prob, stay, move)
+        L = depth_distances(prob, C, pairs)
+        least = np.min([dist[id(ev)][pairs[:, 0], pairs[:, 1]] for ev in inside], axis=0)
+        assert (L <= least).all(), (stay.tolist(), move.tolist(), pairs[L > least].tolist())
+        old = pair_distances(prob, C, pairs)
+        assert (L >= old).all()
+        raised += int((L > old).sum())
+    return raised
+
+
+@pytest.mark.parametrize(("n", "h", "seed"), [(5, 1, 0), (6, 2, 1), (6, 3, 0), (6, None, 1), (7, 1, 1)])
+def test_the_depth_distances_are_below_every_tree_of_the_state(n, h, seed):
+    """Lemma 6: each pair's least distance with the movers' depths counted, held to every tree of the state."""
+    _depth_check(n, h, seed)
+
+
+def test_the_depths_raise_some_least_distances():
+    """The depths add something on small cases (else the test above would show nothing new)."""
+    assert sum(_depth_check(6, h, seed) for h in (1, 2, 3) for seed in (0, 1)) > 0
 
 
 def test_share_zero_is_the_cut_bound():

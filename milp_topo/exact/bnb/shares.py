@@ -29,9 +29,9 @@ import numpy as np
 
 from ...core.contract.result import Deadline
 from .problem import Problem
-from .staybound import homes, pair_distances, split_stay_detail, stay_bound
+from .staybound import homes, split_stay_detail, stay_bound
 
-__all__ = ["BANDS", "share_bound", "shared_stay_detail"]
+__all__ = ["BANDS", "depth_distances", "share_bound", "shared_stay_detail"]
 
 _INF = np.inf
 #: Lower edges of the bands of heavy pairs, relative to the largest requirement:
@@ -49,6 +49,50 @@ CHILD_STEPS = 3
 _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 
 
+def _depths(prob: Problem, hcap: np.ndarray, x: int, home: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least and largest depth of ``x`` below each possible home (0 and 0 where the home is ``x``).
+
+    A mover with anchor ``a`` hangs ``k >= 1`` below it, ``k >= 2`` when ``a = pi(x)`` (Lemma 2),
+    and ``m(x) = d_Gi(x, a) + k - 2 <= h'(x)`` (eq. 5, ``h'`` capped by the team budget).
+    """
+    d = prob.dgi[x, home]
+    stays = home == x
+    lo = np.where(stays, 0, np.where(home == prob.pi[x], 2, 1))
+    hi = np.where(stays, 0, hcap[x] + 2 - d)
+    return lo, hi
+
+
+def depth_distances(prob: Problem, C: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """A least tree distance for each pair ``(a, b)`` of ``pairs`` over every tree of the state, depths counted.
+
+    Section 3b's :func:`~.staybound.pair_distances` with each mover's depth below its
+    home bounded by eq. 5 (``models/bnb.md`` section 3d, Lemma 6): with homes
+    ``alpha != beta`` the distance is ``d_Gi(alpha, beta) + k + l`` (``k, l`` the depths,
+    0 for a node that stays), at least with the least depths; with one home ``alpha``,
+    both hang below it (one may be it, at depth 0), so the distance is at least
+    ``|k - l|``, and 2 when ``k = l``: the least of that over the depths each may have.
+    """
+    hcap = np.minimum(prob.h, prob.hops)
+    out = np.empty(len(pairs))
+    for i, (a, b) in enumerate(pairs):
+        ca = np.flatnonzero(C[a])
+        cb = np.flatnonzero(C[b])
+        la, ha = _depths(prob, hcap, int(a), ca)
+        lb, hb = _depths(prob, hcap, int(b), cb)
+        d = prob.dgi[np.ix_(ca, cb)] + la[:, None] + lb[None, :]
+        same = ca[:, None] == cb[None, :]
+        if same.any():
+            lo1, hi1, lo2, hi2 = la[:, None], ha[:, None], lb[None, :], hb[None, :]
+            one = (np.maximum(lo2, lo1 + 1) <= np.minimum(hi2, hi1 + 1)) | (
+                np.maximum(lo2, lo1 - 1) <= np.minimum(hi2, hi1 - 1)
+            )  # some k, l with |k - l| = 1
+            overlap = np.maximum(lo1, lo2) <= np.minimum(hi1, hi2)  # some k = l (both move: distance 2)
+            gap = np.maximum(lo2 - hi1, lo1 - hi2)
+            d = np.where(same, np.where(one, 1, np.where(overlap, 2, gap)), d)
+        out[i] = d.min()
+    return out
+
+
 class _Split:
     """The heavy far pairs of one stay state in bands, and the split bound at given shares."""
 
@@ -61,7 +105,7 @@ class _Split:
         if len(iu) > _PAIRS_PER_NODE * prob.n:
             iu, ju = iu[:0], ju[:0]
         if len(iu):
-            L = pair_distances(prob, homes(prob, stay, move), np.column_stack([iu, ju]))
+            L = depth_distances(prob, homes(prob, stay, move), np.column_stack([iu, ju]))
             far = L >= 2
             iu, ju, L = iu[far], ju[far], L[far]
         else:

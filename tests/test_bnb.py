@@ -115,7 +115,9 @@ def test_bnb_agrees_with_milp_on_larger_paper_instances(seed):
 def _hard_for_the_bnb():
     from milp_topo.generators.patterns import make_instance
 
-    return make_instance("hotspot", 100, seed=0, hmax=3)  # root gap 0.2%: the bnb needs minutes, the MILP seconds
+    # h 3 was the hard one (root gap 0.2%) until the searched shares proved it at the root (models/bnb.md
+    # section 3d); h 10 is still hard: its root bound is 0.007% short, its tree 0.1% long after 120 s.
+    return make_instance("hotspot", 100, seed=0, hmax=10)
 
 
 def test_time_limited_bound_brackets_the_milp_optimum():

@@ -41,11 +41,13 @@ BANDS = (0.5, 0.1, 0.02)
 # distance part's per-pair minimum costs more than the cut bound it sharpens.
 _PAIRS_PER_NODE = 4
 # Per band at the root: a grid over (0, 1], then golden-section steps around its best point
-# (each point one cut bound); a child starts from its parent's shares and gets fewer.
+# (each point one cut bound).  A child is bounded at its parent's shares (and the fixed splits)
+# only: 3 golden steps per band there changed no node count on hotspot n = 50 and 100, h 10
+# (43 and 53 stay states either way) and cost 10% of the time (2.45 s against 2.2 s at n = 50).
 ROOT_GRID = 10
 ROOT_STEPS = 6
 CHILD_GRID = 0
-CHILD_STEPS = 3
+CHILD_STEPS = 0
 _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 
 

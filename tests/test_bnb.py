@@ -471,7 +471,7 @@ def test_the_bnbs_own_cut_tree_agrees_with_the_milps(seed):
 def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():
     from milp_topo.generators.patterns import make_instance
 
-    inst = make_instance("hotspot", 100, seed=0, hmax=3)  # a 0.2% gap at the root: minutes of search
+    inst = make_instance("hotspot", 100, seed=0, hmax=10)  # h 3 is proven at the root now; h 10 takes minutes
     sol = solve(inst, method="bnb", time_limit=0.5)
     assert sol.termination == Termination.TIME_LIMIT
     # the bnb's own search is cut short; the package's final bound may still prove the

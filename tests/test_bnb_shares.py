@@ -139,3 +139,17 @@ def test_the_shares_prove_hotspot_n_100_at_the_root():
     must = forced_of(prob)
     fixed = split_stay_detail(prob, must, np.zeros(prob.n, dtype=bool), NEVER)[0] * inst.flow_scale
     assert fixed < 7.7263  # what the shares add: the fixed splits alone stop 0.20% short
+
+
+def test_a_state_where_a_node_has_no_home_has_no_tree():
+    """B must move (in ``move``) but its budget 0 lets it hang nowhere: no tree, bound inf, no crash."""
+    from milp_topo.core.instance.instance import Instance
+
+    inst = Instance.create(
+        list("ABCD"), [("A", "B"), ("B", "C"), ("C", "D")], flows={("A", "D"): 1.0, ("B", "D"): 0.5}, root="A"
+    ).with_budgets({"B": 0})
+    prob = Problem(inst, 0)
+    stay = np.array([True, False, False, False])
+    move = np.array([False, True, True, True])
+    assert share_bound(prob, stay, move, np.ones(len(BANDS)), NEVER) == np.inf
+    assert shared_stay_detail(prob, stay, move, NEVER)[0] == np.inf

@@ -106,8 +106,10 @@ class _Split:
         iu, ju = np.nonzero(np.triu(S >= edges[-1], 1)) if top > 0 else (np.zeros(0, int), np.zeros(0, int))
         if len(iu) > _PAIRS_PER_NODE * prob.n:
             iu, ju = iu[:0], ju[:0]
-        if len(iu):
-            L = depth_distances(prob, homes(prob, stay, move), np.column_stack([iu, ju]))
+        C = homes(prob, stay, move)
+        self.empty = not C.any(axis=1).all()  # some node has no possible home: no tree in the state
+        if len(iu) and not self.empty:
+            L = depth_distances(prob, C, np.column_stack([iu, ju]))
             far = L >= 2
             iu, ju, L = iu[far], ju[far], L[far]
         else:
@@ -123,6 +125,8 @@ class _Split:
     def value(self, t: np.ndarray) -> float:
         """``sum over heavy far pairs of t_g S L`` plus the cut bound of what is left of ``S``."""
         self.evaluations += 1
+        if self.empty:
+            return _INF
         S = self.prob.S
         w = np.clip(t, 0.0, 1.0)[self.band] * S[self.iu, self.ju]
         S1 = np.zeros_like(S)
@@ -192,6 +196,24 @@ def shared_stay_detail(
     ------
     TimeUp
         Once ``deadline`` has passed, from a cut.
+
+    Examples
+    --------
+    A path ``A - B - C - D`` rooted at ``A`` with one heavy pair ``(A, D)``; nobody may move,
+    so the only tree is ``Gi`` and the bound is its cost, 3 (the pair is 3 hops apart):
+
+    >>> from milp_topo.core.instance.instance import Instance
+    >>> inst = Instance.create(list("ABCD"), [("A", "B"), ("B", "C"), ("C", "D")],
+    ...                        flows={("A", "D"): 1.0}, default_budget=0, root="A")
+    >>> prob = Problem(inst, 0)
+    >>> stay = np.ones(4, dtype=bool)
+    >>> value, shares = shared_stay_detail(prob, stay, ~stay, Deadline.never())
+    >>> round(value, 12)
+    3.0
+
+    References
+    ----------
+    .. [1] ``models/bnb.md`` sections 3b and 3d (Lemmas 5 and 6).
     """
     best, which = split_stay_detail(prob, stay, move, deadline, target=target)
     t_best = _from_fixed(which)

@@ -115,7 +115,9 @@ def test_bnb_agrees_with_milp_on_larger_paper_instances(seed):
 def _hard_for_the_bnb():
     from milp_topo.generators.patterns import make_instance
 
-    return make_instance("hotspot", 100, seed=0, hmax=3)  # root gap 0.2%: the bnb needs minutes, the MILP seconds
+    # h 3 was the hard one (root gap 0.2%) until the searched shares proved it at the root (models/bnb.md
+    # section 3d); h 10 is still hard: its root bound is 0.007% short, its tree 0.1% long after 120 s.
+    return make_instance("hotspot", 100, seed=0, hmax=10)
 
 
 def test_time_limited_bound_brackets_the_milp_optimum():
@@ -469,7 +471,7 @@ def test_the_bnbs_own_cut_tree_agrees_with_the_milps(seed):
 def test_a_short_limit_on_a_large_instance_returns_a_checked_tree():
     from milp_topo.generators.patterns import make_instance
 
-    inst = make_instance("hotspot", 100, seed=0, hmax=3)  # a 0.2% gap at the root: minutes of search
+    inst = make_instance("hotspot", 100, seed=0, hmax=10)  # h 3 is proven at the root now; h 10 takes minutes
     sol = solve(inst, method="bnb", time_limit=0.5)
     assert sol.termination == Termination.TIME_LIMIT
     # the bnb's own search is cut short; the package's final bound may still prove the

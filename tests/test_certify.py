@@ -90,7 +90,7 @@ def test_results_for_different_roots_are_refused():
 def test_a_time_limit_gives_unproven_with_both_bounds():
     from milp_topo.generators.patterns import make_instance
 
-    inst = make_instance("hotspot", 100, seed=0, hmax=3)  # the bnb needs minutes
+    inst = make_instance("hotspot", 100, seed=0, hmax=10)  # the bnb stops at a 0.1% gap after minutes
     cert = certify(inst, time_limit=0.05)
     assert cert.verdict == Verdict.UNPROVEN
     assert cert.bnb.termination == "time_limit" and not cert.runs["bnb"].proven
@@ -136,7 +136,7 @@ def test_cli_unproven_shows_both_bounds(tmp_path, capsys):
     path = tmp_path / "big.json"
     from milp_topo.generators.patterns import make_instance
 
-    make_instance("hotspot", 100, seed=0, hmax=3).to_json(path)
+    make_instance("hotspot", 100, seed=0, hmax=10).to_json(path)  # no proof in minutes
     assert main(["certify", str(path), "--time-limit", "0.05", "--workers", "1"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("verdict: unproven")

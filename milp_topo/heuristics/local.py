@@ -54,6 +54,7 @@ from .local_steps import feasible_among, moved_state
 from .paper.greedy import greedy_tree
 from .repair import feasible_or_repaired, repair
 from .swaps import best_matrix_swap, best_sampled_swap
+from .team_knapsack import knapsack_tree
 from .team_moves import best_team_exchange
 
 __all__ = [
@@ -101,6 +102,7 @@ def local_search(
     progress_scale: float | None = None,
     kicks: bool | None = None,
     team: bool = True,
+    repack: bool = True,
 ) -> LocalResult:
     """Improve a feasible tree by subtree moves, parent swaps and hub moves until none improves.
 
@@ -125,7 +127,8 @@ def local_search(
         user's).  A caller that searches a normalised copy passes its scale.
     team : bool
         Under a team budget, also try exchanges that free hops from a move that earns
-        less (:func:`~milp_topo.heuristics.team_moves.best_team_exchange`), before the swaps.
+        less (:func:`~milp_topo.heuristics.team_moves.best_team_exchange`), before the swaps;
+        with ``repack``, at the local optimum descend from :func:`~.team_knapsack.knapsack_tree` too.
     kicks : bool, optional
         Then kick the local optimum and descend again
         (:func:`~milp_topo.heuristics.kicks.kicked_search`).  Default: only with
@@ -195,14 +198,21 @@ def local_search(
                 state, n_freeing = freed, n_freeing + 1
                 continue
         break
+    again = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs, "team": team}
+    again.update(kicks=False, repack=False)  # the descents from a packed or kicked tree
+    if team and repack and not timed_out and work.max_total_hops is not None:  # the team budget spent at once
+        packed = knapsack_tree(work, state.root, deadline)
+        other = None if packed is None else local_search(instance, packed.parent, deadline=deadline, **again)
+        if other is not None and other.cost < state.cost * instance.flow_scale * (1 - SEARCH_RTOL):
+            state, n_team = TreeState(work, other.parent, initial_parent=state.initial_parent), n_team + 1
+        timed_out = other is not None and other.stopped_by_time
     n_kicks = 0
     if kicks is None:  # degree limits that bind: some robot of the local optimum is full
         kicks = work.has_degree_limits and bool((state.degree >= work.degree_caps()).any())
     if kicks and not timed_out:
 
         def descend(tree: np.ndarray, left: Deadline) -> tuple[np.ndarray, float]:
-            kw = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs, "team": team}
-            found = local_search(instance, tree, deadline=left, kicks=False, **kw)
+            found = local_search(instance, tree, deadline=left, **again)
             return found.parent, found.cost / instance.flow_scale
 
         kicked, _, n_kicks, timed_out = kicked_search(work, state.parent, state.cost, descend, deadline, seed)
@@ -229,8 +239,7 @@ def _root_of(parent: np.ndarray) -> int:
     return int(roots[0]) if len(roots) else 0
 
 
-# up to this many nodes a pass computes every node's move deltas at once (local_matrices: O(n^2) time, five
-# n x n float arrays, 1 GB at n = 5000; 3000 when they were O(n^3) products)
+# nodes up to which a pass has every node's deltas at once (local_matrices: O(n^2), five n x n arrays: 1 GB at n = 5000)
 MATRIX_MAX_N = 8000
 
 
@@ -285,9 +294,8 @@ def _best_feasible_move(state: TreeState, v: int, delta: np.ndarray) -> int | No
     improving = np.flatnonzero(delta < -SEARCH_RTOL * state.cost)
     if len(improving) == 0:
         return None
-    # Best first (stable: ties by index, as argmin over the feasible ones took them): the first
-    # feasible is the answer, so a first few are checked alone before the rest (n = 5000: 1800
-    # checks of every improving parent took 13 s of a 120 s limit).
+    # Best first (stable: ties by index): the first feasible is the answer, so a first few are checked
+    # alone before the rest (n = 5000: 1800 checks of every improving parent took 13 s of a 120 s limit).
     ranked = improving[np.argsort(delta[improving], kind="stable")]
     for chunk in (ranked[:FIRST_CHECKS], ranked[FIRST_CHECKS:]):
         if len(chunk):

@@ -167,7 +167,11 @@ class TeamGains:
         lo = max(self.budget - self.true_caps[i], 0)
         others = _others_at(self.prefix[i], self.suffix[i + 1], lo, self.budget)
         left = np.clip(self.budget - moves, lo, self.budget) - lo
-        out = self.base - table - others[left]
+        rest = others[left]
+        if self.tree_gain is not None:  # the others' best is at most the tree knapsack's less v's own best
+            g = self.gains[i]
+            rest = np.minimum(rest, self.tree_gain - g[np.clip(moves, 0, len(g) - 1)])
+        out = self.base - table - rest
         bad = (moves < 1) | (moves > self.true_caps[i]) | ~self.outside[i][:, None] | (ell[None, :] < 1)
         out[bad] = np.inf
         return out

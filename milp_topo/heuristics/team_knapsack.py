@@ -66,14 +66,14 @@ def gi_move_hops(state: TreeState, v: int) -> np.ndarray:
 
     Module docstring, step 1: ``2 sum_b r_b + |X| (d_Gi(v, u) - 1)``, the budgets
     holding iff ``d_Gi(v, u) <= min_b (cap_b + 1 - 2 r_b)``; ``inf`` for ``u`` in the
-    subtree.
+    subtree and for ``v``'s own parent (no move).
 
     Examples
     --------
     >>> inst = Instance.create([0, 1, 2, 3], [(0, 1), (1, 2), (2, 3)], flows={(0, 3): 1.0},
-    ...                        budgets=[0, 0, 5, 1], root=0)
-    >>> gi_move_hops(TreeState(inst, np.array([-1, 0, 1, 2])), 2).tolist()  # 2 and 3 below 0: 1 + 2 hops
-    [3.0, inf, inf, inf]
+    ...                        budgets=[0, 0, 5, 3], root=0)
+    >>> gi_move_hops(TreeState(inst, np.array([-1, 0, 1, 2])), 2).tolist()  # 2 and 3 below 0: 1 + 3 hops
+    [4.0, inf, inf, inf]
     """
     inst = state.instance
     X = np.flatnonzero(state.z[v])
@@ -83,6 +83,8 @@ def gi_move_hops(state: TreeState, v: int) -> np.ndarray:
     reach = float((inst.budget_caps()[X] + 1 - 2 * rd).min())
     hops[dist > reach] = np.inf
     hops[X] = np.inf
+    if state.parent[v] >= 0:
+        hops[state.parent[v]] = np.inf  # its Gi parent: no move
     return hops
 
 

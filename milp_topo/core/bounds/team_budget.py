@@ -39,6 +39,7 @@ from ..contract.result import NEVER, Deadline
 from ..instance.instance import Instance
 from ..tree.parent_array import ancestor_matrix, bfs_order, children_lists
 from .nonmoving import forced_nonmoving
+from .team_tree import add_forced_class, max_plus, others_tables
 
 __all__ = [
     "team_budget_bound",
@@ -116,6 +117,11 @@ class TeamGains:
         With ``keep_shares``: per robot, the robots outside its ``Gi`` subtree (its possible anchors).
     true_caps : list of int or None
         With ``keep_shares``: per robot, ``min(h(v), H - sum_{c below v} D(c, v))``, the most it can move.
+    tree_gain : float or None
+        The tree knapsack's gain (:func:`tree_knapsack`), when it ran.
+    others : dict or None
+        With ``keep_shares``: per robot ``v``, ``R_v[b]``, the most the other robots save
+        with ``b`` hops in a tree where ``v`` moves (:func:`~.team_tree.others_tables`).
     """
 
     base: float
@@ -131,6 +137,7 @@ class TeamGains:
     outside: list[np.ndarray] | None = None
     true_caps: list[int] | None = None
     tree_gain: float | None = None
+    others: dict[int, np.ndarray] | None = None
 
     @property
     def value(self) -> float:
@@ -171,6 +178,9 @@ class TeamGains:
         if self.tree_gain is not None:  # the others' best is at most the tree knapsack's less v's own best
             g = self.gains[i]
             rest = np.minimum(rest, self.tree_gain - g[np.clip(moves, 0, len(g) - 1)])
+        held = None if self.others is None else self.others.get(self.robots[i])
+        if held is not None:  # the others by the tree's rules, with v moving (models/team_budget.md 3b)
+            rest = np.minimum(rest, held[np.clip(self.budget - moves, 0, len(held) - 1)])
         out = self.base - table - rest
         bad = (moves < 1) | (moves > self.true_caps[i]) | ~self.outside[i][:, None] | (ell[None, :] < 1)
         out[bad] = np.inf
@@ -213,23 +223,6 @@ def _others_at(pre: np.ndarray, suf: np.ndarray, lo: int, hi: int) -> np.ndarray
     return out
 
 
-def _max_plus(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``out[t] = max_{k <= t} a[k] + b[t - k]``: two parts of a team sharing ``t`` hops."""
-    out = np.full(len(a), -np.inf)
-    for k in range(len(a)):
-        if np.isfinite(a[k]):
-            np.maximum(out[k:], a[k] + b[: len(a) - k], out=out[k:])
-    return out
-
-
-def _add_forced_class(best: np.ndarray, g: np.ndarray, lo: int) -> np.ndarray:
-    """One more robot that must move at least ``lo`` hops: ``new[b] = max_{lo <= m} best[b - m] + g[m]``."""
-    new = np.full(len(best), -np.inf)
-    for m in range(lo, min(len(g), len(best))):
-        np.maximum(new[m:], best[: len(best) - m] + g[m], out=new[m:])
-    return new
-
-
 def tree_knapsack(
     pi: np.ndarray, zi: np.ndarray, D: np.ndarray, robots: list[int], gains: list[np.ndarray], top: int
 ) -> float:
@@ -269,7 +262,7 @@ def tree_knapsack(
         stay = None
         for c in kids[v]:
             if c in tables:
-                stay = tables.pop(c) if stay is None else _max_plus(stay, tables.pop(c))
+                stay = tables.pop(c) if stay is None else max_plus(stay, tables.pop(c))
         table = stay
         if v in index:
             below = [int(c) for c in np.flatnonzero(zi[v]) if c != v]
@@ -277,8 +270,8 @@ def tree_knapsack(
                 K = np.full(top + 1, -np.inf)
                 K[0] = 0.0
                 for c in below:
-                    K = _add_forced_class(K, gains[index[c]], int(D[c, v]))
-                move = _add_forced_class(K, gains[index[v]], 1)
+                    K = add_forced_class(K, gains[index[c]], int(D[c, v]))
+                move = add_forced_class(K, gains[index[v]], 1)
                 table = move if table is None else np.maximum(table, move)
                 if stay is None:
                     table = np.maximum(table, 0.0)  # staying: no gain in this subtree
@@ -441,4 +434,5 @@ def team_gains(instance: Instance, root: int, *, deadline: Deadline = NEVER, kee
     suf.reverse()
     outside = [~zi[v] for v in robots]
     tcaps = [int(true_caps[v]) for v in robots]
-    return TeamGains(base, int(H), robots, gains, shares, best, exact, pre, suf, dists, outside, tcaps, tree_gain)
+    held = None if tree_gain is None else others_tables(pi, D, robots, gains, top)
+    return TeamGains(base, int(H), robots, gains, shares, best, exact, pre, suf, dists, outside, tcaps, tree_gain, held)

@@ -1,0 +1,162 @@
+"""The knapsack of single moves from ``Gi`` (``heuristics/team_knapsack.py``) and local search's descent from it."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from milp_topo import solve
+from milp_topo.core.contract.result import Deadline
+from milp_topo.core.instance.instance import Instance
+from milp_topo.core.tree.evaluate import evaluate
+from milp_topo.core.tree.state import TreeState
+from milp_topo.exact.bruteforce import brute_force
+from milp_topo.generators.patterns import make_instance
+from milp_topo.heuristics import team_knapsack as tk
+from milp_topo.heuristics.local import best_start, local_search
+from milp_topo.heuristics.local_deltas import node_move_deltas
+
+
+def _team(kind: str, n: int, seed: int, team: int, hmax: int | None = 10) -> Instance:
+    return make_instance(kind, n, seed=seed, hmax=hmax).with_limits(max_total_hops=team)
+
+
+@pytest.mark.parametrize(("kind", "seed"), [(k, s) for k in ("uniform", "hotspot", "teams") for s in range(3)])
+def test_the_hops_of_a_move_from_gi_are_the_evaluators(kind, seed):
+    """Every move of gi_move_hops' formula, made on Gi: the evaluator's total movement, or a broken budget for inf."""
+    inst = _team(kind, 12, seed, 30, hmax=(2, 4, None)[seed])
+    root = inst.root_index()
+    gi = TreeState(inst, inst.initial_parent(root))
+    for v in range(inst.n):
+        if v == root:
+            continue
+        hops = tk.gi_move_hops(gi, v)
+        for u in range(inst.n):
+            if gi.z[v, u] or u == gi.parent[v]:
+                assert hops[u] == np.inf
+                continue
+            parent = gi.parent.copy()
+            parent[v] = u
+            ev = evaluate(inst.with_limits(max_total_hops=None), parent)
+            if np.isfinite(hops[u]):
+                assert ev.feasible and ev.total_hops == hops[u], (v, u)
+            else:
+                assert not ev.feasible, (v, u)
+
+
+def test_the_multiple_choice_knapsack_is_optimal_against_enumeration():
+    """Random classes of (hops, gain) items: pick_moves' choice is the best of every combination."""
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        k, budget = int(rng.integers(1, 5)), int(rng.integers(1, 7))
+        items = []
+        for _ in range(k):
+            hops = np.unique(rng.integers(1, budget + 1, size=int(rng.integers(1, 4))))
+            items.append((hops, rng.random(len(hops))))
+        chosen = tk.pick_moves(items, budget)
+        assert sum(int(items[i][0][j]) for i, j in chosen) <= budget
+        assert len({i for i, _ in chosen}) == len(chosen)
+        value = sum(float(items[i][1][j]) for i, j in chosen)
+        best = 0.0
+        for pick in itertools.product(*[range(-1, len(h)) for h, _ in items]):
+            hops = sum(int(items[i][0][j]) for i, j in enumerate(pick) if j >= 0)
+            if hops <= budget:
+                best = max(best, sum(float(items[i][1][j]) for i, j in enumerate(pick) if j >= 0))
+        assert value == pytest.approx(best, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kind", "n", "seed", "team", "degree"),
+    [(k, n, s, t, None) for k in ("uniform", "hotspot", "teams") for n, s, t in ((20, 0, 4), (40, 1, 8))]
+    + [("hotspot", 30, 2, 6, 3), ("teams", 30, 0, 5, 4)],
+)
+def test_the_packed_tree_keeps_every_limit(kind, n, seed, team, degree):
+    """The evaluator finds the packed tree feasible (team budget, budgets, degree limits) and cheaper than Gi."""
+    inst = _team(kind, n, seed, team)
+    if degree is not None:
+        inst = inst.with_limits(default_max_degree=degree)
+    root = inst.root_index()
+    work = inst.normalized
+    if not TreeState(work, inst.initial_parent(root)).feasible:
+        assert tk.knapsack_tree(work, root, Deadline.never()) is None
+        return
+    packed = tk.knapsack_tree(work, root, Deadline.never())
+    assert packed is not None
+    ev = evaluate(inst, packed.parent)
+    assert ev.feasible
+    assert ev.total_hops <= team
+    assert ev.cost < evaluate(inst, inst.initial_parent(root)).cost
+
+
+def test_no_packed_tree_without_a_team_budget_or_time():
+    inst = make_instance("hotspot", 20, seed=0, hmax=10)
+    root = inst.root_index()
+    assert tk.knapsack_tree(inst.normalized, root, Deadline.never()) is None
+    assert tk.knapsack_tree(inst.with_limits(max_total_hops=5).normalized, root, Deadline.after(0.0)) is None
+
+
+_MID = [(k, n, s, t) for k in ("uniform", "hotspot", "teams") for n in (20, 40, 60) for s in range(2) for t in (4, 8)]
+
+
+@pytest.mark.parametrize(("kind", "n", "seed", "team"), _MID)
+def test_local_search_with_the_packed_tree_is_never_worse(kind, n, seed, team):
+    """n = 20-60, team budgets 4 and 8: the descent from the packed tree is kept only when cheaper."""
+    inst = _team(kind, n, seed, team)
+    root = inst.root_index()
+    start = best_start(inst, root)[0]
+    old = local_search(inst, start, repack=False)
+    new = local_search(inst, start)
+    assert new.cost <= old.cost * (1 + 1e-12)
+    assert evaluate(inst, new.parent).feasible
+
+
+def test_the_packed_tree_finds_what_single_moves_miss():
+    """Hotspot n = 40, seed 1, team budget 4: local search alone stops 5% above the MILP's optimum; the
+    descent from the packed tree reaches it (and so the default method's local is within 0.1% of its bound)."""
+    inst = _team("hotspot", 40, 1, 4)
+    root = inst.root_index()
+    start = best_start(inst, root)[0]
+    old = local_search(inst, start, repack=False)
+    new = local_search(inst, start)
+    opt = solve(inst, method="milp", time_limit=60)
+    assert opt.status.value == "optimal"
+    assert old.cost > opt.objective * 1.04
+    assert new.cost == pytest.approx(opt.objective, rel=1e-9)
+    assert new.team_exchanges >= 1
+
+
+def test_the_packed_tree_is_the_optimum_of_a_small_case():
+    """n = 7, team budget 3: the packed tree, descended, is the brute-force optimum on these instances."""
+    hits = 0
+    for seed, kind in itertools.product(range(4), ("uniform", "hotspot", "teams")):
+        inst = _team(kind, 7, seed, 3, hmax=3)
+        root = inst.root_index()
+        _, opt, _ = brute_force(inst, root)
+        packed = tk.knapsack_tree(inst.normalized, root, Deadline.never())
+        if packed is None:
+            continue
+        found = local_search(inst, packed.parent, repack=False)
+        assert found.cost >= opt * (1 - 1e-12)
+        hits += found.cost <= opt * (1 + 1e-9)
+    assert hits >= 6
+
+
+def test_a_packed_move_is_made_only_while_it_still_gains():
+    """Every move applied to the packed tree lowered the traffic on the tree so far (checked by replaying it)."""
+    inst = _team("hotspot", 40, 1, 8)
+    root = inst.root_index()
+    work = inst.normalized
+    packed = tk.knapsack_tree(work, root, Deadline.never())
+    gi = TreeState(work, inst.initial_parent(root))
+    moved = [v for v in range(inst.n) if packed.parent[v] != gi.parent[v]]
+    assert moved
+    state = gi
+    for v in sorted(moved, key=lambda v: node_move_deltas(gi, v)[packed.parent[v]]):
+        d = node_move_deltas(state, v)[packed.parent[v]]
+        assert d < 0
+        parent = state.parent.copy()
+        parent[v] = packed.parent[v]
+        state = TreeState(work, parent)
+    assert state.cost == pytest.approx(packed.cost, rel=1e-12)

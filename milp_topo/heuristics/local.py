@@ -166,8 +166,7 @@ def local_search(
             break
         if moved:
             continue
-        # hub moves before swaps: one pass is a few products, a swap pass up to max_swap_pairs full
-        # evaluations (20 s at n = 1000)
+        # hub moves before swaps: a pass is a few products, a swap pass up to max_swap_pairs evaluations (20 s at 1000)
         moved_hub = _best_hub_move(state, deadline, mats) if hubs else None
         if moved_hub is not None:
             state = moved_hub
@@ -198,8 +197,7 @@ def local_search(
                 state, n_freeing = freed, n_freeing + 1
                 continue
         break
-    again = {"seed": seed, "swaps": swaps, "max_swap_pairs": max_swap_pairs, "hubs": hubs, "team": team}
-    again.update(kicks=False, repack=False)  # the descents from a packed or kicked tree
+    again = dict(seed=seed, swaps=swaps, max_swap_pairs=max_swap_pairs, hubs=hubs, team=team, kicks=False, repack=False)
     if team and repack and not timed_out and work.max_total_hops is not None:  # the team budget spent at once
         packed = knapsack_tree(work, state.root, deadline)
         other = None if packed is None else local_search(instance, packed.parent, deadline=deadline, **again)
@@ -517,9 +515,8 @@ def best_start(
     cands: dict[str, np.ndarray | None] = {"initial": initial}
     if instance.has_limits and not TreeState(work, initial).feasible:
         cands["initial_repaired"] = repair(instance, initial, deadline=deadline)
-    # The greedy first: O(n^3) in cheap steps, where Gomory-Hu may take all the time
-    # (measured: convergecast n = 200, a 10 s share spent on Gomory-Hu left the greedy
-    # none, and local search then started from a tree 39% worse than the greedy's).
+    # The greedy first: O(n^3) in cheap steps, where Gomory-Hu may take all the time (measured: convergecast
+    # n = 200, a 10 s share spent on Gomory-Hu left the greedy none: local then started 39% above the greedy).
     if greedy:
         tree = greedy_tree(work, root, deadline=deadline).parent
         cands["greedy"] = feasible_or_repaired(instance, tree, deadline=deadline) if instance.has_limits else tree

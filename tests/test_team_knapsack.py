@@ -160,3 +160,53 @@ def test_a_packed_move_is_made_only_while_it_still_gains():
         parent[v] = packed.parent[v]
         state = TreeState(work, parent)
     assert state.cost == pytest.approx(packed.cost, rel=1e-12)
+
+
+@pytest.mark.parametrize(("kind", "seed"), [(k, s) for k in ("uniform", "hotspot", "teams") for s in range(3)])
+def test_an_extraction_costs_what_the_evaluator_says(kind, seed):
+    """v moved alone, its children below its parent: the hops and the change of traffic are the evaluator's."""
+    inst = _team(kind, 12, seed, 40, hmax=(3, 5, None)[seed])
+    root = inst.root_index()
+    gi = TreeState(inst, inst.initial_parent(root))
+    free = inst.with_limits(max_total_hops=None)
+    base = evaluate(free, gi.parent).cost
+    seen = 0
+    for v in range(inst.n):
+        found = tk.extraction(gi, v)
+        if found is None:
+            assert v == root or not gi.children[v] or not evaluate(free, _extracted(gi, v, root)).feasible
+            continue
+        rest, hops, delta = found
+        for u in range(inst.n):
+            if not np.isfinite(hops[u]):
+                continue
+            parent = rest.parent.copy()
+            parent[v] = u
+            ev = evaluate(free, parent)
+            assert ev.feasible and ev.total_hops == hops[u], (v, u)
+            assert ev.cost - base == pytest.approx(delta[u], rel=1e-9, abs=1e-12)
+            seen += 1
+    assert seen
+
+
+def _extracted(gi: TreeState, v: int, u: int) -> np.ndarray:
+    parent = gi.parent.copy()
+    for c in gi.children[v]:
+        parent[c] = gi.parent[v]
+    parent[v] = u
+    return parent
+
+
+def test_the_extractions_reach_an_optimum_the_subtree_moves_miss():
+    """Hotspot n = 40-60: some instance where the packed trees with extractions descend lower than without."""
+    for seed, team in itertools.product(range(4), (4, 8)):
+        inst = _team("hotspot", 60, seed, team)
+        root = inst.root_index()
+        work = inst.normalized
+        plain = tk.knapsack_tree(work, root, Deadline.never())
+        both = tk.packed_trees(work, root, Deadline.never())
+        assert plain is None or any(np.array_equal(plain.parent, t.parent) for t in both)
+        costs = [local_search(inst, t.parent, repack=False).cost for t in both]
+        if plain is not None and min(costs) < local_search(inst, plain.parent, repack=False).cost * (1 - 1e-9):
+            return
+    pytest.fail("no instance where an extraction helps")

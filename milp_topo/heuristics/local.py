@@ -54,7 +54,7 @@ from .local_steps import feasible_among, moved_state
 from .paper.greedy import greedy_tree
 from .repair import feasible_or_repaired, repair
 from .swaps import best_matrix_swap, best_sampled_swap
-from .team_knapsack import knapsack_tree
+from .team_knapsack import packed_trees
 from .team_moves import best_team_exchange
 
 __all__ = [
@@ -128,7 +128,7 @@ def local_search(
     team : bool
         Under a team budget, also try exchanges that free hops from a move that earns
         less (:func:`~milp_topo.heuristics.team_moves.best_team_exchange`), before the swaps;
-        with ``repack``, at the local optimum descend from :func:`~.team_knapsack.knapsack_tree` too.
+        with ``repack``, at the local optimum descend from :func:`~.team_knapsack.packed_trees` too.
     kicks : bool, optional
         Then kick the local optimum and descend again
         (:func:`~milp_topo.heuristics.kicks.kicked_search`).  Default: only with
@@ -199,11 +199,11 @@ def local_search(
         break
     again = dict(seed=seed, swaps=swaps, max_swap_pairs=max_swap_pairs, hubs=hubs, team=team, kicks=False, repack=False)
     if team and repack and not timed_out and work.max_total_hops is not None:  # the team budget spent at once
-        packed = knapsack_tree(work, state.root, deadline)
-        other = None if packed is None else local_search(instance, packed.parent, deadline=deadline, **again)
-        if other is not None and other.cost < state.cost * instance.flow_scale * (1 - SEARCH_RTOL):
-            state, n_team = TreeState(work, other.parent, initial_parent=state.initial_parent), n_team + 1
-        timed_out = other is not None and other.stopped_by_time
+        for packed in packed_trees(work, state.root, deadline):
+            other = local_search(instance, packed.parent, deadline=deadline, **again)
+            if other.cost < state.cost * instance.flow_scale * (1 - SEARCH_RTOL):
+                state, n_team = TreeState(work, other.parent, initial_parent=state.initial_parent), n_team + 1
+            timed_out = timed_out or other.stopped_by_time
     n_kicks = 0
     if kicks is None:  # degree limits that bind: some robot of the local optimum is full
         kicks = work.has_degree_limits and bool((state.degree >= work.degree_caps()).any())

@@ -51,7 +51,16 @@ from .local_deltas import node_move_deltas
 from .local_matrices import pass_matrices
 from .local_steps import moved_state
 
-__all__ = ["knapsack_tree", "gi_move_hops", "pick_moves", "KNAPSACK_MAX_N", "KNAPSACK_MAX_WORK"]
+__all__ = [
+    "knapsack_tree",
+    "packed_trees",
+    "extraction",
+    "gi_move_hops",
+    "pick_moves",
+    "KNAPSACK_MAX_N",
+    "KNAPSACK_MAX_WORK",
+    "EXTRACT_MAX_N",
+]
 
 #: Up to this many robots: the pass's matrices on ``Gi`` are five ``n x n`` float arrays
 #: (local search's own limit, ``local.MATRIX_MAX_N``, for the same reason).
@@ -59,6 +68,9 @@ KNAPSACK_MAX_N = 8000
 #: The knapsack costs about ``classes x items x (H + 1)`` float operations; past this
 #: many (a team budget of thousands of hops, where the row barely binds) no tree is packed.
 KNAPSACK_MAX_WORK = 50_000_000
+#: Up to this many robots the extractions are offered too: each is a tree of its own, whose
+#: ancestor matrix costs ``O(n^2)``, so ``O(n^3)`` in all (0.06 s at n = 200).
+EXTRACT_MAX_N = 600
 
 
 def gi_move_hops(state: TreeState, v: int) -> np.ndarray:
@@ -122,7 +134,67 @@ def pick_moves(items: list[tuple[np.ndarray, np.ndarray]], budget: int) -> list[
     return out
 
 
-def knapsack_tree(instance: Instance, root: int, deadline: Deadline) -> TreeState | None:
+def extraction(state: TreeState, v: int) -> tuple[TreeState, np.ndarray, np.ndarray] | None:
+    """``v`` moved alone: its children re-hung below its parent, then ``v`` as a leaf below each ``u``.
+
+    ``state`` is ``Gi`` (the hops are counted for it; on another tree they are a guide).
+
+    Returns the tree with the children re-hung, and per ``u`` the hops and the change of
+    traffic (from ``state``) of the whole step; ``None`` for a leaf, the root, or when a
+    descendant's budget breaks.  Hops (eq. 5, module docstring): a descendant ``b``,
+    ``r_b >= 1`` levels below ``v``, hangs ``r_b`` levels below ``v``'s parent, ``r_b + 1``
+    from it in ``Gi``: ``2 r_b - 1``; ``v`` below a non-moving ``u``: ``d_Gi(v, u) - 1``.
+
+    Examples
+    --------
+    >>> inst = Instance.create([0, 1, 2, 3], [(0, 1), (1, 2), (0, 3)], flows={(2, 3): 1.0},
+    ...                        budgets=[0, 2, 1, 0], root=0)
+    >>> rest, hops, delta = extraction(TreeState(inst, np.array([-1, 0, 1, 0])), 1)
+    >>> rest.parent.tolist(), hops.tolist(), delta.tolist()  # 2 below 0 (1 hop), then 1 below 3 (1 hop)
+    ([-1, 0, 0, 0], [inf, inf, inf, 2.0], [inf, inf, inf, -1.0])
+    """
+    p = int(state.parent[v])
+    if p < 0 or not state.children[v]:
+        return None
+    caps = state.instance.budget_caps()
+    X = np.flatnonzero(state.z[v])
+    rd = state.depth[X] - state.depth[v]
+    below, r = X[rd > 0], rd[rd > 0]
+    if ((2 * r - 1) > caps[below]).any():
+        return None
+    rest = state
+    for c in list(state.children[v]):
+        rest = moved_state(rest, c, p)
+    dist = state.instance.gi_distances[v].astype(float)
+    hops = float((2 * r - 1).sum()) + dist - 1.0
+    delta = node_move_deltas(rest, v) + (rest.cost - state.cost)
+    bad = (dist - 1 > caps[v]) | ~np.isfinite(delta)
+    bad[X] = True
+    bad[p] = True
+    hops[bad] = np.inf
+    delta[bad] = np.inf
+    return rest, hops, delta
+
+
+def packed_trees(instance: Instance, root: int, deadline: Deadline) -> list[TreeState]:
+    """:func:`knapsack_tree` with subtree moves only, and with extractions too (up to
+    :data:`EXTRACT_MAX_N` robots): the distinct trees found, for local search to descend from.
+
+    Neither is always the better start: on hotspot n = 200, team budget 20, seed 1 only
+    the extractions reach the optimum (a robot moves while its child takes its place);
+    on uniform seed 0 the subtree moves alone descend to the cheaper tree.
+    """
+    out: list[TreeState] = []
+    for extract in (False, True):
+        if extract and instance.n > EXTRACT_MAX_N:
+            break
+        found = knapsack_tree(instance, root, deadline, extract=extract)
+        if found is not None and not any(np.array_equal(found.parent, t.parent) for t in out):
+            out.append(found)
+    return out
+
+
+def knapsack_tree(instance: Instance, root: int, deadline: Deadline, *, extract: bool = False) -> TreeState | None:
     """The tree of the best knapsack of single moves from ``Gi`` (module docstring), or ``None``.
 
     Parameters
@@ -133,6 +205,9 @@ def knapsack_tree(instance: Instance, root: int, deadline: Deadline) -> TreeStat
         Root index.
     deadline : Deadline
         Checked between the steps; ``None`` when it passes first.
+    extract : bool
+        Also offer each robot's :func:`extraction` (it moves alone, its children take
+        its place below its parent) as an item of its class.
 
     Returns
     -------
@@ -164,32 +239,47 @@ def knapsack_tree(instance: Instance, root: int, deadline: Deadline) -> TreeStat
     tol = SEARCH_RTOL * state.cost
     classes: list[int] = []
     items: list[tuple[np.ndarray, np.ndarray]] = []
-    targets: list[np.ndarray] = []
+    targets: list[tuple[np.ndarray, np.ndarray]] = []  # per item: the new parent, and 1 for an extraction
     for v in range(n):
         if v == root:
             continue
-        hops = gi_move_hops(state, v)
-        ok = np.isfinite(delta[v]) & (hops >= 1) & (hops <= H) & (delta[v] < -tol)
+        offers = [(gi_move_hops(state, v), delta[v], 0)]
+        found = extraction(state, v) if extract and not deadline.expired() else None
+        if found is not None:
+            offers.append((found[1], found[2], 1))
+        hops = np.concatenate([h for h, _, _ in offers])
+        d = np.concatenate([x for _, x, _ in offers])
+        kind = np.repeat([k for _, _, k in offers], n)
+        ok = np.isfinite(d) & (hops >= 1) & (hops <= H) & (d < -tol)
         if not ok.any():
             continue
-        us = np.flatnonzero(ok)
-        m = hops[us].astype(np.int64)
-        g = -delta[v, us]
+        at = np.flatnonzero(ok)
+        m = hops[at].astype(np.int64)
+        g = -d[at]
         rank = np.lexsort((-g, m))  # by hops, the largest saving first within each
         first = np.r_[True, m[rank][1:] != m[rank][:-1]]
-        keep = rank[first]
+        keep = at[rank[first]]
         classes.append(v)
-        items.append((m[keep], g[keep]))
-        targets.append(us[keep])
+        items.append((hops[keep].astype(np.int64), -d[keep]))
+        targets.append((keep % n, kind[keep]))
     if not items or sum(len(h) for h, _ in items) * (int(H) + 1) > KNAPSACK_MAX_WORK or deadline.expired():
         return None
-    chosen = [(float(items[i][1][j]), classes[i], int(targets[i][j])) for i, j in pick_moves(items, int(H))]
+    chosen = [
+        (float(items[i][1][j]), classes[i], int(targets[i][0][j]), int(targets[i][1][j]))
+        for i, j in pick_moves(items, int(H))
+    ]
     chosen.sort(key=lambda t: -t[0])
-    for _, v, u in chosen:
+    for _, v, u, kind in chosen:
         if deadline.expired():
             return None
         if state.z[v, u]:
             continue  # u moved into v's subtree with an earlier move
+        if kind:  # the children re-hung first; the whole step checked on the tree it makes
+            found = extraction(state, v)
+            if found is not None and found[2][u] < -tol:
+                after = moved_state(found[0], v, u)
+                state = after if after.feasible else state
+            continue
         d = node_move_deltas(state, v)
         if np.isfinite(d[u]) and d[u] < -tol and state.feasible_after_move(v, u):
             state = moved_state(state, v, u)

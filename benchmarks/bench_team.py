@@ -57,7 +57,9 @@ def _summary(runs: list[dict]) -> str:
     what = "proven" if proven == len(runs) else (f"gap {100 * statistics.median(gaps):.3f}%" if gaps else "no answer")
     if 0 < proven < len(runs):
         what += f" ({proven}/{len(runs)} proven)"
-    return f"{statistics.median(walls):.1f} s, {what}"
+    peaks = [r["peak_mb"] for r in runs if r.get("peak_mb") == r.get("peak_mb")]  # (NaN when killed)
+    peak = f", {statistics.median(peaks):.0f} MB" if peaks else ""
+    return f"{statistics.median(walls):.1f} s{peak}, {what}"
 
 
 def _local(run: dict) -> str:
@@ -124,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         f"`python benchmarks/bench_team.py {' '.join(argv if argv is not None else sys.argv[1:])}`: "
         f"n = {args.nodes}, h ~ U{{0..{args.hmax}}}, team budget {args.team} hops (`-`: none), "
         f"`--time-limit {args.time_limit:g}`, {args.repeats} alternating runs per column, medians "
-        "of the whole-command wall time; local: its gap to its own reported bound.",
+        "of the whole-command wall time (and of the peak memory); local: its gap to its own reported bound.",
         "",
         "| traffic | seed | team | before | now | ratio | local before | local now |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
@@ -140,6 +142,7 @@ def _slim(run: dict) -> dict:
     return {
         "wall": run["wall"],
         "killed": run.get("killed", False),
+        "peak_mb": run.get("peak_mb"),
         **{k: js.get(k) for k in keys},
         "stage_seconds": js.get("stage_seconds"),
     }

@@ -95,6 +95,9 @@ def test_no_packed_tree_without_a_team_budget_or_time():
     root = inst.root_index()
     assert tk.knapsack_tree(inst.normalized, root, Deadline.never()) is None
     assert tk.knapsack_tree(inst.with_limits(max_total_hops=5).normalized, root, Deadline.after(0.0)) is None
+    loose = inst.with_limits(max_total_hops=int(inst.budget_caps().sum()))  # a team budget that cannot bind
+    assert tk.knapsack_tree(loose.normalized, root, Deadline.never()) is None
+    assert tk.knapsack_tree(inst.with_limits(max_total_hops=5).normalized, root, Deadline.never()) is not None
 
 
 _MID = [(k, n, s, t) for k in ("uniform", "hotspot", "teams") for n in (20, 40, 60) for s in range(2) for t in (4, 8)]
@@ -210,3 +213,21 @@ def test_the_extractions_reach_an_optimum_the_subtree_moves_miss():
         if plain is not None and min(costs) < local_search(inst, plain.parent, repack=False).cost * (1 - 1e-9):
             return
     pytest.fail("no instance where an extraction helps")
+
+
+def test_the_local_tree_does_not_depend_on_the_unit():
+    """Rates in shares, bit/s or Mbit/s: the same packed tree and the same local optimum."""
+    import dataclasses
+
+    inst = _team("hotspot", 40, 1, 4)
+    root = inst.root_index()
+    start = best_start(inst, root)[0]
+    ref = local_search(inst, start)
+    for factor in (1e-9, 1e6):
+        scaled = dataclasses.replace(inst, flows=inst.flows * factor)
+        found = local_search(scaled, start)
+        assert np.array_equal(found.parent, ref.parent)
+        assert found.cost == pytest.approx(ref.cost * factor, rel=1e-9)
+    cut = dataclasses.replace(inst, flows=inst.flows * 1e6).with_limits(max_total_hops=4)
+    tree = tk.knapsack_tree(cut.normalized, root, Deadline.never())
+    assert np.array_equal(tree.parent, tk.knapsack_tree(inst.normalized, root, Deadline.never()).parent)

@@ -16,6 +16,7 @@ import pytest
 
 from milp_topo.core.bounds import team_budget as tb
 from milp_topo.core.bounds.team_tree import add_forced_class, max_plus, others_tables
+from milp_topo.core.contract.result import Deadline
 from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.core.tree.parent_array import ancestor_matrix, bfs_order, children_lists, prufer_to_edges, root_tree
 from milp_topo.core.tree.state import TreeState
@@ -57,7 +58,7 @@ def test_the_outside_pass_equals_the_direct_recomputation(seed):
     inst_D = _tree_distances(pi)
     robots = [v for v in range(1, n) if rng.random() < 0.85]
     gains = [np.r_[0.0, np.cumsum(rng.random(int(rng.integers(1, 5))))] for _ in robots]
-    found = others_tables(pi, inst_D, robots, gains, top)
+    found = others_tables(pi, inst_D, robots, gains, top, Deadline.never())
     assert found is not None
     zi = _zi(pi)
     robot_set = set(robots)

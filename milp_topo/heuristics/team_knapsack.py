@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.bounds.team_budget import team_binds
 from ..core.contract.result import Deadline
 from ..core.instance.instance import Instance
 from ..core.tolerances import SEARCH_RTOL
@@ -213,7 +214,8 @@ def knapsack_tree(instance: Instance, root: int, deadline: Deadline, *, extract:
     -------
     TreeState or None
         A feasible tree (every limit checked at each move), or ``None`` without a team
-        budget, when ``Gi`` itself breaks a limit, when no move from ``Gi`` improves,
+        budget that binds (:func:`~milp_topo.core.bounds.team_budget.team_binds`), when
+        ``Gi`` itself breaks a limit, when no move from ``Gi`` improves,
         or when the instance is past :data:`KNAPSACK_MAX_N` or the knapsack past
         :data:`KNAPSACK_MAX_WORK`.
 
@@ -228,8 +230,8 @@ def knapsack_tree(instance: Instance, root: int, deadline: Deadline, *, extract:
     """
     H = instance.max_total_hops
     n = instance.n
-    if H is None or H < 1 or n <= 2 or n > KNAPSACK_MAX_N or deadline.expired():
-        return None
+    if not team_binds(instance) or H is None or H < 1 or n <= 2 or n > KNAPSACK_MAX_N or deadline.expired():
+        return None  # (a team budget that cannot bind leaves the plain local search as it was)
     pi = instance.initial_parent(root)
     state = TreeState(instance, pi)
     if not state.feasible:

@@ -152,7 +152,10 @@ class TeamGains:
         """``out[w, l]``, ``l = 0..levels``: a lower bound on every feasible tree with ``robots[i]`` at ``(w, l)``.
 
         ``T(Gi) - share(w, l) - (best gain of the other robots with the hops left)``
-        (``models/team_budget.md`` section 3), normalised; ``inf`` where the placement is
+        (``models/team_budget.md`` section 3), normalised.  That best gain is the least of
+        three bounds: the plain knapsack of the others, the tree knapsack's gain less the
+        robot's own ``G_v(m)``, and ``R_v`` (:func:`~.team_tree.others_tables`: the tree
+        knapsack's rules with the robot held moving; section 3b).  ``inf`` where the placement is
         impossible (``l = 0``, staying, no move, an anchor in the robot's ``Gi`` subtree,
         or more hops than the robot or the team has).  Past the share table's last level
         the share is at most ``G_v(cap)`` (the table covers every level a better share
@@ -434,5 +437,5 @@ def team_gains(instance: Instance, root: int, *, deadline: Deadline = NEVER, kee
     suf.reverse()
     outside = [~zi[v] for v in robots]
     tcaps = [int(true_caps[v]) for v in robots]
-    held = None if tree_gain is None else others_tables(pi, D, robots, gains, top)
+    held = None if tree_gain is None else others_tables(pi, D, robots, gains, top, deadline)
     return TeamGains(base, int(H), robots, gains, shares, best, exact, pre, suf, dists, outside, tcaps, tree_gain, held)

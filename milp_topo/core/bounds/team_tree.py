@@ -41,13 +41,18 @@ References
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+
+from ..contract.result import Deadline
 
 __all__ = ["max_plus", "add_forced_class", "others_tables", "MAX_OTHERS_WORK"]
 
-#: The outside pass costs about ``robots x depth x (H + 1)`` numpy operations; past this
-#: many the pruning keeps the plain knapsack's bound on the others (valid, weaker).
-MAX_OTHERS_WORK = 3_000_000
+#: The outside pass costs about ``3 robots x depth x (H + 1)`` numpy calls (0.27 s for
+#: 55,000 at n = 200, team budget 20); past this many ``robots x depth x (H + 1)`` the
+#: pruning keeps the plain knapsack's bound on the others (valid, weaker).
+MAX_OTHERS_WORK = 400_000
 
 
 def max_plus(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -58,11 +63,16 @@ def max_plus(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     >>> max_plus(np.array([0.0, 1.0, 1.0]), np.array([0.0, 2.0, 2.5])).tolist()
     [0.0, 2.0, 3.0]
     """
-    out = np.full(len(a), -np.inf)
-    for k in range(len(a)):
-        if np.isfinite(a[k]):
-            np.maximum(out[k:], a[k] + b[: len(a) - k], out=out[k:])
-    return out
+    back, ok = _shifts(len(a))
+    return np.where(ok, a[:, None] + b[back], -np.inf).max(axis=0)
+
+
+@functools.lru_cache(maxsize=64)
+def _shifts(length: int) -> tuple[np.ndarray, np.ndarray]:
+    """``back[k, t] = t - k`` (clipped at 0) and where it is ``>= 0``: the max-plus product as one array operation."""
+    t = np.arange(length)
+    diff = t[None, :] - t[:, None]
+    return np.maximum(diff, 0), diff >= 0
 
 
 def add_forced_class(best: np.ndarray, g: np.ndarray, lo: int) -> np.ndarray:
@@ -73,10 +83,13 @@ def add_forced_class(best: np.ndarray, g: np.ndarray, lo: int) -> np.ndarray:
     >>> add_forced_class(np.array([0.0, -np.inf, -np.inf]), np.array([0.0, 1.0, 3.0]), 1).tolist()
     [-inf, 1.0, 3.0]
     """
-    new = np.full(len(best), -np.inf)
-    for m in range(lo, min(len(g), len(best))):
-        np.maximum(new[m:], best[: len(best) - m] + g[m], out=new[m:])
-    return new
+    top = min(len(g), len(best))
+    if lo >= top:
+        return np.full(len(best), -np.inf)
+    back, ok = _shifts(len(best))
+    gm = np.full(len(best), -np.inf)
+    gm[lo:top] = g[lo:top]
+    return np.where(ok, gm[:, None] + best[back], -np.inf).max(axis=0)
 
 
 def _settle(*tables: np.ndarray) -> np.ndarray:
@@ -86,7 +99,7 @@ def _settle(*tables: np.ndarray) -> np.ndarray:
 
 
 def others_tables(
-    pi: np.ndarray, D: np.ndarray, robots: list[int], gains: list[np.ndarray], top: int
+    pi: np.ndarray, D: np.ndarray, robots: list[int], gains: list[np.ndarray], top: int, deadline: Deadline
 ) -> dict[int, np.ndarray] | None:
     """``R_v[b]``, ``b = 0..top``, for every robot ``v`` that can move (module docstring).
 
@@ -101,18 +114,22 @@ def others_tables(
         (:class:`~.team_budget.TeamGains`).
     top : int
         The largest number of hops.
+    deadline : Deadline
+        Checked once per robot: the robots it leaves have no entry (their placements keep
+        the other bounds).
 
     Returns
     -------
     dict or None
         ``R_v`` per robot whose whole ``Gi`` subtree may move (a robot with a descendant
-        that cannot move cannot move either: no entry); ``None`` past :data:`MAX_OTHERS_WORK`.
+        that cannot move cannot move either: no entry); ``None`` past :data:`MAX_OTHERS_WORK`
+        or when the deadline passes before the tables are built.
 
     Examples
     --------
     >>> pi = np.array([-1, 0, 1, 0]); D = np.array([[0, 1, 2, 1], [1, 0, 1, 2], [2, 1, 0, 3], [1, 2, 3, 0]])
     >>> gains = [np.array([0.0, 5.0]), np.array([0.0, 1.0]), np.array([0.0, 2.0])]
-    >>> R = others_tables(pi, D, [1, 2, 3], gains, 2)
+    >>> R = others_tables(pi, D, [1, 2, 3], gains, 2, Deadline.never())
     >>> R[1].tolist()  # with 1 moving, 2 moves too: 1 hop, 1.0; 3 may take one more, 2.0
     [-inf, 1.0, 3.0]
     >>> R[3].tolist()  # with 3 moving: 2 alone (1 hop) or 1 with 2 (2 hops)
@@ -141,7 +158,7 @@ def others_tables(
     for u in reversed(pre):
         if pi[u] >= 0:
             size[int(pi[u])] += size[u]
-    if len(robots) * (int(depth.max()) + 2) * (top + 1) > MAX_OTHERS_WORK:
+    if len(robots) * (int(depth.max()) + 2) * (top + 1) > MAX_OTHERS_WORK or deadline.expired():
         return None
     zero = np.zeros(top + 1)
     none = np.full(top + 1, -np.inf)
@@ -174,6 +191,8 @@ def others_tables(
     c_suf: dict[int, list[np.ndarray]] = {}
     out: dict[int, np.ndarray] = {}
     for v in robots:
+        if deadline.expired():
+            break
         if not movable[v]:
             continue
         w_tab = zero  # v's subtree deleted

@@ -25,20 +25,56 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
+import threading
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_exact import _baseline_tree, _run  # noqa: E402 (the same fresh-process runner and baseline copy)
+from bench_exact import _baseline_tree  # noqa: E402 (the same baseline copy)
 
 from milp_topo.generators.patterns import make_instance  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
+
+
+def _run(tree: Path | None, args: list[str], *, kill_after: float | None = None) -> dict:
+    """One CLI call in a fresh process on the code in ``tree``: wall, peak RSS (MB) and the parsed JSON.
+
+    ``bench_exact._run``'s, but always reaped with ``os.wait4`` so that the peak memory is
+    known (a timer kills the process past ``kill_after``).
+    """
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        t0 = time.perf_counter()
+        # cwd: a temporary folder, so that ``python -m`` does not put a checkout ahead of PYTHONPATH
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "milp_topo", *args], stdout=out, stderr=err, env=env, cwd=tempfile.gettempdir()
+        )
+        timer = threading.Timer(kill_after, proc.kill) if kill_after is not None else None
+        if timer is not None:
+            timer.start()
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        killed = timer is not None and not timer.is_alive() and os.WIFSIGNALED(status)
+        if timer is not None:
+            timer.cancel()
+        out.seek(0)
+        text = out.read().decode()
+    row: dict = {"wall": wall, "killed": killed, "peak_mb": usage.ru_maxrss / 1024}
+    if not killed:
+        try:
+            row["json"] = json.loads(text)
+        except json.JSONDecodeError:
+            row["error"] = text.strip().splitlines()[-1:] or ["no output"]
+    return row
 
 
 def _gap(js: dict | None) -> float | None:
@@ -57,8 +93,7 @@ def _summary(runs: list[dict]) -> str:
     what = "proven" if proven == len(runs) else (f"gap {100 * statistics.median(gaps):.3f}%" if gaps else "no answer")
     if 0 < proven < len(runs):
         what += f" ({proven}/{len(runs)} proven)"
-    peaks = [r["peak_mb"] for r in runs if r.get("peak_mb") == r.get("peak_mb")]  # (NaN when killed)
-    peak = f", {statistics.median(peaks):.0f} MB" if peaks else ""
+    peak = f", {statistics.median(r['peak_mb'] for r in runs):.0f} MB"
     return f"{statistics.median(walls):.1f} s{peak}, {what}"
 
 

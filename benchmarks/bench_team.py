@@ -19,6 +19,10 @@ The issue's cells (team budget 20 at n = 200, h_max 10; uniform and hotspot; two
 A quick look, without the baseline::
 
     python benchmarks/bench_team.py --traffic uniform --seeds 0 --no-baseline --repeats 1
+
+Every bound of the cascade on its own at the team cells (no solve)::
+
+    python benchmarks/bench_team.py --traffic hotspot --seeds 0 1 --cascade
 """
 
 from __future__ import annotations
@@ -117,7 +121,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", default="a9aed35", help="the revision of 'before'")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--out", default=str(RESULTS / "bench_team.md"))
+    ap.add_argument("--cascade", action="store_true", help="print every stage of the bound table per cell, and stop")
     args = ap.parse_args(argv)
+    if args.cascade:
+        for kind in args.traffic:
+            for seed in args.seeds:
+                inst = make_instance(kind, args.nodes, seed=seed, hmax=args.hmax).with_limits(max_total_hops=args.team)
+                print(f"{kind} seed {seed}: " + ", ".join(f"{k} {v:.4f} ({t:.2f} s)" for k, v, t in _cascade(inst)))
+        return 0
     rows: list[str] = []
     raw: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -169,6 +180,20 @@ def main(argv: list[str] | None = None) -> int:
     Path(args.out).write_text("\n".join(head + rows) + "\n")
     Path(args.out).with_suffix(".json").write_text(json.dumps(raw, indent=1) + "\n")
     return 0
+
+
+def _cascade(inst) -> list[tuple[str, float, float]]:
+    """Every stage of ``BOUNDS`` at the instance's root, on its own: (source, value, seconds)."""
+    from milp_topo.core.bounds.cascade import BOUNDS
+    from milp_topo.core.contract.result import Deadline
+
+    root = inst.root_index()
+    out = []
+    for stage in BOUNDS:
+        t0 = time.perf_counter()
+        value, _ = stage.compute(inst, root, Deadline.never())
+        out.append((stage.source, float(value), time.perf_counter() - t0))
+    return out
 
 
 def _slim(run: dict) -> dict:

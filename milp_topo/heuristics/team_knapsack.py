@@ -27,8 +27,9 @@ The result is a feasible tree, a start for local search
 (:func:`~milp_topo.heuristics.local.local_search` descends from it when its own
 local optimum is reached, and keeps the cheaper).  Measured on hotspot n = 200,
 team budget 20, ``h ~ U{0..10}``: seed 0 the proven optimum 14.7332 at once (local
-search alone 14.8322), seed 1 14.6352 (local alone 15.0471); 0.03-0.06 s
-(``benchmarks/results/bench_team.md``).
+search alone 14.8322), seed 1 the optimum 14.4813 with the extractions
+(:func:`packed_trees`; local alone 15.0471); 0.03-0.12 s
+(``benchmarks/results/bench_team.md``, ``models/team_budget.md`` section 4).
 
 Hand-written: a multiple-choice knapsack with backtracking over at most ``n`` classes
 of at most ``H`` items, a few numpy lines; no library of this field has it.

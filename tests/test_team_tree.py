@@ -155,3 +155,32 @@ def test_r_v_prunes_more_than_the_plain_knapsack_of_the_others():
         assert (a[both] >= b[both] - 1e-12).all()
         raised += int((a[both] > b[both] + 1e-9).sum())
     assert raised > 0
+
+
+@pytest.mark.parametrize(
+    ("kind", "n", "seed", "team"),
+    [("hotspot", 14, 0, 4), ("hotspot", 16, 1, 5), ("teams", 16, 2, 4)]
+    + [pytest.param(k, 30, s, t, marks=pytest.mark.slow) for k, s, t in (("hotspot", 0, 6), ("teams", 2, 5))],
+)
+def test_the_pruning_keeps_the_milp_alones_optimal_tree(kind, n, seed, team):
+    """Beyond enumeration: the MILP alone (no presolve, no pruning, no shortcut) proves an optimum; pruning by
+    the team's per-placement bounds (R_v among them) with the optimum as the incumbent keeps every placement
+    of that tree, and the default MILP proves the same optimum."""
+    from milp_topo import solve
+    from milp_topo.exact.milp.presolve import reduce
+    from milp_topo.exact.milp.prune import prune_keeping_bounds
+
+    inst = make_instance(kind, n, seed=seed, hmax=10).with_limits(max_total_hops=team)
+    root = inst.root_index()
+    alone = solve(inst, method="milp", shortcut=False, prune=False, presolve=False, time_limit=120)
+    assert alone.status.value == "optimal"
+    work = inst.normalized
+    kept = prune_keeping_bounds(reduce(work, root), work, alone.objective / inst.flow_scale, team_only=True)[0]
+    state = TreeState(work, np.asarray(alone.evaluation.parent))
+    for v in np.flatnonzero(~state.nonmoving):
+        a = int(state.anchor[v])
+        depth = int(state.depth[v] - state.depth[a])
+        assert not kept.forced[v] and a in kept.anchors[v] and kept.level_cap[v, a] >= depth, (v, a, depth)
+    default = solve(inst, method="milp", time_limit=120)
+    assert default.status.value == "optimal"
+    assert default.objective == pytest.approx(alone.objective, rel=1e-9)

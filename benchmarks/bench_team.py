@@ -19,26 +19,66 @@ The issue's cells (team budget 20 at n = 200, h_max 10; uniform and hotspot; two
 A quick look, without the baseline::
 
     python benchmarks/bench_team.py --traffic uniform --seeds 0 --no-baseline --repeats 1
+
+Every bound of the cascade on its own at the team cells (no solve)::
+
+    python benchmarks/bench_team.py --traffic hotspot --seeds 0 1 --cascade
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
+import threading
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_exact import _baseline_tree, _run  # noqa: E402 (the same fresh-process runner and baseline copy)
+from bench_exact import _baseline_tree  # noqa: E402 (the same baseline copy)
 
 from milp_topo.generators.patterns import make_instance  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
+
+
+def _run(tree: Path | None, args: list[str], *, kill_after: float | None = None) -> dict:
+    """One CLI call in a fresh process on the code in ``tree``: wall, peak RSS (MB) and the parsed JSON.
+
+    ``bench_exact._run``'s, but always reaped with ``os.wait4`` so that the peak memory is
+    known (a timer kills the process past ``kill_after``).
+    """
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        t0 = time.perf_counter()
+        # cwd: a temporary folder, so that ``python -m`` does not put a checkout ahead of PYTHONPATH
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "milp_topo", *args], stdout=out, stderr=err, env=env, cwd=tempfile.gettempdir()
+        )
+        timer = threading.Timer(kill_after, proc.kill) if kill_after is not None else None
+        if timer is not None:
+            timer.start()
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        killed = timer is not None and not timer.is_alive() and os.WIFSIGNALED(status)
+        if timer is not None:
+            timer.cancel()
+        out.seek(0)
+        text = out.read().decode()
+    row: dict = {"wall": wall, "killed": killed, "peak_mb": usage.ru_maxrss / 1024}
+    if not killed:
+        try:
+            row["json"] = json.loads(text)
+        except json.JSONDecodeError:
+            row["error"] = text.strip().splitlines()[-1:] or ["no output"]
+    return row
 
 
 def _gap(js: dict | None) -> float | None:
@@ -57,7 +97,8 @@ def _summary(runs: list[dict]) -> str:
     what = "proven" if proven == len(runs) else (f"gap {100 * statistics.median(gaps):.3f}%" if gaps else "no answer")
     if 0 < proven < len(runs):
         what += f" ({proven}/{len(runs)} proven)"
-    return f"{statistics.median(walls):.1f} s, {what}"
+    peak = f", {statistics.median(r['peak_mb'] for r in runs):.0f} MB"
+    return f"{statistics.median(walls):.1f} s{peak}, {what}"
 
 
 def _local(run: dict) -> str:
@@ -80,7 +121,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", default="a9aed35", help="the revision of 'before'")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--out", default=str(RESULTS / "bench_team.md"))
+    ap.add_argument("--cascade", action="store_true", help="print every stage of the bound table per cell, and stop")
     args = ap.parse_args(argv)
+    if args.cascade:
+        for kind in args.traffic:
+            for seed in args.seeds:
+                inst = make_instance(kind, args.nodes, seed=seed, hmax=args.hmax).with_limits(max_total_hops=args.team)
+                print(f"{kind} seed {seed}: " + ", ".join(f"{k} {v:.4f} ({t:.2f} s)" for k, v, t in _cascade(inst)))
+        return 0
     rows: list[str] = []
     raw: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -124,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
         f"`python benchmarks/bench_team.py {' '.join(argv if argv is not None else sys.argv[1:])}`: "
         f"n = {args.nodes}, h ~ U{{0..{args.hmax}}}, team budget {args.team} hops (`-`: none), "
         f"`--time-limit {args.time_limit:g}`, {args.repeats} alternating runs per column, medians "
-        "of the whole-command wall time; local: its gap to its own reported bound.",
+        "of the whole-command wall time (and of the peak memory); local: its gap to its own reported bound.",
         "",
         "| traffic | seed | team | before | now | ratio | local before | local now |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
@@ -134,12 +182,27 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _cascade(inst) -> list[tuple[str, float, float]]:
+    """Every stage of ``BOUNDS`` at the instance's root, on its own: (source, value, seconds)."""
+    from milp_topo.core.bounds.cascade import BOUNDS
+    from milp_topo.core.contract.result import Deadline
+
+    root = inst.root_index()
+    out = []
+    for stage in BOUNDS:
+        t0 = time.perf_counter()
+        value, _ = stage.compute(inst, root, Deadline.never())
+        out.append((stage.source, float(value), time.perf_counter() - t0))
+    return out
+
+
 def _slim(run: dict) -> dict:
     js = run.get("json") or {}
     keys = ("status", "termination", "objective", "lower_bound", "gap", "bound_source", "total_seconds")
     return {
         "wall": run["wall"],
         "killed": run.get("killed", False),
+        "peak_mb": run.get("peak_mb"),
         **{k: js.get(k) for k in keys},
         "stage_seconds": js.get("stage_seconds"),
     }

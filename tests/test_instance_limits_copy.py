@@ -78,8 +78,10 @@ def test_the_copy_is_the_replaced_instance_in_every_fact(limits):
     if "default_max_degree" in limits:
         degrees = (limits["default_max_degree"],) * base.n
     if "max_degree" in limits:
-        degrees = (None,) * base.n if limits["max_degree"] is None else tuple(
-            limits["max_degree"].get(i, d) for i, d in enumerate(degrees)
+        degrees = (
+            (None,) * base.n
+            if limits["max_degree"] is None
+            else tuple(limits["max_degree"].get(i, d) for i, d in enumerate(degrees))
         )
     slow = replace(base, max_total_hops=hops, max_degree=degrees)
     _same(fast, slow)

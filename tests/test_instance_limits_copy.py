@@ -1,6 +1,6 @@
 """``Instance.with_limits`` copies without revalidating, and carries only the facts the limits do not enter.
 
-The copy a team budget sweep makes per point (``Instance._limits_copy``) must be
+The copy a team budget sweep makes per point (:func:`milp_topo.core.instance.copies.limits_copy`) must be
 the instance ``dataclasses.replace`` would build, down to every cached fact, and
 must not carry a fact that reads a limit (``has_degree_limits``, the degree caps,
 the normalised copy's limits).

@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -53,6 +53,7 @@ from .checks import (
     per_node,
     show,
 )
+from .copies import limits_copy
 from .document import document_from_python, fields_from_document
 from .files import load_json
 from .flow_values import checked_flows
@@ -78,10 +79,6 @@ __all__ = [
     "MAX_NODES",
 ]
 
-
-#: The cached properties of an :class:`Instance` that read neither limit (the team budget and
-#: the degree limits): :meth:`Instance.with_limits` carries them to its copy.
-_LIMIT_FREE = ("flow_scale", "index", "_key_index", "sym_flows", "total_flow", "gi_distances", "_budget_caps")
 
 #: How many roots' parent arrays of ``Gi`` an instance keeps (:meth:`Instance.initial_parent`).
 _KEPT_PARENTS = 8
@@ -375,42 +372,7 @@ class Instance:
                 what="degree limit",
                 hint=" (one limit for every node: default_max_degree=...)",
             )
-        return self._limits_copy(hops, degrees)
-
-    def _limits_copy(self, hops: int | None, degrees: tuple[int | None, ...]) -> Instance:
-        """A copy with these two limits, the other fields and their derived facts carried over.
-
-        The limits get the checks ``__post_init__`` gives them (the same functions,
-        so the same messages); the other fields are this instance's, already
-        validated, so they are not checked again (``O(n^2)`` for the flows: a team
-        budget sweep makes one copy per point).  The cached facts of the flows and
-        of ``Gi`` (:data:`_LIMIT_FREE`) are kept, and so are the memo's
-        :class:`~milp_topo.core.instance.memo.TreeMemo` and
-        :class:`~milp_topo.core.instance.memo.FlowMemo`; the rest of the memo
-        starts empty, as a ``dataclasses.replace`` copy's does.  The same instance as
-        ``replace(self, max_total_hops=hops, max_degree=degrees)``, fact by fact
-        (``tests/test_instance_limits_copy.py``).
-        """
-        hops = check_limit(hops, self.source, "max_total_hops", "team movement budget")
-        degrees = self._per_node_field("max_degree", "degree limit", degrees, self.nodes)
-        new = object.__new__(Instance)
-        for f in fields(self):
-            if f.init:
-                object.__setattr__(new, f.name, getattr(self, f.name))
-        object.__setattr__(new, "max_total_hops", hops)
-        object.__setattr__(new, "max_degree", degrees)
-        memo = InstanceMemo()
-        memo.tree = self.memo.tree
-        memo.flows = self.memo.flows
-        object.__setattr__(new, "memo", memo)
-        kept = self.__dict__
-        for name in _LIMIT_FREE:
-            if name in kept:
-                new.__dict__[name] = kept[name]
-        unit = self.normalized  # built here once, so that every copy's own is a copy of it too
-        if unit is not self:
-            new.__dict__["normalized"] = unit._limits_copy(hops, degrees)
-        return new
+        return limits_copy(self, hops, degrees)  # only the limits checked: a sweep makes one per point
 
     def _resolver(self, key: Any, where: str) -> int:
         return self.resolve(key, where=where)

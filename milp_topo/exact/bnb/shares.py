@@ -189,8 +189,10 @@ def shared_stay_detail(
 
     Returns
     -------
-    (float, numpy.ndarray)
-        The bound (``inf`` when no tree of the state meets eq. 5) and the best shares.
+    bound : float
+        The bound (``inf`` when no tree of the state meets eq. 5).
+    shares : numpy.ndarray
+        The best shares found.
 
     Raises
     ------

@@ -24,8 +24,8 @@ from milp_topo.core.tolerances import SAME_TRAFFIC_RTOL
 from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.core.tree.neutral import changed_nodes, undo_neutral_moves
 from milp_topo.core.tree.parent_array import is_rooted_tree, prufer_to_edges, random_tree_edges, root_tree
-from milp_topo.core.tree.state import TreeState
 from milp_topo.generators.paper_instances import random_instance
+from tests.cases import random_feasible_tree
 
 
 @pytest.fixture(params=["exhaustive", "local"])
@@ -199,21 +199,6 @@ def test_two_interchangeable_nodes_swapped_are_swapped_back(seed, search):
     expected[[a, b]] = pi[[a, b]]
     assert np.array_equal(tree, expected)
     assert sorted(info["undone"]) == sorted([a, b]) and info["search"] == search
-
-
-def random_feasible_tree(inst: Instance, root: int, rng: np.random.Generator, moves: int) -> np.ndarray:
-    """Gi changed by up to ``moves`` random feasible subtree moves."""
-    state = TreeState(inst, inst.initial_parent(root))
-    n = inst.n
-    for _ in range(moves):
-        v = int(rng.integers(n))
-        u = int(rng.integers(n))
-        if v == root or state.z[v, u] or not state.feasible_after_move(v, u):
-            continue
-        tree = state.parent.copy()
-        tree[v] = u
-        state = TreeState(inst, tree)
-    return state.parent
 
 
 def undo_options(inst: Instance, tree: np.ndarray) -> list[np.ndarray]:

@@ -24,18 +24,7 @@ from milp_topo.core.tree.neutral import neutral_pass, undo_neutral_moves
 from milp_topo.core.tree.parent_array import random_tree_edges, root_tree
 from milp_topo.core.tree.state import TreeState
 from milp_topo.generators.paper_instances import random_instance
-
-
-def _feasible_tree(inst: Instance, root: int, rng: np.random.Generator, moves: int) -> np.ndarray:
-    state = TreeState(inst, inst.initial_parent(root))
-    for _ in range(moves):
-        v, u = (int(x) for x in rng.integers(inst.n, size=2))
-        if v == root or state.z[v, u] or not state.feasible_after_move(v, u):
-            continue
-        tree = state.parent.copy()
-        tree[v] = u
-        state = TreeState(inst, tree)
-    return state.parent
+from tests.cases import random_feasible_tree
 
 
 def _passive_leaf(seed: int) -> tuple[Instance, np.ndarray]:
@@ -64,7 +53,7 @@ def _cases():
         if seed % 5 == 2:
             inst = inst.with_limits(max_total_hops=int(rng.integers(0, 6)))
         root = inst.root_index()
-        yield inst, _feasible_tree(inst, root, rng, int(rng.integers(1, 10))), root
+        yield inst, random_feasible_tree(inst, root, rng, int(rng.integers(1, 10))), root
     for seed in range(10):
         inst, final = _passive_leaf(seed)
         yield inst, final, 0
@@ -152,7 +141,7 @@ def _large_group_cases():
         n = int(rng.integers(40, 80))
         inst = random_instance(n, seed, hmax=[3, None][seed % 2], density=0.4)
         root = inst.root_index()
-        yield inst, _feasible_tree(inst, root, rng, 6 * n), root
+        yield inst, random_feasible_tree(inst, root, rng, 6 * n), root
 
 
 def test_the_filters_prefix_sum_traffic_is_within_its_margin_of_the_edge_form():

@@ -2,25 +2,12 @@
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
-from milp_topo.core.tree.evaluate import evaluate
-from milp_topo.core.tree.parent_array import prufer_to_edges, root_tree
 from milp_topo.exact.milp.presolve import reduce
 from milp_topo.generators.paper_instances import paper_instance, random_instance
-
-
-def _feasible_trees(inst, root):
-    n = inst.n
-    for seq in itertools.product(range(n), repeat=n - 2):
-        parent = root_tree(n, prufer_to_edges(list(seq), n), root)
-        ev = evaluate(inst, parent)
-        if ev.feasible:
-            yield ev
-
+from tests.cases import feasible_trees
 
 CASES = [("paper", n, h, s) for n in (5, 6) for h in (1, 2, 3) for s in range(3)] + [
     ("sparse", 6, h, s) for h in (1, 3) for s in range(3)
@@ -36,7 +23,7 @@ def test_no_feasible_tree_violates_the_reductions(gen, n, h, seed):
     root = inst.root_index()
     red = reduce(inst, root)
     count = 0
-    for ev in _feasible_trees(inst, root):
+    for ev in feasible_trees(inst, root):
         count += 1
         z = np.zeros((n, n), dtype=bool)  # z[w, v]: w a proper Gf ancestor of v
         for v in range(n):
@@ -113,7 +100,7 @@ def test_reductions_under_a_team_budget_and_degree_limits_are_sound(n, h, seed, 
     red = reduce(inst, root)
     caps = inst.degree_caps()
     count = 0
-    for ev in _feasible_trees(inst, root):
+    for ev in feasible_trees(inst, root):
         count += 1
         assert red.infeasible is None
         deg = np.bincount(ev.parent[ev.parent >= 0], minlength=n) + (ev.parent >= 0)

@@ -12,14 +12,7 @@ from milp_topo.heuristics import repair_memo
 from milp_topo.heuristics.paper.greedy import greedy_tree
 from milp_topo.heuristics.repair import repair
 from milp_topo.heuristics.repair_memo import RepairMemo
-
-
-def _random_tree(rng, n, root):
-    order = [root, *rng.permutation([v for v in range(n) if v != root]).tolist()]
-    parent = np.full(n, -1, dtype=np.int64)
-    for i, v in enumerate(order[1:], start=1):
-        parent[v] = order[int(rng.integers(i))]
-    return parent
+from tests.cases import random_tree
 
 
 def _near_initial(rng, inst, root):
@@ -44,7 +37,7 @@ def _case(seed: int):
     top = int(rng.integers(n, 3 * n))
     # Budgets down as a sweep makes them, then some back up (a kept team step must not apply there).
     budgets = [n * n, *range(top, -1, -max(1, top // 6)), *rng.integers(0, top, size=3).tolist()]
-    trees = [_random_tree(rng, n, root), _near_initial(rng, inst, root)]
+    trees = [random_tree(rng, n, root), _near_initial(rng, inst, root)]
     return inst, root, budgets, trees
 
 
@@ -115,7 +108,7 @@ def test_a_memo_serves_one_instance_and_keeps_at_most_its_bytes():
     memo.claim(other, root)  # another instance: the steps are dropped
     assert len(memo) == 0 and not memo.step(trees[0], 0)[0]
     small = RepairMemo(max_bytes=3 * trees[0].nbytes)
-    for t in [*trees, *(_random_tree(np.random.default_rng(s), inst.n, root) for s in range(5))]:
+    for t in [*trees, *(random_tree(np.random.default_rng(s), inst.n, root) for s in range(5))]:
         small.keep(t, repair_memo.TEAM, 10, None)
     assert len(small) == 1
 

@@ -13,14 +13,7 @@ from milp_topo.heuristics.paper.greedy import greedy_tree
 from milp_topo.heuristics.repair import _free_link, repair
 from milp_topo.heuristics.repair_state import moved_state
 from milp_topo.heuristics.repair_team import _contenders, _estimates, best_team_move
-
-
-def _random_tree(rng, n, root):
-    order = [root, *rng.permutation([v for v in range(n) if v != root]).tolist()]
-    parent = np.full(n, -1, dtype=np.int64)
-    for i, v in enumerate(order[1:], start=1):
-        parent[v] = order[int(rng.integers(i))]
-    return parent
+from tests.cases import random_tree
 
 
 def _instance(seed: int):
@@ -50,7 +43,7 @@ def _same_state(got: TreeState, want: TreeState) -> None:
 def test_a_moved_state_is_the_rebuilt_one_move_after_move(seed):
     rng, inst = _instance(seed)
     root = inst.root_index()
-    state = TreeState(inst, _random_tree(rng, inst.n, root))
+    state = TreeState(inst, random_tree(rng, inst.n, root))
     for _ in range(12):
         v = int(rng.choice([w for w in range(inst.n) if w != root]))
         outside = [u for u in range(inst.n) if not state.z[v, u] and u != state.parent[v]]
@@ -83,7 +76,7 @@ def _tie_cases(seeds):
     for seed in seeds:
         rng, inst = _instance(seed)
         root = inst.root_index()
-        for parent in (_random_tree(rng, inst.n, root), greedy_tree(inst, root).parent):
+        for parent in (random_tree(rng, inst.n, root), greedy_tree(inst, root).parent):
             state = TreeState(inst, parent)
             ties: dict[int, list[int]] = {}
             for v in state.moving_order:
@@ -134,7 +127,7 @@ def test_the_tie_break_matters_and_is_taken_on_the_move_deltas_floats(monkeypatc
 def test_the_repair_with_updated_states_returns_the_rebuilt_repairs_tree(seed, monkeypatch):
     rng, inst = _instance(seed)
     root = inst.root_index()
-    trees = [_random_tree(rng, inst.n, root), greedy_tree(inst, root).parent]
+    trees = [random_tree(rng, inst.n, root), greedy_tree(inst, root).parent]
     fast = [repair(inst, t) for t in trees]
 
     def rebuilt(work, state, fixed):

@@ -11,6 +11,7 @@ from milp_topo.heuristics import repair as repair_module
 from milp_topo.heuristics.paper.greedy import greedy_tree
 from milp_topo.heuristics.repair import _free_link, repair
 from milp_topo.heuristics.repair_team import best_team_move
+from tests.cases import random_tree
 
 
 def _loop_fix_team(state: TreeState, free: np.ndarray | None = None) -> np.ndarray | None:
@@ -40,15 +41,6 @@ def _loop_fix_team(state: TreeState, free: np.ndarray | None = None) -> np.ndarr
     return par
 
 
-def _random_tree(rng, inst, root):
-    """A random tree rooted at ``root`` (each node below a random earlier one of a random order)."""
-    order = [root, *rng.permutation([v for v in range(inst.n) if v != root]).tolist()]
-    parent = np.full(inst.n, -1, dtype=np.int64)
-    for i, v in enumerate(order[1:], start=1):
-        parent[v] = order[int(rng.integers(i))]
-    return parent
-
-
 def _case(seed: int):
     rng = np.random.default_rng(seed)
     n = int(rng.integers(5, 40))
@@ -58,7 +50,7 @@ def _case(seed: int):
         limits["default_max_degree"] = int(rng.integers(2, 5))
     inst = inst.with_limits(**limits)
     root = inst.root_index()
-    trees = [_random_tree(rng, inst, root), greedy_tree(inst.normalized, root).parent]
+    trees = [random_tree(rng, inst.n, root), greedy_tree(inst.normalized, root).parent]
     return inst, trees
 
 

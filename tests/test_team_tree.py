@@ -9,18 +9,16 @@ bounds, which must hold for every tree that uses the placement.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
 from milp_topo.core.bounds import team_budget as tb
 from milp_topo.core.bounds.team_tree import add_forced_class, max_plus, others_tables
 from milp_topo.core.contract.result import Deadline
-from milp_topo.core.tree.evaluate import evaluate
-from milp_topo.core.tree.parent_array import ancestor_matrix, bfs_order, children_lists, prufer_to_edges, root_tree
+from milp_topo.core.tree.parent_array import ancestor_matrix, bfs_order, children_lists
 from milp_topo.core.tree.state import TreeState
 from milp_topo.generators.patterns import make_instance
+from tests.cases import feasible_trees
 
 _KINDS = ("uniform", "hotspot", "teams")
 
@@ -81,15 +79,6 @@ def _team(kind: str, n: int, seed: int, team: int):
     return make_instance(kind, n, seed=seed, hmax=hmax).with_limits(max_total_hops=team)
 
 
-def _feasible_trees(inst):
-    n, root = inst.n, inst.root_index()
-    for seq in itertools.product(range(n), repeat=n - 2):
-        parent = root_tree(n, prufer_to_edges(list(seq), n), root)
-        ev = evaluate(inst, parent)
-        if ev.feasible:
-            yield parent, ev
-
-
 @pytest.mark.parametrize(("n", "seed", "kind"), [(6, s, k) for s in range(3) for k in _KINDS] + [(7, 0, "hotspot")])
 def test_what_the_others_save_is_at_most_r_v_on_every_tree(n, seed, kind):
     """Enumeration: in every feasible tree, for every moving robot v, the others' gains within R_v of their hops."""
@@ -102,7 +91,7 @@ def test_what_the_others_save_is_at_most_r_v_on_every_tree(n, seed, kind):
             continue
         index = {v: i for i, v in enumerate(found.robots)}
         checked = 0
-        for parent, _ in _feasible_trees(inst):
+        for parent in (ev.parent for ev in feasible_trees(inst, inst.root_index())):
             state = TreeState(inst.normalized, parent)
             moving = [int(v) for v in np.flatnonzero(state.movement > 0)]
             assert all(u in index for u in moving)  # a moving robot is one of the bound's robots
@@ -130,7 +119,8 @@ def test_the_sharpened_placement_bounds_hold_for_every_tree(n, seed, kind):
         root = inst.root_index()
         found = tb.team_gains(inst, root, keep_shares=True)
         index = {v: i for i, v in enumerate(found.robots)}
-        for parent, ev in _feasible_trees(inst):
+        for ev in feasible_trees(inst, inst.root_index()):
+            parent = ev.parent
             state = TreeState(inst.normalized, parent)
             for v in np.flatnonzero(~state.nonmoving):
                 a = int(state.anchor[v])

@@ -1,0 +1,393 @@
+"""The rooted constrained problem solved exactly by dynamic programming over sets of movable robots.
+
+Where few robots can move (``m`` of them, every other one forced to stay by
+:func:`~milp_topo.core.bounds.nonmoving.forced_nonmoving`), every feasible tree is
+a choice of which movable robots stay, and a forest of the moving ones hung below
+staying anchors.  The traffic is a sum over tree edges of the requirement across
+each edge (``PROBLEM.md`` section 2), so it depends only on the set below each
+edge, not on where that set hangs; the anchor and the depth decide only whether
+the movements and degrees are within the limits.  The DP computes, bottom-up over
+``Gi``, the least traffic of each staying robot's part for every set of movable
+robots it holds, and for every anchor and depth the least traffic of a subtree of
+every set of moving robots: exact with degree limits and budgets, ``O(3^m)`` per
+min-plus product.  Proof and figures: ``models/degree_limits.md`` section 8.
+
+It does not model a team movement budget (:func:`applies` says so); without one it
+is exact for any degree limits, infeasible instances included.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...core.bounds.nonmoving import forced_nonmoving
+from ...core.bounds.team_budget import team_binds
+from ...core.contract.result import Deadline
+from ...core.instance.instance import Instance
+from . import kernels
+
+__all__ = ["SubsetResult", "solve_by_subsets", "applies", "MAX_MOVABLE"]
+
+#: Above this many movable robots the DP is not run (``2^m`` floats an array, ``3^m`` pairs a product).
+MAX_MOVABLE = 20
+
+
+#: At most this many array entries are held (the staying robots' tables, ``n 2^m`` floats).
+MAX_ENTRIES = 1 << 25
+
+
+@dataclass
+class SubsetResult:
+    """The DP's answer.
+
+    Attributes
+    ----------
+    parent : numpy.ndarray or None
+        An optimal tree (parent array, root ``-1``), or ``None`` when no tree meets
+        the limits.
+    value : float
+        Its traffic as the DP sums it (``inf`` when no tree exists): the optimum.
+    movable : int
+        ``m``, the robots the DP chose between staying and moving.
+    seconds : float
+        Wall seconds of the DP and the tree's reconstruction.
+    """
+
+    parent: np.ndarray | None
+    value: float
+    movable: int
+    seconds: float
+    info: dict = field(default_factory=dict)
+
+
+def applies(instance: Instance, root: int) -> str | None:
+    """Why the DP cannot solve this instance, or ``None`` when it can."""
+    if team_binds(instance):
+        return "a team movement budget that may bind is not modelled by the subset DP"
+    m = int((~forced_nonmoving(instance, root)).sum())
+    if m > MAX_MOVABLE:
+        return f"{m} movable robots, more than the subset DP's {MAX_MOVABLE}"
+    if instance.n * (1 << m) > MAX_ENTRIES:
+        return f"{instance.n} x 2^{m} table entries, more than {MAX_ENTRIES}"
+    return None
+
+
+@dataclass
+class _Setup:
+    """What every stage of the DP reads: the robots, their bits, the limits, the cut tables."""
+
+    n: int
+    root: int
+    pi: np.ndarray
+    children: list[list[int]]
+    forced: np.ndarray
+    movable: np.ndarray  # index of the robot of each bit
+    bit: np.ndarray  # bit of each robot (-1 for a forced one)
+    depth_cap: np.ndarray  # [bit, w]: the deepest level below anchor w within the budget (-1: never)
+    child_cap: np.ndarray  # [bit]: children a moving robot may hold (its degree limit less its parent)
+    link_cap: np.ndarray  # [w]: links w may hold below it when it stays
+    cut: np.ndarray  # [X]: requirement across the set X of moving robots
+    full: int
+    S: np.ndarray
+    order: np.ndarray  # Gi's preorder from the root
+    forced_below: list[np.ndarray]  # [c]: the forced robots of c's Gi subtree
+
+
+def _setup(inst: Instance, root: int) -> _Setup:
+    n = inst.n
+    S = inst.sym_flows
+    total = S.sum(axis=1)
+    pi = inst.initial_parent(root)
+    forced = forced_nonmoving(inst, root)
+    movable = np.flatnonzero(~forced)
+    m = len(movable)
+    bit = np.full(n, -1, dtype=np.int64)
+    bit[movable] = np.arange(m)
+    children: list[list[int]] = [[] for _ in range(n)]
+    for v in range(n):
+        if pi[v] >= 0:
+            children[int(pi[v])].append(v)
+    D = inst.gi_distances
+    h = inst.budget_caps()
+    caps = inst.degree_caps()
+    # Robot x hung at level l below anchor w moves D(x, w) + l - 2 hops (eq. 5): l <= h(x) + 2 - D(x, w).
+    depth_cap = (h[movable, None] + 2 - D[movable, :]).astype(np.int64)
+    depth_cap = np.minimum(depth_cap, m)
+    # An anchor below x in Gi would stay while x moves: never (N is closed under Gi parents).
+    below = D[root, None, :] == D[root, movable, None] + D[movable, :]
+    depth_cap[below] = -1
+    child_cap = caps[movable] - 1
+    depth_cap[child_cap < 0] = -1  # a degree limit of 0: in no tree (n >= 2)
+    link_cap = caps - (np.arange(n) != root)
+    cut = kernels.cut_weights(np.ascontiguousarray(S[np.ix_(movable, movable)]), total[movable])
+    order, first, last = _preorder(n, root, children)
+    forced_below = [order[first[c] : last[c]][forced[order[first[c] : last[c]]]] for c in range(n)]
+    full = (1 << m) - 1
+    return _Setup(
+        n, root, pi, children, forced, movable, bit, depth_cap, child_cap, link_cap, cut, full, S, order, forced_below
+    )
+
+
+@dataclass
+class _Level:
+    """The subtrees and forests of one depth below an anchor.
+
+    ``trees[X]``: the least traffic of a subtree with set ``X`` whose root is at this
+    depth; ``chain[j]``: of a forest of at most ``j`` such subtrees (``j`` below the
+    number of robots allowed here, ``size``); ``unlimited``: of any forest.
+    """
+
+    trees: np.ndarray
+    universe: int
+    size: int
+    chain: list[np.ndarray]
+    unlimited: np.ndarray | None
+
+    def forests(self, j: int) -> np.ndarray:
+        """Forests of at most ``j`` subtrees (``j >= size`` is no limit: a forest has at most ``size``)."""
+        if j >= self.size:
+            assert self.unlimited is not None
+            return self.unlimited
+        return self.chain[j]
+
+
+def _level(T: np.ndarray, universe: int, limits: set[int]) -> _Level:
+    """The forests of ``T``'s subtrees for each number of subtrees in ``limits`` (and every smaller one)."""
+    size = bin(universe).count("1")
+    empty = np.full(T.size, np.inf)
+    empty[0] = 0.0
+    chain = [empty]
+    small = [j for j in limits if j < size]
+    for _ in range(max(small, default=0)):
+        chain.append(kernels.blocks(T, chain[-1], universe, False))
+    unlimited = kernels.blocks(T, empty, universe, True) if max(limits) >= size else None
+    return _Level(T, universe, size, chain, unlimited)
+
+
+@dataclass
+class _Anchor:
+    """An anchor's tables, depth by depth (kept for the reconstruction)."""
+
+    w: int
+    row_of: np.ndarray
+    levels: dict[int, _Level]
+
+
+def _anchor(setup: _Setup, w: int, deadline: Deadline, keep: bool) -> tuple[dict[int, np.ndarray], _Anchor | None]:
+    """The forests hung directly below a staying ``w`` (depth 1), for every number of links it may give them."""
+    caps = setup.depth_cap[:, w]
+    size = setup.full + 1
+    empty = np.full(size, np.inf)
+    empty[0] = 0.0
+    rows = sorted({int(c) for c in setup.child_cap if c >= 0} | {0})
+    row_of = np.array([rows.index(int(c)) if c >= 0 else 0 for c in setup.child_cap], dtype=np.int64)
+    room = int(max(setup.link_cap[w], 0))
+    kept = _Anchor(w, row_of, {}) if keep else None
+    top = int(caps.max()) if len(caps) else 0
+    below = np.tile(empty, (len(rows), 1))
+    level1: dict[int, np.ndarray] = {j: empty for j in range(room + 1)}
+    for depth in range(top, 0, -1):
+        deadline.check()
+        may = caps >= depth
+        universe = int(sum(1 << int(b) for b in np.flatnonzero(may)))
+        T = kernels.subtrees(setup.cut, below, row_of, may, universe, len(caps))
+        lv = _level(T, universe, set(rows) | (set(range(room + 1)) if depth == 1 else set()))
+        if kept is not None:
+            kept.levels[depth] = lv
+        below = np.stack([lv.forests(r) for r in rows])
+        if depth == 1:
+            level1 = {j: lv.forests(j) for j in range(room + 1)}
+    return level1, kept
+
+
+def _hung(setup: _Setup, c: int, deadline: Deadline) -> dict[int, np.ndarray]:
+    """The forests below a staying ``c`` by the links it may give them (none if it may not stay)."""
+    return _anchor(setup, c, deadline, False)[0] if setup.link_cap[c] >= 0 else {}
+
+
+def _product(f: np.ndarray, g: np.ndarray, universe: int) -> np.ndarray:
+    """The min-plus product over disjoint unions, the sparser table outside."""
+    if np.isfinite(f).sum() > np.isfinite(g).sum():
+        f, g = g, f
+    return kernels.min_plus(f, g, universe)
+
+
+def _steps(setup: _Setup, c: int, tables: list) -> tuple[list[list[np.ndarray]], int]:
+    """``c``'s tables after each ``Gi`` child: ``steps[i][s]``, ``s`` links used by staying children."""
+    size = setup.full + 1
+    links = int(setup.link_cap[c])
+    start = [np.full(size, np.inf) for _ in range(links + 1)]
+    start[0][0 if setup.forced[c] else 1 << int(setup.bit[c])] = 0.0
+    steps = [start]
+    for k in setup.children[c]:
+        prev, Gk = steps[-1], tables[k]
+        nxt = [np.full(size, np.inf) if setup.forced[k] else prev[s].copy() for s in range(links + 1)]
+        if np.isfinite(Gk).any():
+            for s in range(1, links + 1):
+                if np.isfinite(prev[s - 1]).any():
+                    nxt[s] = np.minimum(nxt[s], _product(prev[s - 1], Gk, setup.full))
+        steps.append(nxt)
+    return steps, links
+
+
+def _own_cut(setup: _Setup, c: int) -> np.ndarray:
+    """``cut(F_c + U)`` for every set ``U`` of movable robots: ``F_c`` the forced robots of ``c``'s ``Gi`` subtree.
+
+    ``cut(A + U) = cut(A) + cut(U) - 2 S(A, U)`` for disjoint ``A`` and ``U``.
+    """
+    S, Fc = setup.S, setup.forced_below[c]
+    base = float(S[Fc].sum() - S[np.ix_(Fc, Fc)].sum())
+    lin = kernels.linear_weights(S[np.ix_(Fc, setup.movable)].sum(axis=0))
+    return base + setup.cut - 2.0 * lin
+
+
+def solve_by_subsets(instance: Instance, root: int, *, deadline: Deadline) -> SubsetResult:
+    """Solve the rooted constrained problem by the subset DP; the optimum and a tree that attains it.
+
+    ``instance`` should be :attr:`Instance.normalized` (the caller scales back).
+    Raises :class:`~milp_topo.core.contract.result.TimeUp` when the deadline passes
+    and ``ValueError`` when :func:`applies` says no.
+    """
+    why = applies(instance, root)
+    if why is not None:
+        raise ValueError(why)
+    t0 = time.perf_counter()
+    setup = _setup(instance, root)
+    tables: list = [None] * setup.n
+    for c in setup.order[::-1]:  # children before parents
+        deadline.check()
+        # The anchor's forests are built where they are used and dropped after (2^m floats each).
+        tables[c] = _table(setup, c, tables, _hung(setup, c, deadline))
+    value = float(tables[root][setup.full])
+    parent = None if not np.isfinite(value) else _rebuild(setup, tables, deadline)
+    return SubsetResult(parent, value, len(setup.movable), time.perf_counter() - t0)
+
+
+def _preorder(n: int, root: int, children: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``Gi``'s preorder from the root, and each robot's run ``order[first[v]:last[v]]`` (its subtree)."""
+    order: list[int] = []
+    first = np.zeros(n, dtype=np.int64)
+    last = np.zeros(n, dtype=np.int64)
+    stack = [(root, False)]
+    while stack:
+        v, done = stack.pop()
+        if done:
+            last[v] = len(order)
+            continue
+        first[v] = len(order)
+        order.append(v)
+        stack.append((v, True))
+        stack.extend((k, False) for k in reversed(children[v]))
+    return np.array(order, dtype=np.int64), first, last
+
+
+def _table(setup: _Setup, c: int, tables: list, hung: dict[int, np.ndarray]) -> np.ndarray:
+    """``G_c[U]``: the least traffic of ``c``'s part (``c`` staying) holding the movable robots ``U``."""
+    size = setup.full + 1
+    if setup.link_cap[c] < 0:
+        return np.full(size, np.inf)
+    steps, links = _steps(setup, c, tables)
+    out = np.full(size, np.inf)
+    for s in range(links + 1):
+        if np.isfinite(steps[-1][s]).any():
+            out = np.minimum(out, _product(steps[-1][s], hung[links - s], setup.full))
+    if c != setup.root:
+        out = out + _own_cut(setup, c)
+    return out
+
+
+def _submasks(X: int) -> np.ndarray:
+    """Every subset of ``X`` as an array of masks."""
+    bits = [1 << b for b in range(X.bit_length()) if X >> b & 1]
+    subs = np.zeros(1, dtype=np.int64)
+    for b in bits:
+        subs = np.concatenate([subs, subs | b])
+    return subs
+
+
+def _split(f: np.ndarray, g: np.ndarray, X: int, holding: int = 0) -> tuple[float, int]:
+    """The least ``f[A] + g[X - A]`` over ``A`` subset of ``X`` holding ``holding``, and that ``A``."""
+    subs = _submasks(X)
+    if holding:
+        subs = subs[(subs & holding) == holding]
+    vals = f[subs] + g[X ^ subs]
+    i = int(np.argmin(vals))
+    return float(vals[i]), int(subs[i])
+
+
+def _rebuild(setup: _Setup, tables: list, deadline: Deadline) -> np.ndarray:
+    """A tree attaining ``tables[root][full]``: the staying parts top-down, then each anchor's forest."""
+    parent = np.full(setup.n, -1, dtype=np.int64)
+    todo = [(setup.root, setup.full)]
+    forests: list[tuple[int, int, int]] = []  # (anchor, links, set)
+    while todo:
+        c, U = todo.pop()
+        if c != setup.root:
+            parent[c] = setup.pi[c]
+        deadline.check()
+        hung = _hung(setup, c, deadline)
+        steps, links = _steps(setup, c, tables)
+        best = (np.inf, 0, 0)
+        for s in range(links + 1):
+            v, A = _split(steps[-1][s], hung[links - s], U)
+            if v < best[0]:
+                best = (v, s, A)
+        _, s, A = best
+        if U ^ A:
+            forests.append((c, links - s, U ^ A))
+        for i in range(len(setup.children[c]), 0, -1):
+            k = setup.children[c][i - 1]
+            prev = steps[i - 1]
+            stays_v, stays_A = (np.inf, 0) if s == 0 else _split(prev[s - 1], tables[k], A)
+            moves_v = np.inf if setup.forced[k] else prev[s][A]
+            if stays_v < moves_v:
+                todo.append((k, A ^ stays_A))
+                A, s = stays_A, s - 1
+    for w, links, X in forests:
+        deadline.check()
+        _, kept = _anchor(setup, w, deadline, True)
+        assert kept is not None
+        _hang(setup, kept, w, 1, links, X, parent)
+    return parent
+
+
+def _hang(setup: _Setup, kept: _Anchor, up: int, depth: int, links: int, X: int, parent: np.ndarray) -> None:
+    """Hang the set ``X`` as at most ``links`` subtrees below ``up`` at ``depth`` (the tables' choices)."""
+    lv = kept.levels[depth]
+    while X:
+        rest = lv.forests(links if links >= lv.size else links - 1)
+        _, A = _split(lv.trees, rest, X, holding=X & -X)
+        _subtree(setup, kept, up, depth, A, parent)
+        X ^= A
+        links = links if links >= lv.size else links - 1
+
+
+def _subtree(setup: _Setup, kept: _Anchor, up: int, depth: int, A: int, parent: np.ndarray) -> None:
+    """The subtree of set ``A`` at ``depth`` below ``up``: its root as ``trees`` chose it, the rest below."""
+    lv = kept.levels[depth]
+    deeper = kept.levels.get(depth + 1)
+    caps = setup.depth_cap[:, kept.w]
+    best, root = np.inf, -1
+    for b in range(A.bit_length()):
+        if not (A >> b & 1) or caps[b] < depth:
+            continue
+        rest = A ^ (1 << b)
+        k = int(setup.child_cap[b])
+        if rest == 0:
+            value = 0.0
+        elif deeper is None or k <= 0:
+            value = np.inf
+        else:
+            value = float(deeper.forests(k)[rest])
+        if value < best:
+            best, root = value, b
+    assert root >= 0 and np.isclose(setup.cut[A] + best, lv.trees[A], rtol=1e-12, atol=0.0)
+    v = int(setup.movable[root])
+    parent[v] = up
+    rest = A ^ (1 << root)
+    if rest:
+        assert deeper is not None
+        _hang(setup, kept, v, depth + 1, int(setup.child_cap[root]), rest, parent)

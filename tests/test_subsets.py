@@ -1,0 +1,260 @@
+"""The subset DP (``exact/subsets``): enumeration, the certified optima, the policy's stage, units, its kernels."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from milp_topo import read_instance, solve
+from milp_topo.core.bounds.nonmoving import forced_nonmoving
+from milp_topo.core.contract.result import Deadline, TimeUp
+from milp_topo.core.tree.evaluate import evaluate
+from milp_topo.exact.bruteforce import brute_force
+from milp_topo.exact.milp import method as milp_method
+from milp_topo.exact.subsets import applies, kernels, solve_by_subsets
+from milp_topo.generators.patterns import make_instance
+from tests.cases import make_case
+
+KNOWN = Path(__file__).resolve().parents[1] / "instances" / "known_optima"
+RTOL = 1e-9
+
+
+def _limited(seed: int):
+    """A small instance with random degree limits (some 1, some none), budgets and now and then free budgets."""
+    rng = np.random.default_rng(seed)
+    n = 8 if seed % 10 == 9 else int(rng.integers(2, 8))
+    inst = make_case("paper" if seed % 2 else "sparse", n, [1, 3, 10, None][seed % 4], seed)
+    degree = [None if rng.random() < 0.3 else int(rng.integers(1, 4)) for _ in range(n)]
+    return inst.with_limits(max_degree=degree)
+
+
+def _check_against(inst, root, parent, cost):
+    """The DP's value and tree against an optimum ``cost`` (``parent`` None: no tree)."""
+    res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
+    if parent is None:
+        assert res.parent is None and math.isinf(res.value)
+        return
+    assert res.parent is not None
+    ev = evaluate(inst, res.parent)
+    assert ev.feasible and res.parent[root] == -1
+    assert ev.cost == pytest.approx(cost, rel=RTOL, abs=0.0)
+    assert res.value * inst.flow_scale == pytest.approx(cost, rel=RTOL, abs=0.0)
+
+
+_ENUMERATED: dict[tuple[int, int], tuple] = {}
+
+
+def _optimum(seed: int, root: int) -> tuple:
+    """The enumeration's tree and cost for case ``seed`` and ``root`` (each case enumerated once)."""
+    if (seed, root) not in _ENUMERATED:
+        _ENUMERATED[seed, root] = brute_force(_limited(seed), root)[:2]
+    return _ENUMERATED[seed, root]
+
+
+SEEDS = range(70)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_equals_the_enumeration_with_degree_limits(seed):
+    inst = _limited(seed)
+    for root in range(min(inst.n, 2)):
+        _check_against(inst, root, *_optimum(seed, root))
+
+
+def test_the_cases_include_infeasible_ones_and_binding_limits():
+    """The enumeration cases are not all easy: some have no tree, some optima differ from the limit-free ones."""
+    none = binding = 0
+    for seed in SEEDS:
+        inst = _limited(seed)
+        if inst.n > 7:
+            continue
+        parent, cost = _optimum(seed, 0)
+        none += parent is None
+        binding += parent is not None and cost > brute_force(inst.with_limits(max_degree=None), 0)[1] * (1 + 1e-9)
+    assert none >= 5 and binding >= 10
+
+
+def test_paths_and_stars_at_n_8():
+    """Every limit 2 (paths only) and one robot of unlimited degree among leaves-only robots (stars)."""
+    for seed in range(2):
+        inst = make_case("paper", 7, None, seed)
+        for degree in ([2] * 7, [None] + [1] * 6):
+            limited = inst.with_limits(max_degree=degree)
+            for root in (0, 3):
+                parent, cost, _ = brute_force(limited, root)
+                _check_against(limited, root, parent, cost)
+
+
+def _known_files():
+    out = []
+    for f in sorted(KNOWN.glob("*.json")):
+        inst = read_instance(f)
+        root = inst.root_index()
+        if applies(inst, root) is None and int((~forced_nonmoving(inst, root)).sum()) <= 14:
+            out.append(f)
+    return out
+
+
+KNOWN_FILES = _known_files()
+
+
+def test_the_known_optima_reach_far_past_the_enumeration():
+    """Certified by the MILP alone and the bnb (certify): degree limits at n >= 20 among them."""
+    insts = [read_instance(f) for f in KNOWN_FILES]
+    assert len(insts) >= 90
+    assert sum(i.has_degree_limits and i.n >= 20 for i in insts) >= 5
+
+
+@pytest.mark.parametrize("path", KNOWN_FILES, ids=[f.stem for f in KNOWN_FILES])
+def test_equals_every_certified_optimum_it_applies_to(path):
+    inst = read_instance(path)
+    root = inst.root_index()
+    value = inst.meta["known_optimum"]["objective"]
+    cost = math.inf if value is None else float(value)
+    res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
+    if math.isinf(cost):
+        assert res.parent is None
+        return
+    assert evaluate(inst, res.parent).cost == pytest.approx(cost, rel=RTOL, abs=0.0)
+
+
+def test_a_team_budget_that_may_bind_is_refused():
+    inst = make_case("paper", 7, 3, 1).with_limits(default_max_degree=2)
+    assert applies(inst, 0) is None
+    team = inst.with_limits(max_total_hops=2)
+    assert "team movement budget" in applies(team, 0)
+    with pytest.raises(ValueError, match="team movement budget"):
+        solve_by_subsets(team, 0, deadline=Deadline.never())
+    result = solve(team, method="milp")  # the policy goes on without it, and is still exact
+    assert "subsets" not in result.info
+    assert result.objective == pytest.approx(brute_force(team, 0)[1], rel=RTOL)
+
+
+def test_too_many_movable_robots_are_refused():
+    inst = make_instance("uniform", 60, seed=0, hmax=10).with_limits(default_max_degree=3)
+    assert "movable robots" in applies(inst, inst.root_index())
+
+
+U20 = make_instance("uniform", 20, seed=0, hmax=10).with_limits(default_max_degree=3)
+
+
+def test_the_default_command_proves_degree_limits_at_n_20_by_the_dp():
+    """Uniform n = 20, d = 3, h_max 10: HiGHS ended a minute at a 10.5% gap; the DP proves it."""
+    result = solve(U20, method="milp", time_limit=60)
+    assert result.status == "optimal" and result.info["shortcut"] == "subsets"
+    assert result.info["subsets"]["movable"] == 13
+    assert result.lower_bound == pytest.approx(result.objective, rel=1e-12)
+    assert evaluate(U20, result.evaluation.parent).feasible
+
+
+def test_the_milp_alone_never_runs_it():
+    """certify's MILP (no shortcut) is the model alone: its proof must not be the DP's."""
+    inst = make_case("paper", 7, 3, 2).with_limits(default_max_degree=2)
+    result = solve(inst, method="milp", shortcut=False, gomory_hu_cut=False, prune=False)
+    assert "subsets" not in result.info
+    assert result.objective == pytest.approx(brute_force(inst, inst.root_index())[1], rel=RTOL)
+
+
+def test_without_degree_limits_the_policy_is_unchanged():
+    inst = make_case("paper", 7, 3, 2)
+    assert "subsets" not in solve(inst, method="milp").info
+
+
+def test_a_dp_out_of_time_leaves_the_rest_of_the_policy(monkeypatch):
+    monkeypatch.setattr(milp_method, "SUBSETS_SHARE", 0.0)
+    inst = make_case("paper", 7, 10, 4).with_limits(default_max_degree=2)
+    result = solve(inst, method="milp", time_limit=30)
+    assert "stopped" in result.info["subsets"]
+    assert result.info.get("shortcut") != "subsets"
+    assert result.objective == pytest.approx(brute_force(inst, inst.root_index())[1], rel=RTOL)
+
+
+def test_a_passed_deadline_stops_it():
+    with pytest.raises(TimeUp):
+        solve_by_subsets(U20.normalized, U20.root_index(), deadline=Deadline.after(0.0))
+
+
+def test_infeasible_limits_are_proven_infeasible_by_the_policy():
+    inst = make_case("paper", 6, 0, 1).with_limits(default_max_degree=1)  # n = 6: a degree-1 tree does not exist
+    result = solve(inst, method="milp")
+    assert result.status == "infeasible"
+
+
+@pytest.mark.parametrize("factor", [1e-9, 1e9])
+def test_the_same_tree_in_any_unit(factor):
+    inst = make_instance("hotspot", 16, seed=3, hmax=10).with_limits(default_max_degree=3)
+    scaled = dataclasses.replace(inst, flows=inst.flows * factor)
+    root = inst.root_index()
+    a = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
+    b = solve_by_subsets(scaled.normalized, root, deadline=Deadline.never())
+    assert np.array_equal(a.parent, b.parent)
+    assert b.value * scaled.flow_scale == pytest.approx(a.value * inst.flow_scale * factor, rel=1e-12)
+    ra, rb = solve(inst, method="milp"), solve(scaled, method="milp")  # and the whole command
+    assert ra.info["shortcut"] == rb.info["shortcut"] == "subsets"
+    assert np.array_equal(ra.evaluation.parent, rb.evaluation.parent)
+
+
+# ------------------------------------------------------------------ kernels
+def test_cut_weights_and_linear_weights_against_their_definitions():
+    rng = np.random.default_rng(3)
+    m = 6
+    S = rng.random((m + 3, m + 3))
+    S = S + S.T
+    np.fill_diagonal(S, 0.0)
+    total = S.sum(axis=1)
+    cut = kernels.cut_weights(np.ascontiguousarray(S[:m, :m]), total[:m])
+    w = rng.random(m)
+    lin = kernels.linear_weights(w)
+    for X in range(1 << m):
+        inside = [v for v in range(m) if X >> v & 1]
+        outside = [v for v in range(m + 3) if v not in inside]
+        assert cut[X] == pytest.approx(S[np.ix_(inside, outside)].sum(), abs=1e-12)
+        assert lin[X] == pytest.approx(w[inside].sum(), abs=1e-12)
+
+
+def test_min_plus_and_blocks_against_their_definitions():
+    rng = np.random.default_rng(5)
+    m = 6
+    size = 1 << m
+    f = rng.random(size) * 3
+    g = rng.random(size) * 3
+    f[rng.random(size) < 0.3] = np.inf
+    g[rng.random(size) < 0.3] = np.inf
+    universe = 0b101111
+    h = kernels.min_plus(f, g, universe)
+    T = rng.random(size)
+    T[0] = np.inf
+    empty = np.full(size, np.inf)
+    empty[0] = 0.0
+    one = kernels.blocks(T, empty, universe, False)
+    two = kernels.blocks(T, one, universe, False)
+    anyhow = kernels.blocks(T, empty, universe, True)
+
+    def partitions(X):
+        if X == 0:
+            yield []
+            return
+        low = X & -X
+        rest = X ^ low
+        B = rest
+        while True:
+            for tail in partitions(rest ^ B):
+                yield [B | low, *tail]
+            if B == 0:
+                break
+            B = (B - 1) & rest
+
+    for X in range(size):
+        if X & ~universe:
+            assert h[X] == np.inf
+            continue
+        subs = [A for A in range(size) if A & X == A]
+        assert h[X] == min(f[A] + g[X ^ A] for A in subs)
+        costs = [(len(p), sum(T[b] for b in p)) for p in partitions(X)]
+        assert one[X] == pytest.approx(min((c for k, c in costs if k <= 1), default=np.inf))
+        assert two[X] == pytest.approx(min((c for k, c in costs if k <= 2), default=np.inf))
+        assert anyhow[X] == pytest.approx(min(c for _, c in costs))

@@ -14,7 +14,7 @@ from milp_topo.core.bounds.nonmoving import forced_nonmoving
 from milp_topo.core.contract.result import Deadline, TimeUp
 from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.exact.bruteforce import brute_force
-from milp_topo.exact.milp import method as milp_method
+from milp_topo.exact.milp import subsets_stage
 from milp_topo.exact.subsets import applies, kernels, solve_by_subsets
 from milp_topo.generators.patterns import make_instance
 from tests.cases import make_case
@@ -165,7 +165,7 @@ def test_without_degree_limits_the_policy_is_unchanged():
 
 
 def test_a_dp_out_of_time_leaves_the_rest_of_the_policy(monkeypatch):
-    monkeypatch.setattr(milp_method, "SUBSETS_SHARE", 0.0)
+    monkeypatch.setattr(subsets_stage, "SUBSETS_SHARE", 0.0)
     inst = make_case("paper", 7, 10, 4).with_limits(default_max_degree=2)
     result = solve(inst, method="milp", time_limit=30)
     assert "stopped" in result.info["subsets"]

@@ -36,6 +36,7 @@ from .formulations import DEFAULT_FORMULATION, FORMULATIONS
 from .highs import HighsResult
 from .run import MilpRun
 from .settings import MilpSettings
+from .subsets_stage import subsets_applies, subsets_stage
 
 __all__ = ["solve_milp", "STAGES", "PolicyStage", "stages", "presolve_seconds"]
 
@@ -207,44 +208,6 @@ def _presolve(run: MilpRun) -> RawResult | None:
     return run.presolved()
 
 
-def _subsets_apply(run: MilpRun) -> bool:
-    """The subset DP runs with degree limits, where few robots can move and no team budget binds."""
-    if not (run.settings.shortcut and run.inst.has_degree_limits):  # the MILP alone never runs it
-        return False
-    from ..subsets import applies
-
-    return applies(run.inst, run.root) is None
-
-
-def _subsets(run: MilpRun) -> RawResult | None:
-    """The exact subset DP (``exact/subsets``): the optimum, or the proof that no tree meets the limits.
-
-    With degree limits the model's LP is weak (``models/degree_limits.md`` section 1)
-    and HiGHS ended a minute at 2-12% gaps where the DP proves the optimum in well
-    under a second (n = 20-30, up to 16 movable robots; section 8).  It gets
-    :data:`SUBSETS_SHARE` of the time left; past that the policy goes on without it.
-    """
-    from ...core.contract.result import TimeUp
-    from ..subsets import solve_by_subsets
-
-    try:
-        res = solve_by_subsets(run.inst, run.root, deadline=run.deadline.share(SUBSETS_SHARE))
-    except TimeUp:
-        run.info["subsets"] = {"stopped": f"its share of the time limit ({SUBSETS_SHARE:g} of what was left)"}
-        return None
-    run.info["subsets"] = {"movable": res.movable, "seconds": res.seconds}
-    if res.parent is None:
-        return run.infeasible(_no_tree_reason(run.instance), shortcut="subsets")
-    objective = traffic(run.inst, res.parent)
-    if not evaluate(run.inst, res.parent).feasible or not agrees(res.value, objective):
-        raise SolverBug(f"the subset DP's tree costs {objective!r} or breaks a limit; its optimum was {res.value!r}")
-    return run.result(res.parent, Termination.PROVEN, bound=res.value, shortcut="subsets")
-
-
-#: The share of the time left the subset DP may take (at m = 20 movable robots, n = 30, it took 20 s).
-SUBSETS_SHARE = 0.5
-
-
 def _start(run: MilpRun) -> RawResult | None:
     """The MIP start, the incumbent.
 
@@ -409,7 +372,7 @@ def _gomory_hu_first(run: MilpRun) -> bool:
 STAGES: tuple[PolicyStage, ...] = (
     PolicyStage("gomory_hu", _gomory_hu, applies=_gomory_hu_first),
     PolicyStage("presolve", _presolve),
-    PolicyStage("subsets", _subsets, applies=_subsets_apply, stop_when_late=lambda run: False),
+    PolicyStage("subsets", subsets_stage, applies=subsets_applies, stop_when_late=lambda run: False),
     PolicyStage(
         "start",
         _start,

@@ -166,6 +166,12 @@ _TABLE: tuple[MethodSpec, ...] = (
         exact=True,
     ),
     MethodSpec(
+        "subsets",
+        "milp_topo.exact.subsets.dp:solve_subsets",
+        "dynamic programming over the sets of movable robots (at most 20 of them; no team budget)",
+        exact=True,
+    ),
+    MethodSpec(
         "greedy",
         "milp_topo.heuristics.paper.method:solve_greedy",
         "the paper's Algorithms 2, 5 and 4",

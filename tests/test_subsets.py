@@ -13,6 +13,7 @@ from milp_topo import read_instance, solve
 from milp_topo.core.bounds.nonmoving import forced_nonmoving
 from milp_topo.core.contract.result import Deadline, TimeUp
 from milp_topo.core.tree.evaluate import evaluate
+from milp_topo.errors import InstanceError
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.exact.milp import subsets_stage
 from milp_topo.exact.subsets import applies, kernels, solve_by_subsets
@@ -258,3 +259,33 @@ def test_min_plus_and_blocks_against_their_definitions():
         assert one[X] == pytest.approx(min((c for k, c in costs if k <= 1), default=np.inf))
         assert two[X] == pytest.approx(min((c for k, c in costs if k <= 2), default=np.inf))
         assert anyhow[X] == pytest.approx(min(c for _, c in costs))
+
+
+# ------------------------------------------------------------------ the method
+def test_the_method_equals_the_enumeration_and_reports_its_proof():
+    for seed in (3, 7, 12):
+        inst = _limited(seed)
+        root = inst.root_index()
+        parent, cost, _ = brute_force(inst, root)
+        result = solve(inst, method="subsets")
+        if parent is None:
+            assert result.status == "infeasible" and "subset DP" in result.reason
+        else:
+            assert result.status == "optimal" and result.objective == pytest.approx(cost, rel=RTOL)
+            assert result.lower_bound == pytest.approx(cost, rel=RTOL)
+
+
+def test_the_method_refuses_what_it_cannot_solve_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    inst = make_instance("uniform", 60, seed=0, hmax=10).with_limits(default_max_degree=3)
+    with pytest.raises(InstanceError, match="movable robots, more than the subset DP's 20"):
+        solve(inst, method="subsets")
+    path = tmp_path / "big.json"
+    inst.to_json(path)
+    out = subprocess.run(
+        [sys.executable, "-m", "milp_topo", "solve", str(path), "--method", "subsets"], capture_output=True, text=True
+    )
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "subset DP" in out.stderr

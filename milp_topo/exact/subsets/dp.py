@@ -25,11 +25,13 @@ import numpy as np
 
 from ...core.bounds.nonmoving import forced_nonmoving
 from ...core.bounds.team_budget import team_binds
-from ...core.contract.result import Deadline
+from ...core.contract.result import Deadline, RawResult, Termination, TimeUp
 from ...core.instance.instance import Instance
+from ...core.tree.evaluate import evaluate
+from ...errors import InstanceError
 from . import kernels
 
-__all__ = ["SubsetResult", "solve_by_subsets", "applies", "MAX_MOVABLE"]
+__all__ = ["SubsetResult", "solve_by_subsets", "solve_subsets", "applies", "MAX_MOVABLE"]
 
 #: Above this many movable robots the DP is not run (``2^m`` floats an array, ``3^m`` pairs a product).
 MAX_MOVABLE = 20
@@ -391,3 +393,39 @@ def _subtree(setup: _Setup, kept: _Anchor, up: int, depth: int, A: int, parent: 
     if rest:
         assert deeper is not None
         _hang(setup, kept, v, depth + 1, int(setup.child_cap[root]), rest, parent)
+
+
+def solve_subsets(instance: Instance, root: int, *, deadline: Deadline, seed: int | None = None) -> RawResult:
+    """Method ``subsets``: :func:`solve_by_subsets` on the normalised instance as a raw result (``seed`` unused).
+
+    Refused with an :class:`~milp_topo.errors.InstanceError` naming the reason where
+    :func:`applies` says no (more than :data:`MAX_MOVABLE` movable robots, or a team
+    budget that may bind).  Out of time: the initial tree when it meets the limits,
+    unproven, else no tree.
+    """
+    why = applies(instance, root)
+    if why is not None:
+        raise InstanceError(instance.source, "method subsets", why)
+    work = instance.normalized
+    try:
+        res = solve_by_subsets(work, root, deadline=deadline)
+    except TimeUp:
+        initial = instance.initial_parent(root)
+        meets = evaluate(instance, initial).feasible
+        return RawResult(
+            parent=initial if meets else None,
+            termination=Termination.TIME_LIMIT,
+            info={"subsets": {"stopped": "time_limit"}},
+            reason=None if meets else "the time limit ran out before the subset DP finished",
+        )
+    info = {"subsets": {"movable": res.movable, "seconds": res.seconds}}
+    if res.parent is None:
+        return RawResult(
+            parent=None,
+            termination=Termination.PROVEN,
+            info=info,
+            reason="no tree meets the budgets and the degree limits (proven by the subset DP)",
+        )
+    return RawResult(
+        parent=res.parent, termination=Termination.PROVEN, bound=res.value * instance.flow_scale, info=info
+    )

@@ -140,7 +140,11 @@ def test_cli_unproven_shows_both_bounds(tmp_path, capsys):
     assert main(["certify", str(path), "--time-limit", "0.05", "--workers", "1"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("verdict: unproven")
-    assert "lower bound" in out and "time_limit" in out
+    assert "time_limit" in out
+    # The table says which bound is the method's own (the certificate's) and which the reported one.
+    header = next(line for line in out.splitlines() if line.startswith("method"))
+    assert header.split()[:9] == ["method", "status", "own", "proof", "objective", "own", "bound", "own", "gap"]
+    assert "reported bound" in header and "own bound: what the method's own search proved" in out
 
 
 def test_cli_bad_root_is_one_error_line(paper_example_path, capsys):

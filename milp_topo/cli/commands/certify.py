@@ -87,6 +87,22 @@ def _tree_text(sol: Solution) -> str:
     return ", ".join(f"{v}<-{p}" for v, p in parent.items() if p is not None)
 
 
+def _row(cert: Certificate, name: str, sol: Solution) -> tuple[str, ...]:
+    """One method's row: its own proof and bound (what certify rests on) beside the bound it reports."""
+    run = cert.runs.get(name)
+    own_gap = None if run is None else run.gap(sol.objective)
+    return (
+        name,
+        str(sol.status),
+        ("yes" if run.proven else "no") if run is not None else "-",
+        f"{sol.objective:.12g}",
+        "-" if run is None or run.bound is None else f"{run.bound:.12g}",
+        "-" if own_gap is None else f"{100 * own_gap:.4f}%",
+        f"{sol.lower_bound:.12g}",
+        f"{run.seconds if run is not None else sol.solve_seconds:.3f} s",
+    )
+
+
 def format_certificate(cert: Certificate) -> str:
     """The human report: the verdict, one row per method, and the trees when they disagree."""
     lines = [f"verdict: {cert.verdict}", f"  {cert.reason}"]
@@ -94,20 +110,13 @@ def format_certificate(cert: Certificate) -> str:
     if cert.runs:
         lines.append(f"  ({'at once, each in its own process' if cert.workers >= 2 else 'one after the other'})")
     lines.append("")
-    header = ("method", "status", "own proof", "objective", "lower bound", "gap", "time")
-    body = [
-        (
-            name,
-            str(sol.status),
-            ("yes" if cert.runs[name].proven else "no") if name in cert.runs else "-",
-            f"{sol.objective:.12g}",
-            f"{sol.lower_bound:.12g}",
-            f"{100 * sol.gap:.4f}%",
-            f"{cert.runs[name].seconds if name in cert.runs else sol.solve_seconds:.3f} s",
-        )
-        for name, sol in cert.results.items()
-    ]
+    header = ("method", "status", "own proof", "objective", "own bound", "own gap", "reported bound", "time")
+    body = [_row(cert, name, sol) for name, sol in cert.results.items()]
     lines += text_table(header, body)
+    lines.append(
+        "own bound: what the method's own search proved; reported bound: its result as `solve` reports it, "
+        "the package's shared bounds included (not part of the certificate)"
+    )
     if cert.verdict == Verdict.DISAGREE:
         for name, sol in cert.results.items():
             lines += [

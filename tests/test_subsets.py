@@ -15,8 +15,8 @@ from milp_topo.core.contract.result import Deadline, TimeUp
 from milp_topo.core.tree.evaluate import evaluate
 from milp_topo.errors import InstanceError
 from milp_topo.exact.bruteforce import brute_force
-from milp_topo.exact.milp import subsets_stage
-from milp_topo.exact.subsets import applies, kernels, solve_by_subsets
+from milp_topo.exact.subsets import applies, kernels
+from milp_topo.exact.subsets.dp import solve_by_subsets
 from milp_topo.generators.patterns import make_instance
 from tests.cases import make_case
 
@@ -166,7 +166,9 @@ def test_without_degree_limits_the_policy_is_unchanged():
 
 
 def test_a_dp_out_of_time_leaves_the_rest_of_the_policy(monkeypatch):
-    monkeypatch.setattr(subsets_stage, "SUBSETS_SHARE", 0.0)
+    from milp_topo.exact.subsets import dp
+
+    monkeypatch.setattr(dp, "PAIRS_PER_SECOND", 1.0)  # its loops run out of pairs at once
     inst = make_case("paper", 7, 10, 4).with_limits(default_max_degree=2)
     result = solve(inst, method="milp", time_limit=30)
     assert "stopped" in result.info["subsets"]
@@ -226,14 +228,14 @@ def test_min_plus_and_blocks_against_their_definitions():
     f[rng.random(size) < 0.3] = np.inf
     g[rng.random(size) < 0.3] = np.inf
     universe = 0b101111
-    h = kernels.min_plus(f, g, universe)
+    h, _ = kernels.min_plus(f, g, universe, 1 << 40)
     T = rng.random(size)
     T[0] = np.inf
     empty = np.full(size, np.inf)
     empty[0] = 0.0
-    one = kernels.blocks(T, empty, universe, False)
-    two = kernels.blocks(T, one, universe, False)
-    anyhow = kernels.blocks(T, empty, universe, True)
+    one, _ = kernels.blocks(T, empty, universe, False, 1 << 40)
+    two, _ = kernels.blocks(T, one, universe, False, 1 << 40)
+    anyhow, _ = kernels.blocks(T, empty, universe, True, 1 << 40)
 
     def partitions(X):
         if X == 0:
@@ -289,3 +291,26 @@ def test_the_method_refuses_what_it_cannot_solve_in_one_line(tmp_path):
     )
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1 and "subset DP" in out.stderr
+
+
+def test_a_dp_estimated_past_its_share_is_skipped(monkeypatch):
+    from milp_topo.exact.subsets import scope
+
+    monkeypatch.setattr(scope, "SECONDS_AT_20", 1e12)
+    inst = make_case("paper", 7, 10, 4).with_limits(default_max_degree=2)
+    result = solve(inst, method="milp", time_limit=30)
+    assert "skipped" in result.info["subsets"] and result.info.get("shortcut") != "subsets"
+    assert result.objective == pytest.approx(brute_force(inst, inst.root_index())[1], rel=RTOL)
+
+
+def test_the_pair_budget_stops_a_loop_before_the_deadline(monkeypatch):
+    """The compiled loops cannot look at the clock: the deadline reaches them as a budget of pairs."""
+    import time
+
+    from milp_topo.exact.subsets import dp
+
+    monkeypatch.setattr(dp, "PAIRS_PER_SECOND", 1.0)  # ten seconds left: a budget of ten pairs
+    t0 = time.perf_counter()
+    with pytest.raises(TimeUp):
+        solve_by_subsets(U20.normalized, U20.root_index(), deadline=Deadline.after(10.0))
+    assert time.perf_counter() - t0 < 5.0

@@ -15,7 +15,7 @@ def subsets_applies(run: MilpRun) -> bool:
     """The subset DP runs with degree limits, where few robots can move and no team budget binds."""
     if not (run.settings.shortcut and run.inst.has_degree_limits):  # the MILP alone never runs it
         return False
-    from ..subsets import applies
+    from ..subsets.scope import applies
 
     return applies(run.inst, run.root) is None
 
@@ -28,7 +28,14 @@ def subsets_stage(run: MilpRun) -> RawResult | None:
     under a second (n = 20-30, up to 16 movable robots; section 8).  It gets
     :data:`SUBSETS_SHARE` of the time left; past that the policy goes on without it.
     """
-    from ..subsets import solve_by_subsets
+    from ..subsets.scope import estimated_seconds
+
+    left = run.deadline.remaining()
+    estimate = estimated_seconds(run.inst, run.root)
+    if left is not None and estimate > SUBSETS_SHARE * left:
+        run.info["subsets"] = {"skipped": f"estimated {estimate:.1f} s, more than its share of the {left:.1f} s left"}
+        return None
+    from ..subsets.dp import solve_by_subsets  # numba, loaded only where the DP runs
 
     try:
         res = solve_by_subsets(run.inst, run.root, deadline=run.deadline.share(SUBSETS_SHARE))

@@ -1,5 +1,10 @@
-"""Exact solution by dynamic programming over the sets of movable robots (few movable robots, any degree limits)."""
+"""Exact solution by dynamic programming over the sets of movable robots (few movable robots, any degree limits).
 
-from .dp import MAX_MOVABLE, SubsetResult, applies, solve_by_subsets
+:mod:`.scope` says where it applies and estimates its time without loading numba;
+:mod:`.dp` is the DP itself (``solve_by_subsets``, the method ``subsets``), :mod:`.kernels`
+its compiled loops.
+"""
 
-__all__ = ["MAX_MOVABLE", "SubsetResult", "applies", "solve_by_subsets"]
+from .scope import MAX_MOVABLE, applies, estimated_seconds
+
+__all__ = ["MAX_MOVABLE", "applies", "estimated_seconds"]

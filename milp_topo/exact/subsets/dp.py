@@ -24,21 +24,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...core.bounds.nonmoving import forced_nonmoving
-from ...core.bounds.team_budget import team_binds
 from ...core.contract.result import Deadline, RawResult, Termination, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.evaluate import evaluate
 from ...errors import InstanceError
 from . import kernels
+from .scope import applies
 
-__all__ = ["SubsetResult", "solve_by_subsets", "solve_subsets", "applies", "MAX_MOVABLE"]
-
-#: Above this many movable robots the DP is not run (``2^m`` floats an array, ``3^m`` pairs a product).
-MAX_MOVABLE = 20
-
-
-#: At most this many array entries are held (the staying robots' tables, ``n 2^m`` floats).
-MAX_ENTRIES = 1 << 25
+__all__ = ["SubsetResult", "solve_by_subsets", "solve_subsets"]
 
 
 @dataclass
@@ -65,16 +58,31 @@ class SubsetResult:
     info: dict = field(default_factory=dict)
 
 
-def applies(instance: Instance, root: int) -> str | None:
-    """Why the DP cannot solve this instance, or ``None`` when it can."""
-    if team_binds(instance):
-        return "a team movement budget that may bind is not modelled by the subset DP"
-    m = int((~forced_nonmoving(instance, root)).sum())
-    if m > MAX_MOVABLE:
-        return f"{m} movable robots, more than the subset DP's {MAX_MOVABLE}"
-    if instance.n * (1 << m) > MAX_ENTRIES:
-        return f"{instance.n} x 2^{m} table entries, more than {MAX_ENTRIES}"
-    return None
+#: Pairs of sets the compiled loops enumerate per second, a low estimate (2e8 measured over the whole DP
+#: at m = 19-20, n = 30, on the shared 2-core machine): a deadline becomes a budget of pairs for each
+#: loop, so a loop stops within the time left rather than after it.
+PAIRS_PER_SECOND = 1e8
+
+
+class _Clock:
+    """The deadline, and the pair budget it leaves each compiled loop (``TimeUp`` when one runs out)."""
+
+    def __init__(self, deadline: Deadline) -> None:
+        self.deadline = deadline
+        self.pairs = 0
+
+    def check(self) -> None:
+        self.deadline.check()
+
+    def run(self, kernel, *args) -> np.ndarray:
+        """``kernel(*args, budget)``'s table; ``TimeUp`` when it stopped short of the budget."""
+        left = self.deadline.remaining()
+        budget = (1 << 62) if left is None else int(left * PAIRS_PER_SECOND)
+        out, pairs = kernel(*args, budget)
+        self.pairs += int(pairs)
+        if pairs > budget:
+            raise TimeUp
+        return out
 
 
 @dataclass
@@ -156,7 +164,7 @@ class _Level:
         return self.chain[j]
 
 
-def _level(T: np.ndarray, universe: int, limits: set[int]) -> _Level:
+def _level(T: np.ndarray, universe: int, limits: set[int], clock: _Clock) -> _Level:
     """The forests of ``T``'s subtrees for each number of subtrees in ``limits`` (and every smaller one)."""
     size = bin(universe).count("1")
     empty = np.full(T.size, np.inf)
@@ -164,8 +172,8 @@ def _level(T: np.ndarray, universe: int, limits: set[int]) -> _Level:
     chain = [empty]
     small = [j for j in limits if j < size]
     for _ in range(max(small, default=0)):
-        chain.append(kernels.blocks(T, chain[-1], universe, False))
-    unlimited = kernels.blocks(T, empty, universe, True) if max(limits) >= size else None
+        chain.append(clock.run(kernels.blocks, T, chain[-1], universe, False))
+    unlimited = clock.run(kernels.blocks, T, empty, universe, True) if max(limits) >= size else None
     return _Level(T, universe, size, chain, unlimited)
 
 
@@ -178,7 +186,7 @@ class _Anchor:
     levels: dict[int, _Level]
 
 
-def _anchor(setup: _Setup, w: int, deadline: Deadline, keep: bool) -> tuple[dict[int, np.ndarray], _Anchor | None]:
+def _anchor(setup: _Setup, w: int, clock: _Clock, keep: bool) -> tuple[dict[int, np.ndarray], _Anchor | None]:
     """The forests hung directly below a staying ``w`` (depth 1), for every number of links it may give them."""
     caps = setup.depth_cap[:, w]
     size = setup.full + 1
@@ -192,11 +200,11 @@ def _anchor(setup: _Setup, w: int, deadline: Deadline, keep: bool) -> tuple[dict
     below = np.tile(empty, (len(rows), 1))
     level1: dict[int, np.ndarray] = {j: empty for j in range(room + 1)}
     for depth in range(top, 0, -1):
-        deadline.check()
+        clock.check()
         may = caps >= depth
         universe = int(sum(1 << int(b) for b in np.flatnonzero(may)))
         T = kernels.subtrees(setup.cut, below, row_of, may, universe, len(caps))
-        lv = _level(T, universe, set(rows) | (set(range(room + 1)) if depth == 1 else set()))
+        lv = _level(T, universe, set(rows) | (set(range(room + 1)) if depth == 1 else set()), clock)
         if kept is not None:
             kept.levels[depth] = lv
         below = np.stack([lv.forests(r) for r in rows])
@@ -205,19 +213,19 @@ def _anchor(setup: _Setup, w: int, deadline: Deadline, keep: bool) -> tuple[dict
     return level1, kept
 
 
-def _hung(setup: _Setup, c: int, deadline: Deadline) -> dict[int, np.ndarray]:
+def _hung(setup: _Setup, c: int, clock: _Clock) -> dict[int, np.ndarray]:
     """The forests below a staying ``c`` by the links it may give them (none if it may not stay)."""
-    return _anchor(setup, c, deadline, False)[0] if setup.link_cap[c] >= 0 else {}
+    return _anchor(setup, c, clock, False)[0] if setup.link_cap[c] >= 0 else {}
 
 
-def _product(f: np.ndarray, g: np.ndarray, universe: int) -> np.ndarray:
+def _product(f: np.ndarray, g: np.ndarray, universe: int, clock: _Clock) -> np.ndarray:
     """The min-plus product over disjoint unions, the sparser table outside."""
     if np.isfinite(f).sum() > np.isfinite(g).sum():
         f, g = g, f
-    return kernels.min_plus(f, g, universe)
+    return clock.run(kernels.min_plus, f, g, universe)
 
 
-def _steps(setup: _Setup, c: int, tables: list) -> tuple[list[list[np.ndarray]], int]:
+def _steps(setup: _Setup, c: int, tables: list, clock: _Clock) -> tuple[list[list[np.ndarray]], int]:
     """``c``'s tables after each ``Gi`` child: ``steps[i][s]``, ``s`` links used by staying children."""
     size = setup.full + 1
     links = int(setup.link_cap[c])
@@ -230,7 +238,7 @@ def _steps(setup: _Setup, c: int, tables: list) -> tuple[list[list[np.ndarray]],
         if np.isfinite(Gk).any():
             for s in range(1, links + 1):
                 if np.isfinite(prev[s - 1]).any():
-                    nxt[s] = np.minimum(nxt[s], _product(prev[s - 1], Gk, setup.full))
+                    nxt[s] = np.minimum(nxt[s], _product(prev[s - 1], Gk, setup.full, clock))
         steps.append(nxt)
     return steps, links
 
@@ -258,14 +266,15 @@ def solve_by_subsets(instance: Instance, root: int, *, deadline: Deadline) -> Su
         raise ValueError(why)
     t0 = time.perf_counter()
     setup = _setup(instance, root)
+    clock = _Clock(deadline)
     tables: list = [None] * setup.n
     for c in setup.order[::-1]:  # children before parents
-        deadline.check()
+        clock.check()
         # The anchor's forests are built where they are used and dropped after (2^m floats each).
-        tables[c] = _table(setup, c, tables, _hung(setup, c, deadline))
+        tables[c] = _table(setup, c, tables, _hung(setup, c, clock), clock)
     value = float(tables[root][setup.full])
-    parent = None if not np.isfinite(value) else _rebuild(setup, tables, deadline)
-    return SubsetResult(parent, value, len(setup.movable), time.perf_counter() - t0)
+    parent = None if not np.isfinite(value) else _rebuild(setup, tables, clock)
+    return SubsetResult(parent, value, len(setup.movable), time.perf_counter() - t0, {"pairs": clock.pairs})
 
 
 def _preorder(n: int, root: int, children: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -286,16 +295,16 @@ def _preorder(n: int, root: int, children: list[list[int]]) -> tuple[np.ndarray,
     return np.array(order, dtype=np.int64), first, last
 
 
-def _table(setup: _Setup, c: int, tables: list, hung: dict[int, np.ndarray]) -> np.ndarray:
+def _table(setup: _Setup, c: int, tables: list, hung: dict[int, np.ndarray], clock: _Clock) -> np.ndarray:
     """``G_c[U]``: the least traffic of ``c``'s part (``c`` staying) holding the movable robots ``U``."""
     size = setup.full + 1
     if setup.link_cap[c] < 0:
         return np.full(size, np.inf)
-    steps, links = _steps(setup, c, tables)
+    steps, links = _steps(setup, c, tables, clock)
     out = np.full(size, np.inf)
     for s in range(links + 1):
         if np.isfinite(steps[-1][s]).any():
-            out = np.minimum(out, _product(steps[-1][s], hung[links - s], setup.full))
+            out = np.minimum(out, _product(steps[-1][s], hung[links - s], setup.full, clock))
     if c != setup.root:
         out = out + _own_cut(setup, c)
     return out
@@ -320,7 +329,7 @@ def _split(f: np.ndarray, g: np.ndarray, X: int, holding: int = 0) -> tuple[floa
     return float(vals[i]), int(subs[i])
 
 
-def _rebuild(setup: _Setup, tables: list, deadline: Deadline) -> np.ndarray:
+def _rebuild(setup: _Setup, tables: list, clock: _Clock) -> np.ndarray:
     """A tree attaining ``tables[root][full]``: the staying parts top-down, then each anchor's forest."""
     parent = np.full(setup.n, -1, dtype=np.int64)
     todo = [(setup.root, setup.full)]
@@ -329,9 +338,9 @@ def _rebuild(setup: _Setup, tables: list, deadline: Deadline) -> np.ndarray:
         c, U = todo.pop()
         if c != setup.root:
             parent[c] = setup.pi[c]
-        deadline.check()
-        hung = _hung(setup, c, deadline)
-        steps, links = _steps(setup, c, tables)
+        clock.check()
+        hung = _hung(setup, c, clock)
+        steps, links = _steps(setup, c, tables, clock)
         best = (np.inf, 0, 0)
         for s in range(links + 1):
             v, A = _split(steps[-1][s], hung[links - s], U)
@@ -349,8 +358,8 @@ def _rebuild(setup: _Setup, tables: list, deadline: Deadline) -> np.ndarray:
                 todo.append((k, A ^ stays_A))
                 A, s = stays_A, s - 1
     for w, links, X in forests:
-        deadline.check()
-        _, kept = _anchor(setup, w, deadline, True)
+        clock.check()
+        _, kept = _anchor(setup, w, clock, True)
         assert kept is not None
         _hang(setup, kept, w, 1, links, X, parent)
     return parent

@@ -18,18 +18,24 @@ __all__ = ["min_plus", "blocks", "subtrees", "cut_weights", "linear_weights"]
 
 
 @njit(cache=True)
-def min_plus(f, g, universe):  # pragma: no cover - compiled; tested through its callers
+def min_plus(f, g, universe, budget):  # pragma: no cover - compiled; tested through its callers
     """``h[X] = min over A subset of X of f[A] + g[X - A]``, for ``X`` a subset of ``universe``.
 
     The outer loop runs over the finite entries of ``f`` (the sparser side is passed
-    as ``f`` by the caller), the inner over the subsets of what is left.
+    as ``f`` by the caller), the inner over the subsets of what is left.  At most
+    ``budget`` pairs are enumerated (the caller's time limit): returns ``(h, pairs)``,
+    ``pairs > budget`` when it stopped short.
     """
     h = np.full(f.size, np.inf)
+    pairs = 0
     A = universe
     while True:
         fa = f[A]
         if fa < np.inf:
             rest = universe & ~A
+            pairs += 1 << _popcount(rest)
+            if pairs > budget:
+                return h, pairs
             B = rest
             while True:
                 gb = g[B]
@@ -43,26 +49,40 @@ def min_plus(f, g, universe):  # pragma: no cover - compiled; tested through its
         if A == 0:
             break
         A = (A - 1) & universe
-    return h
+    return h, pairs
 
 
 @njit(cache=True)
-def blocks(T, F, universe, unlimited):  # pragma: no cover - compiled
+def _popcount(x):  # pragma: no cover - compiled
+    count = 0
+    while x:
+        x &= x - 1
+        count += 1
+    return count
+
+
+@njit(cache=True)
+def blocks(T, F, universe, unlimited, budget):  # pragma: no cover - compiled
     """One more block: ``H[X] = min over A subset of X holding X's lowest robot of T[A] + F[X - A]``; ``H[0] = 0``.
 
     With ``F`` the forests of at most ``k - 1`` subtrees this gives those of at most
     ``k`` (each forest counted once, by the block of its lowest robot).  With
     ``unlimited`` the rest is ``H`` itself, filled in increasing order of ``X``:
-    forests of any number of subtrees (``F`` is not read).
+    forests of any number of subtrees (``F`` is not read).  ``budget``: as for
+    :func:`min_plus`, returns ``(H, pairs)``.
     """
     H = np.full(T.size, np.inf)
     H[0] = 0.0
     G = H if unlimited else F
+    pairs = 0
     for X in range(1, universe + 1):
         if X & ~universe:
             continue
         low = X & -X
         rest = X ^ low
+        pairs += 1 << _popcount(rest)
+        if pairs > budget:
+            return H, pairs
         best = np.inf
         B = rest
         while True:
@@ -75,7 +95,7 @@ def blocks(T, F, universe, unlimited):  # pragma: no cover - compiled
                 break
             B = (B - 1) & rest
         H[X] = best
-    return H
+    return H, pairs
 
 
 @njit(cache=True)

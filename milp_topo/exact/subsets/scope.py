@@ -1,0 +1,39 @@
+"""Where the subset DP applies and what it will cost, without loading its compiled loops (numba)."""
+
+from __future__ import annotations
+
+from ...core.bounds.nonmoving import forced_nonmoving
+from ...core.bounds.team_budget import team_binds
+from ...core.instance.instance import Instance
+
+__all__ = ["MAX_MOVABLE", "MAX_ENTRIES", "applies", "estimated_seconds"]
+
+#: Above this many movable robots the DP is not run (``2^m`` floats an array, ``3^m`` pairs a product).
+MAX_MOVABLE = 20
+
+
+#: At most this many array entries are held (the staying robots' tables, ``n 2^m`` floats).
+MAX_ENTRIES = 1 << 25
+
+
+def applies(instance: Instance, root: int) -> str | None:
+    """Why the DP cannot solve this instance, or ``None`` when it can."""
+    if team_binds(instance):
+        return "a team movement budget that may bind is not modelled by the subset DP"
+    m = int((~forced_nonmoving(instance, root)).sum())
+    if m > MAX_MOVABLE:
+        return f"{m} movable robots, more than the subset DP's {MAX_MOVABLE}"
+    if instance.n * (1 << m) > MAX_ENTRIES:
+        return f"{instance.n} x 2^{m} table entries, more than {MAX_ENTRIES}"
+    return None
+
+
+#: The DP's seconds at m = 20 movable robots and n = 30 (``benchmarks/bench_subsets.py``: 19-34 s); each
+#: robot fewer divides it by about 4 (m = 19: 5-8 s, m = 18: 1.7-2 s).
+SECONDS_AT_20 = 30.0
+
+
+def estimated_seconds(instance: Instance, root: int) -> float:
+    """A rough upper estimate of the DP's seconds: :data:`SECONDS_AT_20` scaled by ``4^(m - 20)`` and ``n / 30``."""
+    m = int((~forced_nonmoving(instance, root)).sum())
+    return SECONDS_AT_20 * 4.0 ** (m - 20) * max(instance.n, 1) / 30.0

@@ -18,7 +18,7 @@ from milp_topo.exact.bruteforce import brute_force
 from milp_topo.exact.subsets import applies, kernels
 from milp_topo.exact.subsets.dp import solve_by_subsets
 from milp_topo.generators.patterns import make_instance
-from tests.cases import make_case
+from tests.cases import feasible_trees, make_case
 
 KNOWN = Path(__file__).resolve().parents[1] / "instances" / "known_optima"
 RTOL = 1e-9
@@ -123,16 +123,71 @@ def test_equals_every_certified_optimum_it_applies_to(path):
     assert evaluate(inst, res.parent).cost == pytest.approx(cost, rel=RTOL, abs=0.0)
 
 
-def test_a_team_budget_that_may_bind_is_refused():
+def test_a_team_budget_is_refused_unless_its_hops_are_counted():
     inst = make_case("paper", 7, 3, 1).with_limits(default_max_degree=2)
     assert applies(inst, 0) is None
     team = inst.with_limits(max_total_hops=2)
     assert "team movement budget" in applies(team, 0)
+    assert "team movement budget" in applies(team, 0, hops=3)  # counting past the budget does not enforce it
+    assert applies(team, 0, hops=2) is None
     with pytest.raises(ValueError, match="team movement budget"):
         solve_by_subsets(team, 0, deadline=Deadline.never())
-    result = solve(team, method="milp")  # the policy goes on without it, and is still exact
-    assert "subsets" not in result.info
-    assert result.objective == pytest.approx(brute_force(team, 0)[1], rel=RTOL)
+
+
+def _hop_case(seed: int):
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(3, 7))
+    inst = make_case("paper" if seed % 2 else "sparse", n, [1, 3, 10, None][seed % 4], seed)
+    degree = [None if rng.random() < 0.3 else int(rng.integers(1, 4)) for _ in range(n)]
+    return inst.with_limits(max_degree=degree), int(rng.integers(0, 8))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_counting_hops_equals_the_enumeration(seed):
+    """The least traffic within each number of hops (the frontier), under a team budget, and the fewest hops."""
+    inst, K = _hop_case(seed)
+    trees = list(feasible_trees(inst, 0))
+    team = inst.with_limits(max_total_hops=K)
+    res = solve_by_subsets(team.normalized, 0, deadline=Deadline.never(), hops=K)
+    for k in range(K + 1):
+        best = min((e.cost for e in trees if e.total_hops <= k), default=math.inf)
+        got = res.info["frontier"][k] * inst.flow_scale
+        assert got == best or got == pytest.approx(best, rel=RTOL, abs=0.0), k
+    best = min((e.cost for e in trees if e.total_hops <= K), default=math.inf)
+    if math.isinf(best):
+        assert res.parent is None
+    else:
+        ev = evaluate(team, res.parent)
+        assert ev.feasible and ev.total_hops <= K and ev.cost == pytest.approx(best, rel=RTOL, abs=0.0)
+    if trees:
+        optimum = min(e.cost for e in trees)
+        limit = optimum * (1 + 1e-9)
+        fewest = min(e.total_hops for e in trees if e.cost <= limit)
+        most = max(e.total_hops for e in trees)
+        scale = inst.flow_scale
+        res = solve_by_subsets(inst.normalized, 0, deadline=Deadline.never(), hops=most, traffic_at_most=limit / scale)
+        ev = evaluate(inst, res.parent)
+        assert ev.total_hops == res.info["hops"] == fewest and ev.cost <= limit
+
+
+def test_the_policy_counts_a_team_budget_with_degree_limits():
+    """Uniform n = 20, d = 3, h_max 10, team budget 12: proven by the DP with its hops counted."""
+    team = U20.with_limits(max_total_hops=12)
+    result = solve(team, method="milp", time_limit=60)
+    assert result.status == "optimal" and result.info["shortcut"] == "subsets"
+    assert result.evaluation.total_hops <= 12 and result.evaluation.feasible
+    free = solve(U20, method="milp", time_limit=60)
+    assert result.objective >= free.objective  # the budget binds: 42 hops without it
+    assert result.objective > free.objective * (1 + 1e-6)
+
+
+def test_fewest_hops_with_degree_limits_is_proven_by_the_dp():
+    """``--fewest-hops``: the model's stage ran a minute unproven on this instance; the DP proves 42."""
+    result = solve(U20, method="milp", time_limit=60, fewest_hops=True)
+    record = result.info["fewest_hops"]
+    assert record["proven"] and record["termination"] == "subsets"
+    assert record["hops_after"] == result.evaluation.total_hops <= record["hops_start"]
+    assert result.objective == pytest.approx(3.6811997657546502, rel=1e-9)
 
 
 def test_too_many_movable_robots_are_refused():
@@ -219,19 +274,25 @@ def test_cut_weights_and_linear_weights_against_their_definitions():
         assert lin[X] == pytest.approx(w[inside].sum(), abs=1e-12)
 
 
-def test_min_plus_and_blocks_against_their_definitions():
-    rng = np.random.default_rng(5)
+def _at_most(rng, size, columns, holes):
+    """A random table of least traffic with at most k hops: non-increasing along k, inf where not built."""
+    t = rng.random((size, columns)) * 3
+    t[rng.random((size, columns)) < holes] = np.inf
+    return np.minimum.accumulate(t, axis=1)
+
+
+@pytest.mark.parametrize("columns", [1, 3])
+def test_min_plus_and_blocks_against_their_definitions(columns):
+    rng = np.random.default_rng(5 + columns)
     m = 6
     size = 1 << m
-    f = rng.random(size) * 3
-    g = rng.random(size) * 3
-    f[rng.random(size) < 0.3] = np.inf
-    g[rng.random(size) < 0.3] = np.inf
+    f = _at_most(rng, size, columns, 0.4)
+    g = _at_most(rng, size, columns, 0.4)
     universe = 0b101111
     h, _ = kernels.min_plus(f, g, universe, 1 << 40)
-    T = rng.random(size)
+    T = _at_most(rng, size, columns, 0.2)
     T[0] = np.inf
-    empty = np.full(size, np.inf)
+    empty = np.full((size, columns), np.inf)
     empty[0] = 0.0
     one, _ = kernels.blocks(T, empty, universe, False, 1 << 40)
     two, _ = kernels.blocks(T, one, universe, False, 1 << 40)
@@ -251,16 +312,24 @@ def test_min_plus_and_blocks_against_their_definitions():
                 break
             B = (B - 1) & rest
 
+    def spread(blocks, k):
+        """The least sum of the blocks' tables over the ways to share k hops among them."""
+        best = np.zeros(k + 1)
+        for b in blocks:
+            best = np.array([min(best[j] + T[b, i - j] for j in range(i + 1)) for i in range(k + 1)])
+        return best[k]
+
     for X in range(size):
         if X & ~universe:
-            assert h[X] == np.inf
+            assert (h[X] == np.inf).all()
             continue
         subs = [A for A in range(size) if A & X == A]
-        assert h[X] == min(f[A] + g[X ^ A] for A in subs)
-        costs = [(len(p), sum(T[b] for b in p)) for p in partitions(X)]
-        assert one[X] == pytest.approx(min((c for k, c in costs if k <= 1), default=np.inf))
-        assert two[X] == pytest.approx(min((c for k, c in costs if k <= 2), default=np.inf))
-        assert anyhow[X] == pytest.approx(min(c for _, c in costs))
+        for k in range(columns):
+            assert h[X, k] == min(f[A, a] + g[X ^ A, k - a] for A in subs for a in range(k + 1))
+            costs = [(len(p), spread(p, k)) for p in partitions(X)]
+            assert one[X, k] == pytest.approx(min((c for n, c in costs if n <= 1), default=np.inf))
+            assert two[X, k] == pytest.approx(min((c for n, c in costs if n <= 2), default=np.inf))
+            assert anyhow[X, k] == pytest.approx(min(c for _, c in costs))
 
 
 # ------------------------------------------------------------------ the method

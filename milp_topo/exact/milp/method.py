@@ -36,7 +36,7 @@ from .formulations import DEFAULT_FORMULATION, FORMULATIONS
 from .highs import HighsResult
 from .run import MilpRun
 from .settings import MilpSettings
-from .subsets_stage import subsets_applies, subsets_stage
+from .subsets_stage import fewest_hops_record, subsets_applies, subsets_stage
 
 __all__ = ["solve_milp", "STAGES", "PolicyStage", "stages", "presolve_seconds"]
 
@@ -514,7 +514,11 @@ def _fewest_hops(run: MilpRun, raw: RawResult) -> RawResult:
     t0 = time.perf_counter()
     start, neutral = undo_neutral_moves(instance, raw.parent, run.root, deadline=run.deadline)
     neutral_seconds = time.perf_counter() - t0
-    stage = fewest_hops_stage(instance, run.root, optimum, deadline=run.deadline, start=start, settings=run.settings)
+    stage = fewest_hops_record(run, optimum, int(neutral["hops_after"]))
+    if stage is None:
+        stage = fewest_hops_stage(
+            instance, run.root, optimum, deadline=run.deadline, start=start, settings=run.settings
+        )
     record = {
         "applied": True,
         "proven": stage.proven,

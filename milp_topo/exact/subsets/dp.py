@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...core.bounds.nonmoving import forced_nonmoving
+from ...core.bounds.team_budget import team_binds
 from ...core.contract.result import Deadline, RawResult, Termination, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.evaluate import evaluate
@@ -104,9 +105,11 @@ class _Setup:
     S: np.ndarray
     order: np.ndarray  # Gi's preorder from the root
     forced_below: list[np.ndarray]  # [c]: the forced robots of c's Gi subtree
+    dist: np.ndarray  # [bit, w]: D(x, w), or 0 everywhere when hops are not counted
+    columns: int  # hop counts 0 .. columns - 1 (1: hops not counted)
 
 
-def _setup(inst: Instance, root: int) -> _Setup:
+def _setup(inst: Instance, root: int, hops: int | None) -> _Setup:
     n = inst.n
     S = inst.sym_flows
     total = S.sum(axis=1)
@@ -136,9 +139,35 @@ def _setup(inst: Instance, root: int) -> _Setup:
     order, first, last = _preorder(n, root, children)
     forced_below = [order[first[c] : last[c]][forced[order[first[c] : last[c]]]] for c in range(n)]
     full = (1 << m) - 1
+    # A moving robot hung at depth l below w moves D(x, w) + l - 2 (counted through its setup row).
+    dist = np.zeros((m, n), dtype=np.int64) if hops is None else D[movable, :].astype(np.int64)
+    columns = 1 if hops is None else hops + 1
     return _Setup(
-        n, root, pi, children, forced, movable, bit, depth_cap, child_cap, link_cap, cut, full, S, order, forced_below
+        n,
+        root,
+        pi,
+        children,
+        forced,
+        movable,
+        bit,
+        depth_cap,
+        child_cap,
+        link_cap,
+        cut,
+        full,
+        S,
+        order,
+        forced_below,
+        dist,
+        columns,
     )
+
+
+def _empty(setup: _Setup) -> np.ndarray:
+    """The table of the empty set alone: 0 traffic with any number of hops."""
+    t = np.full((setup.full + 1, setup.columns), np.inf)
+    t[0, :] = 0.0
+    return t
 
 
 @dataclass
@@ -167,8 +196,8 @@ class _Level:
 def _level(T: np.ndarray, universe: int, limits: set[int], clock: _Clock) -> _Level:
     """The forests of ``T``'s subtrees for each number of subtrees in ``limits`` (and every smaller one)."""
     size = bin(universe).count("1")
-    empty = np.full(T.size, np.inf)
-    empty[0] = 0.0
+    empty = np.full(T.shape, np.inf)
+    empty[0, :] = 0.0
     chain = [empty]
     small = [j for j in limits if j < size]
     for _ in range(max(small, default=0)):
@@ -189,21 +218,20 @@ class _Anchor:
 def _anchor(setup: _Setup, w: int, clock: _Clock, keep: bool) -> tuple[dict[int, np.ndarray], _Anchor | None]:
     """The forests hung directly below a staying ``w`` (depth 1), for every number of links it may give them."""
     caps = setup.depth_cap[:, w]
-    size = setup.full + 1
-    empty = np.full(size, np.inf)
-    empty[0] = 0.0
+    empty = _empty(setup)
     rows = sorted({int(c) for c in setup.child_cap if c >= 0} | {0})
     row_of = np.array([rows.index(int(c)) if c >= 0 else 0 for c in setup.child_cap], dtype=np.int64)
     room = int(max(setup.link_cap[w], 0))
     kept = _Anchor(w, row_of, {}) if keep else None
     top = int(caps.max()) if len(caps) else 0
-    below = np.tile(empty, (len(rows), 1))
+    below = np.stack([empty] * len(rows))
     level1: dict[int, np.ndarray] = {j: empty for j in range(room + 1)}
     for depth in range(top, 0, -1):
         clock.check()
         may = caps >= depth
         universe = int(sum(1 << int(b) for b in np.flatnonzero(may)))
-        T = kernels.subtrees(setup.cut, below, row_of, may, universe, len(caps))
+        hop_of = np.maximum(setup.dist[:, w] + depth - 2, 0) if setup.columns > 1 else setup.dist[:, w]
+        T = kernels.subtrees(setup.cut, below, row_of, may, hop_of, universe, len(caps))
         lv = _level(T, universe, set(rows) | (set(range(room + 1)) if depth == 1 else set()), clock)
         if kept is not None:
             kept.levels[depth] = lv
@@ -227,14 +255,14 @@ def _product(f: np.ndarray, g: np.ndarray, universe: int, clock: _Clock) -> np.n
 
 def _steps(setup: _Setup, c: int, tables: list, clock: _Clock) -> tuple[list[list[np.ndarray]], int]:
     """``c``'s tables after each ``Gi`` child: ``steps[i][s]``, ``s`` links used by staying children."""
-    size = setup.full + 1
+    shape = (setup.full + 1, setup.columns)
     links = int(setup.link_cap[c])
-    start = [np.full(size, np.inf) for _ in range(links + 1)]
-    start[0][0 if setup.forced[c] else 1 << int(setup.bit[c])] = 0.0
+    start = [np.full(shape, np.inf) for _ in range(links + 1)]
+    start[0][0 if setup.forced[c] else 1 << int(setup.bit[c]), :] = 0.0
     steps = [start]
     for k in setup.children[c]:
         prev, Gk = steps[-1], tables[k]
-        nxt = [np.full(size, np.inf) if setup.forced[k] else prev[s].copy() for s in range(links + 1)]
+        nxt = [np.full(shape, np.inf) if setup.forced[k] else prev[s].copy() for s in range(links + 1)]
         if np.isfinite(Gk).any():
             for s in range(1, links + 1):
                 if np.isfinite(prev[s - 1]).any():
@@ -254,27 +282,48 @@ def _own_cut(setup: _Setup, c: int) -> np.ndarray:
     return base + setup.cut - 2.0 * lin
 
 
-def solve_by_subsets(instance: Instance, root: int, *, deadline: Deadline) -> SubsetResult:
+def solve_by_subsets(
+    instance: Instance,
+    root: int,
+    *,
+    deadline: Deadline,
+    hops: int | None = None,
+    traffic_at_most: float | None = None,
+) -> SubsetResult:
     """Solve the rooted constrained problem by the subset DP; the optimum and a tree that attains it.
 
     ``instance`` should be :attr:`Instance.normalized` (the caller scales back).
+    With ``hops`` the DP also counts the team's movement (a column per hop count,
+    ``0..hops``): the result is the least traffic within ``hops`` hops (a team
+    budget), and ``info["frontier"]`` the least traffic within each number of hops
+    up to it (the traffic/movement trade-off of ``PROBLEM.md`` section 9).  With
+    ``traffic_at_most`` as well, the tree is the one of fewest hops (at most ``hops``)
+    among those of traffic at most that; ``parent`` is ``None`` when there is none.
     Raises :class:`~milp_topo.core.contract.result.TimeUp` when the deadline passes
-    and ``ValueError`` when :func:`applies` says no.
+    and ``ValueError`` when :func:`~.scope.applies` says no.
     """
-    why = applies(instance, root)
+    why = applies(instance, root, hops=hops)
     if why is not None:
         raise ValueError(why)
     t0 = time.perf_counter()
-    setup = _setup(instance, root)
+    setup = _setup(instance, root, hops)
     clock = _Clock(deadline)
     tables: list = [None] * setup.n
     for c in setup.order[::-1]:  # children before parents
         clock.check()
         # The anchor's forests are built where they are used and dropped after (2^m floats each).
         tables[c] = _table(setup, c, tables, _hung(setup, c, clock), clock)
-    value = float(tables[root][setup.full])
-    parent = None if not np.isfinite(value) else _rebuild(setup, tables, clock)
-    return SubsetResult(parent, value, len(setup.movable), time.perf_counter() - t0, {"pairs": clock.pairs})
+    frontier = tables[root][setup.full, :].copy()
+    k = setup.columns - 1
+    if traffic_at_most is not None:
+        within = np.flatnonzero(frontier <= traffic_at_most)
+        k = int(within[0]) if len(within) else -1
+    value = float(frontier[k]) if k >= 0 else np.inf
+    parent = None if not np.isfinite(value) else _rebuild(setup, tables, clock, k)
+    info: dict = {"pairs": clock.pairs}
+    if hops is not None:
+        info.update(frontier=frontier, hops=k if k >= 0 else None)
+    return SubsetResult(parent, value, len(setup.movable), time.perf_counter() - t0, info)
 
 
 def _preorder(n: int, root: int, children: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -297,16 +346,16 @@ def _preorder(n: int, root: int, children: list[list[int]]) -> tuple[np.ndarray,
 
 def _table(setup: _Setup, c: int, tables: list, hung: dict[int, np.ndarray], clock: _Clock) -> np.ndarray:
     """``G_c[U]``: the least traffic of ``c``'s part (``c`` staying) holding the movable robots ``U``."""
-    size = setup.full + 1
+    shape = (setup.full + 1, setup.columns)
     if setup.link_cap[c] < 0:
-        return np.full(size, np.inf)
+        return np.full(shape, np.inf)
     steps, links = _steps(setup, c, tables, clock)
-    out = np.full(size, np.inf)
+    out = np.full(shape, np.inf)
     for s in range(links + 1):
         if np.isfinite(steps[-1][s]).any():
             out = np.minimum(out, _product(steps[-1][s], hung[links - s], setup.full, clock))
     if c != setup.root:
-        out = out + _own_cut(setup, c)
+        out = out + _own_cut(setup, c)[:, None]
     return out
 
 
@@ -319,71 +368,79 @@ def _submasks(X: int) -> np.ndarray:
     return subs
 
 
-def _split(f: np.ndarray, g: np.ndarray, X: int, holding: int = 0) -> tuple[float, int]:
-    """The least ``f[A] + g[X - A]`` over ``A`` subset of ``X`` holding ``holding``, and that ``A``."""
+def _split(f: np.ndarray, g: np.ndarray, X: int, k: int, holding: int = 0) -> tuple[float, int, int]:
+    """The least ``f[A, a] + g[X - A, k - a]`` over ``A`` subset of ``X`` holding ``holding`` and ``a <= k``.
+
+    Returns the value, that ``A`` and that ``a``.
+    """
     subs = _submasks(X)
     if holding:
         subs = subs[(subs & holding) == holding]
-    vals = f[subs] + g[X ^ subs]
+    vals = f[subs, : k + 1] + g[X ^ subs, k::-1]
     i = int(np.argmin(vals))
-    return float(vals[i]), int(subs[i])
+    row, a = divmod(i, k + 1)
+    return float(vals.flat[i]), int(subs[row]), int(a)
 
 
-def _rebuild(setup: _Setup, tables: list, clock: _Clock) -> np.ndarray:
-    """A tree attaining ``tables[root][full]``: the staying parts top-down, then each anchor's forest."""
+def _rebuild(setup: _Setup, tables: list, clock: _Clock, k: int) -> np.ndarray:
+    """A tree attaining ``tables[root][full, k]``: the staying parts top-down, then each anchor's forest."""
     parent = np.full(setup.n, -1, dtype=np.int64)
-    todo = [(setup.root, setup.full)]
-    forests: list[tuple[int, int, int]] = []  # (anchor, links, set)
+    todo = [(setup.root, setup.full, k)]
+    forests: list[tuple[int, int, int, int]] = []  # (anchor, links, set, hops)
     while todo:
-        c, U = todo.pop()
+        c, U, hops = todo.pop()
         if c != setup.root:
             parent[c] = setup.pi[c]
         clock.check()
         hung = _hung(setup, c, clock)
         steps, links = _steps(setup, c, tables, clock)
-        best = (np.inf, 0, 0)
+        best = (np.inf, 0, 0, 0)
         for s in range(links + 1):
-            v, A = _split(steps[-1][s], hung[links - s], U)
+            v, A, a = _split(steps[-1][s], hung[links - s], U, hops)
             if v < best[0]:
-                best = (v, s, A)
-        _, s, A = best
+                best = (v, s, A, a)
+        _, s, A, a = best
         if U ^ A:
-            forests.append((c, links - s, U ^ A))
+            forests.append((c, links - s, U ^ A, hops - a))
         for i in range(len(setup.children[c]), 0, -1):
-            k = setup.children[c][i - 1]
+            kid = setup.children[c][i - 1]
             prev = steps[i - 1]
-            stays_v, stays_A = (np.inf, 0) if s == 0 else _split(prev[s - 1], tables[k], A)
-            moves_v = np.inf if setup.forced[k] else prev[s][A]
+            stays_v, stays_A, stays_a = (np.inf, 0, 0) if s == 0 else _split(prev[s - 1], tables[kid], A, a)
+            moves_v = np.inf if setup.forced[kid] else prev[s][A, a]
             if stays_v < moves_v:
-                todo.append((k, A ^ stays_A))
-                A, s = stays_A, s - 1
-    for w, links, X in forests:
+                todo.append((kid, A ^ stays_A, a - stays_a))
+                A, a, s = stays_A, stays_a, s - 1
+    for w, links, X, hops in forests:
         clock.check()
         _, kept = _anchor(setup, w, clock, True)
         assert kept is not None
-        _hang(setup, kept, w, 1, links, X, parent)
+        _hang(setup, kept, w, 1, links, X, hops, parent)
     return parent
 
 
-def _hang(setup: _Setup, kept: _Anchor, up: int, depth: int, links: int, X: int, parent: np.ndarray) -> None:
-    """Hang the set ``X`` as at most ``links`` subtrees below ``up`` at ``depth`` (the tables' choices)."""
+def _hang(setup: _Setup, kept: _Anchor, up: int, depth: int, links: int, X: int, hops: int, parent: np.ndarray) -> None:
+    """Hang the set ``X`` as at most ``links`` subtrees below ``up`` at ``depth``, within ``hops`` (as chosen)."""
     lv = kept.levels[depth]
     while X:
         rest = lv.forests(links if links >= lv.size else links - 1)
-        _, A = _split(lv.trees, rest, X, holding=X & -X)
-        _subtree(setup, kept, up, depth, A, parent)
+        _, A, a = _split(lv.trees, rest, X, hops, holding=X & -X)
+        _subtree(setup, kept, up, depth, A, a, parent)
         X ^= A
+        hops -= a
         links = links if links >= lv.size else links - 1
 
 
-def _subtree(setup: _Setup, kept: _Anchor, up: int, depth: int, A: int, parent: np.ndarray) -> None:
-    """The subtree of set ``A`` at ``depth`` below ``up``: its root as ``trees`` chose it, the rest below."""
+def _subtree(setup: _Setup, kept: _Anchor, up: int, depth: int, A: int, hops: int, parent: np.ndarray) -> None:
+    """The subtree of set ``A`` at ``depth`` below ``up`` within ``hops``: its root as chosen, the rest below."""
     lv = kept.levels[depth]
     deeper = kept.levels.get(depth + 1)
     caps = setup.depth_cap[:, kept.w]
-    best, root = np.inf, -1
+    best, root, left = np.inf, -1, 0
     for b in range(A.bit_length()):
         if not (A >> b & 1) or caps[b] < depth:
+            continue
+        own = max(int(setup.dist[b, kept.w]) + depth - 2, 0) if setup.columns > 1 else 0
+        if own > hops:
             continue
         rest = A ^ (1 << b)
         k = int(setup.child_cap[b])
@@ -392,32 +449,34 @@ def _subtree(setup: _Setup, kept: _Anchor, up: int, depth: int, A: int, parent: 
         elif deeper is None or k <= 0:
             value = np.inf
         else:
-            value = float(deeper.forests(k)[rest])
+            value = float(deeper.forests(k)[rest, hops - own])
         if value < best:
-            best, root = value, b
-    assert root >= 0 and np.isclose(setup.cut[A] + best, lv.trees[A], rtol=1e-12, atol=0.0)
+            best, root, left = value, b, hops - own
+    assert root >= 0 and np.isclose(setup.cut[A] + best, lv.trees[A, hops], rtol=1e-12, atol=0.0)
     v = int(setup.movable[root])
     parent[v] = up
     rest = A ^ (1 << root)
     if rest:
         assert deeper is not None
-        _hang(setup, kept, v, depth + 1, int(setup.child_cap[root]), rest, parent)
+        _hang(setup, kept, v, depth + 1, int(setup.child_cap[root]), rest, left, parent)
 
 
 def solve_subsets(instance: Instance, root: int, *, deadline: Deadline, seed: int | None = None) -> RawResult:
     """Method ``subsets``: :func:`solve_by_subsets` on the normalised instance as a raw result (``seed`` unused).
 
-    Refused with an :class:`~milp_topo.errors.InstanceError` naming the reason where
-    :func:`applies` says no (more than :data:`MAX_MOVABLE` movable robots, or a team
-    budget that may bind).  Out of time: the initial tree when it meets the limits,
-    unproven, else no tree.
+    A team budget that may bind is counted in the DP's hops.  Refused with an
+    :class:`~milp_topo.errors.InstanceError` naming the reason where
+    :func:`~.scope.applies` says no (more than :data:`~.scope.MAX_MOVABLE` movable
+    robots, or tables too large).  Out of time: the initial tree when it meets the
+    limits, unproven, else no tree.
     """
-    why = applies(instance, root)
+    hops = instance.max_total_hops if team_binds(instance) else None
+    why = applies(instance, root, hops=hops)
     if why is not None:
         raise InstanceError(instance.source, "method subsets", why)
     work = instance.normalized
     try:
-        res = solve_by_subsets(work, root, deadline=deadline)
+        res = solve_by_subsets(work, root, deadline=deadline, hops=hops)
     except TimeUp:
         initial = instance.initial_parent(root)
         meets = evaluate(instance, initial).feasible

@@ -1,7 +1,8 @@
 """The subset DP's inner loops over bit masks, compiled by numba.
 
-Every array is indexed by a bit mask over the ``m`` movable robots (``2^m``
-entries); ``inf`` marks a set that cannot be built.  The loops enumerate the
+Every table has a row for each bit mask over the ``m`` movable robots (``2^m``
+rows) and a column for each hop count (the least traffic with at most that many
+hops; one column when hops are not counted); ``inf`` marks what cannot be built.  The loops enumerate the
 submasks of a mask (``A = (A - 1) & X``), ``3^m`` pairs in the worst case, which
 is why they are compiled: at ``m = 16`` one min-plus product is 43 million pairs,
 about a minute in Python and a tenth of a second here (``models/degree_limits.md``
@@ -19,30 +20,38 @@ __all__ = ["min_plus", "blocks", "subtrees", "cut_weights", "linear_weights"]
 
 @njit(cache=True)
 def min_plus(f, g, universe, budget):  # pragma: no cover - compiled; tested through its callers
-    """``h[X] = min over A subset of X of f[A] + g[X - A]``, for ``X`` a subset of ``universe``.
+    """``h[X, k] = min over A subset of X and a <= k of f[A, a] + g[X - A, k - a]``, for ``X`` in ``universe``.
 
-    The outer loop runs over the finite entries of ``f`` (the sparser side is passed
-    as ``f`` by the caller), the inner over the subsets of what is left.  At most
-    ``budget`` pairs are enumerated (the caller's time limit): returns ``(h, pairs)``,
+    Tables have one column per hop count ``k`` and hold the least traffic with *at
+    most* ``k`` hops (one column when hops are not counted).  The outer loop runs
+    over the finite rows of ``f`` (the sparser side is passed as ``f`` by the
+    caller), the inner over the subsets of what is left.  At most ``budget`` pairs
+    of sets are enumerated (the caller's time limit): returns ``(h, pairs)``,
     ``pairs > budget`` when it stopped short.
     """
-    h = np.full(f.size, np.inf)
+    K1 = f.shape[1]
+    h = np.full(f.shape, np.inf)
     pairs = 0
     A = universe
     while True:
-        fa = f[A]
-        if fa < np.inf:
+        if f[A, K1 - 1] < np.inf:
             rest = universe & ~A
-            pairs += 1 << _popcount(rest)
+            pairs += (1 << _popcount(rest)) * K1
             if pairs > budget:
                 return h, pairs
             B = rest
             while True:
-                gb = g[B]
-                if gb < np.inf:
-                    v = fa + gb
-                    if v < h[A | B]:
-                        h[A | B] = v
+                if g[B, K1 - 1] < np.inf:
+                    X = A | B
+                    for k in range(K1):
+                        best = h[X, k]
+                        for a in range(k + 1):
+                            fa = f[A, a]
+                            if fa < best:
+                                v = fa + g[B, k - a]
+                                if v < best:
+                                    best = v
+                        h[X, k] = best
                 if B == 0:
                     break
                 B = (B - 1) & rest
@@ -63,16 +72,17 @@ def _popcount(x):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def blocks(T, F, universe, unlimited, budget):  # pragma: no cover - compiled
-    """One more block: ``H[X] = min over A subset of X holding X's lowest robot of T[A] + F[X - A]``; ``H[0] = 0``.
+    """One more block: ``H[X, k] = min over A holding X's lowest robot, a <= k, of T[A, a] + F[X - A, k - a]``.
 
-    With ``F`` the forests of at most ``k - 1`` subtrees this gives those of at most
-    ``k`` (each forest counted once, by the block of its lowest robot).  With
-    ``unlimited`` the rest is ``H`` itself, filled in increasing order of ``X``:
-    forests of any number of subtrees (``F`` is not read).  ``budget``: as for
-    :func:`min_plus`, returns ``(H, pairs)``.
+    ``H[0, :] = 0``.  With ``F`` the forests of at most ``j - 1`` subtrees this gives
+    those of at most ``j`` (each forest counted once, by the block of its lowest
+    robot).  With ``unlimited`` the rest is ``H`` itself, filled in increasing order
+    of ``X``: forests of any number of subtrees (``F`` is not read).  ``budget``: as
+    for :func:`min_plus`, returns ``(H, pairs)``.
     """
-    H = np.full(T.size, np.inf)
-    H[0] = 0.0
+    K1 = T.shape[1]
+    H = np.full(T.shape, np.inf)
+    H[0, :] = 0.0
     G = H if unlimited else F
     pairs = 0
     for X in range(1, universe + 1):
@@ -80,44 +90,51 @@ def blocks(T, F, universe, unlimited, budget):  # pragma: no cover - compiled
             continue
         low = X & -X
         rest = X ^ low
-        pairs += 1 << _popcount(rest)
+        pairs += (1 << _popcount(rest)) * K1
         if pairs > budget:
             return H, pairs
-        best = np.inf
         B = rest
         while True:
-            t = T[B | low]
-            if t < best:
-                v = t + G[rest ^ B]
-                if v < best:
-                    best = v
+            A = B | low
+            if T[A, K1 - 1] < np.inf and G[rest ^ B, K1 - 1] < np.inf:
+                for k in range(K1):
+                    best = H[X, k]
+                    for a in range(k + 1):
+                        t = T[A, a]
+                        if t < best:
+                            v = t + G[rest ^ B, k - a]
+                            if v < best:
+                                best = v
+                    H[X, k] = best
             if B == 0:
                 break
             B = (B - 1) & rest
-        H[X] = best
     return H, pairs
 
 
 @njit(cache=True)
-def subtrees(cut, below, row_of, may_root, universe, m):  # pragma: no cover - compiled
-    """``T[X] = cut[X] + min over v in X that may be a subtree's root here of below[row_of[v], X - v]``.
+def subtrees(cut, below, row_of, may_root, hop_of, universe, m):  # pragma: no cover - compiled
+    """``T[X, k] = cut[X] + min over v in X of below[row_of[v], X - v, k - hop_of[v]]``.
 
-    ``below[k]`` holds the forests of at most ``k``-th limit's subtrees one level down;
-    ``row_of[v]`` is the row for robot ``v``'s own limit of children.
+    ``v`` ranges over the robots that may be a subtree's root at this depth (``may_root``).
+
+    ``below[r]`` holds the forests one level down with at most the ``r``-th limit's
+    subtrees; ``row_of[v]`` is the row for robot ``v``'s own limit of children, and
+    ``hop_of[v]`` its movement when it is the root here (0 when hops are not counted).
     """
-    T = np.full(cut.size, np.inf)
+    K1 = below.shape[2]
+    T = np.full((cut.size, K1), np.inf)
     for X in range(1, universe + 1):
         if X & ~universe:
             continue
-        best = np.inf
         for v in range(m):
             bit = 1 << v
             if X & bit and may_root[v]:
-                w = below[row_of[v], X ^ bit]
-                if w < best:
-                    best = w
-        if best < np.inf:
-            T[X] = cut[X] + best
+                hv = hop_of[v]
+                for k in range(hv, K1):
+                    w = cut[X] + below[row_of[v], X ^ bit, k - hv]
+                    if w < T[X, k]:
+                        T[X, k] = w
     return T
 
 

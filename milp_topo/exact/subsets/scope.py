@@ -16,15 +16,20 @@ MAX_MOVABLE = 20
 MAX_ENTRIES = 1 << 25
 
 
-def applies(instance: Instance, root: int) -> str | None:
-    """Why the DP cannot solve this instance, or ``None`` when it can."""
-    if team_binds(instance):
-        return "a team movement budget that may bind is not modelled by the subset DP"
+def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | None:
+    """Why the DP cannot solve this instance, or ``None`` when it can.
+
+    ``hops``: the DP counts the team's movement up to that many hops (a team budget
+    is then within its reach when ``hops`` is at most the budget).
+    """
+    if team_binds(instance) and (hops is None or hops > instance.max_total_hops):
+        return "a team movement budget that may bind is modelled by the subset DP only with its hops counted up to it"
     m = int((~forced_nonmoving(instance, root)).sum())
     if m > MAX_MOVABLE:
         return f"{m} movable robots, more than the subset DP's {MAX_MOVABLE}"
-    if instance.n * (1 << m) > MAX_ENTRIES:
-        return f"{instance.n} x 2^{m} table entries, more than {MAX_ENTRIES}"
+    columns = 1 if hops is None else hops + 1
+    if instance.n * (1 << m) * columns > MAX_ENTRIES:
+        return f"{instance.n} x 2^{m} x {columns} table entries, more than {MAX_ENTRIES}"
     return None
 
 
@@ -33,7 +38,12 @@ def applies(instance: Instance, root: int) -> str | None:
 SECONDS_AT_20 = 30.0
 
 
-def estimated_seconds(instance: Instance, root: int) -> float:
-    """A rough upper estimate of the DP's seconds: :data:`SECONDS_AT_20` scaled by ``4^(m - 20)`` and ``n / 30``."""
+def estimated_seconds(instance: Instance, root: int, *, hops: int | None = None) -> float:
+    """A rough upper estimate of the DP's seconds: :data:`SECONDS_AT_20` scaled by ``4^(m - 20)`` and ``n / 30``.
+
+    Counting hops up to ``hops`` multiplies the work of each pair of sets by up to
+    ``(hops + 1)(hops + 2) / 2``.
+    """
     m = int((~forced_nonmoving(instance, root)).sum())
-    return SECONDS_AT_20 * 4.0 ** (m - 20) * max(instance.n, 1) / 30.0
+    pairs = 1.0 if hops is None else (hops + 1) * (hops + 2) / 2.0
+    return SECONDS_AT_20 * 4.0 ** (m - 20) * max(instance.n, 1) / 30.0 * pairs

@@ -18,6 +18,7 @@ from milp_topo.exact.milp.degree_rows import ROOT_LP_OPTIONS, has_placement_rows
 from milp_topo.exact.milp.method import DEGREE_START_SHARE, START_SHARE, solve_milp
 from milp_topo.exact.milp.presolve import reduce
 from milp_topo.exact.milp.run import MilpRun
+from milp_topo.exact.subsets import scope as subsets_scope
 from milp_topo.generators.paper_instances import paper_instance
 
 LIMITED = [
@@ -89,6 +90,7 @@ def test_the_heuristic_start_gets_more_time_with_degree_limits(monkeypatch, limi
         return real(self, share)
 
     monkeypatch.setattr(MilpRun, "start_tree", spy)
+    monkeypatch.setattr(subsets_scope, "MAX_MOVABLE", 0)  # the subset DP would prove it before any start
     inst = paper_instance(8, 3, 10)
     if limited:
         inst = inst.with_limits(default_max_degree=2)

@@ -416,7 +416,13 @@ def presolve_seconds(n: int) -> float:
     return PRESOLVE_SECONDS_PER_N3 * float(n) ** 3
 
 
-def stages(settings: MilpSettings, deadline: Deadline, n: int = 0) -> tuple[PolicyStage, ...]:
+#: The stages after the presolve, in every order.
+LATER_STAGES = ("estimate", "gomory_hu_row", "prune", "build", "highs")
+
+
+def stages(
+    settings: MilpSettings, deadline: Deadline, n: int = 0, degree_limits: bool = False
+) -> tuple[PolicyStage, ...]:
     """:data:`STAGES` in the order they run.
 
     With a time limit (or the MILP alone) as listed: the presolve's size estimate
@@ -425,31 +431,24 @@ def stages(settings: MilpSettings, deadline: Deadline, n: int = 0) -> tuple[Poli
     :data:`PRESOLVE_FIRST_SHARE` of the time left (n = 5000, 120 s: the presolve took it
     all and the answer was the initial tree).  Without a limit, and then, the bound comes
     before the presolve, whose sets only the model needs (measured: 0.07-0.13 s at n =
-    200-300, where the whole command takes 1-3 s when the bound proves the tree).
+    200-300, where the whole command takes 1-3 s when the bound proves the tree).  With
+    ``degree_limits`` the presolve and the subset DP come before the start either way
+    (the DP proves in well under the start's second where it applies).
     """
     left = deadline.remaining()
     cheap = left is None or presolve_seconds(n) <= PRESOLVE_FIRST_SHARE * left
     if not settings.shortcut or (deadline.limited and cheap):
         return STAGES
     by_name = {stage.name: stage for stage in STAGES}
-    order = (
-        "gomory_hu",
-        "subsets",
-        "start",
-        "bound",
-        "presolve",
-        "estimate",
-        "gomory_hu_row",
-        "prune",
-        "build",
-        "highs",
-    )
+    # With degree limits the presolve (whose refusals name the robot) and the subset DP come first.
+    first = ("gomory_hu", "presolve", "subsets", "start", "bound") if degree_limits else None
+    order = (*(first or ("gomory_hu", "subsets", "start", "bound", "presolve")), *LATER_STAGES)
     return tuple(by_name[name] for name in order)
 
 
 def _run_stages(run: MilpRun) -> RawResult:
     """Run the stages in order until one gives the result; a deadline passed stops at the stage's end."""
-    order = stages(run.settings, run.deadline, run.inst.n)
+    order = stages(run.settings, run.deadline, run.inst.n, run.inst.has_degree_limits)
     if run.deadline.limited and order is not STAGES:  # the presolve would not fit first
         run.info["presolve_deferred"] = f"estimated {presolve_seconds(run.inst.n):.0f} s, after the start and the bound"
     for stage in order:

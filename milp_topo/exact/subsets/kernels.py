@@ -40,7 +40,18 @@ def min_plus(f, g, universe, budget):  # pragma: no cover - compiled; tested thr
             if pairs > budget:
                 return h, pairs
             B = rest
-            while True:
+            if K1 == 1:  # hops not counted: one column, the loop of a plain min-plus product
+                fa = f[A, 0]
+                while True:
+                    gb = g[B, 0]
+                    if gb < np.inf:
+                        v = fa + gb
+                        if v < h[A | B, 0]:
+                            h[A | B, 0] = v
+                    if B == 0:
+                        break
+                    B = (B - 1) & rest
+            while K1 > 1:
                 if g[B, K1 - 1] < np.inf:
                     X = A | B
                     for k in range(K1):
@@ -94,6 +105,19 @@ def blocks(T, F, universe, unlimited, budget):  # pragma: no cover - compiled
         if pairs > budget:
             return H, pairs
         B = rest
+        if K1 == 1:  # hops not counted
+            best = np.inf
+            while True:
+                t = T[B | low, 0]
+                if t < best:
+                    v = t + G[rest ^ B, 0]
+                    if v < best:
+                        best = v
+                if B == 0:
+                    break
+                B = (B - 1) & rest
+            H[X, 0] = best
+            continue
         while True:
             A = B | low
             if T[A, K1 - 1] < np.inf and G[rest ^ B, K1 - 1] < np.inf:

@@ -33,9 +33,9 @@ def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | 
     return None
 
 
-#: The DP's seconds at m = 20 movable robots and n = 30 (``benchmarks/bench_subsets.py``: 19-34 s); each
-#: robot fewer divides it by about 4 (m = 19: 5-8 s, m = 18: 1.7-2 s).
-SECONDS_AT_20 = 30.0
+#: An upper estimate of the DP's seconds at m = 20 movable robots and n = 30 (``benchmarks/bench_subsets.py``:
+#: 19-34 s); each robot fewer divides it by about 4 (m = 19: 5-8 s, m = 18: 1.7-2 s).
+SECONDS_AT_20 = 40.0
 
 
 def estimated_seconds(instance: Instance, root: int, *, hops: int | None = None) -> float:

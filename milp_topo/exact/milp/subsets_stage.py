@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 
-from ...core.bounds.team_budget import team_binds
 from ...core.contract.result import Deadline, RawResult, Termination, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tolerances import agrees
@@ -18,18 +17,13 @@ from .run import MilpRun
 __all__ = ["subsets_applies", "subsets_stage", "fewest_hops_by_subsets", "fewest_hops_record", "SUBSETS_SHARE"]
 
 
-def _team_hops(run: MilpRun) -> int | None:
-    """The hops the DP counts: the team budget when one may bind, else none."""
-    return run.inst.max_total_hops if team_binds(run.inst) else None
-
-
 def subsets_applies(run: MilpRun) -> bool:
     """The subset DP runs with degree limits, where few robots can move (a team budget counted in its hops)."""
     if not (run.settings.shortcut and run.inst.has_degree_limits):  # the MILP alone never runs it
         return False
-    from ..subsets.scope import applies
+    from ..subsets.scope import applies, counted_hops
 
-    return applies(run.inst, run.root, hops=_team_hops(run)) is None
+    return applies(run.inst, run.root, hops=counted_hops(run.inst)) is None
 
 
 def subsets_stage(run: MilpRun) -> RawResult | None:
@@ -40,10 +34,10 @@ def subsets_stage(run: MilpRun) -> RawResult | None:
     under a second (n = 20-30, up to 16 movable robots; section 8).  It gets
     :data:`SUBSETS_SHARE` of the time left; past that the policy goes on without it.
     """
-    from ..subsets.scope import estimated_seconds
+    from ..subsets.scope import counted_hops, estimated_seconds
 
     left = run.deadline.remaining()
-    hops = _team_hops(run)
+    hops = counted_hops(run.inst)
     estimate = estimated_seconds(run.inst, run.root, hops=hops)
     if left is not None and estimate > SUBSETS_SHARE * left:
         run.info["subsets"] = {"skipped": f"estimated {estimate:.1f} s, more than its share of the {left:.1f} s left"}

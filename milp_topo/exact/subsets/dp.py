@@ -24,13 +24,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...core.bounds.nonmoving import forced_nonmoving
-from ...core.bounds.team_budget import team_binds
 from ...core.contract.result import Deadline, RawResult, Termination, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.evaluate import evaluate
 from ...errors import InstanceError
 from . import kernels
-from .scope import applies
+from .scope import applies, counted_hops
 
 __all__ = ["SubsetResult", "solve_by_subsets", "solve_subsets"]
 
@@ -105,7 +104,7 @@ class _Setup:
     S: np.ndarray
     order: np.ndarray  # Gi's preorder from the root
     forced_below: list[np.ndarray]  # [c]: the forced robots of c's Gi subtree
-    dist: np.ndarray  # [bit, w]: D(x, w), or 0 everywhere when hops are not counted
+    dist: np.ndarray  # [bit, w]: D(x, w)
     columns: int  # hop counts 0 .. columns - 1 (1: hops not counted)
 
 
@@ -139,8 +138,7 @@ def _setup(inst: Instance, root: int, hops: int | None) -> _Setup:
     order, first, last = _preorder(n, root, children)
     forced_below = [order[first[c] : last[c]][forced[order[first[c] : last[c]]]] for c in range(n)]
     full = (1 << m) - 1
-    # A moving robot hung at depth l below w moves D(x, w) + l - 2 (counted through its setup row).
-    dist = np.zeros((m, n), dtype=np.int64) if hops is None else D[movable, :].astype(np.int64)
+    dist = D[movable, :].astype(np.int64)
     columns = 1 if hops is None else hops + 1
     return _Setup(
         n,
@@ -163,11 +161,18 @@ def _setup(inst: Instance, root: int, hops: int | None) -> _Setup:
     )
 
 
-def _empty(setup: _Setup) -> np.ndarray:
+def _empty(shape: tuple[int, ...]) -> np.ndarray:
     """The table of the empty set alone: 0 traffic with any number of hops."""
-    t = np.full((setup.full + 1, setup.columns), np.inf)
+    t = np.full(shape, np.inf)
     t[0, :] = 0.0
     return t
+
+
+def _hops_at(setup: _Setup, w: int, depth: int) -> np.ndarray:
+    """Each moving robot's movement as a subtree's root at ``depth`` below ``w`` (eq. 5; 0 when not counted)."""
+    if setup.columns == 1:
+        return np.zeros(len(setup.movable), dtype=np.int64)
+    return np.maximum(setup.dist[:, w] + depth - 2, 0)
 
 
 @dataclass
@@ -196,8 +201,7 @@ class _Level:
 def _level(T: np.ndarray, universe: int, limits: set[int], clock: _Clock) -> _Level:
     """The forests of ``T``'s subtrees for each number of subtrees in ``limits`` (and every smaller one)."""
     size = bin(universe).count("1")
-    empty = np.full(T.shape, np.inf)
-    empty[0, :] = 0.0
+    empty = _empty(T.shape)
     chain = [empty]
     small = [j for j in limits if j < size]
     for _ in range(max(small, default=0)):
@@ -218,7 +222,7 @@ class _Anchor:
 def _anchor(setup: _Setup, w: int, clock: _Clock, keep: bool) -> tuple[dict[int, np.ndarray], _Anchor | None]:
     """The forests hung directly below a staying ``w`` (depth 1), for every number of links it may give them."""
     caps = setup.depth_cap[:, w]
-    empty = _empty(setup)
+    empty = _empty((setup.full + 1, setup.columns))
     rows = sorted({int(c) for c in setup.child_cap if c >= 0} | {0})
     row_of = np.array([rows.index(int(c)) if c >= 0 else 0 for c in setup.child_cap], dtype=np.int64)
     room = int(max(setup.link_cap[w], 0))
@@ -230,8 +234,7 @@ def _anchor(setup: _Setup, w: int, clock: _Clock, keep: bool) -> tuple[dict[int,
         clock.check()
         may = caps >= depth
         universe = int(sum(1 << int(b) for b in np.flatnonzero(may)))
-        hop_of = np.maximum(setup.dist[:, w] + depth - 2, 0) if setup.columns > 1 else setup.dist[:, w]
-        T = kernels.subtrees(setup.cut, below, row_of, may, hop_of, universe, len(caps))
+        T = kernels.subtrees(setup.cut, below, row_of, may, _hops_at(setup, w, depth), universe, len(caps))
         lv = _level(T, universe, set(rows) | (set(range(room + 1)) if depth == 1 else set()), clock)
         if kept is not None:
             kept.levels[depth] = lv
@@ -436,10 +439,11 @@ def _subtree(setup: _Setup, kept: _Anchor, up: int, depth: int, A: int, hops: in
     deeper = kept.levels.get(depth + 1)
     caps = setup.depth_cap[:, kept.w]
     best, root, left = np.inf, -1, 0
+    hop_of = _hops_at(setup, kept.w, depth)
     for b in range(A.bit_length()):
         if not (A >> b & 1) or caps[b] < depth:
             continue
-        own = max(int(setup.dist[b, kept.w]) + depth - 2, 0) if setup.columns > 1 else 0
+        own = int(hop_of[b])
         if own > hops:
             continue
         rest = A ^ (1 << b)
@@ -470,7 +474,7 @@ def solve_subsets(instance: Instance, root: int, *, deadline: Deadline, seed: in
     robots, or tables too large).  Out of time: the initial tree when it meets the
     limits, unproven, else no tree.
     """
-    hops = instance.max_total_hops if team_binds(instance) else None
+    hops = counted_hops(instance)
     why = applies(instance, root, hops=hops)
     if why is not None:
         raise InstanceError(instance.source, "method subsets", why)

@@ -53,16 +53,7 @@ def min_plus(f, g, universe, budget):  # pragma: no cover - compiled; tested thr
                     B = (B - 1) & rest
             while K1 > 1:
                 if g[B, K1 - 1] < np.inf:
-                    X = A | B
-                    for k in range(K1):
-                        best = h[X, k]
-                        for a in range(k + 1):
-                            fa = f[A, a]
-                            if fa < best:
-                                v = fa + g[B, k - a]
-                                if v < best:
-                                    best = v
-                        h[X, k] = best
+                    _join(h, A | B, f, A, g, B)
                 if B == 0:
                     break
                 B = (B - 1) & rest
@@ -70,6 +61,23 @@ def min_plus(f, g, universe, budget):  # pragma: no cover - compiled; tested thr
             break
         A = (A - 1) & universe
     return h, pairs
+
+
+@njit(cache=True)
+def _join(h, X, f, A, g, B):  # pragma: no cover - compiled
+    """``h[X, k] = min(h[X, k], min over a <= k of f[A, a] + g[B, k - a])`` for every hop count ``k``.
+
+    The tables are not negative, so a term whose first part already reaches the best is skipped.
+    """
+    for k in range(h.shape[1]):
+        best = h[X, k]
+        for a in range(k + 1):
+            fa = f[A, a]
+            if fa < best:
+                v = fa + g[B, k - a]
+                if v < best:
+                    best = v
+        h[X, k] = best
 
 
 @njit(cache=True)
@@ -121,15 +129,7 @@ def blocks(T, F, universe, unlimited, budget):  # pragma: no cover - compiled
         while True:
             A = B | low
             if T[A, K1 - 1] < np.inf and G[rest ^ B, K1 - 1] < np.inf:
-                for k in range(K1):
-                    best = H[X, k]
-                    for a in range(k + 1):
-                        t = T[A, a]
-                        if t < best:
-                            v = t + G[rest ^ B, k - a]
-                            if v < best:
-                                best = v
-                    H[X, k] = best
+                _join(H, X, T, A, G, rest ^ B)
             if B == 0:
                 break
             B = (B - 1) & rest

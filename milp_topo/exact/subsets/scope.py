@@ -6,7 +6,7 @@ from ...core.bounds.nonmoving import forced_nonmoving
 from ...core.bounds.team_budget import team_binds
 from ...core.instance.instance import Instance
 
-__all__ = ["MAX_MOVABLE", "MAX_ENTRIES", "applies", "estimated_seconds"]
+__all__ = ["MAX_MOVABLE", "MAX_ENTRIES", "applies", "counted_hops", "estimated_seconds"]
 
 #: Above this many movable robots the DP is not run (``2^m`` floats an array, ``3^m`` pairs a product).
 MAX_MOVABLE = 20
@@ -14,6 +14,11 @@ MAX_MOVABLE = 20
 
 #: At most this many array entries are held (the staying robots' tables, ``n 2^m`` floats).
 MAX_ENTRIES = 1 << 25
+
+
+def counted_hops(instance: Instance) -> int | None:
+    """The hops the DP must count for this instance: its team budget when one may bind, else none."""
+    return instance.max_total_hops if team_binds(instance) else None
 
 
 def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | None:

@@ -15,6 +15,13 @@ Two steps, the cheap one first:
    MILP's path does not use for its cuts (that path uses OR-Tools,
    ``core/bounds/min_cut.py``), so a bug in one cannot hide in both.
 
+A search asks for the same least cut again and again: a placed node's sets change only
+when a placement below it or near it does.  :class:`CutMemo` keeps the maximum flows of
+one requirement matrix by their two sets, so each is run once (hotspot ``n = 100``,
+``h_max`` 10, 30 s of search: 52 287 maximum flows asked for, 3 640 different).  The
+memo is bounded; the value of a pair of sets is a function of the sets and ``S`` alone,
+so a remembered value is the value the flow would give again.
+
 igraph computes in floating point; its value is multiplied by ``1 - FLOW_RTOL``
 so that its rounding (of the order of ``n`` ulps of the total capacity) cannot
 put it above the true least cut.  ``FLOW_RTOL`` is far below the search's
@@ -23,14 +30,60 @@ pruning tolerance (``1e-12``), so a bound that is exact still prunes.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from ...core.contract.result import Deadline, TimeUp
 from ._igraph import igraph
 
-__all__ = ["least_cut", "least_cuts", "FLOW_RTOL", "FlowCounter"]
+__all__ = ["least_cut", "least_cuts", "FLOW_RTOL", "FlowCounter", "CutMemo"]
 
 FLOW_RTOL = 1e-13
+# What one memo may hold: about 16 MB of keys and values whatever ``n`` (a search keeps
+# two, and the placement being searched two more: ``store.working_bytes`` counts four).
+MEMO_BYTES = 16 << 20
+
+
+class CutMemo:
+    """Values already computed for one requirement matrix ``S``, by the node sets that define them.
+
+    A bounded least-recently-used map from a key (the packed bits of the sets) to a
+    value.  It belongs to one matrix: :func:`least_cuts` refuses a memo of another.
+    ``hits`` and ``misses`` count its use.
+
+    Examples
+    --------
+    >>> S = np.array([[0.0, 1.0], [1.0, 0.0]])
+    >>> memo = CutMemo(S)
+    >>> memo.get(b"k") is None, memo.put(b"k", 2.0), memo.get(b"k")
+    (True, None, 2.0)
+    """
+
+    def __init__(self, S: np.ndarray, max_bytes: int = MEMO_BYTES):
+        self.S = S
+        # A key is two packed sets; an entry costs about 160 bytes besides it.
+        self.capacity = max(1024, max_bytes // (2 * ((len(S) + 7) // 8) + 160))
+        self._values: OrderedDict[bytes, float] = OrderedDict()
+        self.hits = 0
+        self.misses = 0
+
+    def get(self, key: bytes) -> float | None:
+        value = self._values.get(key)
+        if value is None:
+            self.misses += 1
+        else:
+            self.hits += 1
+            self._values.move_to_end(key)
+        return value
+
+    def put(self, key: bytes, value: float) -> None:
+        self._values[key] = value
+        if len(self._values) > self.capacity:
+            self._values.popitem(last=False)
+
+    def __len__(self) -> int:
+        return len(self._values)
 
 
 class FlowCounter:
@@ -74,7 +127,9 @@ def least_cut(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline: 
     return _max_flow(S, free, ca, cb, direct, two_hop, deadline)
 
 
-def least_cuts(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline: Deadline) -> np.ndarray:
+def least_cuts(
+    S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline: Deadline, memo: CutMemo | None = None
+) -> np.ndarray:
     """:func:`least_cut` for many pairs of sets at once: row ``i`` of ``inside`` against row ``i`` of ``outside``.
 
     The two-hop flows and the trivial cuts of all rows are a few matrix products
@@ -82,7 +137,9 @@ def least_cuts(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline:
     for 50-100 cuts, of which 95% are settled by the two-hop flow, and each call's
     numpy overhead was most of the bound's time); only the rows where the two-hop
     flow falls short of the trivial cut get a maximum flow, exactly as
-    :func:`least_cut` does.  Every value is a flow, at most its least cut.
+    :func:`least_cut` does.  Every value is a flow, at most its least cut.  With a
+    ``memo`` (of this ``S``) a maximum flow already run for the same two sets is not run
+    again.
 
     Examples
     --------
@@ -90,6 +147,8 @@ def least_cuts(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline:
     >>> least_cuts(S, np.array([[True, False, False]]), np.array([[False, False, True]]), Deadline.never())
     array([1.])
     """
+    if memo is not None and memo.S is not S:
+        raise ValueError("least_cuts: the memo belongs to another requirement matrix")
     inside = np.asarray(inside, dtype=bool)
     outside = np.asarray(outside, dtype=bool)
     k = len(inside)
@@ -105,9 +164,21 @@ def least_cuts(S: np.ndarray, inside: np.ndarray, outside: np.ndarray, deadline:
     two_hop = direct + np.minimum(ca, cb).sum(axis=1)
     trivial = direct + np.minimum(ca.sum(axis=1), cb.sum(axis=1))
     out = two_hop.copy()
-    for i in np.flatnonzero((two_hop < trivial) & free.any(axis=1)):
-        f = np.flatnonzero(free[i])
-        out[i] = _max_flow(S, f, ca[i, f], cb[i, f], float(direct[i]), float(two_hop[i]), deadline)
+    rows = np.flatnonzero((two_hop < trivial) & free.any(axis=1))
+    if memo is None or not len(rows):
+        for i in rows:
+            f = np.flatnonzero(free[i])
+            out[i] = _max_flow(S, f, ca[i, f], cb[i, f], float(direct[i]), float(two_hop[i]), deadline)
+        return out
+    keys = np.concatenate([np.packbits(inside[rows], axis=1), np.packbits(outside[rows], axis=1)], axis=1)
+    for i, key in zip(rows, keys, strict=True):
+        key = key.tobytes()
+        value = memo.get(key)
+        if value is None:
+            f = np.flatnonzero(free[i])
+            value = _max_flow(S, f, ca[i, f], cb[i, f], float(direct[i]), float(two_hop[i]), deadline)
+            memo.put(key, value)
+        out[i] = value
     return out
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.contract.result import Deadline, TimeUp
+from .flows import CutMemo
 from .problem import Problem
 
 __all__ = ["Search"]
@@ -50,6 +51,10 @@ class Search:
         # An artificial cutoff below the incumbent for the narrow passes (see
         # branch_and_bound); states above it are left for a later pass.
         self.ceiling = _INF
+        # The placements' least cuts and contracted Gomory-Hu values, by their node sets
+        # (a placed node's sets repeat from state to state; flows.CutMemo).
+        self.cut_memo = CutMemo(prob.S)
+        self.tree_memo = CutMemo(prob.S)
 
     def _beat(self) -> float:
         # Costs are >= 0, so this is the incumbent less a relative tolerance (inf stays inf).

@@ -35,7 +35,7 @@ import numpy as np
 
 from ...core.contract.result import Deadline, TimeUp
 from ._igraph import igraph
-from .flows import FLOW_RTOL, least_cuts
+from .flows import FLOW_RTOL, CutMemo, least_cuts
 from .problem import Problem
 
 __all__ = ["homes", "stay_bound"]
@@ -85,7 +85,7 @@ def stay_bound(
     return total
 
 
-def contracted_cut_tree(S: np.ndarray, stay: np.ndarray, deadline: Deadline) -> float:
+def contracted_cut_tree(S: np.ndarray, stay: np.ndarray, deadline: Deadline, memo: CutMemo | None = None) -> float:
     """The Gomory-Hu value of ``S`` with ``stay`` contracted to one node: a bound on the edges not fixed by ``stay``.
 
     ``stay`` is connected in every tree of the state (its ``Gi`` edges are tree
@@ -93,13 +93,26 @@ def contracted_cut_tree(S: np.ndarray, stay: np.ndarray, deadline: Deadline) -> 
     nodes and one more; its edges are exactly the edges not inside ``stay``, each
     with all of ``stay`` on one side, so its traffic under the contracted
     requirements equals theirs under ``S``, and by Hu's theorem it is at least
-    the Gomory-Hu value of the contracted requirements.
+    the Gomory-Hu value of the contracted requirements.  With a ``memo`` (of this
+    ``S``) the value of a ``stay`` already seen is not computed again: it is a function
+    of ``S`` and ``stay`` alone.
     """
+    key = None
+    if memo is not None:
+        if memo.S is not S:
+            raise ValueError("contracted_cut_tree: the memo belongs to another requirement matrix")
+        key = np.packbits(stay).tobytes()
+        value = memo.get(key)
+        if value is not None:
+            return value
     free = np.flatnonzero(~stay)
     sub = np.zeros((len(free) + 1, len(free) + 1))
     sub[:-1, :-1] = S[np.ix_(free, free)]
     sub[-1, :-1] = sub[:-1, -1] = S[stay][:, free].sum(axis=0)
-    return cut_tree_value(sub, deadline)
+    value = cut_tree_value(sub, deadline)
+    if memo is not None:
+        memo.put(key, value)
+    return value
 
 
 def cut_tree_value(S: np.ndarray, deadline: Deadline) -> float:

@@ -17,6 +17,8 @@ import os
 
 import numpy as np
 
+from .flows import MEMO_BYTES
+
 __all__ = ["RootStore", "default_memory_limit", "working_bytes", "entry_bytes"]
 
 _FALLBACK_MEMORY = 2 << 30  # when the machine's memory cannot be read
@@ -46,9 +48,10 @@ def working_bytes(n: int) -> int:
 
     The instance facts and one placement state (about a dozen ``n x n``
     arrays), the temporaries of a bound (a few ``n^3`` float arrays), and the
-    depth-first recursion (``n^2`` frames holding ``O(n)`` each).
+    depth-first recursion (``n^2`` frames holding ``O(n)`` each), and the four
+    bounded memos of least cuts (``flows.MEMO_BYTES`` each).
     """
-    return 32 * n**3 + 2 * n * n * (n + 400) + 128 * n * n
+    return 32 * n**3 + 2 * n * n * (n + 400) + 128 * n * n + 4 * MEMO_BYTES
 
 
 def entry_bytes(n: int) -> int:

@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .flows import least_cuts
+from .flows import CutMemo, least_cuts
 from .problem import Problem
+from .shares import split_parts
 from .state import Search
 from .staybound import contracted_cut_tree
 
@@ -69,6 +70,16 @@ def through_ancestors(D: np.ndarray, J: np.ndarray, placed: np.ndarray, live: np
     return via, far
 
 
+class _Requirements:
+    """One requirement matrix with its row sums and the memos of its least cuts and cut-tree values."""
+
+    def __init__(self, S: np.ndarray, cut_memo: CutMemo | None = None, tree_memo: CutMemo | None = None):
+        self.S = S
+        self.total = S.sum(axis=1)
+        self.cut_memo = cut_memo if cut_memo is not None else CutMemo(S)
+        self.tree_memo = tree_memo if tree_memo is not None else CutMemo(S)
+
+
 class Placement:
     """Depth-first placement of the moving nodes below a fixed stay set ``N``.
 
@@ -80,11 +91,30 @@ class Placement:
     is closed at once (its remaining candidates are refused).
     """
 
-    def __init__(self, prob: Problem, stay: np.ndarray, search: Search):
+    def __init__(
+        self,
+        prob: Problem,
+        stay: np.ndarray,
+        search: Search,
+        move: np.ndarray | None = None,
+        shares: np.ndarray | None = None,
+    ):
         n = prob.n
         self.prob = prob
         self.search = search
         self.stay = stay
+        self.req = _Requirements(prob.S, search.cut_memo, search.tree_memo)
+        # The split of the stay set's bound (models/bnb.md section 3e): its heavy far pairs at
+        # their shares, bounded by their least distances in each state, the rest by the cut bound.
+        self.split = None
+        if shares is not None and np.any(shares > 0):
+            parts = split_parts(prob, stay, ~stay if move is None else move, shares, search.deadline)
+            if parts is not None:
+                iu, ju, w, L = parts
+                S1 = np.zeros_like(prob.S)
+                S1[iu, ju] = w
+                S1[ju, iu] = w
+                self.split = (iu, ju, w, L, _Requirements(np.maximum(prob.S - S1, 0.0)))
         self.placed = stay.copy()
         self.closed = np.zeros(n, dtype=bool)
         self.excluded = np.zeros(n, dtype=bool)  # decided "not a child" of the current node
@@ -283,14 +313,24 @@ class Placement:
         else:
             top = pool.sum()
         degree_bound = self.known + 0.5 * (rows - mandatory - top)
-        if degree_bound >= self.search.cutoff():
+        cutoff = self.search.cutoff()
+        if degree_bound >= cutoff:
             # Pruned whatever the cut bound adds: the state is cut either way, and the cut bound
             # is 60% of a state's cost (hotspot n = 100, h 3: the degree bound is the larger in
             # 80% of the states and prunes 40% of them alone).
             return degree_bound
-        return max(degree_bound, self._cut_bound(reach, share))
+        best = max(degree_bound, self._cut_bound(reach, share, self.req))
+        if self.split is None or best >= cutoff:
+            return best
+        # Section 3e: T_S = T_S1 + T_S2; T_S1 at least each heavy pair's least distance in this
+        # state (exact between placed nodes, 1 where the two may be adjacent, else the
+        # non-adjacent bound), never below the stay set's own (depth-aware) least distance.
+        iu, ju, w, L_stay, rest = self.split
+        PP = P[iu] & P[ju]
+        here = np.where(PP, D[iu, ju], np.where(ADJ[iu, ju], 1.0, LB2[iu, ju]))
+        return max(best, float((w * np.maximum(here, L_stay)).sum()) + self._cut_bound(reach, share, rest))
 
-    def _cut_bound(self, reach: np.ndarray, share: np.ndarray) -> float:
+    def _cut_bound(self, reach: np.ndarray, share: np.ndarray, req: _Requirements) -> float:
         """Bound (b), the edge form: every tree edge carries the cut of the subtree below it.
 
         ``T = sum over non-root v of S(sub(v), V - sub(v))``.  For a placed ``v``,
@@ -298,23 +338,24 @@ class Placement:
         nodes that can still hang below ``D_v`` (and must contain those that can
         hang nowhere else); for an unplaced ``x``, ``sub(x)`` is ``x`` plus
         unplaced nodes that can share its first placed ancestor.  Each term is
-        bounded by the least cut over those sets, enumerated exactly.
+        bounded by the least cut over those sets, enumerated exactly.  ``req`` holds the
+        requirements bounded (``prob.S``, or the part a split leaves to the cuts).
         """
         prob = self.prob
-        S = prob.S
+        S = req.S
         u_idx = np.flatnonzero(~self.placed)
         u = len(u_idx)
         if u > CUT_MAX_UNPLACED:
-            return self._cut_bound_by_flows(reach, share, u_idx)
+            return self._cut_bound_by_flows(reach, share, u_idx, req)
         bits, codes = _subset_bits(u)
         S_uu = S[np.ix_(u_idx, u_idx)]
-        cut_y = bits @ prob.total[u_idx] - ((bits @ S_uu) * bits).sum(axis=1)  # S(Y, V - Y)
+        cut_y = bits @ req.total[u_idx] - ((bits @ S_uu) * bits).sum(axis=1)  # S(Y, V - Y)
         weights = np.left_shift(1, np.arange(u, dtype=np.int64))
         # Unplaced x: Y contains x, and only nodes that may lie below x.
         may = share[np.ix_(u_idx, u_idx)] | np.eye(u, dtype=bool)
         allowed = may.astype(np.int64) @ weights
         ok = bits.astype(bool) & ((codes[:, None] & ~allowed[None, :]) == 0)
-        total = max(np.where(ok, cut_y[:, None], _INF).min(axis=0).sum(), self._unplaced_cut_tree())
+        total = max(np.where(ok, cut_y[:, None], _INF).min(axis=0).sum(), self._unplaced_cut_tree(req))
         # Placed v other than the root: Y between "must hang below v" and "may".
         v_idx = np.flatnonzero(self.placed & (np.arange(prob.n) != prob.root))
         Zv = self.Z[v_idx]
@@ -333,7 +374,7 @@ class Placement:
         total += np.where(fit, vals, _INF).min(axis=0).sum()
         return float(total)
 
-    def _cut_bound_by_flows(self, reach: np.ndarray, share: np.ndarray, u_idx: np.ndarray) -> float:
+    def _cut_bound_by_flows(self, reach: np.ndarray, share: np.ndarray, u_idx: np.ndarray, req: _Requirements) -> float:
         """:meth:`_cut_bound` with each least cut found as a maximum flow (many unplaced nodes).
 
         The same terms; a term's value is the value of a feasible flow between
@@ -349,8 +390,9 @@ class Placement:
         may = share | self.eye
         # Unplaced x: x inside, the placed nodes and what cannot share x's first placed ancestor outside.
         x_out = P[None, :] | (U[None, :] & ~may[u_idx])
-        total = float(least_cuts(prob.S, self.eye[u_idx], x_out, deadline).sum())
-        total = max(total, self._unplaced_cut_tree())
+        memo = req.cut_memo
+        total = float(least_cuts(req.S, self.eye[u_idx], x_out, deadline, memo).sum())
+        total = max(total, self._unplaced_cut_tree(req))
         # Placed v: its placed descendants and what must hang below them inside, the rest outside.
         v_idx = np.flatnonzero(P & (np.arange(n) != prob.root))
         if len(v_idx):
@@ -359,11 +401,11 @@ class Placement:
             can = U[None, :] & ((below.astype(float) @ r.T) > 0)
             must = U[None, :] & (((~below).astype(float) @ r.T) == 0)
             total += float(
-                least_cuts(prob.S, below | must, (P[None, :] & ~below) | (U[None, :] & ~can), deadline).sum()
+                least_cuts(req.S, below | must, (P[None, :] & ~below) | (U[None, :] & ~can), deadline, memo).sum()
             )
         return total
 
-    def _unplaced_cut_tree(self) -> float:
+    def _unplaced_cut_tree(self, req: _Requirements) -> float:
         """The unplaced nodes' parent edges together: the Gomory-Hu value with the placed nodes contracted.
 
         The placed nodes are connected in every completion and the edges among
@@ -371,7 +413,7 @@ class Placement:
         unplaced nodes plus the contracted placed set, each with all placed nodes
         on one side (:func:`~.staybound.contracted_cut_tree`, Hu's theorem).
         """
-        return contracted_cut_tree(self.prob.S, self.placed, self.search.deadline)
+        return contracted_cut_tree(req.S, self.placed, self.search.deadline, req.tree_memo)
 
     # -- depth-first search
     def run(self) -> None:

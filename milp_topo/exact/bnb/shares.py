@@ -31,7 +31,7 @@ from ...core.contract.result import Deadline
 from .problem import Problem
 from .staybound import homes, split_stay_detail, stay_bound
 
-__all__ = ["BANDS", "depth_distances", "share_bound", "shared_stay_detail"]
+__all__ = ["BANDS", "depth_distances", "share_bound", "shared_stay_detail", "split_parts"]
 
 _INF = np.inf
 #: Lower edges of the bands of heavy pairs, relative to the largest requirement:
@@ -143,6 +143,26 @@ def share_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, t: np.ndarray
     section 3d); ``t = 0`` is :func:`~.staybound.stay_bound`.
     """
     return _Split(prob, stay, move, deadline).value(np.asarray(t, dtype=float))
+
+
+def split_parts(
+    prob: Problem, stay: np.ndarray, move: np.ndarray, t: np.ndarray, deadline: Deadline
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The split of the stay state at the shares ``t``: its heavy far pairs, their ``S1`` weights and least distances.
+
+    ``(iu, ju, w, L)``: ``S1(iu, ju) = w`` (``0 <= w <= S``), ``L`` each pair's least tree
+    distance over every tree of the state (Lemma 6); ``None`` when the split is empty or
+    the state has no tree.  The placement search bounds ``S1`` by its own distances and
+    ``S - S1`` by its cuts (``models/bnb.md`` section 3e).
+    """
+    split = _Split(prob, stay, move, deadline)
+    if split.empty or not len(split.iu):
+        return None
+    w = np.clip(np.asarray(t, dtype=float), 0.0, 1.0)[split.band] * prob.S[split.iu, split.ju]
+    keep = w > 0
+    if not keep.any():
+        return None
+    return split.iu[keep], split.ju[keep], w[keep], split.L[keep]
 
 
 def _from_fixed(which: tuple | None) -> np.ndarray:

@@ -96,7 +96,7 @@ def stay_tree_search(
         try:
             if len(frontier) == 0:
                 counts["stay_sets_searched"] += 1
-                pl = Placement(prob, state.stay, search)
+                pl = Placement(prob, state.stay, search, state.move, state.split)
                 if pl.n_placed == n:
                     search.offer(pl.parent, pl.known, "search")
                 else:

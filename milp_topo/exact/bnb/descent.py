@@ -1,5 +1,9 @@
 """A fast incumbent for the bnb: best-improvement subtree moves, every candidate parent priced at once in numpy.
 
+Where no subtree move improves, two larger moves: a node swapped with its parent
+(:func:`_swap_with_parent`) and several siblings moved under one of them
+(:func:`_adopt_siblings`).
+
 The local search of :mod:`.polish` tries one tree at a time (its own eq. 5
 check and cost, each ``O(n^2)``), so a sweep costs ``O(n^4)``: minutes at
 ``n = 200``.  Here a node's whole subtree ``X`` is re-hung under every other
@@ -112,7 +116,155 @@ def descend(prob: Problem, parent: np.ndarray, cost: float, deadline: Deadline) 
                 D = tree_distance_matrix(parent).astype(float)
                 stays, anchor, kdep, moved = tree_facts(prob, parent)
                 degree = np.bincount(parent[parent >= 0], minlength=n) + (np.arange(n) != prob.root)
+        if not improved:
+            parent, cost, improved = _swap_with_parent(prob, parent, cost, deadline)
+        if not improved:
+            parent, cost, improved = _adopt_siblings(prob, parent, cost, deadline)
     return parent, prob.cost(parent)
+
+
+def _swap_with_parent(
+    prob: Problem, parent: np.ndarray, cost: float, deadline: Deadline
+) -> tuple[np.ndarray, float, bool]:
+    """The first improving swap of a node and its parent, the node then hung anywhere, once no subtree move improves.
+
+    ``v`` takes its parent ``p``'s place and ``p`` hangs below ``v``, each keeping its
+    other children; then ``v``, with everything below it (``p``'s old subtree), goes
+    under the node ``w`` of least cost, priced for every ``w`` at once as the subtree
+    moves of :func:`descend` are.  No subtree move reaches such a tree without passing
+    a worse one: on hotspot ``n = 100``, ``h_max`` 10 (seed 0) the descent stopped 0.1%
+    above the optimum, which differs from it by ``87`` swapped with its parent ``51``
+    and hung under ``9``.  Outside ``p``'s old subtree nothing changes (parents,
+    non-moving status, anchors, depths), so eq. 5 is checked as in :func:`descend`;
+    the tree taken is checked whole (:meth:`~.problem.Problem.feasible`) and costed
+    again.  Heaviest nodes first.
+    """
+    n = prob.n
+    S = prob.S
+    stays, anchor, kdep, moved = tree_facts(prob, parent)
+    a = np.where(stays, np.arange(n), anchor)  # w's anchor as seen by a node hung below w
+    base = np.where(stays, 0, kdep)
+    for v in np.argsort(-prob.total, kind="stable"):
+        p = int(parent[v])
+        if p < 0 or parent[p] < 0:
+            continue
+        if deadline.expired():
+            break
+        g = int(parent[p])
+        trial = parent.copy()
+        trial[v] = g
+        trial[p] = v
+        D = tree_distance_matrix(trial).astype(float)
+        X = D[v] + 1 == D[g]  # v's subtree in the trial: p's old subtree
+        X[v] = True
+        R = ~X
+        sX = S[X].sum(axis=0)
+        delta = D[:, R] @ sX[R] - float(D[g, R] @ sX[R])
+        ok = R.copy()
+        if prob.limited:
+            degree = np.bincount(trial[trial >= 0], minlength=n) + (np.arange(n) != prob.root)
+            degree[g] -= 1  # v leaves g
+            ok &= degree < prob.cap
+            ok[g] |= degree[g] < prob.cap[g]
+        xs = np.flatnonzero(X)
+        M = prob.dgi[np.ix_(xs, a)] + base[None, :] + D[xs, v][:, None] + 1 - 2
+        ok &= (M <= prob.h[xs][:, None]).all(axis=0)
+        if prob.hops_limited:
+            ok &= moved.sum() - moved[xs].sum() + M.sum(axis=0) <= prob.hops
+        gp = int(prob.pi[v])
+        if gp >= 0 and R[gp] and stays[gp]:
+            ok[gp] = False  # back under its Gi parent v would stay: left to the whole check below
+            back = trial.copy()
+            back[v] = gp
+            if prob.feasible(back) and prob.cost(back) < cost - _IMPROVE_RTOL * cost:
+                return back, prob.cost(back), True
+        if not ok.any():
+            continue
+        w = int(np.flatnonzero(ok)[np.argmin(delta[ok])])
+        c_trial = prob.cost(trial)
+        if c_trial + delta[w] < cost - _IMPROVE_RTOL * cost:
+            best = trial.copy()
+            best[v] = w
+            c = prob.cost(best)
+            if prob.feasible(best) and c < cost - _IMPROVE_RTOL * cost:
+                return best, c, True
+    return parent, cost, False
+
+
+def _adopt_siblings(
+    prob: Problem, parent: np.ndarray, cost: float, deadline: Deadline
+) -> tuple[np.ndarray, float, bool]:
+    """The first improving move of several of a hub's children, each with its subtree, under one of their siblings.
+
+    A hub's children can each be worse off alone under a sibling and better off
+    there together: on uniform ``n = 40``, ``h_max`` 10 (``milp-topo generate``, seed 0)
+    the descent stopped 0.8% above the optimum, which hangs 14 of the 16 children of
+    robot 14 under one of them, robot 4.  For hub ``u``, child ``c`` and the set ``A``
+    of other children moved under ``c``, each keeping its subtree: a moved subtree
+    ``X_k`` changes its distances to everything outside it by ``d(c, y) - d(u, y)``
+    (one matrix product for all ``k``: ``delta_k``), except that two moved siblings
+    stay siblings, so ``change(A) = sum delta_k - 2 sum over pairs in A of S(X_k, X_l)``.
+    ``A`` is grown greedily by the least marginal change and cut back to its best
+    prefix, among the children whose move
+    alone meets eq. 5 (the depths below ``c``'s anchor) and within ``c``'s free links.
+    The tree taken is checked whole (:meth:`~.problem.Problem.feasible`, which also
+    holds the team budget) and costed again.  Heaviest hubs first.
+    """
+    n = prob.n
+    S = prob.S
+    D = tree_distance_matrix(parent).astype(float)
+    stays, anchor, kdep, _ = tree_facts(prob, parent)
+    degree = np.bincount(parent[parent >= 0], minlength=n) + (np.arange(n) != prob.root)
+    for u in np.argsort(-prob.total, kind="stable"):
+        kids = np.flatnonzero(parent == u)
+        if len(kids) < 2:
+            continue
+        if deadline.expired():
+            break
+        # B[i, x]: x is in the subtree of the i-th child (closer to it than to u).
+        B = D[kids] + 1 == D[u][None, :]
+        B[np.arange(len(kids)), kids] = True
+        sX = B.astype(float) @ S  # [i, y] = S(X_i, y)
+        W = sX @ B.T.astype(float)  # [i, j] = S(X_i, X_j)
+        for ci, c in enumerate(kids):
+            R = ~B  # [i, y]: y outside X_i
+            delta = ((D[c][None, :] - D[u][None, :]) * sX * R).sum(axis=1)
+            # eq. 5 for each moved subtree alone: one level deeper, below c's anchor.
+            ac = c if stays[c] else anchor[c]
+            kc = 0 if stays[c] else kdep[c]
+            room = (prob.cap[c] - degree[c]) if prob.limited else n
+            ok = np.zeros(len(kids), dtype=bool)
+            for i in range(len(kids)):
+                if i == ci or (prob.pi[kids[i]] == c and stays[c]):
+                    continue  # under its staying Gi parent a child would stay: not this move
+                xs = np.flatnonzero(B[i])
+                ok[i] = bool((prob.dgi[xs, ac] + kc + D[xs, u] - 2 <= prob.h[xs]).all())
+            # Grown by the least marginal change, even a rise (alone each may be worse),
+            # then cut back to its best prefix.
+            chosen: list[int] = []
+            change = best_change = 0.0
+            best_len = 0
+            while len(chosen) < room:
+                cand = np.flatnonzero(ok)
+                if not len(cand):
+                    break
+                gain = delta[cand] - 2.0 * W[np.ix_(cand, chosen)].sum(axis=1) if chosen else delta[cand]
+                j = int(np.argmin(gain))
+                chosen.append(int(cand[j]))
+                ok[cand[j]] = False
+                change += float(gain[j])
+                if change < best_change:
+                    best_change, best_len = change, len(chosen)
+            chosen = chosen[:best_len]
+            if len(chosen) < 2 or best_change >= -_IMPROVE_RTOL * cost:
+                continue  # one child alone is a subtree move, which the descent already tried
+            trial = parent.copy()
+            trial[kids[chosen]] = c
+            if prob.feasible(trial):
+                value = prob.cost(trial)
+                if value < cost - _IMPROVE_RTOL * cost:
+                    return trial, value, True
+    return parent, cost, False
 
 
 def greedy_start(prob: Problem, must: np.ndarray) -> np.ndarray | None:

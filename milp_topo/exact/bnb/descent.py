@@ -130,64 +130,71 @@ def _swap_with_parent(
 
     ``v`` takes its parent ``p``'s place and ``p`` hangs below ``v``, each keeping its
     other children; then ``v``, with everything below it (``p``'s old subtree), goes
-    under the node ``w`` of least cost, priced for every ``w`` at once as the subtree
-    moves of :func:`descend` are.  No subtree move reaches such a tree without passing
-    a worse one: on hotspot ``n = 100``, ``h_max`` 10 (seed 0) the descent stopped 0.1%
-    above the optimum, which differs from it by ``87`` swapped with its parent ``51``
-    and hung under ``9``.  Outside ``p``'s old subtree nothing changes (parents,
-    non-moving status, anchors, depths), so eq. 5 is checked as in :func:`descend`;
-    the tree taken is checked whole (:meth:`~.problem.Problem.feasible`) and costed
-    again.  Heaviest nodes first.
+    under the node ``w`` of least cost.  No subtree move reaches such a tree without
+    passing a worse one: on hotspot ``n = 100``, ``h_max`` 10 (seed 0) the descent
+    stopped 0.1% above the optimum, which differs from it by ``87`` swapped with its
+    parent ``51`` and hung under ``9``.
+
+    Priced from the tree's own distances, for every ``w`` at once.  With ``X`` ``p``'s
+    subtree, ``V`` ``v``'s, ``Q = X - V`` and ``R`` the rest, the swap brings ``V`` one
+    hop nearer to ``R`` and ``Q`` one further, and changes no distance inside ``X``
+    (``Q`` hangs below ``p`` as before, ``p`` next to ``v``): ``S(Q, R) - S(V, R)``; then
+    ``X`` moves from ``g = parent(p)`` to ``w`` as in :func:`descend`.  Outside ``X``
+    nothing changes (parents, non-moving status, anchors, depths), so eq. 5 is checked
+    as there, with each node's depth below ``v`` after the swap; ``v`` gains a link.  The
+    tree taken is checked whole (:meth:`~.problem.Problem.feasible`) and costed again.
+    Heaviest nodes first.
     """
     n = prob.n
     S = prob.S
+    D = tree_distance_matrix(parent).astype(float)
     stays, anchor, kdep, moved = tree_facts(prob, parent)
     a = np.where(stays, np.arange(n), anchor)  # w's anchor as seen by a node hung below w
     base = np.where(stays, 0, kdep)
+    degree = np.bincount(parent[parent >= 0], minlength=n) + (np.arange(n) != prob.root)
     for v in np.argsort(-prob.total, kind="stable"):
         p = int(parent[v])
         if p < 0 or parent[p] < 0:
             continue
         if deadline.expired():
             break
+        if prob.limited and degree[v] + 1 > prob.cap[v]:
+            continue  # v would hold p as one more child
         g = int(parent[p])
-        trial = parent.copy()
-        trial[v] = g
-        trial[p] = v
-        D = tree_distance_matrix(trial).astype(float)
-        X = D[v] + 1 == D[g]  # v's subtree in the trial: p's old subtree
-        X[v] = True
+        X = D[p] + 1 == D[g]
+        V = D[v] + 1 == D[p]
+        Q = X & ~V
         R = ~X
+        swap = float(S[Q][:, R].sum() - S[V][:, R].sum())
         sX = S[X].sum(axis=0)
-        delta = D[:, R] @ sX[R] - float(D[g, R] @ sX[R])
+        delta = swap + D[:, R] @ sX[R] - float(D[g, R] @ sX[R])
         ok = R.copy()
         if prob.limited:
-            degree = np.bincount(trial[trial >= 0], minlength=n) + (np.arange(n) != prob.root)
-            degree[g] -= 1  # v leaves g
             ok &= degree < prob.cap
-            ok[g] |= degree[g] < prob.cap[g]
+            ok[g] = True  # v takes p's link to g
         xs = np.flatnonzero(X)
-        M = prob.dgi[np.ix_(xs, a)] + base[None, :] + D[xs, v][:, None] + 1 - 2
+        below_v = np.where(V[xs], D[xs, v], D[xs, p] + 1)  # depth below v after the swap
+        M = prob.dgi[np.ix_(xs, a)] + base[None, :] + below_v[:, None] + 1 - 2
         ok &= (M <= prob.h[xs][:, None]).all(axis=0)
         if prob.hops_limited:
             ok &= moved.sum() - moved[xs].sum() + M.sum(axis=0) <= prob.hops
         gp = int(prob.pi[v])
+        order = []
         if gp >= 0 and R[gp] and stays[gp]:
-            ok[gp] = False  # back under its Gi parent v would stay: left to the whole check below
-            back = trial.copy()
-            back[v] = gp
-            if prob.feasible(back) and prob.cost(back) < cost - _IMPROVE_RTOL * cost:
-                return back, prob.cost(back), True
-        if not ok.any():
-            continue
-        w = int(np.flatnonzero(ok)[np.argmin(delta[ok])])
-        c_trial = prob.cost(trial)
-        if c_trial + delta[w] < cost - _IMPROVE_RTOL * cost:
-            best = trial.copy()
-            best[v] = w
-            c = prob.cost(best)
-            if prob.feasible(best) and c < cost - _IMPROVE_RTOL * cost:
-                return best, c, True
+            ok[gp] = False  # under its staying Gi parent v stays: checked whole
+            order.append(gp)
+        if ok.any():
+            order.append(int(np.flatnonzero(ok)[np.argmin(delta[ok])]))
+        for w in order:
+            if w != gp and delta[w] >= -_IMPROVE_RTOL * cost:
+                continue
+            trial = parent.copy()
+            trial[p] = v
+            trial[v] = w
+            if prob.feasible(trial):
+                c = prob.cost(trial)
+                if c < cost - _IMPROVE_RTOL * cost:
+                    return trial, c, True
     return parent, cost, False
 
 

@@ -383,3 +383,29 @@ def test_the_pair_budget_stops_a_loop_before_the_deadline(monkeypatch):
     with pytest.raises(TimeUp):
         solve_by_subsets(U20.normalized, U20.root_index(), deadline=Deadline.after(10.0))
     assert time.perf_counter() - t0 < 5.0
+
+
+def test_subtrees_against_its_definition_and_its_pair_budget():
+    rng = np.random.default_rng(11)
+    m, columns, rows = 5, 3, 2
+    size = 1 << m
+    cut = rng.random(size)
+    below = np.stack([_at_most(rng, size, columns, 0.3) for _ in range(rows)])
+    row_of = rng.integers(0, rows, m).astype(np.int64)
+    may = rng.random(m) < 0.8
+    hop_of = rng.integers(0, 2, m).astype(np.int64)
+    universe = 0b11011
+    T, pairs = kernels.subtrees(cut, below, row_of, may, hop_of, universe, m, 1 << 40)
+    for X in range(1, size):
+        for k in range(columns):
+            options = [
+                cut[X] + below[row_of[v], X ^ (1 << v), k - hop_of[v]]
+                for v in range(m)
+                if X >> v & 1 and may[v] and k >= hop_of[v]
+            ]
+            want = min(options, default=np.inf) if not X & ~universe else np.inf
+            assert T[X, k] == want
+    assert pairs > 0
+    # Out of pairs it stops at once and says so (the clock then raises TimeUp).
+    _, few = kernels.subtrees(cut, below, row_of, may, hop_of, universe, m, 0)
+    assert 0 < few < pairs

@@ -234,7 +234,7 @@ def _anchor(setup: _Setup, w: int, clock: _Clock, keep: bool) -> tuple[dict[int,
         clock.check()
         may = caps >= depth
         universe = int(sum(1 << int(b) for b in np.flatnonzero(may)))
-        T = kernels.subtrees(setup.cut, below, row_of, may, _hops_at(setup, w, depth), universe, len(caps))
+        T = clock.run(kernels.subtrees, setup.cut, below, row_of, may, _hops_at(setup, w, depth), universe, len(caps))
         lv = _level(T, universe, set(rows) | (set(range(room + 1)) if depth == 1 else set()), clock)
         if kept is not None:
             kept.levels[depth] = lv

@@ -137,7 +137,7 @@ def blocks(T, F, universe, unlimited, budget):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def subtrees(cut, below, row_of, may_root, hop_of, universe, m):  # pragma: no cover - compiled
+def subtrees(cut, below, row_of, may_root, hop_of, universe, m, budget):  # pragma: no cover - compiled
     """``T[X, k] = cut[X] + min over v in X of below[row_of[v], X - v, k - hop_of[v]]``.
 
     ``v`` ranges over the robots that may be a subtree's root at this depth (``may_root``).
@@ -145,9 +145,13 @@ def subtrees(cut, below, row_of, may_root, hop_of, universe, m):  # pragma: no c
     ``below[r]`` holds the forests one level down with at most the ``r``-th limit's
     subtrees; ``row_of[v]`` is the row for robot ``v``'s own limit of children, and
     ``hop_of[v]`` its movement when it is the root here (0 when hops are not counted).
+    At most ``budget`` (set, root, hop count) triples are tried, as :func:`min_plus`
+    counts its pairs: returns ``(T, pairs)``, ``pairs > budget`` when it stopped short
+    (``2^m m K`` at most: a second or two at ``m = 20`` with many hop columns).
     """
     K1 = below.shape[2]
     T = np.full((cut.size, K1), np.inf)
+    pairs = 0
     for X in range(1, universe + 1):
         if X & ~universe:
             continue
@@ -155,11 +159,14 @@ def subtrees(cut, below, row_of, may_root, hop_of, universe, m):  # pragma: no c
             bit = 1 << v
             if X & bit and may_root[v]:
                 hv = hop_of[v]
+                pairs += K1 - hv
                 for k in range(hv, K1):
                     w = cut[X] + below[row_of[v], X ^ bit, k - hv]
                     if w < T[X, k]:
                         T[X, k] = w
-    return T
+        if pairs > budget:
+            return T, pairs
+    return T, pairs
 
 
 def cut_weights(S: np.ndarray, total: np.ndarray) -> np.ndarray:

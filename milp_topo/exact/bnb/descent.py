@@ -1,8 +1,8 @@
 """A fast incumbent for the bnb: best-improvement subtree moves, every candidate parent priced at once in numpy.
 
 Where no subtree move improves, two larger moves: a node swapped with its parent
-(:func:`_swap_with_parent`) and several siblings moved under one of them
-(:func:`_adopt_siblings`).
+(``_swap_with_parent``) and several siblings moved under one of them
+(``_adopt_siblings``).
 
 The local search of :mod:`.polish` tries one tree at a time (its own eq. 5
 check and cost, each ``O(n^2)``), so a sweep costs ``O(n^4)``: minutes at
@@ -233,19 +233,20 @@ def _adopt_siblings(
         B[np.arange(len(kids)), kids] = True
         sX = B.astype(float) @ S  # [i, y] = S(X_i, y)
         W = sX @ B.T.astype(float)  # [i, j] = S(X_i, X_j)
+        R = ~B  # [i, y]: y outside X_i
         for ci, c in enumerate(kids):
-            R = ~B  # [i, y]: y outside X_i
+            if deadline.expired():
+                return parent, cost, False
             delta = ((D[c][None, :] - D[u][None, :]) * sX * R).sum(axis=1)
             # eq. 5 for each moved subtree alone: one level deeper, below c's anchor.
             ac = c if stays[c] else anchor[c]
             kc = 0 if stays[c] else kdep[c]
             room = (prob.cap[c] - degree[c]) if prob.limited else n
-            ok = np.zeros(len(kids), dtype=bool)
-            for i in range(len(kids)):
-                if i == ci or (prob.pi[kids[i]] == c and stays[c]):
-                    continue  # under its staying Gi parent a child would stay: not this move
-                xs = np.flatnonzero(B[i])
-                ok[i] = bool((prob.dgi[xs, ac] + kc + D[xs, u] - 2 <= prob.h[xs]).all())
+            too_far = prob.dgi[:, ac] + kc + D[:, u] - 2 > prob.h  # [x]: x could not hang there
+            ok = ~(B & too_far[None, :]).any(axis=1)
+            ok[ci] = False
+            if stays[c]:
+                ok &= prob.pi[kids] != c  # under its staying Gi parent a child would stay: not this move
             # Grown by the least marginal change, even a rise (alone each may be worse),
             # then cut back to its best prefix.
             chosen: list[int] = []

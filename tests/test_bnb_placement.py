@@ -110,6 +110,7 @@ def test_the_placement_bound_is_below_every_tree_it_can_become(gen, n, h, seed):
 # ------------------------------------------------------------------ the memo
 def test_least_cuts_with_a_memo_equal_the_flows_without_it():
     rng = np.random.default_rng(7)
+    flows_run = 0
     for _ in range(20):
         n = int(rng.integers(6, 14))
         S = rng.random((n, n)) * (rng.random((n, n)) < 0.5)
@@ -123,7 +124,9 @@ def test_least_cuts_with_a_memo_equal_the_flows_without_it():
         twice = np.concatenate([inside, inside]), np.concatenate([outside, outside])
         remembered = flows.least_cuts(S, *twice, NEVER, memo)
         assert np.array_equal(remembered, np.concatenate([plain, plain]))
-        assert memo.hits >= memo.misses or memo.misses == 0
+        assert memo.hits >= memo.misses  # every set pair asked for twice: the second from the memo
+        flows_run += memo.misses
+    assert flows_run > 0  # the cases do need maximum flows
 
 
 def test_a_memo_of_another_matrix_is_refused():

@@ -68,6 +68,11 @@ class CutMemo:
         self.hits = 0
         self.misses = 0
 
+    def check(self, S: np.ndarray) -> None:
+        """``ValueError`` unless this memo is ``S``'s."""
+        if self.S is not S:
+            raise ValueError("the memo of least cuts belongs to another requirement matrix")
+
     def get(self, key: bytes) -> float | None:
         value = self._values.get(key)
         if value is None:
@@ -147,8 +152,8 @@ def least_cuts(
     >>> least_cuts(S, np.array([[True, False, False]]), np.array([[False, False, True]]), Deadline.never())
     array([1.])
     """
-    if memo is not None and memo.S is not S:
-        raise ValueError("least_cuts: the memo belongs to another requirement matrix")
+    if memo is not None:
+        memo.check(S)
     inside = np.asarray(inside, dtype=bool)
     outside = np.asarray(outside, dtype=bool)
     k = len(inside)

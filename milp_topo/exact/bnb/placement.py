@@ -25,7 +25,7 @@ from .flows import CutMemo, least_cuts
 from .problem import Problem
 from .shares import split_parts
 from .state import Search
-from .staybound import contracted_cut_tree
+from .staybound import contracted_cut_tree, split_rest
 
 __all__ = ["Placement", "CUT_MAX_UNPLACED", "through_ancestors"]
 
@@ -111,10 +111,7 @@ class Placement:
             parts = split_parts(prob, stay, ~stay if move is None else move, shares, search.deadline)
             if parts is not None:
                 iu, ju, w, L = parts
-                S1 = np.zeros_like(prob.S)
-                S1[iu, ju] = w
-                S1[ju, iu] = w
-                self.split = (iu, ju, w, L, _Requirements(np.maximum(prob.S - S1, 0.0)))
+                self.split = (iu, ju, w, L, _Requirements(split_rest(prob.S, iu, ju, w)))
         self.placed = stay.copy()
         self.closed = np.zeros(n, dtype=bool)
         self.excluded = np.zeros(n, dtype=bool)  # decided "not a child" of the current node

@@ -29,7 +29,7 @@ import numpy as np
 
 from ...core.contract.result import Deadline
 from .problem import Problem
-from .staybound import homes, split_stay_detail, stay_bound
+from .staybound import homes, split_rest, split_stay_detail, stay_bound
 
 __all__ = ["BANDS", "depth_distances", "share_bound", "shared_stay_detail", "split_parts"]
 
@@ -129,10 +129,7 @@ class _Split:
             return _INF
         S = self.prob.S
         w = np.clip(t, 0.0, 1.0)[self.band] * S[self.iu, self.ju]
-        S1 = np.zeros_like(S)
-        S1[self.iu, self.ju] = w
-        S1[self.ju, self.iu] = w
-        rest = np.maximum(S - S1, 0.0)  # w <= S on every pair: only rounding can make this bite
+        rest = split_rest(S, self.iu, self.ju, w)
         return float((w * self.L).sum()) + stay_bound(self.prob, self.stay, self.move, self.deadline, rest)
 
 

@@ -85,6 +85,18 @@ def stay_bound(
     return total
 
 
+def split_rest(S: np.ndarray, iu: np.ndarray, ju: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``S - S1`` for the split ``S1(iu, ju) = S1(ju, iu) = w`` (``0 <= w <= S``), what the cut bound is left.
+
+    Clipped at 0, a guard: for ``w = t S`` with ``t <= 1`` the rounded product is at most
+    ``S``, so the clip never changes a value (``models/bnb.md`` section 3d, *Rounding*).
+    """
+    S1 = np.zeros_like(S)
+    S1[iu, ju] = w
+    S1[ju, iu] = w
+    return np.maximum(S - S1, 0.0)
+
+
 def contracted_cut_tree(S: np.ndarray, stay: np.ndarray, deadline: Deadline, memo: CutMemo | None = None) -> float:
     """The Gomory-Hu value of ``S`` with ``stay`` contracted to one node: a bound on the edges not fixed by ``stay``.
 
@@ -99,8 +111,7 @@ def contracted_cut_tree(S: np.ndarray, stay: np.ndarray, deadline: Deadline, mem
     """
     key = None
     if memo is not None:
-        if memo.S is not S:
-            raise ValueError("contracted_cut_tree: the memo belongs to another requirement matrix")
+        memo.check(S)
         key = np.packbits(stay).tobytes()
         value = memo.get(key)
         if value is not None:
@@ -235,10 +246,8 @@ def split_stay_detail(
             continue
         iu, ju, L = iu[far], ju[far], L[far]
         for t in _SPLIT_SHARES if only is None else (only[1],):
-            S1 = np.zeros_like(S)
-            S1[iu, ju] = t * S[iu, ju]
-            S1[ju, iu] = S1[iu, ju]
-            value = float((S1[iu, ju] * L).sum()) + stay_bound(prob, stay, move, deadline, S - S1)
+            w = t * S[iu, ju]
+            value = float((w * L).sum()) + stay_bound(prob, stay, move, deadline, split_rest(S, iu, ju, w))
             if value > best:
                 best, which = value, (heavy, t)
             if best >= target:

@@ -90,7 +90,7 @@ def test_the_heuristic_start_gets_more_time_with_degree_limits(monkeypatch, limi
         return real(self, share)
 
     monkeypatch.setattr(MilpRun, "start_tree", spy)
-    monkeypatch.setattr(subsets_scope, "MAX_MOVABLE", 0)  # the subset DP would prove it before any start
+    monkeypatch.setattr(subsets_scope, "MAX_OPEN", -1)  # the subset DP would prove it before any start
     inst = paper_instance(8, 3, 10)
     if limited:
         inst = inst.with_limits(default_max_degree=2)

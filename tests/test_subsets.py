@@ -190,9 +190,11 @@ def test_fewest_hops_with_degree_limits_is_proven_by_the_dp():
     assert result.objective == pytest.approx(3.6811997657546502, rel=1e-9)
 
 
-def test_too_many_movable_robots_are_refused():
-    inst = make_instance("uniform", 60, seed=0, hmax=10).with_limits(default_max_degree=3)
-    assert "movable robots" in applies(inst, inst.root_index())
+WIDE = make_instance("uniform", 100, seed=2, hmax=10).with_limits(default_max_degree=4)  # a table over 41 robots
+
+
+def test_too_many_open_robots_are_refused():
+    assert "open movable robots" in applies(WIDE, WIDE.root_index())
 
 
 U20 = make_instance("uniform", 20, seed=0, hmax=10).with_limits(default_max_degree=3)
@@ -350,11 +352,10 @@ def test_the_method_refuses_what_it_cannot_solve_in_one_line(tmp_path):
     import subprocess
     import sys
 
-    inst = make_instance("uniform", 60, seed=0, hmax=10).with_limits(default_max_degree=3)
-    with pytest.raises(InstanceError, match="movable robots, more than the subset DP's 20"):
-        solve(inst, method="subsets")
+    with pytest.raises(InstanceError, match="open movable robots, more than the subset DP's 24"):
+        solve(WIDE, method="subsets")
     path = tmp_path / "big.json"
-    inst.to_json(path)
+    WIDE.to_json(path)
     out = subprocess.run(
         [sys.executable, "-m", "milp_topo", "solve", str(path), "--method", "subsets"], capture_output=True, text=True
     )
@@ -365,7 +366,7 @@ def test_the_method_refuses_what_it_cannot_solve_in_one_line(tmp_path):
 def test_a_dp_estimated_past_its_share_is_skipped(monkeypatch):
     from milp_topo.exact.subsets import scope
 
-    monkeypatch.setattr(scope, "SECONDS_AT_20", 1e12)
+    monkeypatch.setattr(scope, "PLANNED_PAIRS_PER_SECOND", 1e-12)
     inst = make_case("paper", 7, 10, 4).with_limits(default_max_degree=2)
     result = solve(inst, method="milp", time_limit=30)
     assert "skipped" in result.info["subsets"] and result.info.get("shortcut") != "subsets"

@@ -31,7 +31,9 @@ def subsets_stage(run: MilpRun) -> RawResult | None:
 
     With degree limits the model's LP is weak (``models/degree_limits.md`` section 1)
     and HiGHS ended a minute at 2-12% gaps where the DP proves the optimum in well
-    under a second (n = 20-30, up to 16 movable robots; section 8).  It gets
+    under a second (n = 20-30, up to 16 movable robots; section 8), and in seconds at
+    n = 50, d = 4 with 28-31 movable robots, since each table ranges only over the
+    robots with places both inside and outside its region (section 8b).  It gets
     :data:`SUBSETS_SHARE` of the time left; past that the policy goes on without it.
     """
     from ..subsets.scope import counted_hops, estimated_seconds
@@ -49,7 +51,7 @@ def subsets_stage(run: MilpRun) -> RawResult | None:
     except TimeUp:
         run.info["subsets"] = {"stopped": f"its share of the time limit ({SUBSETS_SHARE:g} of what was left)"}
         return None
-    run.info["subsets"] = {"movable": res.movable, "seconds": res.seconds}
+    run.info["subsets"] = {"movable": res.movable, "widest": res.info["widest"], "seconds": res.seconds}
     if res.parent is None:
         return run.infeasible(
             "no tree meets the budgets and the degree limits (proven by the subset DP)", shortcut="subsets"

@@ -23,12 +23,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...core.bounds.nonmoving import forced_nonmoving
 from ...core.contract.result import Deadline, RawResult, Termination, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.evaluate import evaluate
 from ...errors import InstanceError
 from . import kernels
+from .frontier import Table, divide, join, least, reshape, value
+from .layout import Layout, Places
 from .scope import applies, counted_hops
 
 __all__ = ["SubsetResult", "solve_by_subsets", "solve_subsets"]
@@ -87,7 +88,7 @@ class _Clock:
 
 @dataclass
 class _Setup:
-    """What every stage of the DP reads: the robots, their bits, the limits, the cut tables."""
+    """What every stage of the DP reads: the robots, their bits and places, the limits, the requirement."""
 
     n: int
     root: int
@@ -95,69 +96,95 @@ class _Setup:
     children: list[list[int]]
     forced: np.ndarray
     movable: np.ndarray  # index of the robot of each bit
-    bit: np.ndarray  # bit of each robot (-1 for a forced one)
+    places: Places  # where each movable robot can be, and each table's layout
     depth_cap: np.ndarray  # [bit, w]: the deepest level below anchor w within the budget (-1: never)
     child_cap: np.ndarray  # [bit]: children a moving robot may hold (its degree limit less its parent)
     link_cap: np.ndarray  # [w]: links w may hold below it when it stays
-    cut: np.ndarray  # [X]: requirement across the set X of moving robots
-    full: int
     S: np.ndarray
+    total: np.ndarray  # [v]: v's whole requirement
     order: np.ndarray  # Gi's preorder from the root
-    forced_below: list[np.ndarray]  # [c]: the forced robots of c's Gi subtree
+    first: np.ndarray  # c's Gi subtree is order[first[c]:last[c]]
+    last: np.ndarray
     dist: np.ndarray  # [bit, w]: D(x, w)
     columns: int  # hop counts 0 .. columns - 1 (1: hops not counted)
+    inside: list[np.ndarray]  # [c]: how many of each movable robot's places c's Gi subtree holds
+
+    def subtree(self, c: int) -> np.ndarray:
+        """``c``'s ``Gi`` subtree as a mask over the robots."""
+        out = np.zeros(self.n, dtype=bool)
+        out[self.order[self.first[c] : self.last[c]]] = True
+        return out
 
 
 def _setup(inst: Instance, root: int, hops: int | None) -> _Setup:
     n = inst.n
-    S = inst.sym_flows
-    total = S.sum(axis=1)
     pi = inst.initial_parent(root)
-    forced = forced_nonmoving(inst, root)
-    movable = np.flatnonzero(~forced)
-    m = len(movable)
-    bit = np.full(n, -1, dtype=np.int64)
-    bit[movable] = np.arange(m)
+    places = Places(inst, root)
     children: list[list[int]] = [[] for _ in range(n)]
     for v in range(n):
         if pi[v] >= 0:
             children[int(pi[v])].append(v)
-    D = inst.gi_distances
-    h = inst.budget_caps()
     caps = inst.degree_caps()
-    # Robot x hung at level l below anchor w moves D(x, w) + l - 2 hops (eq. 5): l <= h(x) + 2 - D(x, w).
-    depth_cap = (h[movable, None] + 2 - D[movable, :]).astype(np.int64)
-    depth_cap = np.minimum(depth_cap, m)
-    # An anchor below x in Gi would stay while x moves: never (N is closed under Gi parents).
-    below = D[root, None, :] == D[root, movable, None] + D[movable, :]
-    depth_cap[below] = -1
-    child_cap = caps[movable] - 1
-    depth_cap[child_cap < 0] = -1  # a degree limit of 0: in no tree (n >= 2)
-    link_cap = caps - (np.arange(n) != root)
-    cut = kernels.cut_weights(np.ascontiguousarray(S[np.ix_(movable, movable)]), total[movable])
+    movable = places.movable
     order, first, last = _preorder(n, root, children)
-    forced_below = [order[first[c] : last[c]][forced[order[first[c] : last[c]]]] for c in range(n)]
-    full = (1 << m) - 1
-    dist = D[movable, :].astype(np.int64)
-    columns = 1 if hops is None else hops + 1
+    inside: list[np.ndarray] = [np.zeros(0)] * n
+    for c in order[::-1]:
+        inside[c] = places.column(int(c)) + sum((inside[k] for k in children[c]), np.zeros(len(movable), np.int64))
     return _Setup(
         n,
         root,
         pi,
         children,
-        forced,
+        places.forced,
         movable,
-        bit,
-        depth_cap,
-        child_cap,
-        link_cap,
-        cut,
-        full,
-        S,
+        places,
+        places.depth_cap,
+        caps[movable] - 1,
+        caps - (np.arange(n) != root),
+        inst.sym_flows,
+        inst.sym_flows.sum(axis=1),
         order,
-        forced_below,
-        dist,
-        columns,
+        first,
+        last,
+        inst.gi_distances[movable, :].astype(np.int64),
+        1 if hops is None else hops + 1,
+        inside,
+    )
+
+
+@dataclass
+class _Local:
+    """The robots that can hang below one anchor, with bits of their own: what the anchor's loops read."""
+
+    bits: np.ndarray  # each local robot's bit among all movable ones
+    movable: np.ndarray  # each local robot's index
+    depth_cap: np.ndarray
+    child_cap: np.ndarray
+    link_cap: np.ndarray
+    cut: np.ndarray  # [X]: requirement across the set X of local robots
+    full: int
+    columns: int
+    dist: np.ndarray
+
+    @property
+    def layout(self) -> Layout:
+        return Layout(tuple(int(b) for b in self.bits), 0)
+
+
+def _local(setup: _Setup, w: int) -> _Local:
+    bits = setup.places.anchor_bits(w)
+    robots = setup.movable[bits]
+    cut = kernels.cut_weights(np.ascontiguousarray(setup.S[np.ix_(robots, robots)]), setup.total[robots])
+    return _Local(
+        bits,
+        robots,
+        setup.depth_cap[bits],
+        setup.child_cap[bits],
+        setup.link_cap,
+        cut,
+        (1 << len(bits)) - 1,
+        setup.columns,
+        setup.dist[bits],
     )
 
 
@@ -168,7 +195,7 @@ def _empty(shape: tuple[int, ...]) -> np.ndarray:
     return t
 
 
-def _hops_at(setup: _Setup, w: int, depth: int) -> np.ndarray:
+def _hops_at(setup: _Local, w: int, depth: int) -> np.ndarray:
     """Each moving robot's movement as a subtree's root at ``depth`` below ``w`` (eq. 5; 0 when not counted)."""
     if setup.columns == 1:
         return np.zeros(len(setup.movable), dtype=np.int64)
@@ -219,7 +246,7 @@ class _Anchor:
     levels: dict[int, _Level]
 
 
-def _anchor(setup: _Setup, w: int, clock: _Clock, keep: bool) -> tuple[dict[int, np.ndarray], _Anchor | None]:
+def _anchor(setup: _Local, w: int, clock: _Clock, keep: bool) -> tuple[dict[int, np.ndarray], _Anchor | None]:
     """The forests hung directly below a staying ``w`` (depth 1), for every number of links it may give them."""
     caps = setup.depth_cap[:, w]
     empty = _empty((setup.full + 1, setup.columns))
@@ -244,45 +271,67 @@ def _anchor(setup: _Setup, w: int, clock: _Clock, keep: bool) -> tuple[dict[int,
     return level1, kept
 
 
-def _hung(setup: _Setup, c: int, clock: _Clock) -> dict[int, np.ndarray]:
-    """The forests below a staying ``c`` by the links it may give them (none if it may not stay)."""
-    return _anchor(setup, c, clock, False)[0] if setup.link_cap[c] >= 0 else {}
-
-
-def _product(f: np.ndarray, g: np.ndarray, universe: int, clock: _Clock) -> np.ndarray:
-    """The min-plus product over disjoint unions, the sparser table outside."""
-    if np.isfinite(f).sum() > np.isfinite(g).sum():
-        f, g = g, f
-    return clock.run(kernels.min_plus, f, g, universe)
-
-
-def _steps(setup: _Setup, c: int, tables: list, clock: _Clock) -> tuple[list[list[np.ndarray]], int]:
-    """``c``'s tables after each ``Gi`` child: ``steps[i][s]``, ``s`` links used by staying children."""
-    shape = (setup.full + 1, setup.columns)
+def _starts(setup: _Setup, c: int, clock: _Clock) -> tuple[list[Table], _Local]:
+    """``c`` staying with its hung forest: ``start[r]``, ``r`` links left for its staying children."""
+    local = _local(setup, c)
     links = int(setup.link_cap[c])
-    start = [np.full(shape, np.inf) for _ in range(links + 1)]
-    start[0][0 if setup.forced[c] else 1 << int(setup.bit[c]), :] = 0.0
+    forests = _anchor(local, c, clock, False)[0]
+    own = 0 if setup.forced[c] else 1 << int(setup.places.bit[c])
+    out = setup.places.layout(setup.places.column(c))
+    start: list[Table] = []
+    for r in range(links + 1):
+        lay = Layout(local.layout.bits, own)
+        start.append(reshape((lay, forests[links - r]), out))
+    return start, local
+
+
+def _steps(setup: _Setup, c: int, tables: list, clock: _Clock) -> tuple[list[list[Table]], _Local]:
+    """``c``'s tables after each ``Gi`` child: ``steps[i][r]``, ``r`` links left for the children after it."""
+    start, local = _starts(setup, c, clock)
+    links = int(setup.link_cap[c])
+    here = setup.places.column(c)
     steps = [start]
     for k in setup.children[c]:
-        prev, Gk = steps[-1], tables[k]
-        nxt = [np.full(shape, np.inf) if setup.forced[k] else prev[s].copy() for s in range(links + 1)]
-        if np.isfinite(Gk).any():
-            for s in range(1, links + 1):
-                if np.isfinite(prev[s - 1]).any():
-                    nxt[s] = np.minimum(nxt[s], _product(prev[s - 1], Gk, setup.full, clock))
+        clock.check()
+        here = here + setup.inside[k]
+        out = setup.places.layout(here)
+        prev = steps[-1]
+        may_move = not setup.forced[k] and not setup.places.closes(setup.inside[k])
+        nxt: list[Table] = []
+        for r in range(links + 1):
+            moves = reshape(prev[r], out) if may_move else None
+            stays = join(prev[r + 1], tables[k], out, clock) if r < links else None
+            nxt.append(least(moves, stays))
         steps.append(nxt)
-    return steps, links
+    return steps, local
 
 
-def _own_cut(setup: _Setup, c: int) -> np.ndarray:
-    """``cut(F_c + U)`` for every set ``U`` of movable robots: ``F_c`` the forced robots of ``c``'s ``Gi`` subtree.
+def _own_cut(setup: _Setup, c: int, lay: Layout) -> np.ndarray:
+    """``cut(F_c + U)`` for each row's set ``U``: ``F_c`` the forced robots of ``c``'s ``Gi`` subtree.
 
-    ``cut(A + U) = cut(A) + cut(U) - 2 S(A, U)`` for disjoint ``A`` and ``U``.
+    ``cut(Z + X) = cut(Z) + cut(X) - 2 S(Z, X)`` for disjoint ``Z`` (``F_c`` and the
+    closed robots) and ``X`` (the open ones of the row).
     """
-    S, Fc = setup.S, setup.forced_below[c]
-    base = float(S[Fc].sum() - S[np.ix_(Fc, Fc)].sum())
-    lin = kernels.linear_weights(S[np.ix_(Fc, setup.movable)].sum(axis=0))
-    return base + setup.cut - 2.0 * lin
+    S, sub = setup.S, setup.subtree(c)
+    closed = [int(setup.movable[b]) for b in range(len(setup.movable)) if lay.done >> b & 1]
+    Z = np.concatenate([np.flatnonzero(sub & setup.forced), np.array(closed, dtype=np.int64)])
+    R = setup.movable[list(lay.bits)].astype(np.int64)
+    base = float(S[Z].sum() - S[np.ix_(Z, Z)].sum())
+    cut = kernels.cut_weights(np.ascontiguousarray(S[np.ix_(R, R)]), setup.total[R])
+    return base + cut - 2.0 * kernels.linear_weights(S[np.ix_(Z, R)].sum(axis=0))
+
+
+def _table(setup: _Setup, c: int, tables: list, clock: _Clock) -> Table:
+    """``G_c``: the least traffic of ``c``'s part (``c`` staying) for each set of movable robots it holds."""
+    if setup.link_cap[c] < 0:
+        return None
+    steps, _ = _steps(setup, c, tables, clock)
+    out: Table = None
+    for t in steps[-1]:
+        out = least(out, t)
+    if out is None or c == setup.root:
+        return out
+    return out[0], out[1] + _own_cut(setup, c, out[0])[:, None]
 
 
 def solve_by_subsets(
@@ -311,19 +360,19 @@ def solve_by_subsets(
     t0 = time.perf_counter()
     setup = _setup(instance, root, hops)
     clock = _Clock(deadline)
-    tables: list = [None] * setup.n
+    tables: list[Table] = [None] * setup.n
     for c in setup.order[::-1]:  # children before parents
         clock.check()
-        # The anchor's forests are built where they are used and dropped after (2^m floats each).
-        tables[c] = _table(setup, c, tables, _hung(setup, c, clock), clock)
-    frontier = tables[root][setup.full, :].copy()
+        tables[c] = _table(setup, c, tables, clock)
+    top = tables[root]
+    frontier = np.full(setup.columns, np.inf) if top is None else top[1][0, :].copy()  # one row: all closed
     k = setup.columns - 1
     if traffic_at_most is not None:
         within = np.flatnonzero(frontier <= traffic_at_most)
         k = int(within[0]) if len(within) else -1
     value = float(frontier[k]) if k >= 0 else np.inf
     parent = None if not np.isfinite(value) else _rebuild(setup, tables, clock, k)
-    info: dict = {"pairs": clock.pairs}
+    info: dict = {"pairs": clock.pairs, "widest": max((len(t[0].bits) for t in tables if t is not None), default=0)}
     if hops is not None:
         info.update(frontier=frontier, hops=k if k >= 0 else None)
     return SubsetResult(parent, value, len(setup.movable), time.perf_counter() - t0, info)
@@ -347,19 +396,35 @@ def _preorder(n: int, root: int, children: list[list[int]]) -> tuple[np.ndarray,
     return np.array(order, dtype=np.int64), first, last
 
 
-def _table(setup: _Setup, c: int, tables: list, hung: dict[int, np.ndarray], clock: _Clock) -> np.ndarray:
-    """``G_c[U]``: the least traffic of ``c``'s part (``c`` staying) holding the movable robots ``U``."""
-    shape = (setup.full + 1, setup.columns)
-    if setup.link_cap[c] < 0:
-        return np.full(shape, np.inf)
-    steps, links = _steps(setup, c, tables, clock)
-    out = np.full(shape, np.inf)
-    for s in range(links + 1):
-        if np.isfinite(steps[-1][s]).any():
-            out = np.minimum(out, _product(steps[-1][s], hung[links - s], setup.full, clock))
-    if c != setup.root:
-        out = out + _own_cut(setup, c)[:, None]
-    return out
+def _rebuild(setup: _Setup, tables: list, clock: _Clock, k: int) -> np.ndarray:
+    """A tree attaining the root's value: the staying parts top-down, then each anchor's forest."""
+    parent = np.full(setup.n, -1, dtype=np.int64)
+    todo = [(setup.root, (1 << len(setup.movable)) - 1, k)]
+    forests: list[tuple[_Local, int, int, int, int]] = []  # (anchor's robots, anchor, links, set, hops)
+    while todo:
+        c, U, hops = todo.pop()
+        if c != setup.root:
+            parent[c] = setup.pi[c]
+        clock.check()
+        steps, local = _steps(setup, c, tables, clock)
+        r = int(np.argmin([value(t, U, hops) for t in steps[-1]]))
+        for i in range(len(setup.children[c]), 0, -1):
+            kid, prev = setup.children[c][i - 1], steps[i - 1]
+            closed = setup.forced[kid] or setup.places.closes(setup.inside[kid])
+            moves = np.inf if closed else value(prev[r], U, hops)
+            stays, U1, a = divide(prev[r + 1], tables[kid], U, hops) if r + 1 < len(prev) else (np.inf, 0, 0)
+            if stays < moves:
+                todo.append((kid, U & ~U1, hops - a))
+                U, hops, r = U1, a, r + 1
+        X = U & ~(0 if setup.forced[c] else 1 << int(setup.places.bit[c]))
+        if X:
+            forests.append((local, c, int(setup.link_cap[c]) - r, X, hops))
+    for local, w, links, X, hops in forests:
+        clock.check()
+        _, kept = _anchor(local, w, clock, True)
+        assert kept is not None
+        _hang(local, kept, w, 1, links, local.layout.local(X), hops, parent)
+    return parent
 
 
 def _submasks(X: int) -> np.ndarray:
@@ -385,43 +450,7 @@ def _split(f: np.ndarray, g: np.ndarray, X: int, k: int, holding: int = 0) -> tu
     return float(vals.flat[i]), int(subs[row]), int(a)
 
 
-def _rebuild(setup: _Setup, tables: list, clock: _Clock, k: int) -> np.ndarray:
-    """A tree attaining ``tables[root][full, k]``: the staying parts top-down, then each anchor's forest."""
-    parent = np.full(setup.n, -1, dtype=np.int64)
-    todo = [(setup.root, setup.full, k)]
-    forests: list[tuple[int, int, int, int]] = []  # (anchor, links, set, hops)
-    while todo:
-        c, U, hops = todo.pop()
-        if c != setup.root:
-            parent[c] = setup.pi[c]
-        clock.check()
-        hung = _hung(setup, c, clock)
-        steps, links = _steps(setup, c, tables, clock)
-        best = (np.inf, 0, 0, 0)
-        for s in range(links + 1):
-            v, A, a = _split(steps[-1][s], hung[links - s], U, hops)
-            if v < best[0]:
-                best = (v, s, A, a)
-        _, s, A, a = best
-        if U ^ A:
-            forests.append((c, links - s, U ^ A, hops - a))
-        for i in range(len(setup.children[c]), 0, -1):
-            kid = setup.children[c][i - 1]
-            prev = steps[i - 1]
-            stays_v, stays_A, stays_a = (np.inf, 0, 0) if s == 0 else _split(prev[s - 1], tables[kid], A, a)
-            moves_v = np.inf if setup.forced[kid] else prev[s][A, a]
-            if stays_v < moves_v:
-                todo.append((kid, A ^ stays_A, a - stays_a))
-                A, a, s = stays_A, stays_a, s - 1
-    for w, links, X, hops in forests:
-        clock.check()
-        _, kept = _anchor(setup, w, clock, True)
-        assert kept is not None
-        _hang(setup, kept, w, 1, links, X, hops, parent)
-    return parent
-
-
-def _hang(setup: _Setup, kept: _Anchor, up: int, depth: int, links: int, X: int, hops: int, parent: np.ndarray) -> None:
+def _hang(setup: _Local, kept: _Anchor, up: int, depth: int, links: int, X: int, hops: int, parent: np.ndarray) -> None:
     """Hang the set ``X`` as at most ``links`` subtrees below ``up`` at ``depth``, within ``hops`` (as chosen)."""
     lv = kept.levels[depth]
     while X:
@@ -433,7 +462,7 @@ def _hang(setup: _Setup, kept: _Anchor, up: int, depth: int, links: int, X: int,
         links = links if links >= lv.size else links - 1
 
 
-def _subtree(setup: _Setup, kept: _Anchor, up: int, depth: int, A: int, hops: int, parent: np.ndarray) -> None:
+def _subtree(setup: _Local, kept: _Anchor, up: int, depth: int, A: int, hops: int, parent: np.ndarray) -> None:
     """The subtree of set ``A`` at ``depth`` below ``up`` within ``hops``: its root as chosen, the rest below."""
     lv = kept.levels[depth]
     deeper = kept.levels.get(depth + 1)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["min_plus", "blocks", "subtrees", "cut_weights", "linear_weights"]
+__all__ = ["min_plus", "join", "blocks", "subtrees", "cut_weights", "linear_weights", "index_weights"]
 
 
 @njit(cache=True)
@@ -60,6 +60,50 @@ def min_plus(f, g, universe, budget):  # pragma: no cover - compiled; tested thr
         if A == 0:
             break
         A = (A - 1) & universe
+    return h, pairs
+
+
+@njit(cache=True)
+def join(f, g, f_to_g, f_out, g_out, need_f, need_g, rows, budget):  # pragma: no cover - compiled
+    """The min-plus product of two tables of different rows: ``h[f_out[A] | g_out[B]] = min f[A] + g[B]``.
+
+    ``f`` and ``g`` range over their own open robots (``layout.Layout``); the robots
+    they share are the bits of ``f_to_g[A]`` in ``g``'s rows, and ``B`` never holds
+    one of ``A``'s.  ``f_out`` and ``g_out`` give each row's part of the result's row
+    (the robots the result has closed map to nothing there), ``need_f`` the robots
+    closed by this join that only ``f`` can hold (every ``A`` holds them), ``need_g``
+    those ``g`` can hold (each is in ``A`` or ``B``).  The outer loop runs over the
+    finite rows of ``f`` (the caller passes the sparser side as ``f``), the inner over
+    the ``B`` left.  ``budget``: as for :func:`min_plus`, returns ``(h, pairs)``.
+    """
+    K1 = f.shape[1]
+    h = np.full((rows, K1), np.inf)
+    gfull = g.shape[0] - 1
+    pairs = 0
+    for A in range(f.shape[0]):
+        if f[A, K1 - 1] == np.inf or (A & need_f) != need_f:
+            continue
+        ov = f_to_g[A]
+        req = need_g & ~ov
+        free = gfull & ~ov & ~req
+        pairs += (1 << _popcount(free)) * K1
+        if pairs > budget:
+            return h, pairs
+        XA = f_out[A]
+        s = free
+        while True:
+            B = req | s
+            if g[B, K1 - 1] < np.inf:
+                X = XA | g_out[B]
+                if K1 == 1:
+                    v = f[A, 0] + g[B, 0]
+                    if v < h[X, 0]:
+                        h[X, 0] = v
+                else:
+                    _join(h, X, f, A, g, B)
+            if s == 0:
+                break
+            s = (s - 1) & free
     return h, pairs
 
 
@@ -189,4 +233,13 @@ def linear_weights(w: np.ndarray) -> np.ndarray:
     for b, x in enumerate(w):
         size = 1 << b
         out[size : 2 * size] = out[:size] + x
+    return out
+
+
+def index_weights(w: np.ndarray) -> np.ndarray:
+    """``out[X] = sum of w[v] over v in X`` in integers (``w[v]`` a bit of another table's rows, or 0)."""
+    out = np.zeros(1 << len(w), dtype=np.int64)
+    for b, x in enumerate(w):
+        size = 1 << b
+        out[size : 2 * size] = out[:size] + int(x)
     return out

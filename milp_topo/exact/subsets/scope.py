@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
-from ...core.bounds.nonmoving import forced_nonmoving
 from ...core.bounds.team_budget import team_binds
 from ...core.instance.instance import Instance
+from .layout import plan
 
-__all__ = ["MAX_MOVABLE", "MAX_ENTRIES", "applies", "counted_hops", "estimated_seconds"]
+__all__ = ["MAX_OPEN", "MAX_ENTRIES", "PLANNED_PAIRS_PER_SECOND", "applies", "counted_hops", "estimated_seconds"]
 
-#: Above this many movable robots the DP is not run (``2^m`` floats an array, ``3^m`` pairs a product).
-MAX_MOVABLE = 20
+#: No table of the DP ranges over more open robots than this, nor an anchor over more robots that can hang
+#: below it (``2^24`` floats a table, ``3^24`` pairs a product).
+MAX_OPEN = 24
 
 
-#: At most this many array entries are held (the staying robots' tables, ``n 2^m`` floats).
-MAX_ENTRIES = 1 << 25
+#: At most this many array entries are held (the staying robots' tables, and an anchor's forests while they
+#: are built, times the hop columns).
+MAX_ENTRIES = 1 << 26
 
 
 def counted_hops(instance: Instance) -> int | None:
@@ -29,26 +31,28 @@ def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | 
     """
     if team_binds(instance) and (hops is None or hops > instance.max_total_hops):
         return "a team movement budget that may bind is modelled by the subset DP only with its hops counted up to it"
-    m = int((~forced_nonmoving(instance, root)).sum())
-    if m > MAX_MOVABLE:
-        return f"{m} movable robots, more than the subset DP's {MAX_MOVABLE}"
     columns = 1 if hops is None else hops + 1
-    if instance.n * (1 << m) * columns > MAX_ENTRIES:
-        return f"{instance.n} x 2^{m} x {columns} table entries, more than {MAX_ENTRIES}"
+    p = plan(instance, root, columns, widest=MAX_OPEN)
+    if p.widest > MAX_OPEN:
+        return f"a table over {p.widest} or more open movable robots, more than the subset DP's {MAX_OPEN}"
+    links = int(max(instance.degree_caps().max(), 1))
+    held = max(p.entries, (links + 2) * (1 << p.widest) * columns)
+    if held > MAX_ENTRIES:
+        return f"{held} table entries, more than {MAX_ENTRIES}"
     return None
 
 
-#: An upper estimate of the DP's seconds at m = 20 movable robots and n = 30 (``benchmarks/bench_subsets.py``:
-#: 19-34 s); each robot fewer divides it by about 4 (m = 19: 5-8 s, m = 18: 1.7-2 s).
-SECONDS_AT_20 = 40.0
+#: The pairs :func:`~.layout.plan` counts (an upper count) that the DP gets through a second: half of the
+#: 7.7-9.3e8 measured on uniform n = 50, d = 4, h_max 10 (seeds 0 and 2, 2.8 s and 9.5 s).
+PLANNED_PAIRS_PER_SECOND = 4e8
 
 
 def estimated_seconds(instance: Instance, root: int, *, hops: int | None = None) -> float:
-    """A rough upper estimate of the DP's seconds: :data:`SECONDS_AT_20` scaled by ``4^(m - 20)`` and ``n / 30``.
+    """A rough upper estimate of the DP's seconds: its planned pairs at :data:`PLANNED_PAIRS_PER_SECOND`.
 
     Counting hops up to ``hops`` multiplies the work of each pair of sets by up to
-    ``(hops + 1)(hops + 2) / 2``.
+    ``(hops + 1)(hops + 2) / 2``, which the plan counts.  Half a second is added for
+    loading the compiled loops.
     """
-    m = int((~forced_nonmoving(instance, root)).sum())
-    pairs = 1.0 if hops is None else (hops + 1) * (hops + 2) / 2.0
-    return SECONDS_AT_20 * 4.0 ** (m - 20) * max(instance.n, 1) / 30.0 * pairs
+    columns = 1 if hops is None else hops + 1
+    return 0.5 + plan(instance, root, columns).pairs / PLANNED_PAIRS_PER_SECOND

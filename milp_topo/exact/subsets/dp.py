@@ -271,23 +271,28 @@ def _anchor(setup: _Local, w: int, clock: _Clock, keep: bool) -> tuple[dict[int,
     return level1, kept
 
 
-def _starts(setup: _Setup, c: int, clock: _Clock) -> tuple[list[Table], _Local]:
-    """``c`` staying with its hung forest: ``start[r]``, ``r`` links left for its staying children."""
+def _starts(setup: _Setup, c: int, clock: _Clock, keep: bool) -> tuple[list[Table], _Local, _Anchor | None]:
+    """``c`` staying with its hung forest: ``start[r]``, ``r`` links left for its staying children.
+
+    With ``keep`` the forest's levels are kept too (for the reconstruction).
+    """
     local = _local(setup, c)
     links = int(setup.link_cap[c])
-    forests = _anchor(local, c, clock, False)[0]
+    forests, kept = _anchor(local, c, clock, keep)
     own = 0 if setup.forced[c] else 1 << int(setup.places.bit[c])
     out = setup.places.layout(setup.places.column(c))
     start: list[Table] = []
     for r in range(links + 1):
         lay = Layout(local.layout.bits, own)
         start.append(reshape((lay, forests[links - r]), out))
-    return start, local
+    return start, local, kept
 
 
-def _steps(setup: _Setup, c: int, tables: list, clock: _Clock) -> tuple[list[list[Table]], _Local]:
+def _steps(
+    setup: _Setup, c: int, tables: list, clock: _Clock, keep: bool = False
+) -> tuple[list[list[Table]], _Local, _Anchor | None]:
     """``c``'s tables after each ``Gi`` child: ``steps[i][r]``, ``r`` links left for the children after it."""
-    start, local = _starts(setup, c, clock)
+    start, local, kept = _starts(setup, c, clock, keep)
     links = int(setup.link_cap[c])
     here = setup.places.column(c)
     steps = [start]
@@ -303,7 +308,7 @@ def _steps(setup: _Setup, c: int, tables: list, clock: _Clock) -> tuple[list[lis
             stays = join(prev[r + 1], tables[k], out, clock) if r < links else None
             nxt.append(least(moves, stays))
         steps.append(nxt)
-    return steps, local
+    return steps, local, kept
 
 
 def _own_cut(setup: _Setup, c: int, lay: Layout) -> np.ndarray:
@@ -325,7 +330,7 @@ def _table(setup: _Setup, c: int, tables: list, clock: _Clock) -> Table:
     """``G_c``: the least traffic of ``c``'s part (``c`` staying) for each set of movable robots it holds."""
     if setup.link_cap[c] < 0:
         return None
-    steps, _ = _steps(setup, c, tables, clock)
+    steps = _steps(setup, c, tables, clock)[0]
     out: Table = None
     for t in steps[-1]:
         out = least(out, t)
@@ -397,16 +402,15 @@ def _preorder(n: int, root: int, children: list[list[int]]) -> tuple[np.ndarray,
 
 
 def _rebuild(setup: _Setup, tables: list, clock: _Clock, k: int) -> np.ndarray:
-    """A tree attaining the root's value: the staying parts top-down, then each anchor's forest."""
+    """A tree attaining the root's value: the staying parts top-down, each with its hung forest."""
     parent = np.full(setup.n, -1, dtype=np.int64)
     todo = [(setup.root, (1 << len(setup.movable)) - 1, k)]
-    forests: list[tuple[_Local, int, int, int, int]] = []  # (anchor's robots, anchor, links, set, hops)
     while todo:
         c, U, hops = todo.pop()
         if c != setup.root:
             parent[c] = setup.pi[c]
         clock.check()
-        steps, local = _steps(setup, c, tables, clock)
+        steps, local, kept = _steps(setup, c, tables, clock, keep=True)
         r = int(np.argmin([value(t, U, hops) for t in steps[-1]]))
         for i in range(len(setup.children[c]), 0, -1):
             kid, prev = setup.children[c][i - 1], steps[i - 1]
@@ -417,13 +421,9 @@ def _rebuild(setup: _Setup, tables: list, clock: _Clock, k: int) -> np.ndarray:
                 todo.append((kid, U & ~U1, hops - a))
                 U, hops, r = U1, a, r + 1
         X = U & ~(0 if setup.forced[c] else 1 << int(setup.places.bit[c]))
-        if X:
-            forests.append((local, c, int(setup.link_cap[c]) - r, X, hops))
-    for local, w, links, X, hops in forests:
-        clock.check()
-        _, kept = _anchor(local, w, clock, True)
-        assert kept is not None
-        _hang(local, kept, w, 1, links, local.layout.local(X), hops, parent)
+        if X:  # c's own forest, from the levels its tables were just built with
+            assert kept is not None
+            _hang(local, kept, c, 1, int(setup.link_cap[c]) - r, local.layout.local(X), hops, parent)
     return parent
 
 

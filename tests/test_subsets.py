@@ -17,6 +17,7 @@ from milp_topo.errors import InstanceError
 from milp_topo.exact.bruteforce import brute_force
 from milp_topo.exact.subsets import applies, kernels
 from milp_topo.exact.subsets.dp import solve_by_subsets
+from milp_topo.exact.subsets.layout import plan
 from milp_topo.generators.patterns import make_instance
 from tests.cases import feasible_trees, make_case
 
@@ -91,11 +92,12 @@ def test_paths_and_stars_at_n_8():
 
 
 def _known_files():
+    """The certified optima the DP reaches within a tenth of a second or so (its plan's pairs)."""
     out = []
     for f in sorted(KNOWN.glob("*.json")):
         inst = read_instance(f)
         root = inst.root_index()
-        if applies(inst, root) is None and int((~forced_nonmoving(inst, root)).sum()) <= 14:
+        if applies(inst, root) is None and plan(inst, root).pairs <= 1e8:
             out.append(f)
     return out
 
@@ -104,10 +106,12 @@ KNOWN_FILES = _known_files()
 
 
 def test_the_known_optima_reach_far_past_the_enumeration():
-    """Certified by the MILP alone and the bnb (certify): degree limits at n >= 20 among them."""
+    """Certified by the MILP alone and the bnb (certify): degree limits at n >= 20, and n = 100, among them."""
     insts = [read_instance(f) for f in KNOWN_FILES]
-    assert len(insts) >= 90
+    assert len(insts) >= 110
     assert sum(i.has_degree_limits and i.n >= 20 for i in insts) >= 5
+    movable = [int((~forced_nonmoving(i, i.root_index())).sum()) for i in insts]
+    assert sum(m > 20 for m in movable) >= 7 and max(movable) >= 40  # past the first version's 2^m tables
 
 
 @pytest.mark.parametrize("path", KNOWN_FILES, ids=[f.stem for f in KNOWN_FILES])

@@ -8,7 +8,6 @@ against the MILP's certified optima and the default command.
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -129,7 +128,8 @@ def test_join_reshape_and_divide_against_their_definitions(seed):
                 assert v == pytest.approx(best)
                 assert f[F.local(U1), a] + g[G.local(U & ~U1), k - a] == pytest.approx(best)
     # a table carried into a region that closes some of its robots and adds others that it holds none of
-    wider = Layout(tuple(b for b in sorted(set(F.bits) | {9, 10}) if b not in closed), F.done | sum(1 << b for b in closed if b in F.bits))
+    shut = sum(1 << b for b in closed if b in F.bits)
+    wider = Layout(tuple(b for b in sorted(set(F.bits) | {9, 10}) if b not in closed), F.done | shut)
     moved = reshape((F, f), wider)
     for X in range(wider.rows):
         U = wider.whole(X)
@@ -159,7 +159,7 @@ def _certified_by_the_milp_alone(inst) -> float:
 
 @pytest.mark.parametrize("traffic,degree", [("uniform", 3), ("hotspot", 4)])
 def test_past_twenty_movable_robots_it_equals_the_milp_alone(traffic, degree):
-    """n = 60, h_max 3: 32 movable robots (past the dense DP's 20), tables over at most 7; the model alone proves it too."""
+    """n = 60, h_max 3: 32 movable robots (past the dense DP's 20), tables over at most 7; the model proves it too."""
     inst = make_instance(traffic, 60, seed=1, hmax=3).with_limits(default_max_degree=degree)
     root = inst.root_index()
     res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())

@@ -231,7 +231,12 @@ def _level(T: np.ndarray, universe: int, limits: set[int], clock: _Clock) -> _Le
     empty = _empty(T.shape)
     chain = [empty]
     small = [j for j in limits if j < size]
-    for _ in range(max(small, default=0)):
+    for j in range(1, max(small, default=0) + 1):
+        if j == 1:  # one subtree: T itself (no loop needed), and the empty forest
+            one = T.copy()
+            one[0, :] = 0.0
+            chain.append(one)
+            continue
         chain.append(clock.run(kernels.blocks, T, chain[-1], universe, False))
     unlimited = clock.run(kernels.blocks, T, empty, universe, True) if max(limits) >= size else None
     return _Level(T, universe, size, chain, unlimited)

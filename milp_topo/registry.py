@@ -168,7 +168,7 @@ _TABLE: tuple[MethodSpec, ...] = (
     MethodSpec(
         "subsets",
         "milp_topo.exact.subsets.dp:solve_subsets",
-        "dynamic programming over the sets of movable robots (at most 20 of them; no team budget)",
+        "dynamic programming over the sets of movable robots (few free to move between regions; no team budget)",
         exact=True,
     ),
     MethodSpec(

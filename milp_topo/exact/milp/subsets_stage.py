@@ -62,7 +62,7 @@ def subsets_stage(run: MilpRun) -> RawResult | None:
     return run.result(res.parent, Termination.PROVEN, bound=res.value, shortcut="subsets")
 
 
-#: The share of the time left the subset DP may take (at m = 20 movable robots, n = 30, it took 20 s).
+#: The share of the time left the subset DP may take (the first version took 20 s at m = 20 movable robots, n = 30).
 SUBSETS_SHARE = 0.5
 
 

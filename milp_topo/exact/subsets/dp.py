@@ -504,7 +504,7 @@ def solve_subsets(instance: Instance, root: int, *, deadline: Deadline, seed: in
 
     A team budget that may bind is counted in the DP's hops.  Refused with an
     :class:`~milp_topo.errors.InstanceError` naming the reason where
-    :func:`~.scope.applies` says no (more than :data:`~.scope.MAX_MOVABLE` movable
+    :func:`~.scope.applies` says no (a table over more than :data:`~.scope.MAX_OPEN` open movable
     robots, or tables too large).  Out of time: the initial tree when it meets the
     limits, unproven, else no tree.
     """

@@ -128,6 +128,7 @@ class Plan:
     widest: int  # the most open robots of a table, or robots below an anchor
     entries: int  # rows of the staying tables it keeps (times the hop columns)
     pairs: float  # pairs of rows its loops enumerate, an upper estimate
+    steps: int = 0  # the most rows one robot's fold holds at once (every step, every count of links left)
 
 
 def plan(inst: Instance, root: int, columns: int = 1, widest: int | None = None) -> Plan:
@@ -154,6 +155,7 @@ def plan(inst: Instance, root: int, columns: int = 1, widest: int | None = None)
             out.pairs += (links + 1) * 3.0**u
         here = places.column(c)
         lay = places.layout(here)
+        held = lay.rows
         for k in children[c]:
             here = here + inside.pop(k)
             joined = places.layout(here)
@@ -162,11 +164,14 @@ def plan(inst: Instance, root: int, columns: int = 1, widest: int | None = None)
             out.pairs += 2 * (links + 1) * join_pairs(len(lay.bits), len(other.bits), overlap)
             out.widest = max(out.widest, len(joined.bits))
             lay = joined
+            held += lay.rows
+        out.steps = max(out.steps, held * (links + 1))
         inside[c], layouts[c] = here, lay
         out.entries += lay.rows
         if widest is not None and out.widest > widest:
             break
     out.entries *= columns
+    out.steps *= columns
     out.pairs *= columns * (columns + 1) / 2.0
     return out
 

@@ -13,8 +13,8 @@ __all__ = ["MAX_OPEN", "MAX_ENTRIES", "PLANNED_PAIRS_PER_SECOND", "applies", "co
 MAX_OPEN = 24
 
 
-#: At most this many array entries are held (the staying robots' tables, and an anchor's forests while they
-#: are built, times the hop columns).
+#: At most this many array entries are held (the staying robots' tables with one robot's fold, or an anchor's
+#: forests while they are built, times the hop columns).
 MAX_ENTRIES = 1 << 26
 
 
@@ -36,7 +36,7 @@ def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | 
     if p.widest > MAX_OPEN:
         return f"a table over {p.widest} or more open movable robots, more than the subset DP's {MAX_OPEN}"
     links = int(max(instance.degree_caps().max(), 1))
-    held = max(p.entries, (links + 2) * (1 << p.widest) * columns)
+    held = max(p.entries + p.steps, (links + 2) * (1 << p.widest) * columns)
     if held > MAX_ENTRIES:
         return f"{held} table entries, more than {MAX_ENTRIES}"
     return None

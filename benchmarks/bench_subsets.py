@@ -6,7 +6,9 @@ For each ``m`` in ``--movable`` the first seed whose instance
 (the default command, no time limit) in a fresh process, ``--repeats`` times.  The
 table gives the medians of the DP's own seconds (``info.subsets.seconds``) and of
 the whole command's wall time, the largest peak memory (the child's ``ru_maxrss``),
-and whether the DP gave the proof (``shortcut = subsets``).  The first run of a
+whether the DP gave the proof (``shortcut = subsets``), the most open robots of a
+table (``info.subsets.widest``) and the pairs the DP's plan counts before it runs
+(``layout.plan``, the scope's estimate).  The first run of a
 session also pays numba's compilation once (its cache then serves every process).
 
 Examples
@@ -14,6 +16,10 @@ Examples
 The figures of ``models/degree_limits.md`` section 8::
 
     python benchmarks/bench_subsets.py --movable 13 14 15 16 17 18 19 20 --repeats 3
+
+and of section 8b (tables over their open robots; n = 50, d = 4)::
+
+    python benchmarks/bench_subsets.py --nodes 50 --degree 4 --movable 24 28 31 --repeats 3
 
 A quick look::
 
@@ -35,6 +41,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_exact import _run  # noqa: E402 (the same fresh-process runner)
 
 from milp_topo.core.bounds.nonmoving import forced_nonmoving  # noqa: E402
+from milp_topo.exact.subsets.layout import plan  # noqa: E402
 from milp_topo.generators.patterns import make_instance  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -58,8 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--movable", nargs="+", type=int, default=[13, 14, 15, 16, 17, 18, 19, 20])
     p.add_argument("--seeds", type=int, default=60, help="seeds searched for each m")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--time-limit", type=float, help="the command's --time-limit (default: none)")
     p.add_argument("--out", type=Path, default=RESULTS / "bench_subsets.md")
     args = p.parse_args(argv)
+    limit = [] if args.time_limit is None else ["--time-limit", str(args.time_limit)]
     if args.out.resolve().parent == RESULTS.resolve() and args.out.exists():
         args.out = args.out.with_name(f"{args.out.stem}_{_stamp()}{args.out.suffix}")  # never overwrite a result
     work = Path(tempfile.mkdtemp(prefix="bench_subsets_"))
@@ -70,27 +79,30 @@ def main(argv: list[str] | None = None) -> int:
         f"{args.traffic} traffic, n = {args.nodes}, h_max {args.hmax}, every degree at most {args.degree}; "
         f"`milp-topo solve FILE --json` in a fresh process, {args.repeats} run(s) each, medians.",
         "",
-        "| m | seed | DP s | whole command s | peak MB | proof | objective |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| m | seed | widest table | planned pairs | DP s | whole command s | peak MB | proof | objective |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for m in args.movable:
         found = _instance(args.traffic, args.nodes, m, args.hmax, args.degree, args.seeds)
         if found is None:
-            lines.append(f"| {m} | none of {args.seeds} seeds | | | | | |")
+            lines.append(f"| {m} | none of {args.seeds} seeds | | | | | | | |")
             continue
         seed, inst = found
         path = work / f"{args.traffic}-n{args.nodes}-m{m}-s{seed}.json"
         inst.to_json(path)
-        runs = [_run(ROOT, ["solve", str(path), "--json"]) for _ in range(args.repeats)]
+        runs = [_run(ROOT, ["solve", str(path), "--json", *limit]) for _ in range(args.repeats)]
         js = [r["json"] for r in runs if "json" in r]
         dp = [j["subsets"]["seconds"] for j in js if "seconds" in j.get("subsets", {})]
         proof = {j.get("shortcut", j.get("status")) for j in js}
+        widest = {j["subsets"].get("widest", "-") for j in js if "subsets" in j}
+        pairs = plan(inst, inst.root_index()).pairs
         lines.append(
-            f"| {m} | {seed} | {statistics.median(dp):.2f} | {statistics.median(r['wall'] for r in runs):.2f} | "
+            f"| {m} | {seed} | {', '.join(map(str, sorted(widest, key=str)))} | {pairs:.2g} | "
+            f"{statistics.median(dp):.2f} | {statistics.median(r['wall'] for r in runs):.2f} | "
             f"{max(r['peak_mb'] for r in runs):.0f} | {', '.join(sorted(map(str, proof)))} | "
             f"{js[0]['objective']:.6g} |"
             if dp
-            else f"| {m} | {seed} | - | {statistics.median(r['wall'] for r in runs):.2f} | | {proof} | |"
+            else f"| {m} | {seed} | | {pairs:.2g} | - | {statistics.median(r['wall'] for r in runs):.2f} || {proof} | |"
         )
         print(lines[-1], flush=True)
     args.out.write_text("\n".join(lines) + "\n")

@@ -42,9 +42,10 @@ def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | 
     return None
 
 
-#: The pairs :func:`~.layout.plan` counts (an upper count) that the DP gets through a second: half of the
-#: 7.7-9.3e8 measured on uniform n = 50, d = 4, h_max 10 (seeds 0 and 2, 2.8 s and 9.5 s).
-PLANNED_PAIRS_PER_SECOND = 4e8
+#: The pairs :func:`~.layout.plan` counts (an upper count) that the DP gets through a second: about half of
+#: the 1.1-1.5e9 measured on uniform n = 50, d = 4, h_max 10 (seeds 0 and 2: 2.2e9 in 2.0 s of loops, 8.8e9
+#: in 6.0 s).  The deadline itself is kept by the pair budgets of the loops (``dp.PAIRS_PER_SECOND``).
+PLANNED_PAIRS_PER_SECOND = 6e8
 
 
 def estimated_seconds(instance: Instance, root: int, *, hops: int | None = None) -> float:

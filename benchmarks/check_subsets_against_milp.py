@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         disagree += not agrees
         lines.append(
             f"| {traffic} | {n} | {hmax} | {seed} | {res.movable} | {res.info['widest']} | {value} | {dp_s:.2f} | "
-            f"{model.status} {model.objective:.9g} | {model.lower_bound:.9g} | {model_s:.1f} | {'yes' if agrees else 'NO'} |"
+            f"{model.status} {model.objective:.9g} | {model.lower_bound:.9g} | {model_s:.1f} | "
+            f"{'yes' if agrees else 'NO'} |"
         )
         print(lines[-1], flush=True)
     lines += ["", f"{found} instances with a tree, {disagree} disagreements."]

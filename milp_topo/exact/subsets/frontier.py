@@ -27,7 +27,7 @@ class Clock(Protocol):
     def run(self, kernel, *args) -> np.ndarray: ...
 
 
-#: A table: its layout and its values, ``[row, hop count]``; ``None`` where no row can be built.
+#: Each table is its layout and its values, ``[row, hop count]``, or ``None`` where no row can be built.
 Table = tuple[Layout, np.ndarray] | None
 
 

@@ -122,7 +122,7 @@ def join_pairs(a: int, b: int, overlap: int) -> float:
 
 
 @dataclass
-class Plan:
+class Forecast:
     """What the DP will hold and do, counted before it runs."""
 
     widest: int  # the most open robots of a table, or robots below an anchor
@@ -131,7 +131,7 @@ class Plan:
     steps: int = 0  # the most rows one robot's fold holds at once (every step, every count of links left)
 
 
-def plan(inst: Instance, root: int, columns: int = 1, widest: int | None = None) -> Plan:
+def plan(inst: Instance, root: int, columns: int = 1, widest: int | None = None) -> Forecast:
     """The DP's tables and work for ``inst`` rooted at ``root``, without running it.
 
     ``O(n m)``; with ``widest`` it stops at the first table wider than that (the DP will not run).
@@ -144,7 +144,7 @@ def plan(inst: Instance, root: int, columns: int = 1, widest: int | None = None)
         if pi[v] >= 0:
             children[int(pi[v])].append(v)
     links = int(max(inst.degree_caps().max(), 1))
-    out = Plan(0, 0, 0.0)
+    out = Forecast(0, 0, 0.0)
     inside: dict[int, np.ndarray] = {}
     layouts: dict[int, Layout] = {}
     for c in _postorder(root, children):

@@ -288,14 +288,11 @@ def _at_most(rng, size, columns, holes):
 
 
 @pytest.mark.parametrize("columns", [1, 3])
-def test_min_plus_and_blocks_against_their_definitions(columns):
+def test_blocks_against_its_definition(columns):
     rng = np.random.default_rng(5 + columns)
     m = 6
     size = 1 << m
-    f = _at_most(rng, size, columns, 0.4)
-    g = _at_most(rng, size, columns, 0.4)
     universe = 0b101111
-    h, _ = kernels.min_plus(f, g, universe, 1 << 40)
     T = _at_most(rng, size, columns, 0.2)
     T[0] = np.inf
     empty = np.full((size, columns), np.inf)
@@ -327,11 +324,9 @@ def test_min_plus_and_blocks_against_their_definitions(columns):
 
     for X in range(size):
         if X & ~universe:
-            assert (h[X] == np.inf).all()
+            assert (one[X] == np.inf).all() and (anyhow[X] == np.inf).all()
             continue
-        subs = [A for A in range(size) if A & X == A]
         for k in range(columns):
-            assert h[X, k] == min(f[A, a] + g[X ^ A, k - a] for A in subs for a in range(k + 1))
             costs = [(len(p), spread(p, k)) for p in partitions(X)]
             assert one[X, k] == pytest.approx(min((c for n, c in costs if n <= 1), default=np.inf))
             assert two[X, k] == pytest.approx(min((c for n, c in costs if n <= 2), default=np.inf))

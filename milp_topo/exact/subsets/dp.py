@@ -8,12 +8,16 @@ each edge (``PROBLEM.md`` section 2), so it depends only on the set below each
 edge, not on where that set hangs; the anchor and the depth decide only whether
 the movements and degrees are within the limits.  The DP computes, bottom-up over
 ``Gi``, the least traffic of each staying robot's part for every set of movable
-robots it holds, and for every anchor and depth the least traffic of a subtree of
-every set of moving robots: exact with degree limits and budgets, ``O(3^m)`` per
-min-plus product.  Proof and figures: ``models/degree_limits.md`` section 8.
+robots it can hold, and for every anchor and depth the least traffic of a subtree of
+every set of the robots that can hang there: exact with degree limits and budgets.
+Each table ranges only over its open robots, those with places both inside and
+outside its part (:mod:`.layout`); a join of tables of ``a`` and ``b`` open robots,
+``o`` shared, enumerates at most ``2^(a + b - 2o) 3^o`` pairs.  Proof and figures:
+``models/degree_limits.md`` sections 8 and 8b.
 
-It does not model a team movement budget (:func:`applies` says so); without one it
-is exact for any degree limits, infeasible instances included.
+A team movement budget is modelled only with its hops counted (a column per hop
+count; :func:`applies` says so); it is exact for any degree limits, infeasible
+instances included.
 """
 
 from __future__ import annotations

@@ -15,52 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["min_plus", "join", "blocks", "subtrees", "cut_weights", "linear_weights", "index_weights"]
-
-
-@njit(cache=True)
-def min_plus(f, g, universe, budget):  # pragma: no cover - compiled; tested through its callers
-    """``h[X, k] = min over A subset of X and a <= k of f[A, a] + g[X - A, k - a]``, for ``X`` in ``universe``.
-
-    Tables have one column per hop count ``k`` and hold the least traffic with *at
-    most* ``k`` hops (one column when hops are not counted).  The outer loop runs
-    over the finite rows of ``f`` (the sparser side is passed as ``f`` by the
-    caller), the inner over the subsets of what is left.  At most ``budget`` pairs
-    of sets are enumerated (the caller's time limit): returns ``(h, pairs)``,
-    ``pairs > budget`` when it stopped short.
-    """
-    K1 = f.shape[1]
-    h = np.full(f.shape, np.inf)
-    pairs = 0
-    A = universe
-    while True:
-        if f[A, K1 - 1] < np.inf:
-            rest = universe & ~A
-            pairs += (1 << _popcount(rest)) * K1
-            if pairs > budget:
-                return h, pairs
-            B = rest
-            if K1 == 1:  # hops not counted: one column, the loop of a plain min-plus product
-                fa = f[A, 0]
-                while True:
-                    gb = g[B, 0]
-                    if gb < np.inf:
-                        v = fa + gb
-                        if v < h[A | B, 0]:
-                            h[A | B, 0] = v
-                    if B == 0:
-                        break
-                    B = (B - 1) & rest
-            while K1 > 1:
-                if g[B, K1 - 1] < np.inf:
-                    _join(h, A | B, f, A, g, B)
-                if B == 0:
-                    break
-                B = (B - 1) & rest
-        if A == 0:
-            break
-        A = (A - 1) & universe
-    return h, pairs
+__all__ = ["join", "blocks", "subtrees", "cut_weights", "linear_weights", "index_weights"]
 
 
 @njit(cache=True)
@@ -74,7 +29,8 @@ def join(f, g, f_to_g, f_out, g_out, need_f, need_g, rows, budget):  # pragma: n
     closed by this join that only ``f`` can hold (every ``A`` holds them), ``need_g``
     those ``g`` can hold (each is in ``A`` or ``B``).  The outer loop runs over the
     finite rows of ``f`` (the caller passes the sparser side as ``f``), the inner over
-    the ``B`` left.  ``budget``: as for :func:`min_plus`, returns ``(h, pairs)``.
+    the ``B`` left.  At most ``budget`` pairs of rows are enumerated (the caller's
+    time limit): returns ``(h, pairs)``, ``pairs > budget`` when it stopped short.
     """
     K1 = f.shape[1]
     h = np.full((rows, K1), np.inf)
@@ -141,7 +97,7 @@ def blocks(T, F, universe, unlimited, budget):  # pragma: no cover - compiled
     those of at most ``j`` (each forest counted once, by the block of its lowest
     robot).  With ``unlimited`` the rest is ``H`` itself, filled in increasing order
     of ``X``: forests of any number of subtrees (``F`` is not read).  ``budget``: as
-    for :func:`min_plus`, returns ``(H, pairs)``.
+    for :func:`join`, returns ``(H, pairs)``.
     """
     K1 = T.shape[1]
     H = np.full(T.shape, np.inf)
@@ -189,7 +145,7 @@ def subtrees(cut, below, row_of, may_root, hop_of, universe, m, budget):  # prag
     ``below[r]`` holds the forests one level down with at most the ``r``-th limit's
     subtrees; ``row_of[v]`` is the row for robot ``v``'s own limit of children, and
     ``hop_of[v]`` its movement when it is the root here (0 when hops are not counted).
-    At most ``budget`` (set, root, hop count) triples are tried, as :func:`min_plus`
+    At most ``budget`` (set, root, hop count) triples are tried, as :func:`join`
     counts its pairs: returns ``(T, pairs)``, ``pairs > budget`` when it stopped short
     (``2^m m K`` at most: a second or two at ``m = 20`` with many hop columns).
     """

@@ -189,3 +189,14 @@ def test_the_plan_counts_at_most_what_the_dp_does():
         res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
         p = plan(inst, root)
         assert res.info["pairs"] <= p.pairs and res.info["widest"] <= p.widest
+
+
+def test_more_movable_robots_than_a_64_bit_mask_holds():
+    """Uniform n = 200, h_max 3, d = 4: 81 movable robots, whose sets are Python integers; the model proves it too."""
+    inst = make_instance("uniform", 200, seed=0, hmax=3).with_limits(default_max_degree=4)
+    root = inst.root_index()
+    res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
+    assert res.movable == 81 and res.info["widest"] <= 10
+    ev = evaluate(inst, res.parent)
+    assert ev.feasible
+    assert ev.cost == pytest.approx(_certified_by_the_milp_alone(inst), rel=1e-9)

@@ -157,13 +157,21 @@ def _certified_by_the_milp_alone(inst) -> float:
     return result.objective
 
 
-@pytest.mark.parametrize("traffic,degree", [("uniform", 3), ("hotspot", 4)])
-def test_past_twenty_movable_robots_it_equals_the_milp_alone(traffic, degree):
-    """n = 60, h_max 3: 32 movable robots (past the dense DP's 20), tables over at most 7; the model proves it too."""
-    inst = make_instance(traffic, 60, seed=1, hmax=3).with_limits(default_max_degree=degree)
+@pytest.mark.parametrize(
+    "traffic,n,degree,movable,widest",
+    [
+        ("uniform", 60, 3, 32, 8),  # past the dense DP's 20 movable robots
+        ("hotspot", 60, 4, 32, 8),
+        ("uniform", 200, 4, 81, 10),  # past a 64-bit mask: the sets are Python integers
+    ],
+)
+def test_past_twenty_movable_robots_it_equals_the_milp_alone(traffic, n, degree, movable, widest):
+    """h_max 3: many movable robots, narrow tables; the model alone proves the same optimum."""
+    seed = 1 if n == 60 else 0
+    inst = make_instance(traffic, n, seed=seed, hmax=3).with_limits(default_max_degree=degree)
     root = inst.root_index()
     res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
-    assert res.movable == 32 and res.info["widest"] <= 8
+    assert res.movable == movable and res.info["widest"] <= widest
     ev = evaluate(inst, res.parent)
     assert ev.feasible
     assert ev.cost == pytest.approx(_certified_by_the_milp_alone(inst), rel=1e-9)
@@ -189,14 +197,3 @@ def test_the_plan_counts_at_most_what_the_dp_does():
         res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
         p = plan(inst, root)
         assert res.info["pairs"] <= p.pairs and res.info["widest"] <= p.widest
-
-
-def test_more_movable_robots_than_a_64_bit_mask_holds():
-    """Uniform n = 200, h_max 3, d = 4: 81 movable robots, whose sets are Python integers; the model proves it too."""
-    inst = make_instance("uniform", 200, seed=0, hmax=3).with_limits(default_max_degree=4)
-    root = inst.root_index()
-    res = solve_by_subsets(inst.normalized, root, deadline=Deadline.never())
-    assert res.movable == 81 and res.info["widest"] <= 10
-    ev = evaluate(inst, res.parent)
-    assert ev.feasible
-    assert ev.cost == pytest.approx(_certified_by_the_milp_alone(inst), rel=1e-9)

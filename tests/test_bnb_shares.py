@@ -19,7 +19,16 @@ from milp_topo import solve
 from milp_topo.core.contract.result import Deadline
 from milp_topo.core.tree.parent_array import tree_distance_matrix
 from milp_topo.exact.bnb.problem import Problem
-from milp_topo.exact.bnb.shares import N_SHARES, SHARED, _Split, depth_distances, share_bound, shared_stay_detail
+from milp_topo.exact.bnb.shares import (
+    N_SHARES,
+    NEAR,
+    SHARED,
+    _Split,
+    depth_distances,
+    home_distances,
+    share_bound,
+    shared_stay_detail,
+)
 from milp_topo.exact.bnb.staybound import homes, pair_distances, split_stay_detail, stay_bound
 from milp_topo.exact.bnb.staysets import forced_of
 from milp_topo.generators.patterns import make_instance
@@ -61,7 +70,14 @@ def _check(inst, seed):
     rng = np.random.default_rng(seed + 10 * inst.n)
     grid = [
         np.array(t, dtype=float)
-        for t in ((1, 1, 1, 1), (0.5, 1, 0, 0), (1, 0, 0.25, 1), (0.95, 0.3, 1, 0.5), (0.9, 0.5, 0.1, np.nan))
+        for t in (
+            (1, 1, 1, 1, 1),
+            (0.5, 1, 0, 0, 0),
+            (1, 0, 0.25, 1, np.nan),
+            (0.95, 0.3, 1, 0.5, 0.7),
+            (0.9, 0.5, 0.1, np.nan, np.nan),
+            (0.2, 0.9, 0.5, np.nan, 1),
+        )
     ]
     grid += [rng.random(N_SHARES) for _ in range(3)]
     checked = 0
@@ -76,6 +92,7 @@ def _check(inst, seed):
         assert value <= best, (stay.tolist(), move.tolist())
         assert ((0 <= shares) & (shares <= 1))[:SHARED].all()
         assert 0 <= shares[SHARED] <= 1 or np.isnan(shares[SHARED])  # nan: tied to their bands
+        assert 0 <= shares[NEAR] <= 1 or np.isnan(shares[NEAR])
         # never weaker than the fixed splits, and the shares returned give the value returned
         assert value >= split_stay_detail(prob, stay, move, NEVER)[0] * (1 - 1e-12)
         assert share_bound(prob, stay, move, shares, NEVER) == pytest.approx(value, rel=1e-12)
@@ -176,15 +193,87 @@ def test_the_shares_prove_hotspot_n_100_at_the_root():
 
 
 def test_the_shared_pairs_raise_the_root_bound_on_hotspot_n_100():
-    """Section 3f: hotspot n = 100, h 10, seed 1 (optimum 61.868353, normalised).  Robot 17 has two heavy
-    partners, 77 (staying, 12 hops away in Gi) and 84 (budget 1); with the requirement bands alone the
-    root bound is 59.53 (3.78% short), with the shared pairs' own share 61.13 (1.19%)."""
+    """Sections 3f and 3h: hotspot n = 100, h 10, seed 1 (optimum 61.868353, normalised).  Robot 17 has two
+    heavy partners, 77 (staying, 12 hops away in Gi) and 84 (budget 1); with the requirement bands alone the
+    root bound is 59.53 (3.78% short), with the shared pairs' own share 61.13 (1.19%), with robot 17's pairs
+    grouped at its one home 61.68 (0.31%), at its one home and depth the optimum."""
     inst = make_instance("hotspot", 100, seed=1, hmax=10).normalized
     prob = Problem(inst, inst.root_index())
     must = forced_of(prob)
-    value, shares = shared_stay_detail(prob, must, np.zeros(prob.n, dtype=bool), NEVER)
-    assert 61.1 < value <= 61.868353 * (1 + 1e-9)
-    assert shares[SHARED] < 0.5  # the shared pairs are worth more to the cut bound than to their distances
+    move = np.zeros(prob.n, dtype=bool)
+    value, shares = shared_stay_detail(prob, must, move, NEVER)
+    assert 61.868353 * (1 - 1e-8) < value <= 61.868353 * (1 + 1e-9)
+    split = _Split(prob, must, move, NEVER)
+    assert 17 in split.centres
+    # robot 17's two pairs at their full requirements: 3.27 at their least distances, 12.59 at its one home
+    members, M = split.groups[split.centres.index(17)]
+    s = prob.S[split.iu[members], split.ju[members]]
+    assert (M @ s).min() > (s * split.L[members]).sum() + 9
+
+
+def test_the_groups_prove_hotspot_n_100_seed_1_at_the_root():
+    """Issue 29: the bnb alone stopped 1.18% short after a minute; now its root bound meets its tree."""
+    inst = make_instance("hotspot", 100, seed=1, hmax=10)
+    sol = solve(inst, method="bnb", shortcut=False, time_limit=60)
+    assert sol.termination == "proven"
+    assert sol.info["bnb_nodes"]["stay_states"] == 1
+    assert sol.objective == pytest.approx(61.868353 * inst.flow_scale, rel=1e-7)
+
+
+def _home_of(ev):
+    """Each node's home in the evaluated tree: itself if it stays, else its nearest non-moving ancestor."""
+    home = np.arange(len(ev.parent))
+    for v in range(len(home)):
+        while not ev.nonmoving[home[v]]:
+            home[v] = ev.parent[home[v]]
+    return home
+
+
+def _home_check(inst, seed):
+    """Lemma 10 on random stay states: with ``x``'s home fixed, no tree of the state puts a partner nearer."""
+    r = inst.root_index()
+    prob = Problem(inst, r)
+    trees = [ev for ev in all_trees(inst, r) if ev.feasible]
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for stay, move in stay_states(prob, forced_of(prob), rng, 6):
+        inside = [ev for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
+        if not inside:
+            continue
+        C = homes(prob, stay, move)
+        rows = [home_distances(prob, C, x, np.arange(prob.n)) for x in range(prob.n)]
+        for ev in inside:
+            D = tree_distance_matrix(ev.parent)
+            home = _home_of(ev)
+            for x in range(prob.n):
+                alpha, k, M = rows[x]
+                at = np.flatnonzero((alpha == home[x]) & (k == D[x, home[x]]))
+                assert len(at) == 1, (x, home[x], D[x, home[x]], stay.tolist(), move.tolist())  # a row per home, depth
+                row = M[at[0]]
+                others = np.arange(prob.n) != x
+                assert (row[others] <= D[x][others]).all(), (x, home[x], stay.tolist(), move.tolist())
+            checked += 1
+    return checked
+
+
+@pytest.mark.parametrize(("n", "h", "seed"), [(5, 1, 0), (5, 2, 1), (6, 1, 1), (6, 2, 0), (6, 3, 1)])
+def test_the_home_distances_are_below_every_tree_with_that_home(n, h, seed):
+    """Lemma 10's distances, held to every feasible tree of random stay states (hotspot and shared)."""
+    assert _home_check(_instance("hotspot", n, h, seed), seed) >= 1
+    assert _home_check(_instance("shared", n, h, seed), seed) >= 1
+
+
+def test_some_small_case_has_a_group():
+    """The enumeration cases exercise the groups of section 3h, near pairs among them."""
+    groups = near = 0
+    for n, h, seed in SHARED_CASES:
+        inst = _instance("shared", n, h, seed)
+        prob = Problem(inst, inst.root_index())
+        split = _Split(prob, forced_of(prob), np.zeros(n, dtype=bool), NEVER)
+        groups += len(split.groups)
+        near += int(split.present[NEAR])
+    assert groups >= 3
+    assert near >= 1
 
 
 def test_a_state_where_a_node_has_no_home_has_no_tree():

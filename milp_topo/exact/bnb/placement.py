@@ -124,8 +124,8 @@ class Placement:
         if shares is not None and np.any(shares > 0):
             parts = split_parts(prob, stay, ~stay if move is None else move, shares, search.deadline)
             if parts is not None:
-                iu, ju, w, L = parts
-                self.split = (iu, ju, w, L, _Requirements(split_rest(prob.S, iu, ju, w)))
+                iu, ju, w, L, groups = parts
+                self.split = (iu, ju, w, L, groups, _Requirements(split_rest(prob.S, iu, ju, w)))
         self.placed = stay.copy()
         self.closed = np.zeros(n, dtype=bool)
         self.excluded = np.zeros(n, dtype=bool)  # decided "not a child" of the current node
@@ -339,10 +339,13 @@ class Placement:
         # Section 3e: T_S = T_S1 + T_S2; T_S1 at least each heavy pair's least distance in this
         # state (exact between placed nodes, 1 where the two may be adjacent, else the
         # non-adjacent bound), never below the stay set's own (depth-aware) least distance.
-        iu, ju, w, L_stay, rest = self.split
+        # A group of one robot's pairs at least its stay-set value too (section 3h, Lemma 10).
+        iu, ju, w, L_stay, groups, rest = self.split
         PP = P[iu] & P[ju]
         here = np.where(PP, D[iu, ju], np.where(ADJ[iu, ju], 1.0, LB2[iu, ju]))
-        return max(best, float((w * np.maximum(here, L_stay)).sum()) + self._cut_bound(reach, share, rest))
+        per = w * np.maximum(here, L_stay)
+        part = float(per.sum()) + sum(max(0.0, value - float(per[members].sum())) for members, value in groups)
+        return max(best, part + self._cut_bound(reach, share, rest))
 
     def _cut_bound(self, reach: np.ndarray, share: np.ndarray, req: _Requirements) -> float:
         """Bound (b), the edge form: every tree edge carries the cut of the subtree below it.

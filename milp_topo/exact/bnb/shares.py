@@ -31,7 +31,17 @@ from ...core.contract.result import Deadline
 from .problem import Problem
 from .staybound import homes, split_rest, split_stay_detail, stay_bound
 
-__all__ = ["BANDS", "N_SHARES", "SHARED", "depth_distances", "share_bound", "shared_stay_detail", "split_parts"]
+__all__ = [
+    "BANDS",
+    "N_SHARES",
+    "NEAR",
+    "SHARED",
+    "depth_distances",
+    "home_distances",
+    "share_bound",
+    "shared_stay_detail",
+    "split_parts",
+]
 
 _INF = np.inf
 #: Lower edges of the bands of heavy pairs, relative to the largest requirement:
@@ -45,8 +55,12 @@ BANDS = (0.5, 0.1, 0.02)
 #: there ties the shared pairs to their requirement bands' shares: the search starts so, from the
 #: bound without this share, and unties them only where that gains.
 SHARED = len(BANDS)
-#: How many shares a split has: one per band, and the shared pairs'.
-N_SHARES = len(BANDS) + 1
+#: One more, for the near pairs of a group (``L = 1``: they could be adjacent, so alone their
+#: least distance adds nothing to the cut bound; a group's common home can put them far apart,
+#: ``models/bnb.md`` section 3h).  0 in the fixed splits, where they stay with the cuts.
+NEAR = len(BANDS) + 1  # nan: tied to their bands' (or the shared pairs') shares
+#: How many shares a split has: one per band, the shared pairs' and the near pairs'.
+N_SHARES = len(BANDS) + 2
 # At most this many heavy pairs per node on average (as the fixed splits): more, and the
 # distance part's per-pair minimum costs more than the cut bound it sharpens.
 _PAIRS_PER_NODE = 4
@@ -74,6 +88,25 @@ def _depths(prob: Problem, hcap: np.ndarray, x: int, home: np.ndarray) -> tuple[
     return lo, hi
 
 
+def _pair_matrix(prob: Problem, hcap: np.ndarray, C: np.ndarray, a: int, b: int) -> np.ndarray:
+    """Lemma 6's least distance of ``(a, b)`` for each pair of homes ``(alpha, beta)`` in ``C(a) x C(b)``."""
+    ca = np.flatnonzero(C[a])
+    cb = np.flatnonzero(C[b])
+    la, ha = _depths(prob, hcap, a, ca)
+    lb, hb = _depths(prob, hcap, b, cb)
+    d = prob.dgi[np.ix_(ca, cb)] + la[:, None] + lb[None, :]
+    same = ca[:, None] == cb[None, :]
+    if same.any():
+        lo1, hi1, lo2, hi2 = la[:, None], ha[:, None], lb[None, :], hb[None, :]
+        one = (np.maximum(lo2, lo1 + 1) <= np.minimum(hi2, hi1 + 1)) | (
+            np.maximum(lo2, lo1 - 1) <= np.minimum(hi2, hi1 - 1)
+        )  # some k, l with |k - l| = 1
+        overlap = np.maximum(lo1, lo2) <= np.minimum(hi1, hi2)  # some k = l (both move: distance 2)
+        gap = np.maximum(lo2 - hi1, lo1 - hi2)
+        d = np.where(same, np.where(one, 1, np.where(overlap, 2, gap)), d)
+    return d
+
+
 def depth_distances(prob: Problem, C: np.ndarray, pairs: np.ndarray) -> np.ndarray:
     """A least tree distance for each pair ``(a, b)`` of ``pairs`` over every tree of the state, depths counted.
 
@@ -87,22 +120,72 @@ def depth_distances(prob: Problem, C: np.ndarray, pairs: np.ndarray) -> np.ndarr
     hcap = np.minimum(prob.h, prob.hops)
     out = np.empty(len(pairs))
     for i, (a, b) in enumerate(pairs):
-        ca = np.flatnonzero(C[a])
-        cb = np.flatnonzero(C[b])
-        la, ha = _depths(prob, hcap, int(a), ca)
-        lb, hb = _depths(prob, hcap, int(b), cb)
-        d = prob.dgi[np.ix_(ca, cb)] + la[:, None] + lb[None, :]
-        same = ca[:, None] == cb[None, :]
-        if same.any():
-            lo1, hi1, lo2, hi2 = la[:, None], ha[:, None], lb[None, :], hb[None, :]
-            one = (np.maximum(lo2, lo1 + 1) <= np.minimum(hi2, hi1 + 1)) | (
-                np.maximum(lo2, lo1 - 1) <= np.minimum(hi2, hi1 - 1)
-            )  # some k, l with |k - l| = 1
-            overlap = np.maximum(lo1, lo2) <= np.minimum(hi1, hi2)  # some k = l (both move: distance 2)
-            gap = np.maximum(lo2 - hi1, lo1 - hi2)
-            d = np.where(same, np.where(one, 1, np.where(overlap, 2, gap)), d)
-        out[i] = d.min()
+        out[i] = _pair_matrix(prob, hcap, C, int(a), int(b)).min()
     return out
+
+
+def home_distances(
+    prob: Problem, C: np.ndarray, x: int, partners: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A least distance from ``x`` to each of ``partners`` in every tree where ``x`` has a given home and depth.
+
+    Returns ``(alpha, k, M)``: one row per possible home ``alpha`` of ``x`` and depth ``k`` of
+    ``x`` below it that eq. 5 allows (``k = 0`` where the home is ``x`` itself), and ``M[row, i]``
+    Lemma 6's least distance to ``partners[i]`` with ``x``'s home and depth fixed and only the
+    partner's free (``models/bnb.md`` section 3h, Lemma 10): ``k + d_Gi(alpha, beta) + l`` over the
+    partner's homes ``beta != alpha`` at its least depth ``l``, and below one home ``|k - l|``,
+    2 where ``k = l``, over the depths ``l`` the partner may have there.
+    """
+    hcap = np.minimum(prob.h, prob.hops)
+    ca = np.flatnonzero(C[x])
+    lo, hi = _depths(prob, hcap, int(x), ca)
+    hi = np.minimum(hi, prob.n)  # deeper is farther from every other home; n caps every distance
+    reps = np.maximum(hi - lo + 1, 0)
+    alpha = np.repeat(ca, reps)
+    k = np.concatenate([np.arange(a, b + 1) for a, b in zip(lo, hi, strict=True)]) if len(ca) else np.zeros(0, int)
+    M = np.empty((len(alpha), len(partners)))
+    for i, b in enumerate(partners):
+        cb = np.flatnonzero(C[int(b)])
+        lb, hb = _depths(prob, hcap, int(b), cb)
+        d = k[:, None] + prob.dgi[np.ix_(alpha, cb)] + lb[None, :]
+        same = alpha[:, None] == cb[None, :]
+        if same.any():
+            kk = k[:, None]
+            one = ((lb <= kk + 1) & (kk + 1 <= hb)) | ((lb <= kk - 1) & (kk - 1 <= hb))  # some l = k +- 1
+            level = (lb <= kk) & (kk <= hb)  # l = k: both move, siblings' depth, at least 2 apart
+            gap = np.maximum(lb - kk, kk - hb)
+            d = np.where(same, np.where(one, 1, np.where(level, 2, gap)), d)
+        M[:, i] = d.min(axis=1)
+    return alpha, k, M
+
+
+def _groups(
+    prob: Problem, C: np.ndarray, iu: np.ndarray, ju: np.ndarray, L: np.ndarray, s: np.ndarray
+) -> tuple[np.ndarray, list[tuple[int, np.ndarray, np.ndarray]]]:
+    """The heavy pairs grouped by a common robot, each group with its home distances (section 3h).
+
+    A robot in two or more heavy pairs not yet grouped is a centre, the most such pairs first;
+    its group holds those pairs and the matrix of :func:`home_distances` to their partners.  A
+    group is kept only where it is worth more than its pairs' least distances at the full
+    requirements (else its pairs stay single).  Returns each pair's group (``-1``: none) and
+    the groups as ``(centre, member indices, matrix)``.
+    """
+    group = np.full(len(iu), -1)
+    out: list[tuple[int, np.ndarray, np.ndarray]] = []
+    count = np.bincount(np.concatenate([iu, ju]), minlength=prob.n)
+    for x in np.argsort(-count, kind="stable"):
+        if count[x] < 2:
+            break
+        members = np.flatnonzero(((iu == x) | (ju == x)) & (group < 0))
+        if len(members) < 2:
+            continue
+        partners = np.where(iu[members] == x, ju[members], iu[members])
+        M = home_distances(prob, C, int(x), partners)[2]
+        if (M @ s[members]).min() <= float((s[members] * L[members]).sum()) * (1 + 1e-12):
+            continue  # its home costs nothing more than the pairs' least distances: no group
+        group[members] = len(out)
+        out.append((int(x), members, M))
+    return group, out
 
 
 class _Split:
@@ -118,13 +201,21 @@ class _Split:
             iu, ju = iu[:0], ju[:0]
         C = homes(prob, stay, move)
         self.empty = not C.any(axis=1).all()  # some node has no possible home: no tree in the state
+        self.groups: list[tuple[np.ndarray, np.ndarray]] = []  # (member pairs, home distances)
+        self.centres: list[int] = []  # each group's common robot
+        group = np.zeros(0, int)
         if len(iu) and not self.empty:
             L = depth_distances(prob, C, np.column_stack([iu, ju]))
-            far = L >= 2
-            iu, ju, L = iu[far], ju[far], L[far]
+            group, groups = _groups(prob, C, iu, ju, L, S[iu, ju])
+            # a near pair (L = 1) gains nothing alone, only in a group of its robot's (section 3h)
+            keep = (L >= 2) | (group >= 0)
+            new = np.cumsum(keep) - 1
+            iu, ju, L, group = iu[keep], ju[keep], L[keep], group[keep]
+            self.groups = [(new[members], M) for _, members, M in groups]
+            self.centres = [x for x, _, _ in groups]
         else:
             L = np.zeros(0)
-        self.iu, self.ju, self.L = iu, ju, L
+        self.iu, self.ju, self.L, self.group = iu, ju, L, group
         s = S[iu, ju]
         # band g: edges[g] <= s < edges[g - 1] (the first band up to the largest requirement)
         self.band = np.searchsorted(-np.asarray(edges), -s, side="left") if len(s) else np.zeros(0, int)
@@ -136,16 +227,22 @@ class _Split:
             many = np.bincount(np.concatenate([hi, hj]), minlength=prob.n) >= 2
             self.shared = (s >= edges[1]) & (many[iu] | many[ju])
         present = [bool((self.band == g).any()) for g in range(len(BANDS))]
-        self.present = np.array([*present, bool(self.shared.any())])
+        self.present = np.array([*present, bool(self.shared.any()), bool((L < 2).any())])
         self.evaluations = 0
 
     def pair_shares(self, t: np.ndarray) -> np.ndarray:
-        """Each pair's share at ``t``: its band's, or ``t[SHARED]`` for a shared pair unless that is ``nan``."""
+        """Each pair's share at ``t``: its band's, or ``t[SHARED]`` for a shared pair unless that is ``nan``.
+
+        A near pair (``L = 1``, only ever in a group: section 3h) takes ``t[NEAR]``, or while that
+        is ``nan`` the share it would have as a far pair.
+        """
         t = np.clip(np.asarray(t, dtype=float), 0.0, 1.0)  # nan stays nan
         own = t[self.band]
-        if np.isnan(t[SHARED]):
+        if not np.isnan(t[SHARED]):
+            own = np.where(self.shared, t[SHARED], own)
+        if np.isnan(t[NEAR]):
             return own
-        return np.where(self.shared, t[SHARED], own)
+        return np.where(self.L < 2, t[NEAR], own)
 
     def value(self, t: np.ndarray) -> float:
         """``sum over heavy far pairs of t_g S L`` plus the cut bound of what is left of ``S``."""
@@ -155,7 +252,16 @@ class _Split:
         S = self.prob.S
         w = self.pair_shares(t) * S[self.iu, self.ju]
         rest = split_rest(S, self.iu, self.ju, w)
-        return float((w * self.L).sum()) + stay_bound(self.prob, self.stay, self.move, self.deadline, rest)
+        return self.distance_part(w) + stay_bound(self.prob, self.stay, self.move, self.deadline, rest)
+
+    def group_values(self, w: np.ndarray) -> np.ndarray:
+        """Each group's least weighted distance sum over its centre's homes (Lemma 10), at weights ``w``."""
+        return np.array([float((M @ w[members]).min()) for members, M in self.groups])
+
+    def distance_part(self, w: np.ndarray) -> float:
+        """A least ``T`` of ``S1`` (weights ``w``): single pairs at ``L``, each group at its centre's best home."""
+        single = float((w * self.L)[self.group < 0].sum())
+        return single + float(self.group_values(w).sum())
 
 
 def share_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, t: np.ndarray, deadline: Deadline) -> float:
@@ -169,13 +275,15 @@ def share_bound(prob: Problem, stay: np.ndarray, move: np.ndarray, t: np.ndarray
 
 def split_parts(
     prob: Problem, stay: np.ndarray, move: np.ndarray, t: np.ndarray, deadline: Deadline
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """The split of the stay state at the shares ``t``: its heavy far pairs, their ``S1`` weights and least distances.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[tuple[np.ndarray, float]]] | None:
+    """The split of the stay state at the shares ``t``: its heavy pairs, their ``S1`` weights and least distances.
 
-    ``(iu, ju, w, L)``: ``S1(iu, ju) = w`` (``0 <= w <= S``), ``L`` each pair's least tree
-    distance over every tree of the state (Lemma 6); ``None`` when the split is empty or
-    the state has no tree.  The placement search bounds ``S1`` by its own distances and
-    ``S - S1`` by its cuts (``models/bnb.md`` section 3e).
+    ``(iu, ju, w, L, groups)``: ``S1(iu, ju) = w`` (``0 <= w <= S``), ``L`` each pair's least
+    tree distance over every tree of the state (Lemma 6), and ``groups`` the pairs of one centre
+    robot as ``(indices, value)``, ``value`` a least ``sum w d`` over those pairs in every tree of
+    the state (Lemma 10); ``None`` when the split is empty or the state has no tree.  The
+    placement search bounds ``S1`` by its own distances and ``S - S1`` by its cuts
+    (``models/bnb.md`` sections 3e and 3h).
     """
     split = _Split(prob, stay, move, deadline)
     if split.empty or not len(split.iu):
@@ -184,7 +292,13 @@ def split_parts(
     keep = w > 0
     if not keep.any():
         return None
-    return split.iu[keep], split.ju[keep], w[keep], split.L[keep]
+    new = np.cumsum(keep) - 1
+    groups = [
+        (new[members[keep[members]]], value)
+        for (members, _), value in zip(split.groups, split.group_values(w), strict=True)
+        if keep[members].any()
+    ]
+    return split.iu[keep], split.ju[keep], w[keep], split.L[keep], groups
 
 
 def _from_fixed(which: tuple | None) -> np.ndarray:
@@ -273,7 +387,16 @@ def shared_stay_detail(
             best, t_best = f, np.asarray(start, dtype=float).copy()
     if steps + grid <= 0:
         return best, t_best
-    best, t_best = _bands(split, t_best, best, steps, target, grid)
+    # The near pairs tied to their bands from the start: the bands' shares then price the groups
+    # too (hotspot n = 100, h 10, seed 1: 0.31% short, against 1.12% with their own share searched
+    # from 0).  A point is taken only above the fixed split's value, and that split's shares (the
+    # near pairs at 0) are kept if none is.
+    start_t = t_best.copy()
+    if split.present[NEAR]:
+        start_t[NEAR] = np.nan
+    f, t = _bands(split, start_t, best, steps, target, grid)
+    if f > best:
+        best, t_best = f, t
     if split.present[SHARED] and np.isnan(t_best[SHARED]) and best < target:
         # A second pass with the shared pairs apart from their bands from the start (share 0): the
         # coordinate steps from the tied optimum cannot reach it (hotspot n = 100, h 10, seed 1: the

@@ -107,6 +107,61 @@ def test_the_placement_bound_is_below_every_tree_it_can_become(gen, n, h, seed):
     _walk(inst, seed, walks=2)
 
 
+def _below_check(inst, seed: int, monkeypatch) -> int:
+    """Section 3i on random walks: every unplaced robot below an unplaced ``x`` in a tree the state can
+    become is one ``Placement._below`` lets hang below ``x``.  Returns the (x, y) pairs checked."""
+    seen = []
+    real = Placement._below
+
+    def recorded(self, *args):
+        seen.append(real(self, *args))
+        return seen[-1]
+
+    monkeypatch.setattr(Placement, "_below", recorded)
+    r = inst.root_index()
+    prob = Problem(inst, r)
+    trees = list(_trees(inst, r))
+    rng = np.random.default_rng(seed + 100 * inst.n)
+    checked = 0
+    for stay in enumerate_stay_sets(prob, forced_of(prob)):
+        for _ in range(3):
+            pl = Placement(prob, stay, Search(prob, NEVER), ~stay, None)
+            while pl.n_placed < prob.n and pl.qi < len(pl.queue):
+                seen.clear()
+                if np.isfinite(pl.bound()) and seen:
+                    below = seen[-1]
+                    for parent, ev in trees:
+                        if not _can_become(pl, parent, ev):
+                            continue
+                        for y in np.flatnonzero(~pl.placed):
+                            x = parent[y]
+                            while not pl.placed[x]:
+                                assert below[x, y], (stay.tolist(), pl.parent.tolist(), parent.tolist(), x, y)
+                                checked += 1
+                                x = parent[x]
+                pl._branch(bool(rng.random() < 0.5))
+    return checked
+
+
+def test_what_may_hang_below_a_mover_holds_every_tree_the_state_can_become(monkeypatch):
+    """The sets below an unplaced robot, depth-aware, held to enumeration on hotspot and other cases."""
+    cases = [make_instance("hotspot", n, seed=seed, hmax=h).normalized for n, h, seed in HOTSPOT[::2]]
+    cases += [make_case(gen, n, h, seed, density=0.4, unlimited_share=0.2).normalized for gen, n, h, seed in OTHER[::3]]
+    assert sum(_below_check(inst, i, monkeypatch) for i, inst in enumerate(cases)) >= 200
+
+
+def test_the_depths_below_a_mover_prove_hotspot_n_100_h10_seed_4():
+    """Section 3i: hotspot n = 100, h 10, seed 4 stopped 0.0028% short after a minute (the root 0.010%
+    short, the cut bound of the light pairs); with the sets below a mover depth-aware the probe refuses
+    every heavy link of a tree below the cutoff and the search ends at once."""
+    from milp_topo import solve
+
+    inst = make_instance("hotspot", 100, seed=4, hmax=10)
+    sol = solve(inst, method="bnb", shortcut=False, time_limit=60)
+    assert sol.termination == "proven"
+    assert sol.info["bnb_nodes"]["explored"] <= 10
+
+
 # ------------------------------------------------------------------ the memo
 def test_least_cuts_with_a_memo_equal_the_flows_without_it():
     rng = np.random.default_rng(7)

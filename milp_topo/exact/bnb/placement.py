@@ -333,7 +333,8 @@ class Placement:
             # is 60% of a state's cost (hotspot n = 100, h 3: the degree bound is the larger in
             # 80% of the states and prunes 40% of them alone).
             return degree_bound
-        best = max(degree_bound, self._cut_bound(reach, share, self.req))
+        below = self._below(J, base, h)
+        best = max(degree_bound, self._cut_bound(reach, below, self.req))
         if self.split is None or best >= cutoff:
             return best
         # Section 3e: T_S = T_S1 + T_S2; T_S1 at least each heavy pair's least distance in this
@@ -345,7 +346,31 @@ class Placement:
         here = np.where(PP, D[iu, ju], np.where(ADJ[iu, ju], 1.0, LB2[iu, ju]))
         per = w * np.maximum(here, L_stay)
         part = float(per.sum()) + sum(max(0.0, value - float(per[members].sum())) for members, value in groups)
-        return max(best, part + self._cut_bound(reach, share, rest))
+        return max(best, part + self._cut_bound(reach, below, rest))
+
+    def _below(self, J: np.ndarray, base: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """``[x, y]``: unplaced ``y`` may hang below unplaced ``x`` (``models/bnb.md`` section 3i).
+
+        Below ``x`` means below ``x``'s first placed ancestor ``o`` too, at least one deeper
+        than ``x``, who is at least ``J[x, o]`` below ``o``: so ``y`` moves at least
+        ``base[y, o] + J[x, o] + 1``, within its budget for some ``o``.  A min-plus product over
+        the ``o``, in blocks of about four million entries.
+        """
+        n = self.prob.n
+        u_idx = np.flatnonzero(~self.placed)
+        out = np.zeros((n, n), dtype=bool)
+        Jx = J[u_idx]
+        o_idx = np.flatnonzero(np.isfinite(Jx).any(axis=0))
+        if not len(u_idx) or not len(o_idx):
+            return out
+        Jx = Jx[:, o_idx]
+        By = base[np.ix_(u_idx, o_idx)]
+        hy = h[u_idx, 0]
+        block = max(1, 4_000_000 // (len(u_idx) * len(o_idx)))
+        for lo in range(0, len(u_idx), block):
+            least = (Jx[lo : lo + block, None, :] + By[None, :, :]).min(axis=2)  # [x, y]
+            out[np.ix_(u_idx[lo : lo + block], u_idx)] = least + 1 <= hy[None, :]
+        return out
 
     def _cut_bound(self, reach: np.ndarray, share: np.ndarray, req: _Requirements) -> float:
         """Bound (b), the edge form: every tree edge carries the cut of the subtree below it.

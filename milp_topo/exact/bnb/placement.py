@@ -372,14 +372,14 @@ class Placement:
             out[np.ix_(u_idx[lo : lo + block], u_idx)] = least + 1 <= hy[None, :]
         return out
 
-    def _cut_bound(self, reach: np.ndarray, share: np.ndarray, req: _Requirements) -> float:
+    def _cut_bound(self, reach: np.ndarray, below: np.ndarray, req: _Requirements) -> float:
         """Bound (b), the edge form: every tree edge carries the cut of the subtree below it.
 
         ``T = sum over non-root v of S(sub(v), V - sub(v))``.  For a placed ``v``,
         ``sub(v)`` is its placed descendants ``D_v`` plus a set ``Y`` of unplaced
         nodes that can still hang below ``D_v`` (and must contain those that can
         hang nowhere else); for an unplaced ``x``, ``sub(x)`` is ``x`` plus
-        unplaced nodes that can share its first placed ancestor.  Each term is
+        unplaced nodes that may hang below it (``below[x]``, :meth:`_below`).  Each term is
         bounded by the least cut over those sets, enumerated exactly.  ``req`` holds the
         requirements bounded (``prob.S``, or the part a split leaves to the cuts).
         """
@@ -388,13 +388,13 @@ class Placement:
         u_idx = np.flatnonzero(~self.placed)
         u = len(u_idx)
         if u > CUT_MAX_UNPLACED:
-            return self._cut_bound_by_flows(reach, share, u_idx, req)
+            return self._cut_bound_by_flows(reach, below, u_idx, req)
         bits, codes = _subset_bits(u)
         S_uu = S[np.ix_(u_idx, u_idx)]
         cut_y = bits @ req.total[u_idx] - ((bits @ S_uu) * bits).sum(axis=1)  # S(Y, V - Y)
         weights = np.left_shift(1, np.arange(u, dtype=np.int64))
         # Unplaced x: Y contains x, and only nodes that may lie below x.
-        may = share[np.ix_(u_idx, u_idx)] | np.eye(u, dtype=bool)
+        may = below[np.ix_(u_idx, u_idx)] | np.eye(u, dtype=bool)
         allowed = may.astype(np.int64) @ weights
         ok = bits.astype(bool) & ((codes[:, None] & ~allowed[None, :]) == 0)
         total = max(np.where(ok, cut_y[:, None], _INF).min(axis=0).sum(), self._unplaced_cut_tree(req))
@@ -416,7 +416,7 @@ class Placement:
         total += np.where(fit, vals, _INF).min(axis=0).sum()
         return float(total)
 
-    def _cut_bound_by_flows(self, reach: np.ndarray, share: np.ndarray, u_idx: np.ndarray, req: _Requirements) -> float:
+    def _cut_bound_by_flows(self, reach: np.ndarray, below: np.ndarray, u_idx: np.ndarray, req: _Requirements) -> float:
         """:meth:`_cut_bound` with each least cut found as a maximum flow (many unplaced nodes).
 
         The same terms; a term's value is the value of a feasible flow between
@@ -429,8 +429,8 @@ class Placement:
         P = self.placed
         U = ~P
         deadline = self.search.deadline
-        may = share | self.eye
-        # Unplaced x: x inside, the placed nodes and what cannot share x's first placed ancestor outside.
+        may = below | self.eye
+        # Unplaced x: x inside, the placed nodes and what cannot hang below x outside.
         x_out = P[None, :] | (U[None, :] & ~may[u_idx])
         memo = req.cut_memo
         total = float(least_cuts(req.S, self.eye[u_idx], x_out, deadline, memo).sum())

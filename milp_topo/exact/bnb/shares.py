@@ -245,7 +245,7 @@ class _Split:
         return np.where(self.L < 2, t[NEAR], own)
 
     def value(self, t: np.ndarray) -> float:
-        """``sum over heavy far pairs of t_g S L`` plus the cut bound of what is left of ``S``."""
+        """The distance part of ``S1`` (:meth:`distance_part`) plus the cut bound of what is left of ``S``."""
         self.evaluations += 1
         if self.empty:
             return _INF

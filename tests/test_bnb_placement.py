@@ -234,10 +234,11 @@ def test_the_descent_ends_where_no_swap_with_a_parent_improves(seed):
 
 
 def _adoptions(parent: np.ndarray):
-    """Every tree where two or more children of one node move under one of their siblings."""
+    """Every tree where two or more children of one node move under one of their siblings, or up under its parent."""
     for u in range(len(parent)):
         kids = np.flatnonzero(parent == u)
-        for c in kids:
+        targets = [*kids, parent[u]] if parent[u] >= 0 else list(kids)
+        for c in targets:
             others = [k for k in kids if k != c]
             for size in range(2, len(others) + 1):
                 for chosen in itertools.combinations(others, size):
@@ -247,7 +248,7 @@ def _adoptions(parent: np.ndarray):
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_the_descent_ends_where_no_siblings_moved_under_a_sibling_improve(seed):
+def test_the_descent_ends_where_no_siblings_moved_under_a_sibling_or_up_improve(seed):
     inst = make_instance(("uniform", "hotspot", "teams")[seed % 3], 7, seed=seed, hmax=(10, 3, 2)[seed % 3]).normalized
     prob = Problem(inst, inst.root_index())
     parent, cost = descend(prob, prob.pi.copy(), prob.cost(prob.pi), NEVER)
@@ -255,6 +256,18 @@ def test_the_descent_ends_where_no_siblings_moved_under_a_sibling_improve(seed):
         ev = evaluate(inst, trial)
         if ev.feasible:
             assert ev.cost >= cost * (1 - 1e-12), trial.tolist()
+
+
+def test_the_lifted_children_prove_hotspot_n_50_h10_seed_1():
+    """Hotspot n = 50, h 10, seed 1: the descent stopped 0.12% above the optimum, which lifts 12 of
+    the 14 children of robot 10 up to the root, 9; the search never found it (0.139% short after a
+    minute).  With the lift the descent ends at the optimum and the root bound meets it."""
+    from milp_topo import solve
+
+    inst = make_instance("hotspot", 50, seed=1, hmax=10)
+    sol = solve(inst, method="bnb", shortcut=False, time_limit=60)
+    assert sol.termination == "proven"
+    assert sol.info["bnb_nodes"]["explored"] <= 10
 
 
 # ------------------------------------------------------------------ the root probe (section 3g)

@@ -1,8 +1,8 @@
 """A fast incumbent for the bnb: best-improvement subtree moves, every candidate parent priced at once in numpy.
 
 Where no subtree move improves, two larger moves: a node swapped with its parent
-(``_swap_with_parent``) and several siblings moved under one of them
-(``_adopt_siblings``).
+(``_swap_with_parent``) and several siblings moved under one of them or up under
+their parent's parent (``_adopt_siblings``).
 
 The local search of :mod:`.polish` tries one tree at a time (its own eq. 5
 check and cost, each ``O(n^2)``), so a sweep costs ``O(n^4)``: minutes at
@@ -201,13 +201,14 @@ def _swap_with_parent(
 def _adopt_siblings(
     prob: Problem, parent: np.ndarray, cost: float, deadline: Deadline
 ) -> tuple[np.ndarray, float, bool]:
-    """The first improving move of several of a hub's children, each with its subtree, under one of their siblings.
+    """The first improving move of several of a hub's children, each with its subtree, under a sibling or up one level.
 
     A hub's children can each be worse off alone under a sibling and better off
     there together: on uniform ``n = 40``, ``h_max`` 10 (``milp-topo generate``, seed 0)
     the descent stopped 0.8% above the optimum, which hangs 14 of the 16 children of
     robot 14 under one of them, robot 4.  For hub ``u``, child ``c`` and the set ``A``
-    of other children moved under ``c``, each keeping its subtree: a moved subtree
+    of other children moved under ``c`` (a child of ``u``, or ``u``'s own parent: either is one hop
+    from ``u``), each keeping its subtree: a moved subtree
     ``X_k`` changes its distances to everything outside it by ``d(c, y) - d(u, y)``
     (one matrix product for all ``k``: ``delta_k``), except that two moved siblings
     stay siblings, so ``change(A) = sum delta_k - 2 sum over pairs in A of S(X_k, X_l)``.
@@ -234,7 +235,13 @@ def _adopt_siblings(
         sX = B.astype(float) @ S  # [i, y] = S(X_i, y)
         W = sX @ B.T.astype(float)  # [i, j] = S(X_i, X_j)
         R = ~B  # [i, y]: y outside X_i
-        for ci, c in enumerate(kids):
+        # Under one of them, or up under u's own parent g (one hop from u too, so the same change):
+        # hotspot n = 50, h 10, seed 1 stopped 0.12% above the optimum, which lifts 12 of the 14
+        # children of robot 10 to the root, 9.
+        targets = list(enumerate(kids.tolist()))
+        if parent[u] >= 0:
+            targets.append((-1, int(parent[u])))
+        for ci, c in targets:
             if deadline.expired():
                 return parent, cost, False
             delta = ((D[c][None, :] - D[u][None, :]) * sX * R).sum(axis=1)
@@ -244,9 +251,10 @@ def _adopt_siblings(
             room = (prob.cap[c] - degree[c]) if prob.limited else n
             too_far = prob.dgi[:, ac] + kc + D[:, u] - 2 > prob.h  # [x]: x could not hang there
             ok = ~(B & too_far[None, :]).any(axis=1)
-            ok[ci] = False
-            if stays[c]:
-                ok &= prob.pi[kids] != c  # under its staying Gi parent a child would stay: not this move
+            if ci >= 0:
+                ok[ci] = False
+            # A child under its staying Gi parent stays (and its subtree's anchors change): the
+            # estimate of eq. 5 above is then not its own, but the tree taken is checked whole.
             # Grown by the least marginal change, even a rise (alone each may be worse),
             # then cut back to its best prefix.
             chosen: list[int] = []

@@ -527,7 +527,12 @@ def test_a_small_memory_limit_keeps_the_bound_valid(seed):
 
 
 def test_dropping_a_root_that_matters_stops_with_node_limit():
-    inst = paper_instance(12, 2, 10)  # deterministic: the root bound does not prove it, its best stay set is dropped
+    from milp_topo.generators.patterns import make_instance
+
+    # Deterministic: the root bound does not prove it, its best stay set is dropped.  (It was
+    # paper_instance(12, 2, 10) until the descent's lift of a hub's children found that optimum,
+    # which the root bound then meets: models/bnb.md section 4.)
+    inst = make_instance("teams", 16, seed=2, hmax=10)
     r = inst.root_index()
     opt = solve(inst, method="bnb", shortcut=False)
     sol = solve(inst, method="bnb", shortcut=False, memory_limit=working_bytes(inst.n) + entry_bytes(inst.n))

@@ -230,7 +230,7 @@ def _home_of(ev):
 
 
 def _home_check(inst, seed):
-    """Lemma 10 on random stay states: with ``x``'s home fixed, no tree of the state puts a partner nearer."""
+    """Lemma 10 on random stay states: with ``x``'s home and depth fixed, no tree of the state puts a partner nearer."""
     r = inst.root_index()
     prob = Problem(inst, r)
     trees = [ev for ev in all_trees(inst, r) if ev.feasible]

@@ -63,10 +63,18 @@ def _instance(kind, *args):
     return make_case(*args, density=0.4, unlimited_share=0.2).normalized
 
 
-def _check(inst, seed):
+def _states(inst, seed):
+    """The problem and random stay states of ``inst``, each with the feasible trees inside it (none: left out)."""
     r = inst.root_index()
     prob = Problem(inst, r)
     trees = [ev for ev in all_trees(inst, r) if ev.feasible]
+    for stay, move in stay_states(prob, forced_of(prob), np.random.default_rng(seed), 6):
+        inside = [ev for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
+        if inside:
+            yield prob, stay, move, inside
+
+
+def _check(inst, seed):
     rng = np.random.default_rng(seed + 10 * inst.n)
     grid = [
         np.array(t, dtype=float)
@@ -81,11 +89,9 @@ def _check(inst, seed):
     ]
     grid += [rng.random(N_SHARES) for _ in range(3)]
     checked = 0
-    for stay, move in stay_states(prob, forced_of(prob), rng, 6):
-        inside = [ev.cost for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
-        if not inside:
-            continue  # no tree of the state: any value is valid (inf included)
-        best = min(inside) * (1 + 1e-12)
+    # a state with no tree is left out: any value is valid there (inf included)
+    for prob, stay, move, inside in _states(inst, seed + 10 * inst.n):
+        best = min(ev.cost for ev in inside) * (1 + 1e-12)
         for t in grid:
             assert share_bound(prob, stay, move, t, NEVER) <= best, (t.tolist(), stay.tolist(), move.tolist())
         value, shares = shared_stay_detail(prob, stay, move, NEVER, steps=3, grid=4)
@@ -135,20 +141,12 @@ def test_the_shared_split_is_below_every_tree_on_hotspot_traffic_at_n_7(n, h, se
 def _depth_check(n, h, seed):
     """Lemma 6 on random stay states of one hotspot instance; how many pairs the depths raised."""
     inst = make_instance("hotspot", n, seed=seed, hmax=h).normalized
-    r = inst.root_index()
-    prob = Problem(inst, r)
-    trees = [ev for ev in all_trees(inst, r) if ev.feasible]
-    dist = {id(ev): tree_distance_matrix(ev.parent) for ev in trees}
     pairs = np.argwhere(np.triu(np.ones((n, n), dtype=bool), 1))
-    rng = np.random.default_rng(seed)
     raised = 0
-    for stay, move in stay_states(prob, forced_of(prob), rng, 6):
-        inside = [ev for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
-        if not inside:
-            continue
+    for prob, stay, move, inside in _states(inst, seed):
         C = homes(prob, stay, move)
         L = depth_distances(prob, C, pairs)
-        least = np.min([dist[id(ev)][pairs[:, 0], pairs[:, 1]] for ev in inside], axis=0)
+        least = np.min([tree_distance_matrix(ev.parent)[pairs[:, 0], pairs[:, 1]] for ev in inside], axis=0)
         assert (L <= least).all(), (stay.tolist(), move.tolist(), pairs[L > least].tolist())
         old = pair_distances(prob, C, pairs)
         assert (L >= old).all()
@@ -231,15 +229,8 @@ def _home_of(ev):
 
 def _home_check(inst, seed):
     """Lemma 10 on random stay states: with ``x``'s home and depth fixed, no tree of the state puts a partner nearer."""
-    r = inst.root_index()
-    prob = Problem(inst, r)
-    trees = [ev for ev in all_trees(inst, r) if ev.feasible]
-    rng = np.random.default_rng(seed)
     checked = 0
-    for stay, move in stay_states(prob, forced_of(prob), rng, 6):
-        inside = [ev for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
-        if not inside:
-            continue
+    for prob, stay, move, inside in _states(inst, seed):
         C = homes(prob, stay, move)
         rows = [home_distances(prob, C, x, np.arange(prob.n)) for x in range(prob.n)]
         for ev in inside:

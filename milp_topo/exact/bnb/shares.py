@@ -97,14 +97,22 @@ def _pair_matrix(prob: Problem, hcap: np.ndarray, C: np.ndarray, a: int, b: int)
     d = prob.dgi[np.ix_(ca, cb)] + la[:, None] + lb[None, :]
     same = ca[:, None] == cb[None, :]
     if same.any():
-        lo1, hi1, lo2, hi2 = la[:, None], ha[:, None], lb[None, :], hb[None, :]
-        one = (np.maximum(lo2, lo1 + 1) <= np.minimum(hi2, hi1 + 1)) | (
-            np.maximum(lo2, lo1 - 1) <= np.minimum(hi2, hi1 - 1)
-        )  # some k, l with |k - l| = 1
-        overlap = np.maximum(lo1, lo2) <= np.minimum(hi1, hi2)  # some k = l (both move: distance 2)
-        gap = np.maximum(lo2 - hi1, lo1 - hi2)
-        d = np.where(same, np.where(one, 1, np.where(overlap, 2, gap)), d)
+        d = np.where(same, _one_home(la[:, None], ha[:, None], lb[None, :], hb[None, :]), d)
     return d
+
+
+def _one_home(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
+    """A least distance of two robots below one home, at depths ``k`` in ``[lo1, hi1]`` and ``l`` in ``[lo2, hi2]``.
+
+    ``|k - l|``, and 2 where ``k = l`` (both move, and are not one: siblings at least); a depth 0
+    is the home itself.
+    """
+    one = (np.maximum(lo2, lo1 + 1) <= np.minimum(hi2, hi1 + 1)) | (
+        np.maximum(lo2, lo1 - 1) <= np.minimum(hi2, hi1 - 1)
+    )  # some k, l with |k - l| = 1
+    overlap = np.maximum(lo1, lo2) <= np.minimum(hi1, hi2)  # some k = l (both move: distance 2)
+    gap = np.maximum(lo2 - hi1, lo1 - hi2)
+    return np.where(one, 1, np.where(overlap, 2, gap))
 
 
 def depth_distances(prob: Problem, C: np.ndarray, pairs: np.ndarray) -> np.ndarray:
@@ -150,11 +158,7 @@ def home_distances(
         d = k[:, None] + prob.dgi[np.ix_(alpha, cb)] + lb[None, :]
         same = alpha[:, None] == cb[None, :]
         if same.any():
-            kk = k[:, None]
-            one = ((lb <= kk + 1) & (kk + 1 <= hb)) | ((lb <= kk - 1) & (kk - 1 <= hb))  # some l = k +- 1
-            level = (lb <= kk) & (kk <= hb)  # l = k: both move, siblings' depth, at least 2 apart
-            gap = np.maximum(lb - kk, kk - hb)
-            d = np.where(same, np.where(one, 1, np.where(level, 2, gap)), d)
+            d = np.where(same, _one_home(k[:, None], k[:, None], lb[None, :], hb[None, :]), d)
         M[:, i] = d.min(axis=1)
     return alpha, k, M
 

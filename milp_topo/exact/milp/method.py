@@ -36,7 +36,15 @@ from .formulations import DEFAULT_FORMULATION, FORMULATIONS
 from .highs import HighsResult
 from .run import MilpRun
 from .settings import MilpSettings
-from .subsets_stage import fewest_hops_record, subsets_applies, subsets_stage
+from .subsets_stage import (
+    adopt_beside,
+    fewest_hops_record,
+    neighbourhoods_apply,
+    neighbourhoods_beside,
+    neighbourhoods_stage,
+    subsets_applies,
+    subsets_stage,
+)
 
 __all__ = ["solve_milp", "STAGES", "PolicyStage", "stages", "presolve_seconds"]
 
@@ -341,16 +349,23 @@ def _highs(run: MilpRun) -> RawResult:
     upper = run.upper()
     # The cutoff sits a hair above the incumbent, so the start itself stays admissible.
     cutoff = None if not s.shortcut or not np.isfinite(upper) else upper * (1 + CUTOFF_RTOL)
-    if FORMULATIONS[s.formulation].assemble is not None:
-        from .direct import solve_direct
+    beside = neighbourhoods_beside(run)  # the subset DP's neighbourhoods on a second core, where they apply
+    try:
+        if FORMULATIONS[s.formulation].assemble is not None:
+            from .direct import solve_direct
 
-        res = solve_direct(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
-    else:
-        from .model import solve_built
+            res = solve_direct(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
+        else:
+            from .model import solve_built
 
-        # The bridge re-solves without the start when HiGHS's vector contradicts its objective.
-        res = solve_built(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
-    return _outcome(run, res, cutoff)
+            # The bridge re-solves without the start when HiGHS's vector contradicts its objective.
+            res = solve_built(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
+    except BaseException:
+        if beside is not None:
+            beside.close()
+        raise
+    raw = _outcome(run, res, cutoff)
+    return raw if beside is None else adopt_beside(run, beside, raw)
 
 
 def _gomory_hu_first(run: MilpRun) -> bool:
@@ -378,6 +393,7 @@ STAGES: tuple[PolicyStage, ...] = (
         _start,
         stop_when_late=lambda run: run.start_misfit is None and not run.info.get("presolve_deferred"),
     ),
+    PolicyStage("neighbourhoods", neighbourhoods_stage, applies=neighbourhoods_apply),
     PolicyStage("bound", _bound, applies=lambda run: run.settings.shortcut),
     PolicyStage("estimate", _estimate, applies=lambda run: not _team_led(run)),
     PolicyStage(
@@ -441,8 +457,8 @@ def stages(
         return STAGES
     by_name = {stage.name: stage for stage in STAGES}
     # With degree limits the presolve (whose refusals name the robot) and the subset DP come first.
-    first = ("gomory_hu", "presolve", "subsets", "start", "bound") if degree_limits else None
-    order = (*(first or ("gomory_hu", "subsets", "start", "bound", "presolve")), *LATER_STAGES)
+    first = ("gomory_hu", "presolve", "subsets", "start", "neighbourhoods", "bound") if degree_limits else None
+    order = (*(first or ("gomory_hu", "subsets", "start", "neighbourhoods", "bound", "presolve")), *LATER_STAGES)
     return tuple(by_name[name] for name in order)
 
 

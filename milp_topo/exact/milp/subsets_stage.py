@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+import multiprocessing
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -13,8 +15,23 @@ from ...core.tolerances import agrees
 from ...core.tree.evaluate import evaluate, traffic
 from ...errors import SolverBug
 from .run import MilpRun
+from .settings import available_cores
 
-__all__ = ["subsets_applies", "subsets_stage", "fewest_hops_by_subsets", "fewest_hops_record", "SUBSETS_SHARE"]
+if TYPE_CHECKING:
+    from ..subsets.lns import Beside
+
+__all__ = [
+    "subsets_applies",
+    "subsets_stage",
+    "neighbourhoods_apply",
+    "neighbourhoods_stage",
+    "neighbourhoods_beside",
+    "adopt_beside",
+    "fewest_hops_by_subsets",
+    "fewest_hops_record",
+    "SUBSETS_SHARE",
+    "NEIGHBOURHOODS_SHARE",
+]
 
 
 def subsets_applies(run: MilpRun) -> bool:
@@ -64,6 +81,120 @@ def subsets_stage(run: MilpRun) -> RawResult | None:
 
 #: The share of the time left the subset DP may take (the first version took 20 s at m = 20 movable robots, n = 30).
 SUBSETS_SHARE = 0.5
+
+
+def _neighbourhoods_wanted(run: MilpRun) -> bool:
+    """The DP's neighbourhoods improve the heuristic start where degree limits hold and the DP did not prove."""
+    return (
+        run.settings.shortcut
+        and run.inst.has_degree_limits
+        and run.settings.start_choice == "heuristic"
+        and run.best is not None
+    )
+
+
+def _second_core() -> bool:
+    """Whether a worker process can run beside this one: two cores, and this process may have children.
+
+    (A daemonic process, such as a ``multiprocessing.Pool`` worker or a Dask worker,
+    may not.)
+    """
+    return available_cores() >= 2 and not multiprocessing.current_process().daemon
+
+
+def neighbourhoods_apply(run: MilpRun) -> bool:
+    """The neighbourhoods run before HiGHS on one core, or where no model will be solved; else beside HiGHS."""
+    return _neighbourhoods_wanted(run) and (not _second_core() or run.start_misfit is not None)
+
+
+def neighbourhoods_beside(run: MilpRun) -> Beside | None:
+    """The neighbourhoods on a worker process while HiGHS solves the model (two cores or more), or ``None``.
+
+    HiGHS's root LP at n = 100, d = 4 takes 40-50 s of a 60 s limit on one core; before it
+    the search would leave HiGHS short of its root bound (uniform: gap 10.4% with the
+    cascade's bound instead of 2.1%), beside it the search costs HiGHS nothing measurable.
+    """
+    if not _neighbourhoods_wanted(run) or not _second_core():
+        return None
+    from ..subsets.lns import Beside
+    from ..subsets.scope import counted_hops
+
+    left = run.deadline.remaining()
+    if left is not None and left < 2 * BESIDE_MARGIN:
+        return None
+    assert run.best is not None
+    seconds = None if left is None else left - BESIDE_MARGIN
+    try:
+        return Beside(
+            run.inst, run.root, run.best, seconds=seconds, seed=run.settings.seed, hops=counted_hops(run.inst)
+        )
+    except OSError as exc:  # no process to be had (a limit on processes): HiGHS alone
+        run.info["neighbourhoods"] = {"beside": False, "stopped": f"no worker process: {exc}"}
+        return None
+
+
+def adopt_beside(run: MilpRun, beside: Beside, raw: RawResult) -> RawResult:
+    """HiGHS's result with the worker's tree where that is cheaper (a proof stands as it is).
+
+    The worker is waited for until the deadline (it ends by then); where HiGHS proved
+    its tree (or that none exists) the worker is ended at once.
+    """
+    proven = raw.termination == Termination.PROVEN or raw.parent is None
+    left = run.deadline.remaining()
+    out = beside.finish(wait=0.0 if proven else (None if left is None else max(0.0, left)))
+    if out is None:
+        run.info["neighbourhoods"] = {"beside": True, "stopped": "no answer from the worker"}
+        return raw
+    cost = traffic(run.inst, raw.parent) if raw.parent is not None else np.inf
+    run.info["neighbourhoods"] = {
+        **out.info(),
+        "beside": True,
+        "from": traffic(run.instance, run.best) if run.best is not None else None,
+        "to": out.cost * run.scale,
+    }
+    if proven or not out.cost < cost * (1.0 - 1e-9) or not evaluate(run.inst, out.parent).feasible:
+        return dataclasses.replace(raw, info={**raw.info, "neighbourhoods": run.info["neighbourhoods"]})
+    run.best = out.parent
+    return run.result(out.parent, raw.termination)
+
+
+#: Seconds of the time left the worker leaves for reading its answer and the final check.
+BESIDE_MARGIN = 1.0
+
+
+def neighbourhoods_stage(run: MilpRun) -> RawResult | None:
+    """The heuristic start improved by neighbourhoods the subset DP solves exactly (``exact/subsets/lns.py``).
+
+    With degree limits at n = 100, d = 4 the local search's tree was 0.2-1% above what these
+    neighbourhoods reach in 5-8 s, and HiGHS's root, all it reaches in a minute, improves no
+    tree (``models/degree_limits.md`` section 9).  It gets :data:`NEIGHBOURHOODS_SHARE` of
+    the time left; the tree it keeps is the start and the incumbent the pruning uses.
+    """
+    from ..subsets.lns import improve_by_subsets
+    from ..subsets.scope import counted_hops
+
+    assert run.best is not None
+    out = improve_by_subsets(
+        run.inst,
+        run.root,
+        run.best,
+        deadline=run.deadline.share(NEIGHBOURHOODS_SHARE),
+        seed=run.settings.seed,
+        hops=counted_hops(run.inst),
+    )
+    run.info["neighbourhoods"] = {
+        **out.info(),
+        "from": traffic(run.instance, run.best),
+        "to": out.cost * run.scale,
+    }
+    if out.better:
+        run.best = run.start = out.parent
+        run.info["start_cost"] = traffic(run.instance, out.parent)
+    return None
+
+
+#: The share of the time left the neighbourhoods may take (they end sooner: 25 steps without a cheaper tree).
+NEIGHBOURHOODS_SHARE = 0.15
 
 
 def fewest_hops_by_subsets(

@@ -120,10 +120,10 @@ class _Setup:
         return out
 
 
-def _setup(inst: Instance, root: int, hops: int | None) -> _Setup:
+def _setup(inst: Instance, root: int, hops: int | None, anchors: np.ndarray | None) -> _Setup:
     n = inst.n
     pi = inst.initial_parent(root)
-    places = Places(inst, root)
+    places = Places(inst, root, anchors)
     children: list[list[int]] = [[] for _ in range(n)]
     for v in range(n):
         if pi[v] >= 0:
@@ -355,6 +355,7 @@ def solve_by_subsets(
     deadline: Deadline,
     hops: int | None = None,
     traffic_at_most: float | None = None,
+    anchors: np.ndarray | None = None,
 ) -> SubsetResult:
     """Solve the rooted constrained problem by the subset DP; the optimum and a tree that attains it.
 
@@ -365,14 +366,17 @@ def solve_by_subsets(
     up to it (the traffic/movement trade-off of ``PROBLEM.md`` section 9).  With
     ``traffic_at_most`` as well, the tree is the one of fewest hops (at most ``hops``)
     among those of traffic at most that; ``parent`` is ``None`` when there is none.
+    With ``anchors`` (``[robot, w]``, boolean) a moving robot hangs only below an anchor
+    it allows: the optimum over those trees, every one of them feasible for ``instance``
+    (a neighbourhood of :mod:`.lns`; not the instance's optimum).
     Raises :class:`~milp_topo.core.contract.result.TimeUp` when the deadline passes
     and ``ValueError`` when :func:`~.scope.applies` says no.
     """
-    why = applies(instance, root, hops=hops)
+    why = applies(instance, root, hops=hops, anchors=anchors)
     if why is not None:
         raise ValueError(why)
     t0 = time.perf_counter()
-    setup = _setup(instance, root, hops)
+    setup = _setup(instance, root, hops, anchors)
     clock = _Clock(deadline)
     tables: list[Table] = [None] * setup.n
     for c in setup.order[::-1]:  # children before parents

@@ -28,8 +28,11 @@ from ...core.instance.instance import Instance
 __all__ = ["Layout", "Places", "depth_caps", "plan"]
 
 
-def depth_caps(inst: Instance, root: int, movable: np.ndarray) -> np.ndarray:
+def depth_caps(inst: Instance, root: int, movable: np.ndarray, anchors: np.ndarray | None = None) -> np.ndarray:
     """``[bit, w]``: the deepest level below anchor ``w`` a movable robot may hang at (``-1``: never).
+
+    ``anchors`` (``[robot, w]``, boolean; ``None``: all) restricts the anchors each robot may
+    hang below, as a neighbourhood of the large-neighbourhood search does (``lns.py``).
 
     Robot ``x`` hung at level ``l`` below ``w`` moves ``D(x, w) + l - 2`` hops (eq. 5), so
     ``l <= h(x) + 2 - D(x, w)``; an anchor in ``x``'s own ``Gi`` subtree would stay while
@@ -43,6 +46,8 @@ def depth_caps(inst: Instance, root: int, movable: np.ndarray) -> np.ndarray:
     below = D[root, None, :] == D[root, movable, None] + D[movable, :]
     cap[below] = -1
     cap[inst.degree_caps()[movable] - 1 < 0] = -1
+    if anchors is not None:
+        cap[~anchors[movable, :]] = -1
     return cap
 
 
@@ -84,14 +89,14 @@ class Layout:
 
 
 class Places:
-    """Where each movable robot can be: its own spot, and below each anchor it can reach."""
+    """Where each movable robot can be: its own spot, and below each anchor it can reach (and may: ``anchors``)."""
 
-    def __init__(self, inst: Instance, root: int) -> None:
+    def __init__(self, inst: Instance, root: int, anchors: np.ndarray | None = None) -> None:
         self.forced = forced_nonmoving(inst, root)
         self.movable = np.flatnonzero(~self.forced)
         self.bit = np.full(inst.n, -1, dtype=np.int64)
         self.bit[self.movable] = np.arange(len(self.movable))
-        self.depth_cap = depth_caps(inst, root, self.movable)
+        self.depth_cap = depth_caps(inst, root, self.movable, anchors)
         at = self.depth_cap >= 1
         at[np.arange(len(self.movable)), self.movable] = True  # its own spot
         self.at = at  # [bit, robot]
@@ -131,12 +136,14 @@ class Forecast:
     steps: int = 0  # the most rows one robot's fold holds at once (every step, every count of links left)
 
 
-def plan(inst: Instance, root: int, columns: int = 1, widest: int | None = None) -> Forecast:
-    """The DP's tables and work for ``inst`` rooted at ``root``, without running it.
+def plan(
+    inst: Instance, root: int, columns: int = 1, widest: int | None = None, anchors: np.ndarray | None = None
+) -> Forecast:
+    """The DP's tables and work for ``inst`` rooted at ``root`` (anchors restricted to ``anchors``), not running it.
 
     ``O(n m)``; with ``widest`` it stops at the first table wider than that (the DP will not run).
     """
-    places = Places(inst, root)
+    places = Places(inst, root, anchors)
     n = inst.n
     pi = inst.initial_parent(root)
     children: list[list[int]] = [[] for _ in range(n)]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ...core.bounds.team_budget import team_binds
 from ...core.instance.instance import Instance
 from .layout import plan
@@ -23,7 +25,7 @@ def counted_hops(instance: Instance) -> int | None:
     return instance.max_total_hops if team_binds(instance) else None
 
 
-def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | None:
+def applies(instance: Instance, root: int, *, hops: int | None = None, anchors: np.ndarray | None = None) -> str | None:
     """Why the DP cannot solve this instance, or ``None`` when it can.
 
     ``hops``: the DP counts the team's movement up to that many hops (a team budget
@@ -32,7 +34,7 @@ def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | 
     if team_binds(instance) and (hops is None or hops > instance.max_total_hops):
         return "a team movement budget that may bind is modelled by the subset DP only with its hops counted up to it"
     columns = 1 if hops is None else hops + 1
-    p = plan(instance, root, columns, widest=MAX_OPEN)
+    p = plan(instance, root, columns, widest=MAX_OPEN, anchors=anchors)
     if p.widest > MAX_OPEN:
         return f"a table over {p.widest} or more open movable robots, more than the subset DP's {MAX_OPEN}"
     links = int(max(instance.degree_caps().max(), 1))
@@ -48,7 +50,9 @@ def applies(instance: Instance, root: int, *, hops: int | None = None) -> str | 
 PLANNED_PAIRS_PER_SECOND = 6e8
 
 
-def estimated_seconds(instance: Instance, root: int, *, hops: int | None = None) -> float:
+def estimated_seconds(
+    instance: Instance, root: int, *, hops: int | None = None, anchors: np.ndarray | None = None
+) -> float:
     """A rough upper estimate of the DP's seconds: its planned pairs at :data:`PLANNED_PAIRS_PER_SECOND`.
 
     Counting hops up to ``hops`` multiplies the work of each pair of sets by up to
@@ -56,4 +60,4 @@ def estimated_seconds(instance: Instance, root: int, *, hops: int | None = None)
     loading the compiled loops.
     """
     columns = 1 if hops is None else hops + 1
-    return 0.5 + plan(instance, root, columns).pairs / PLANNED_PAIRS_PER_SECOND
+    return 0.5 + plan(instance, root, columns, anchors=anchors).pairs / PLANNED_PAIRS_PER_SECOND

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import os
 import sys
 import threading
 import time
@@ -48,6 +49,8 @@ FIRST_FREE, LEAST_FREE, MOST_FREE = 12, 4, 40
 WIDEST = 16
 #: A neighbourhood whose planned pairs (``layout.plan``) are below this lets the next free set grow by one.
 SMALL_PAIRS = 1e8
+#: The worker's niceness: it takes the cores HiGHS leaves idle.
+WORKER_NICENESS = 19
 #: The planned pairs a step may take at most (about half a second at the DP's measured rate).
 MOST_PAIRS = 3e8
 
@@ -177,6 +180,7 @@ def improve_by_subsets(
 def _work(instance: Instance, root: int, parent: np.ndarray, seconds: float | None, seed: int | None, hops: int | None):
     """The worker's task: the search until ``seconds`` pass (its core is idle otherwise), or, without them,
     until its patience runs out."""
+    os.nice(WORKER_NICENESS)  # HiGHS's own threads (its root's analytic centre) come first
     patience = PATIENCE if seconds is None else sys.maxsize
     deadline = Deadline.after(seconds)
     return improve_by_subsets(instance, root, parent, deadline=deadline, seed=seed, hops=hops, patience=patience)

@@ -121,11 +121,12 @@ def test_beside_answers_from_its_process():
     root = inst.root_index()
     worst = max(feasible_trees(inst, root), key=lambda ev: ev.cost)
     beside = Beside(inst, root, worst.parent, seconds=None, seed=3)
+    procs = list(beside._pool._processes.values())
     out = beside.finish(wait=60)
     assert out is not None
     here = improve_by_subsets(inst, root, worst.parent, deadline=Deadline.never(), seed=3)
     assert out.cost == pytest.approx(here.cost, rel=RTOL) and out.steps == here.steps
-    assert not any(p.is_alive() for p in (beside._pool._processes or {}).values())
+    assert procs and not any(p.is_alive() for p in procs)
 
 
 def _wide():

@@ -141,7 +141,7 @@ def adopt_beside(run: MilpRun, beside: Beside, raw: RawResult) -> RawResult:
     """
     proven = raw.termination == Termination.PROVEN or raw.parent is None
     left = run.deadline.remaining()
-    out = beside.finish(wait=0.0 if proven else (None if left is None else max(0.0, left)))
+    out = beside.finish(wait=0.0 if proven else (None if left is None else max(BESIDE_GRACE, left)))
     if out is None:
         run.info["neighbourhoods"] = {"beside": True, "stopped": "no answer from the worker"}
         return raw
@@ -160,6 +160,8 @@ def adopt_beside(run: MilpRun, beside: Beside, raw: RawResult) -> RawResult:
 
 #: Seconds of the time left the worker leaves for reading its answer and the final check.
 BESIDE_MARGIN = 1.0
+#: Seconds the answer is waited for at least, past a deadline HiGHS used up (a DP step may end late).
+BESIDE_GRACE = 0.25
 
 
 def neighbourhoods_stage(run: MilpRun) -> RawResult | None:

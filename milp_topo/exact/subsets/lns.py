@@ -24,10 +24,9 @@ to let go of the interpreter lock).
 from __future__ import annotations
 
 import concurrent.futures as cf
-import multiprocessing
+import contextlib
 import os
 import sys
-import threading
 import time
 from dataclasses import dataclass, field
 
@@ -190,8 +189,10 @@ class Beside:
     """:func:`improve_by_subsets` in one worker process, started now; :meth:`finish` reads it.
 
     ``seconds``: the wall time the worker may take (``None``: no limit); the caller's
-    limit should leave room to read the answer.  Fork where it is safe (no other thread,
-    HiGHS not loaded, whose native threads a fork would not carry), else spawn.
+    limit should leave room to read the answer.  The package's one process pool
+    (:func:`~milp_topo.experiments.executors.process_pool`): the worker dies with this
+    process and leaves Ctrl-C to it; fork where that is safe, spawn once HiGHS is
+    loaded (its native threads a fork would not carry).
     """
 
     def __init__(
@@ -204,9 +205,10 @@ class Beside:
         seed: int | None = None,
         hops: int | None = None,
     ) -> None:
-        forkable = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
-        method = "fork" if forkable and "highspy" not in sys.modules else "spawn"
-        self._pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context(method))
+        from ...experiments.executors import process_pool
+
+        self._stack = contextlib.ExitStack()
+        self._pool = process_pool(1, self._stack, spawn="highspy" in sys.modules)
         self._job = self._pool.submit(
             _work, instance, int(root), np.asarray(parent, dtype=np.int64), seconds, seed, hops
         )
@@ -229,10 +231,4 @@ class Beside:
 
     def close(self) -> None:
         """End the worker now."""
-        procs = list((getattr(self._pool, "_processes", None) or {}).values())
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-        for proc in procs:
-            proc.join(timeout=5)
+        self._stack.close()

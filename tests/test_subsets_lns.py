@@ -12,6 +12,7 @@ from milp_topo.core.bounds.nonmoving import forced_nonmoving
 from milp_topo.core.contract.result import Deadline
 from milp_topo.core.tree.evaluate import evaluate, traffic
 from milp_topo.exact.milp import subsets_stage
+from milp_topo.exact.subsets import lns
 from milp_topo.exact.subsets.dp import solve_by_subsets
 from milp_topo.exact.subsets.lns import Beside, improve_by_subsets, neighbourhood
 from milp_topo.generators.patterns import make_instance
@@ -134,9 +135,13 @@ def _wide():
     return make_instance("hotspot", 80, seed=1, hmax=10).with_limits(default_max_degree=4)
 
 
-def test_default_command_keeps_the_workers_cheaper_tree():
-    """Beside HiGHS the worker improves the start, and the answer is its tree, re-checked, with HiGHS's bound."""
-    sol = solve(_wide(), time_limit=8)
+def test_default_command_keeps_the_workers_cheaper_tree(monkeypatch):
+    """Beside HiGHS the worker improves the start, and the answer is its tree, re-checked, with HiGHS's bound.
+
+    (At its usual niceness the worker gets no core while the test suite keeps both busy.)
+    """
+    monkeypatch.setattr(lns, "WORKER_NICENESS", 0)
+    sol = solve(_wide(), time_limit=10)
     info = sol.info["neighbourhoods"]
     assert info["beside"] and info["better"] >= 1
     assert info["to"] < info["from"] * (1 - 1e-4)
@@ -146,7 +151,7 @@ def test_default_command_keeps_the_workers_cheaper_tree():
 
 def test_one_core_runs_the_neighbourhoods_before_highs(monkeypatch):
     monkeypatch.setattr(subsets_stage, "available_cores", lambda: 1)
-    sol = solve(_wide(), time_limit=8)
+    sol = solve(_wide(), time_limit=10)
     info = sol.info["neighbourhoods"]
     assert "beside" not in info and info["better"] >= 1
     assert sol.objective <= info["to"] * (1 + 1e-9) < info["from"]

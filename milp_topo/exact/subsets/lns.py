@@ -176,12 +176,20 @@ def improve_by_subsets(
     return out
 
 
-def _work(instance: Instance, root: int, parent: np.ndarray, seconds: float | None, seed: int | None, hops: int | None):
-    """The worker's task: the search until ``seconds`` pass (its core is idle otherwise), or, without them,
-    until its patience runs out."""
-    os.nice(WORKER_NICENESS)  # HiGHS's own threads (its root's analytic centre) come first
-    patience = PATIENCE if seconds is None else sys.maxsize
-    deadline = Deadline.after(seconds)
+def _work(
+    instance: Instance,
+    root: int,
+    parent: np.ndarray,
+    until: float | None,
+    seed: int | None,
+    hops: int | None,
+    niceness: int,
+):
+    """The worker's task: the search until the wall clock reads ``until`` (its core is idle otherwise), or,
+    without it, until its patience runs out.  (The wall clock, since a spawned worker starts seconds late.)"""
+    os.nice(niceness)  # HiGHS's own threads (its root's analytic centre) come first
+    patience = PATIENCE if until is None else sys.maxsize
+    deadline = Deadline.after(None if until is None else until - time.time())
     return improve_by_subsets(instance, root, parent, deadline=deadline, seed=seed, hops=hops, patience=patience)
 
 
@@ -209,9 +217,9 @@ class Beside:
 
         self._stack = contextlib.ExitStack()
         self._pool = process_pool(1, self._stack, spawn="highspy" in sys.modules)
-        self._job = self._pool.submit(
-            _work, instance, int(root), np.asarray(parent, dtype=np.int64), seconds, seed, hops
-        )
+        until = None if seconds is None else time.time() + seconds
+        tree = np.asarray(parent, dtype=np.int64)
+        self._job = self._pool.submit(_work, instance, int(root), tree, until, seed, hops, WORKER_NICENESS)
 
     def finish(self, *, wait: float | None) -> Improvement | None:
         """The search's answer, waiting at most ``wait`` seconds (``0``: only if done); ``None`` without one.

@@ -37,13 +37,12 @@ from .highs import HighsResult
 from .run import MilpRun
 from .settings import MilpSettings
 from .subsets_stage import (
-    adopt_beside,
     fewest_hops_record,
     neighbourhoods_apply,
-    neighbourhoods_beside,
     neighbourhoods_stage,
     subsets_applies,
     subsets_stage,
+    with_neighbourhoods,
 )
 
 __all__ = ["solve_milp", "STAGES", "PolicyStage", "stages", "presolve_seconds"]
@@ -349,23 +348,19 @@ def _highs(run: MilpRun) -> RawResult:
     upper = run.upper()
     # The cutoff sits a hair above the incumbent, so the start itself stays admissible.
     cutoff = None if not s.shortcut or not np.isfinite(upper) else upper * (1 + CUTOFF_RTOL)
-    beside = neighbourhoods_beside(run)  # the subset DP's neighbourhoods on a second core, where they apply
-    try:
+
+    def solve() -> HighsResult:
         if FORMULATIONS[s.formulation].assemble is not None:
             from .direct import solve_direct
 
-            res = solve_direct(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
-        else:
-            from .model import solve_built
+            return solve_direct(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
+        from .model import solve_built
 
-            # The bridge re-solves without the start when HiGHS's vector contradicts its objective.
-            res = solve_built(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
-    except BaseException:
-        if beside is not None:
-            beside.close()
-        raise
-    raw = _outcome(run, res, cutoff)
-    return raw if beside is None else adopt_beside(run, beside, raw)
+        # The bridge re-solves without the start when HiGHS's vector contradicts its objective.
+        return solve_built(run.model, deadline=run.deadline, settings=s, cutoff=cutoff)
+
+    # Beside HiGHS, where they apply, the subset DP's neighbourhoods on a second core.
+    return with_neighbourhoods(run, solve, lambda res: _outcome(run, res, cutoff))
 
 
 def _gomory_hu_first(run: MilpRun) -> bool:

@@ -18,7 +18,10 @@ from .run import MilpRun
 from .settings import available_cores
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from ..subsets.lns import Beside
+    from .highs import HighsResult
 
 __all__ = [
     "subsets_applies",
@@ -27,6 +30,7 @@ __all__ = [
     "neighbourhoods_stage",
     "neighbourhoods_beside",
     "adopt_beside",
+    "with_neighbourhoods",
     "fewest_hops_by_subsets",
     "fewest_hops_record",
     "SUBSETS_SHARE",
@@ -156,6 +160,21 @@ def adopt_beside(run: MilpRun, beside: Beside, raw: RawResult) -> RawResult:
         return dataclasses.replace(raw, info={**raw.info, "neighbourhoods": run.info["neighbourhoods"]})
     run.best = out.parent
     return run.result(out.parent, raw.termination)
+
+
+def with_neighbourhoods(
+    run: MilpRun, solve: Callable[[], HighsResult], outcome: Callable[[HighsResult], RawResult]
+) -> RawResult:
+    """``outcome(solve())``, with the neighbourhoods' worker beside ``solve`` where it applies."""
+    beside = neighbourhoods_beside(run)
+    if beside is None:
+        return outcome(solve())
+    try:
+        res = solve()
+    except BaseException:
+        beside.close()
+        raise
+    return adopt_beside(run, beside, outcome(res))
 
 
 #: Seconds of the time left the worker leaves for reading its answer and the final check.

@@ -368,7 +368,7 @@ def solve_by_subsets(
     among those of traffic at most that; ``parent`` is ``None`` when there is none.
     With ``anchors`` (``[robot, w]``, boolean) a moving robot hangs only below an anchor
     it allows: the optimum over those trees, every one of them feasible for ``instance``
-    (a neighbourhood of :mod:`.lns`; not the instance's optimum).
+    (a neighbourhood of :mod:`~milp_topo.exact.subsets.lns`; not the instance's optimum).
     Raises :class:`~milp_topo.core.contract.result.TimeUp` when the deadline passes
     and ``ValueError`` when :func:`~.scope.applies` says no.
     """

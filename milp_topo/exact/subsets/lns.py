@@ -11,9 +11,11 @@ neighbourhood exactly, in a tenth of a second at n = 100 (``models/degree_limits
 section 9).  The incumbent is a tree of every neighbourhood, so a step never makes it
 worse; the search keeps a tree only when it is cheaper, as the one evaluator counts it.
 
-The free set grows while the DP's planned work is small and shrinks when a table would be
-too wide; the search ends at its deadline, or after :data:`PATIENCE` steps in a row
-without a cheaper tree.
+Every second step the robots nearest the drawn one may also move to the anchors one
+``Gi`` hop from their own, and the free set is half as large.  The sizes grow while the
+DP's planned work is small and shrink when a table would be too wide; the search ends at
+its deadline, or after :data:`PATIENCE` steps in a row without a cheaper tree (the worker
+of :class:`Beside`, with a deadline, uses its whole time).
 
 :class:`Beside` runs the search in a worker process while HiGHS works on the model in this
 one: HiGHS's root LP takes most of a minute at n = 100, d = 4 on one core, and the search
@@ -24,9 +26,11 @@ to let go of the interpreter lock).
 from __future__ import annotations
 
 import concurrent.futures as cf
-import contextlib
+import multiprocessing
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -193,14 +197,33 @@ def _work(
     return improve_by_subsets(instance, root, parent, deadline=deadline, seed=seed, hops=hops, patience=patience)
 
 
+def _start_worker(parent: int) -> None:
+    """Worker initializer: leave Ctrl-C to the parent (it ends the worker), and end with it.
+
+    (The package's ``experiments.executors.process_pool`` does the same above the solver
+    layer, which this module may not import; a parent killed outright is noticed here
+    within :data:`PARENT_POLL_SECONDS`.)
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent,), name="milp-topo-parent-watch", daemon=True).start()
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_SECONDS)
+    os._exit(1)
+
+
+#: How often the worker looks whether the process that started it still lives.
+PARENT_POLL_SECONDS = 0.5
+
+
 class Beside:
     """:func:`improve_by_subsets` in one worker process, started now; :meth:`finish` reads it.
 
     ``seconds``: the wall time the worker may take (``None``: no limit); the caller's
-    limit should leave room to read the answer.  The package's one process pool
-    (:func:`~milp_topo.experiments.executors.process_pool`): the worker dies with this
-    process and leaves Ctrl-C to it; fork where that is safe, spawn once HiGHS is
-    loaded (its native threads a fork would not carry).
+    limit should leave room to read the answer.  Fork where that is safe (no other
+    thread, HiGHS not loaded: its native threads a fork would not carry), else spawn.
     """
 
     def __init__(
@@ -213,10 +236,14 @@ class Beside:
         seed: int | None = None,
         hops: int | None = None,
     ) -> None:
-        from ...experiments.executors import process_pool
-
-        self._stack = contextlib.ExitStack()
-        self._pool = process_pool(1, self._stack, spawn="highspy" in sys.modules)
+        forkable = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+        method = "fork" if forkable and "highspy" not in sys.modules else "spawn"
+        self._pool = cf.ProcessPoolExecutor(
+            max_workers=1,
+            mp_context=multiprocessing.get_context(method),
+            initializer=_start_worker,
+            initargs=(os.getpid(),),
+        )
         until = None if seconds is None else time.time() + seconds
         tree = np.asarray(parent, dtype=np.int64)
         self._job = self._pool.submit(_work, instance, int(root), tree, until, seed, hops, WORKER_NICENESS)
@@ -238,5 +265,11 @@ class Beside:
             self.close()
 
     def close(self) -> None:
-        """End the worker now."""
-        self._stack.close()
+        """End the worker now (what it still computes is not wanted)."""
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)

@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
+from ..core.bounds.cut_workers import stop_pool
 from ..errors import OptionError
 
 __all__ = [
@@ -81,7 +82,7 @@ def process_pool(workers: int, stack: contextlib.ExitStack, *, spawn: bool = Fal
         initializer=_die_with_parent,
         initargs=(os.getpid(),),
     )
-    stack.callback(_stop_pool, pool)
+    stack.callback(stop_pool, pool)
     return pool
 
 
@@ -116,19 +117,6 @@ def _watch_parent(parent: int) -> None:
     while os.getppid() == parent:
         time.sleep(PARENT_POLL_SECONDS)
     os._exit(1)
-
-
-def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
-    """Shut the pool down without waiting for running solves (an interrupt must not hang)."""
-    # The pool forgets its processes on shutdown; a solve may run for its whole
-    # time limit, so end the workers rather than wait for them.
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:
-        if proc.is_alive():
-            proc.terminate()
-    for proc in procs:
-        proc.join(timeout=5)
 
 
 def run_dask(

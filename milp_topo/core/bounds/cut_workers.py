@@ -32,7 +32,7 @@ import numpy as np
 
 from .trivial_cut import CutSolver
 
-__all__ = ["CutWorkers", "WorkerLost", "CUT_WORKERS_MIN_N"]
+__all__ = ["CutWorkers", "WorkerLost", "CUT_WORKERS_MIN_N", "stop_pool"]
 
 #: :func:`~milp_topo.core.bounds.gomory_hu.gomory_hu` uses workers from this many nodes on
 #: (below, a cut takes milliseconds and a worker's start costs more).
@@ -131,16 +131,26 @@ class CutWorkers:
 
     def close(self) -> None:
         """End the workers now (nothing they still compute is wanted)."""
-        procs = self.processes
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-        for proc in procs:
-            proc.join(timeout=5)
+        stop_pool(self._pool)
 
     def __enter__(self) -> CutWorkers:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def stop_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Shut ``pool`` down without waiting for what its workers still compute: end them.
+
+    The package's one way of stopping a pool (the cut workers, the subset DP's
+    neighbourhood worker, the experiments' pool): the pool forgets its processes on
+    shutdown, and a worker may be in a long solve, so they are terminated, not waited for.
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)

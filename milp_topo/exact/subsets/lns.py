@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...core.bounds.cut_workers import stop_pool
 from ...core.contract.result import Deadline, TimeUp
 from ...core.instance.instance import Instance
 from ...core.tree.evaluate import evaluate, traffic
@@ -266,10 +267,4 @@ class Beside:
 
     def close(self) -> None:
         """End the worker now (what it still computes is not wanted)."""
-        procs = list((getattr(self._pool, "_processes", None) or {}).values())
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-        for proc in procs:
-            proc.join(timeout=5)
+        stop_pool(self._pool)

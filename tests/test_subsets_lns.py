@@ -117,16 +117,21 @@ def test_search_refuses_an_infeasible_start():
 
 
 def test_beside_answers_from_its_process():
-    """The worker's answer is the search's (the same seed, the same steps), read once; then it is gone."""
-    inst = _limited(8)
+    """The worker's answer is the search's (the same seed, the same steps and trees), read once; then it is gone.
+
+    Hotspot n = 40, d = 3, h_max 10 from local search's tree: the free sets the seed draws matter there.
+    """
+    inst = make_instance("hotspot", 40, seed=0, hmax=10).with_limits(default_max_degree=3)
+    start = solve(inst, method="local", time_limit=10).evaluation.parent
+    inst = inst.normalized
     root = inst.root_index()
-    worst = max(feasible_trees(inst, root), key=lambda ev: ev.cost)
-    beside = Beside(inst, root, worst.parent, seconds=None, seed=3)
+    beside = Beside(inst, root, start, seconds=None, seed=3)
     procs = list(beside._pool._processes.values())
-    out = beside.finish(wait=60)
+    out = beside.finish(wait=120)
     assert out is not None
-    here = improve_by_subsets(inst, root, worst.parent, deadline=Deadline.never(), seed=3)
-    assert out.cost == pytest.approx(here.cost, rel=RTOL) and out.steps == here.steps
+    here = improve_by_subsets(inst, root, start, deadline=Deadline.never(), seed=3)
+    assert out.trace == here.trace and out.steps == here.steps and out.better >= 1
+    assert np.array_equal(out.parent, here.parent)
     assert procs and not any(p.is_alive() for p in procs)
 
 
@@ -158,8 +163,14 @@ def test_one_core_runs_the_neighbourhoods_before_highs(monkeypatch):
 
 
 def test_the_milp_alone_runs_no_neighbourhoods():
-    """``certify``'s MILP (no shortcut) never runs the DP, in any form."""
-    sol = solve(_wide(), method="milp", shortcut=False, time_limit=4)
+    """``certify``'s MILP (no shortcut) never runs the DP, in any form.
+
+    (Degree at most 4 keeps the initial tree of hotspot n = 40 feasible: the MILP alone has a tree
+    from its start, which the neighbourhoods would take.)
+    """
+    inst = make_instance("hotspot", 40, seed=0, hmax=10).with_limits(default_max_degree=4)
+    assert evaluate(inst, inst.initial_parent(inst.root_index())).feasible
+    sol = solve(inst, method="milp", shortcut=False, time_limit=4)
     assert "neighbourhoods" not in sol.info and "subsets" not in sol.info
 
 

@@ -212,10 +212,14 @@ def test_bnb_imports_only_the_core_it_may_certify_with():
     ]
     assert len(modules) >= 8
     for module in modules:
-        for name, _ in _imports_of(module):
+        for name, names in _imports_of(module):
             if name.startswith("milp_topo."):
                 inside = name.startswith("milp_topo.exact.bnb")
                 assert inside or name in BNB_ALLOWED, f"{module.__name__} imports {name}"
+            elif name.startswith("scipy"):
+                # The positions bound's assignment (positions.py): scipy's own shortest augmenting
+                # path in C++, not its LP solver (linprog is HiGHS, the MILP's solver).
+                assert (name, tuple(names)) == ("scipy.optimize", ("linear_sum_assignment",)), (module.__name__, name)
             else:
                 assert name.split(".")[0] in {
                     "__future__",

@@ -29,6 +29,7 @@ import numpy as np
 
 from ...core.contract.result import TimeUp
 from .flows import CutMemo, least_cuts
+from .positions import placement_bound
 from .problem import Problem
 from .shares import split_parts
 from .state import Search
@@ -335,6 +336,8 @@ class Placement:
             return degree_bound
         below = self._below(J, base, h)
         best = max(degree_bound, self._cut_bound(reach, below, self.req))
+        if prob.degree_limited and best < cutoff:  # where the movers fit, links counted (section 3j)
+            best = max(best, self._positions_bound(f1, j2_ok, base, h, cur, remaining))
         if self.split is None or best >= cutoff:
             return best
         # Section 3e: T_S = T_S1 + T_S2; T_S1 at least each heavy pair's least distance in this
@@ -347,6 +350,13 @@ class Placement:
         per = w * np.maximum(here, L_stay)
         part = float(per.sum()) + sum(max(0.0, value - float(per[members].sum())) for members, value in groups)
         return max(best, part + self._cut_bound(reach, below, rest))
+
+    def _positions_bound(
+        self, f1: np.ndarray, j2_ok: np.ndarray, base: np.ndarray, h: np.ndarray, cur: int, remaining: bool
+    ) -> float:
+        """Section 3j's bound for this state (:func:`~.positions.placement_bound`)."""
+        room = len(self.cands) - self.ci if remaining else 0  # the current node's children: its candidates left
+        return self.known + placement_bound(self.prob, self.placed, self.D, self.deg, f1, j2_ok, base, h, cur, room)
 
     def _below(self, J: np.ndarray, base: np.ndarray, h: np.ndarray) -> np.ndarray:
         """``[x, y]``: unplaced ``y`` may hang below unplaced ``x`` (``models/bnb.md`` section 3i).

@@ -43,6 +43,8 @@ class Problem:
         self.hops = (4 * n + 4) * n if instance.max_total_hops is None else int(instance.max_total_hops)
         self.hops_limited = instance.max_total_hops is not None
         self.limited = instance.has_limits
+        # Some limit can bind: a tree's degree is at most n - 1.
+        self.degree_limited = bool((self.cap < n - 1).any())
         self._limits = (instance.max_total_hops, sum(d is not None for d in instance.max_degree))
         self.gi_degree = np.array([len(c) for c in self.gi_children], dtype=np.int64) + (np.arange(n) != root)
 

@@ -36,6 +36,7 @@ import numpy as np
 from ...core.contract.result import Deadline, TimeUp
 from ._igraph import igraph
 from .flows import FLOW_RTOL, CutMemo, least_cuts
+from .positions import positions_bound
 from .problem import Problem
 
 __all__ = ["homes", "stay_bound"]
@@ -48,7 +49,13 @@ def homes(prob: Problem, stay: np.ndarray, move: np.ndarray) -> np.ndarray:
     n = prob.n
     hcap = np.minimum(prob.h, prob.hops)
     least = np.maximum(prob.dgi - 1, 1)  # least movement with anchor a: depth 1 (2 below pi(u))
-    C = (~move)[None, :] & ~prob.gi_desc & (least <= hcap[:, None]) & (prob.cap >= 1)[None, :]
+    # An anchor needs a free link beyond those every tree of the state fixes at it: its Gi parent
+    # edge and its Gi children that stay (a mover hangs below its anchor through a moving child).
+    fixed = (np.arange(n) != prob.root).astype(np.int64)
+    if prob.limited:
+        kids = stay & (prob.pi >= 0)
+        fixed = fixed + np.bincount(prob.pi[kids], minlength=n)
+    C = (~move)[None, :] & ~prob.gi_desc & (least <= hcap[:, None]) & (prob.cap > fixed)[None, :]
     C[stay] = False
     eye = np.eye(n, dtype=bool)
     C |= eye & (~move)[:, None]  # itself, if it may stay
@@ -82,6 +89,9 @@ def stay_bound(
     free = np.flatnonzero(~stay)
     if len(free):
         total += max(_node_cuts(prob, S, C, Cf, stay, move, free, deadline), contracted_cut_tree(S, stay, deadline))
+    if prob.degree_limited:
+        # The cuts know no degree limit; the positions bound does (models/bnb.md section 3j).
+        total = max(total, positions_bound(prob, S, stay, move))
     return total
 
 

@@ -183,22 +183,24 @@ def assignment_bound(
     positions that share a capacity, with it; ``cap[i]`` the degree limit of ``Q[i]``
     and ``widest`` the largest of every node's.  A node's cost at ``p``: its exact
     traffic to ``F`` plus half the least charge of its pairs inside ``Q``
-    (:func:`_least_charge`).  Both halves of a pair inside ``Q`` are charged, one in
+    (:func:`_least_charges`).  Both halves of a pair inside ``Q`` are charged, one in
     each row, so the sum over the rows bounds the traffic of every pair with a node
     of ``Q``.
     """
     q = len(Q)
     if not feasible.any(axis=1).all():
         return _INF
+    used = feasible.any(axis=0)  # positions no node can take are left out
+    if not used.all():
+        new = np.cumsum(used) - 1
+        groups = [([int(new[p]) for p in members if used[p]], room) for members, room in groups]
+        groups = [(members, room) for members, room in groups if members]
+        feasible, to_fixed, PD = feasible[:, used], to_fixed[used], PD[np.ix_(used, used)]
     PD = PD.astype(float)
     # least[p, i]: Q[i]'s least distance to position p over its own positions.
     least = np.where(feasible[None, :, :], PD[:, None, :], _INF).min(axis=2)
     cost = S[np.ix_(Q, F)] @ to_fixed.T  # [i, p]: exact traffic to the fixed nodes
-    SQ = S[np.ix_(Q, Q)]
-    for i in range(q):
-        ps = np.flatnonzero(feasible[i])
-        others = np.delete(np.arange(q), i)
-        cost[i, ps] += 0.5 * _least_charge(SQ[i, others], least[np.ix_(ps, others)], to_fixed[ps], int(cap[i]), widest)
+    cost += 0.5 * _least_charges(S[np.ix_(Q, Q)], least, to_fixed, cap, widest)
     cost[~feasible] = _INF
     columns = []
     for members, room in groups:
@@ -217,39 +219,41 @@ def assignment_bound(
     return float(C[r, c].sum()) * (1.0 - _RTOL)
 
 
-def _least_charge(w: np.ndarray, release: np.ndarray, to_stay: np.ndarray, cap: int, widest: int) -> np.ndarray:
-    """Per position (row): the least ``sum w_z d_z`` with ``d_z >= release[., z]`` and the shells' widths.
+def _least_charges(SQ: np.ndarray, least: np.ndarray, to_fixed: np.ndarray, cap: np.ndarray, widest: int) -> np.ndarray:
+    """``[i, p]``: the least ``sum_z SQ[i, z] d_z`` over the partners ``z != i``, ``i`` at position ``p``.
 
-    At distance ``j`` there are at most ``cap (widest - 1)^(j-1)`` nodes, less the
-    staying ones known to be there (``to_stay``).  Filling each distance with the
-    heaviest partners not yet placed whose release allows it is optimal (an exchange
-    argument, ``models/bnb.md`` section 3j).  ``inf`` where the staying nodes alone
-    overfill a shell (no tree has the node there).
+    Each ``d_z >= least[p, z]``; at distance ``j`` there are at most
+    ``cap[i] (widest - 1)^(j-1)`` nodes, less the fixed ones known to be there
+    (``to_fixed[p] == j``).  Filling each distance with the heaviest partners not yet
+    placed whose least distance allows it is optimal (an exchange argument,
+    ``models/bnb.md`` section 3j).  ``inf`` where the fixed nodes alone overfill a
+    distance (no tree has the node there).  All rows and positions at once: ``q^2 npos``
+    entries, below the work limit's ``npos^2 q``.
     """
-    rows, m = release.shape
-    out = np.zeros(rows)
-    if m == 0:
-        return out
-    order = np.argsort(-w, kind="stable")
-    w = w[order]
-    release = release[:, order]
-    done = np.zeros((rows, m), dtype=bool)
-    width = cap
+    q, npos = len(SQ), len(least)
+    if q < 2:
+        return np.zeros((q, npos))
+    order = np.argsort(-SQ, axis=1, kind="stable")  # [i, rank]: the partners, heaviest first
+    w = np.take_along_axis(SQ, order, axis=1)
+    release = least.T[order].transpose(0, 2, 1)  # [i, p, rank]
+    done = np.broadcast_to((order == np.arange(q)[:, None])[:, None, :], release.shape).copy()  # i itself
+    out = np.zeros((q, npos))
+    bad = np.zeros((q, npos), dtype=bool)
+    width = np.asarray(cap, dtype=np.int64).copy()
+    top = q + to_fixed.shape[1] + 1
     j = 1
-    bad = np.zeros(rows, dtype=bool)
     while not done.all():
-        there = (to_stay == j).sum(axis=1)
-        room = width - there
+        there = (to_fixed == j).sum(axis=1)  # [p]
+        room = width[:, None] - there[None, :]
         bad |= room < 0
-        room = np.clip(room, 0, m)
         avail = ~done & (release <= j)
-        take = avail & (np.cumsum(avail, axis=1) <= room[:, None])
-        out += j * (take * w[None, :]).sum(axis=1)
+        take = avail & (np.cumsum(avail, axis=2) <= np.clip(room, 0, q)[:, :, None])
+        out += j * (take * w[:, None, :]).sum(axis=2)
         done |= take
         j += 1
-        width = min(width * max(widest - 1, 0), m + to_stay.shape[1] + 1)
-        if j > 4 * (m + to_stay.shape[1]) + 8:
-            bad |= ~done.all(axis=1)  # never reached: no node has that many distances
+        width = np.minimum(width * max(widest - 1, 0), top)
+        if j > 4 * top + 8:
+            bad |= ~done.all(axis=2)  # never reached: no node has that many distances
             break
     out[bad] = _INF
     return out

@@ -44,8 +44,8 @@ _INF = np.inf
 # that its rounding cannot lift it above the true least assignment (far below the
 # search's pruning tolerance of 1e-12, so an exact bound still prunes).
 _RTOL = 1e-13
-# Skipped (returns 0, a valid bound) where its arrays would exceed this many entries:
-# positions^2 x undecided nodes for the least distances.
+# Skipped (returns 0, a valid bound) where its work would exceed this many entries:
+# positions x undecided nodes x the larger of the two (the least distances, the charges).
 POSITIONS_MAX_WORK = 30_000_000
 
 
@@ -196,9 +196,16 @@ def assignment_bound(
         groups = [([int(new[p]) for p in members if used[p]], room) for members, room in groups]
         groups = [(members, room) for members, room in groups if members]
         feasible, to_fixed, PD = feasible[:, used], to_fixed[used], PD[np.ix_(used, used)]
+    if len(PD) * q * max(q, len(PD)) > POSITIONS_MAX_WORK:
+        return 0.0  # valid (traffic is never negative), and what the arrays below would not fit
     PD = PD.astype(float)
-    # least[p, i]: Q[i]'s least distance to position p over its own positions.
-    least = np.where(feasible[None, :, :], PD[:, None, :], _INF).min(axis=2)
+    # least[p, i]: Q[i]'s least distance to position p over its own positions (in blocks of
+    # about two million entries, so that memory stays small at the work limit).
+    npos = len(PD)
+    least = np.empty((npos, q))
+    block = max(1, 2_000_000 // max(1, q * npos))
+    for lo in range(0, npos, block):
+        least[lo : lo + block] = np.where(feasible[None, :, :], PD[lo : lo + block, None, :], _INF).min(axis=2)
     cost = S[np.ix_(Q, F)] @ to_fixed.T  # [i, p]: exact traffic to the fixed nodes
     cost += 0.5 * _least_charges(S[np.ix_(Q, Q)], least, to_fixed, cap, widest)
     cost[~feasible] = _INF

@@ -7,6 +7,7 @@ import pytest
 
 from milp_topo import solve
 from milp_topo.core.contract.result import Deadline
+from milp_topo.core.instance.instance import Instance
 from milp_topo.exact.bnb.placement import Placement
 from milp_topo.exact.bnb.positions import positions_bound
 from milp_topo.exact.bnb.problem import Problem
@@ -125,3 +126,41 @@ def test_the_positions_bound_cuts_the_placement_search_at_n_30():
     assert sol.termination == "proven"
     assert sol.objective == pytest.approx(5.887253768641532, rel=1e-9)
     assert sol.info["bnb_nodes"]["explored"] < 30_000
+
+
+def test_the_positions_bound_gives_way_past_its_work_limit(monkeypatch):
+    """Past the limit the bound is 0 (valid) at once, before any large array is built."""
+    from milp_topo.exact.bnb import positions
+
+    inst = make_instance("uniform", 30, seed=0, hmax=3).with_limits(default_max_degree=3).normalized
+    prob = Problem(inst, inst.root_index())
+    must = forced_of(prob)
+    none = np.zeros(prob.n, dtype=bool)
+    assert positions_bound(prob, prob.S, must, none) > 0
+    monkeypatch.setattr(positions, "POSITIONS_MAX_WORK", 10)
+    assert positions_bound(prob, prob.S, must, none) == 0.0
+
+
+def test_a_forced_node_over_its_degree_limit_admits_no_tree_in_the_stay_tree(monkeypatch):
+    """Robots 1-4 cannot move, so robot 0 keeps its four links in every tree: over its limit of 3.
+
+    The stay tree (forced here by listing no stay set) started from the forced set unchecked and
+    offered the initial tree, which breaks the limit (teams n = 40, h_max 3, d 3, seed 243 did so).
+    """
+    from milp_topo.exact.bnb import search as bnb_search
+    from milp_topo.exact.bruteforce import brute_force
+
+    monkeypatch.setattr(bnb_search, "_ENUMERATE_MAX", 0)
+    rng = np.random.default_rng(3)
+    inst = Instance.create(
+        list(range(6)),
+        [(0, 1), (0, 2), (0, 3), (0, 4), (4, 5)],
+        flows=rng.random((6, 6)),
+        budgets=[None, 0, 0, 0, 0, 2],
+        root=0,
+        default_max_degree=3,
+    )
+    assert brute_force(inst, 0)[0] is None
+    sol = solve(inst, method="bnb", shortcut=False)
+    assert not sol.has_tree and sol.termination == "proven"
+    assert "node 0 keeps 4 links" in sol.reason

@@ -295,6 +295,19 @@ def _solve(
         why = f"memory_limit {memory_limit} bytes is below the search's working memory (about {working} bytes)"
         return result(False, floor, "memory_limit", None if search.best_parent is None else why)
     must = forced_of(prob)
+    # Every tree keeps the forced nodes and their Gi edges among them (Lemmas 1 and 3): a forced
+    # node with more of those links than its limit admits no tree.  The stay tree starts from
+    # this set unchecked, and would have searched (and offered) trees that break the limit.
+    inner = must & (prob.pi >= 0)
+    links = np.bincount(prob.pi[inner], minlength=n) + inner
+    if (links[must] > prob.cap[must]).any():
+        over = int(np.flatnonzero(must & (links > prob.cap))[0])
+        counts.update(stay_sets=0, stay_sets_searched=0, stay_sets_pruned=0)
+        why = (
+            f"node {work.label(over)!r} keeps {int(links[over])} links of the initial tree in every tree that "
+            f"meets the budgets, more than its degree limit {int(prob.cap[over])}"
+        )
+        return result(True, _INF, reason=why)
     descended: list[tuple[np.ndarray, float]] = []  # the descent's trees, for the local search
     share = deadline
     if heuristic and search.best_parent is not None:

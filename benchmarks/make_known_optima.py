@@ -92,6 +92,11 @@ TRAFFIC_LARGE: tuple[tuple[str, int, int, int, dict[str, int]], ...] = (
     ("hotspot", 25, 219, 3, {"default_max_degree": 3}),
     ("mixed", 30, 234, 3, {"default_max_degree": 4}),
     ("hotspot", 40, 235, 1, {"default_max_degree": 3}),
+    # h_max 3, n = 30-40, every robot limited (issue 24, item 4), one with no tree
+    ("uniform", 30, 247, 3, {"default_max_degree": 3}),
+    ("hotspot", 30, 242, 3, {"default_max_degree": 3}),
+    ("teams", 40, 243, 3, {"default_max_degree": 3}),  # no tree: robot 4 keeps 4 links (the bnb once offered Gi)
+    ("uniform", 40, 244, 3, {"default_max_degree": 4}),
     # team budgets (max_total_hops), and both limits
     ("hotspot", 20, 239, 10, {"max_total_hops": 4}),
     ("hotspot", 25, 231, 10, {"max_total_hops": 5}),

@@ -21,7 +21,11 @@ NEVER = Deadline.never()
 
 # n = 4-7, budgets 1-3 and unlimited, degree limits 1-4 drawn per node (some nodes unlimited).
 CASES = [
-    (gen, n, h, seed) for n in (4, 5, 6, 7) for h in (1, 2, 3, None) for gen in ("paper", "sparse") for seed in (0, 1)
+    pytest.param(gen, n, h, seed, marks=[pytest.mark.slow] if n == 7 else [])  # n = 7: 16 807 trees each
+    for n in (4, 5, 6, 7)
+    for h in (1, 2, 3, None)
+    for gen in ("paper", "sparse")
+    for seed in (0, 1)
 ]
 
 
@@ -79,7 +83,13 @@ def test_the_positions_bound_lifts_the_stay_bound_with_degree_limits():
     assert stay_bound(prob, must, none, NEVER) >= value
 
 
-WALKS = [(gen, n, h, seed) for n in (5, 6, 7) for h in (1, 3, None) for gen in ("paper", "sparse") for seed in (0, 1)]
+WALKS = [
+    pytest.param(gen, n, h, seed, marks=[pytest.mark.slow] if n == 7 else [])
+    for n in (5, 6, 7)
+    for h in (1, 3, None)
+    for gen in ("paper", "sparse")
+    for seed in (0, 1)
+]
 
 
 @pytest.mark.parametrize(("gen", "n", "h", "seed"), WALKS)

@@ -54,7 +54,7 @@ def positions_bound(prob: Problem, S: np.ndarray, stay: np.ndarray, move: np.nda
 
     Only degree limits make it worth its time; it is valid without them too.
     Returns 0 (valid, useless) where the state is too large for it
-    (:data:`POSITIONS_MAX_WORK`).
+    (``POSITIONS_MAX_WORK``).
     """
     n = prob.n
     nodes = np.arange(n)
@@ -183,7 +183,7 @@ def assignment_bound(
     positions that share a capacity, with it; ``cap[i]`` the degree limit of ``Q[i]``
     and ``widest`` the largest of every node's.  A node's cost at ``p``: its exact
     traffic to ``F`` plus half the least charge of its pairs inside ``Q``
-    (:func:`_least_charges`).  Both halves of a pair inside ``Q`` are charged, one in
+    (``_least_charges``).  Both halves of a pair inside ``Q`` are charged, one in
     each row, so the sum over the rows bounds the traffic of every pair with a node
     of ``Q``.
     """

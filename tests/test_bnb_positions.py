@@ -15,7 +15,7 @@ from milp_topo.exact.bnb.staybound import split_stay_bound, stay_bound
 from milp_topo.exact.bnb.staysets import forced_of
 from milp_topo.generators.patterns import make_instance
 from tests.cases import make_case
-from tests.test_bnb_scale import all_trees, stay_states
+from tests.test_bnb_scale import states_with_their_least_tree
 
 NEVER = Deadline.never()
 
@@ -41,21 +41,15 @@ def limited(gen: str, n: int, h: int | None, seed: int):
 @pytest.mark.parametrize(("gen", "n", "h", "seed"), CASES)
 def test_the_positions_bound_is_below_every_tree_of_its_state(gen, n, h, seed):
     """Random stay states of degree-limited instances: the bound is below every feasible tree the state allows."""
-    inst = limited(gen, n, h, seed).normalized
-    r = inst.root_index()
-    prob = Problem(inst, r)
-    trees = [ev for ev in all_trees(inst, r) if ev.feasible]
-    rng = np.random.default_rng(seed + 10 * n)
-    for stay, move in stay_states(prob, forced_of(prob), rng, 10):
-        inside = [ev.cost for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
+    for prob, stay, move, least in states_with_their_least_tree(limited(gen, n, h, seed).normalized, seed, 10):
         value = positions_bound(prob, prob.S, stay, move)
-        if inside:
-            assert value <= min(inside) * (1 + 1e-12), (stay.tolist(), move.tolist(), value, min(inside))
+        if least is not None:
+            assert value <= least * (1 + 1e-12), (stay.tolist(), move.tolist(), value, least)
         # With the bound in it, the stay-state bound stays below them too.
         for bound in (stay_bound, split_stay_bound):
             both = bound(prob, stay, move, NEVER)
-            if inside:
-                assert both <= min(inside) * (1 + 1e-12), bound.__name__
+            if least is not None:
+                assert both <= least * (1 + 1e-12), bound.__name__
 
 
 def test_the_positions_bound_is_exact_where_every_node_is_decided_and_stays():

@@ -72,21 +72,26 @@ def make(gen: str, n: int, h: int | None, seed: int) -> Instance:
     return make_case(gen, n, h, seed, density=0.4, unlimited_share=0.2)
 
 
-@pytest.mark.parametrize(("gen", "n", "h", "seed"), CASES)
-def test_the_stay_state_bound_is_below_every_tree_of_its_state(gen, n, h, seed):
-    """For random stay states, both bounds are below every feasible tree whose non-moving set the state allows."""
-    inst = make(gen, n, h, seed).normalized
+def states_with_their_least_tree(inst, seed: int, count: int):
+    """Random stay states of a normalised instance, each with its least feasible tree's cost (None: no tree)."""
     r = inst.root_index()
     prob = Problem(inst, r)
     trees = [ev for ev in all_trees(inst, r) if ev.feasible]
-    rng = np.random.default_rng(seed + 10 * n)
-    for stay, move in stay_states(prob, forced_of(prob), rng, 8):
+    rng = np.random.default_rng(seed + 10 * inst.n)
+    for stay, move in stay_states(prob, forced_of(prob), rng, count):
         inside = [ev.cost for ev in trees if ev.nonmoving[stay].all() and not ev.nonmoving[move].any()]
+        yield prob, stay, move, (min(inside) if inside else None)
+
+
+@pytest.mark.parametrize(("gen", "n", "h", "seed"), CASES)
+def test_the_stay_state_bound_is_below_every_tree_of_its_state(gen, n, h, seed):
+    """For random stay states, both bounds are below every feasible tree whose non-moving set the state allows."""
+    for prob, stay, move, least in states_with_their_least_tree(make(gen, n, h, seed).normalized, seed, 8):
         for bound in (stay_bound, split_stay_bound):
             value = bound(prob, stay, move, NEVER)
-            if not inside:
+            if least is None:
                 continue  # no tree: any value is valid (inf included)
-            assert value <= min(inside) * (1 + 1e-12), (bound.__name__, stay.tolist(), move.tolist())
+            assert value <= least * (1 + 1e-12), (bound.__name__, stay.tolist(), move.tolist())
 
 
 def test_the_stay_state_bound_is_exact_where_budgets_are_zero():

@@ -96,7 +96,7 @@ def positions_bound(prob: Problem, S: np.ndarray, stay: np.ndarray, move: np.nda
     groups = []
     for a in anchors:
         # a's links: depth 1 below it, or an undecided Gi child of it staying.
-        link = [at[(int(a), 1)]] + [at[(int(y), 0)] for y in Q if prob.pi[y] == a and not move[y]]
+        link = [at[(int(a), 1)]] + [at[(int(c), 0)] for c in prob.gi_children[a] if not stay[c] and not move[c]]
         room = int(slots[a])
         groups.append((link, room))
         for k in range(2, deepest + 1):

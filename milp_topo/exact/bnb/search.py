@@ -56,7 +56,6 @@ from .cuttree import gomory_hu_edges
 from .descent import descend, greedy_start
 from .placement import Placement
 from .polish import local_search
-from .positions import positions_bound
 from .problem import Problem
 from .shares import shared_stay_detail
 from .state import Search
@@ -368,9 +367,6 @@ def _solve(
                 complete += 1
                 continue
             lb = pl.bound() if pl.qi < len(pl.queue) else _INF
-            if prob.degree_limited and np.isfinite(lb):
-                # The placement's bounds know a node's links but not where the movers can go (section 3j).
-                lb = max(lb, positions_bound(prob, prob.S, stay, ~stay))
             if not np.isfinite(lb):
                 infeasible += 1  # no completion: never searched, counted as pruned
                 continue

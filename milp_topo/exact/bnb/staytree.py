@@ -98,7 +98,7 @@ def stay_tree_search(
                 counts["stay_sets_searched"] += 1
                 pl = Placement(prob, state.stay, search, state.move, state.split)
                 if pl.n_placed == n:
-                    if prob.feasible(pl.parent):  # Gi itself: its limits are not all checked on the way
+                    if prob.feasible(pl.parent):  # Gi itself: a guard, the limits were checked on the way
                         search.offer(pl.parent, pl.known, "search")
                 else:
                     pl.run()

@@ -107,46 +107,6 @@ def test_search_is_never_worse_and_reaches_the_optimum_at_small_n(seed):
     assert out.better == (1 if worst.cost > out.cost * (1 + RTOL) else 0)
 
 
-def test_free_sets_by_hops_and_by_requirement():
-    """A free set is taken from the robots by hops from the drawn one, or (every third step) by requirement.
-
-    Teams traffic, n = 30: by hops the order never goes back to fewer hops; by requirement
-    no partner comes after one more than 1.5 times lighter (the random factor), and the
-    two orders differ.  Either way the drawn robot comes first.
-    """
-    inst = make_instance("teams", 30, seed=0, hmax=10).normalized
-    S, D = inst.sym_flows, inst.gi_distances
-    rng = np.random.default_rng(0)
-    for centre in (0, 7, 19):
-        by_hops = lns.free_order(inst, centre, rng, by_requirement=False)
-        by_need = lns.free_order(inst, centre, rng, by_requirement=True)
-        assert by_hops[0] == centre and by_need[0] == centre
-        assert sorted(by_hops.tolist()) == sorted(by_need.tolist()) == list(range(inst.n))
-        assert (np.diff(D[centre, by_hops]) >= 0).all()
-        w = S[centre, by_need[1:]]
-        assert all(w[i] * 1.5 >= w[j] for i in range(len(w)) for j in range(i + 1, len(w)))
-        assert not np.array_equal(by_hops[:12], by_need[:12])
-
-
-def test_search_takes_every_third_free_set_by_requirement(monkeypatch):
-    """The search draws its free sets both ways, by requirement on every third step."""
-    inst = make_instance("teams", 30, seed=0, hmax=10).with_limits(default_max_degree=3)
-    start = solve(inst, method="local", time_limit=10).evaluation.parent
-    inst = inst.normalized
-    kinds = []
-    order = lns.free_order
-
-    def recorded(instance, centre, rng, *, by_requirement):
-        kinds.append(by_requirement)
-        return order(instance, centre, rng, by_requirement=by_requirement)
-
-    monkeypatch.setattr(lns, "free_order", recorded)
-    out = improve_by_subsets(inst, inst.root_index(), start, deadline=Deadline.after(60), seed=0, patience=7)
-    assert out.steps == len(kinds) >= 7
-    assert kinds == [(step + 1) % lns.BY_REQUIREMENT == 0 for step in range(len(kinds))]
-    assert evaluate(inst, out.parent).feasible
-
-
 def test_search_refuses_an_infeasible_start():
     inst = make_case("paper", 6, 1, 3).with_limits(default_max_degree=2).normalized
     star = np.zeros(inst.n, dtype=np.int64)

@@ -12,9 +12,7 @@ section 9).  The incumbent is a tree of every neighbourhood, so a step never mak
 worse; the search keeps a tree only when it is cheaper, as the one evaluator counts it.
 
 Every second step the robots nearest the drawn one may also move to the anchors one
-``Gi`` hop from their own, and the free set is half as large.  Every third step the free
-set is the drawn robot's heaviest partners in requirement instead of its nearest in
-``Gi`` (a team that talks among itself may then be laid out afresh together).  The sizes grow while the
+``Gi`` hop from their own, and the free set is half as large.  The sizes grow while the
 DP's planned work is small and shrink when a table would be too wide; the search ends at
 its deadline, or after :data:`PATIENCE` steps in a row without a cheaper tree (the worker
 of :class:`Beside`, with a deadline, uses its whole time).
@@ -45,7 +43,7 @@ from ...core.tree.evaluate import evaluate, traffic
 from ...errors import SolverBug
 from .layout import plan
 
-__all__ = ["Beside", "Improvement", "free_order", "improve_by_subsets", "neighbourhood", "PATIENCE"]
+__all__ = ["Beside", "Improvement", "improve_by_subsets", "neighbourhood", "PATIENCE"]
 
 #: Steps in a row without a cheaper tree after which the search ends.
 PATIENCE = 25
@@ -59,8 +57,6 @@ SMALL_PAIRS = 1e8
 WORKER_NICENESS = 19
 #: The planned pairs a step may take at most (about half a second at the DP's measured rate).
 MOST_PAIRS = 3e8
-#: Every this many steps the free set is the drawn robot's heaviest partners (:func:`free_order`).
-BY_REQUIREMENT = 3
 
 
 @dataclass
@@ -111,24 +107,6 @@ def neighbourhood(
     return anchors
 
 
-def free_order(instance: Instance, centre: int, rng: np.random.Generator, *, by_requirement: bool) -> np.ndarray:
-    """Every robot, ``centre`` first, in the order a free set is taken from.
-
-    By hops in ``Gi`` from ``centre`` (ties and neighbouring hop counts shuffled), or with
-    ``by_requirement`` by the requirement ``S[centre, x]``, heaviest first (each weight
-    scaled by a random factor in ``[1, 1.5)``, so that partners of nearly equal weight
-    take turns).  The order only chooses the neighbourhood: any order gives a
-    neighbourhood that holds the incumbent.
-    """
-    n = instance.n
-    if by_requirement:
-        key = -instance.sym_flows[centre] * (1.0 + 0.5 * rng.random(n))
-        key[centre] = -np.inf
-    else:
-        key = instance.gi_distances[centre] + 0.5 * rng.random(n)
-    return np.argsort(key, kind="stable")
-
-
 def improve_by_subsets(
     instance: Instance,
     root: int,
@@ -153,6 +131,7 @@ def improve_by_subsets(
     best = np.asarray(parent, dtype=np.int64).copy()
     out = Improvement(best, traffic(instance, best))
     rng = np.random.default_rng(seed)
+    D = instance.gi_distances
     columns = 1 if hops is None else hops + 1
     sizes, stall = [FIRST_FREE, FIRST_FREE], 0  # the neighbourhood's size for each kind
     while stall < patience:
@@ -163,7 +142,7 @@ def improve_by_subsets(
         spread = out.steps % 2
         size = sizes[spread]
         centre = int(rng.integers(instance.n))
-        nearest = free_order(instance, centre, rng, by_requirement=out.steps % BY_REQUIREMENT == 0)
+        nearest = np.argsort(D[centre] + 0.5 * rng.random(instance.n), kind="stable")
         free = nearest[: size // 2] if spread else nearest[:size]
         anchors = neighbourhood(instance, best, free, nearest[:size] if spread else None)
         forecast = plan(instance, root, columns, widest=WIDEST, anchors=anchors)

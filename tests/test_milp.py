@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import functools
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pyomo.environ as pyo
@@ -426,3 +428,54 @@ def test_cold_solve_of_a_small_instance_never_imports_scipy(paper_example_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "0 []"
     assert '"status": "optimal"' in out
+
+
+_CTRL_C_DURING_HIGHS = """
+import os, signal, sys, threading, time
+# as at a terminal: a test runner may pass SIGINT on ignored, and a child inherits that
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from milp_topo.cli.main import main
+
+def press_ctrl_c_once_highs_runs():
+    while not highs_started.is_set():
+        time.sleep(0.05)
+    time.sleep(1.0)
+    print("pressed", time.perf_counter(), file=sys.stderr, flush=True)
+    os.kill(os.getpid(), signal.SIGINT)
+
+import milp_topo.exact.milp.highs as highs
+highs_started = threading.Event()
+_new = highs._new_highs
+def _new_highs(tee):
+    highs_started.set()
+    return _new(tee)
+highs._new_highs = _new_highs
+threading.Thread(target=press_ctrl_c_once_highs_runs, daemon=True).start()
+code = main(sys.argv[1:])
+print("ended", time.perf_counter(), file=sys.stderr, flush=True)
+sys.exit(code)
+"""
+
+
+def test_ctrl_c_stops_highs_at_once(tmp_path):
+    """Ctrl-C during HiGHS's search ends the command within seconds, not when HiGHS's time limit comes.
+
+    The MILP alone on uniform n = 20, d = 3, h_max 10 searches for minutes; Ctrl-C a second
+    into HiGHS: ``milp-topo: interrupted``, exit 130, no traceback, long before the 60 s limit
+    (HiGHS called on the main thread held the signal until it returned, 56 s later).
+    """
+    path = tmp_path / "u20.json"
+    make_instance("uniform", 20, seed=0, hmax=10).with_limits(default_max_degree=3).to_json(path)
+    args = ["solve", str(path), "--time-limit", "60", "--no-shortcut", "--no-prune", "--no-presolve"]
+    proc = subprocess.run(
+        [sys.executable, "-c", _CTRL_C_DURING_HIGHS, *args, "--no-gomory-hu-cut"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 130, proc.stderr
+    assert "milp-topo: interrupted" in proc.stderr and "Traceback" not in proc.stderr
+    times = {
+        line.split()[0]: float(line.split()[1]) for line in proc.stderr.splitlines() if line[:5] in ("press", "ended")
+    }
+    assert times["ended"] - times["pressed"] < 15.0, proc.stderr

@@ -19,6 +19,8 @@ incumbent back into the variables.
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -247,7 +249,7 @@ def _run(
     if start:
         idx = np.array(sorted(start), dtype=np.int32)
         h.setSolution(len(idx), idx, np.array([start[i] for i in idx.tolist()], dtype=np.double))
-    h.run()
+    _run_interruptibly(h)
     status = h.getModelStatus()
     info = h.getInfo()
     has = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
@@ -272,6 +274,41 @@ def _run(
         nodes=int(info.mip_node_count),
         seconds=time.perf_counter() - t0,
     )
+
+
+def _run_interruptibly(h: Any) -> None:
+    """``h.run()``, stopped within a moment by Ctrl-C.
+
+    While ``run`` works, Python acts on a signal only when it next runs Python code on the
+    main thread, which without a callback is when HiGHS returns: up to the whole time limit,
+    or never without one.  So for the run, on the main thread and where Ctrl-C would raise
+    ``KeyboardInterrupt``, the signal only asks HiGHS to stop (highspy's ``cancelSolve``),
+    and highspy's user-interrupt callbacks (simplex, interior point, PDLP, MIP), Python code
+    on the main thread, are where the request is seen and HiGHS is told to stop.  After the
+    run the handler is put back, and a stop asked for is raised on as ``KeyboardInterrupt``:
+    the command then ends as at any other Ctrl-C.  This costs HiGHS nothing measurable
+    (median 0.99x); HiGHS on a thread of its own instead (highspy's ``startSolve``) took
+    1.07x, 1.19x on a 3.4 s MILP (``benchmarks/bench_highs_interrupt.py``).
+    """
+    if threading.current_thread() is not threading.main_thread() or (
+        signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        h.run()  # Ctrl-C is not ours to take here (another thread, or a handler of the caller's)
+        return
+    pressed: list[int] = []
+
+    def stop(signum: int, frame: Any) -> None:
+        pressed.append(signum)
+        h.cancelSolve()
+
+    h.HandleUserInterrupt = True
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        h.run()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed:
+        raise KeyboardInterrupt
 
 
 def _new_highs(tee: bool) -> Any:

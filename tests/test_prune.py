@@ -288,10 +288,12 @@ def test_fixed_parents_are_refused():
 def test_deadline_is_a_deadline_and_stops_in_time():
     """An expired deadline raises at once; a short one stops the pruning soon after it passes.
 
-    The time is the test's own clock: at n = 100 the whole pruning takes about
-    0.2 s on an idle machine and 1-2.5 s on a loaded one; with a deadline at a
-    quarter of that (at most 0.1 s) it must stop (``TimeUp`` from the final
-    derivation) within half the whole time of the deadline.
+    The time is the test's own clock: at n = 100 the whole pruning, timed after a
+    first run has filled the instance's caches, takes about 0.09 s on an idle
+    machine (0.2 s with the first run's set-up, which let a pruning that ignored its
+    deadline pass); with a deadline at a quarter of that (at most 0.1 s) it must
+    stop (``TimeUp`` from the final derivation) within half the whole time of the
+    deadline.  A pruning whose rounds and bounds ignore the deadline fails it.
     """
     inst = paper_instance(8, 1, 10).normalized
     red = reduce(inst, inst.root_index(), deadline=Deadline.never())
@@ -308,16 +310,25 @@ def test_deadline_is_a_deadline_and_stops_in_time():
     unit = big.normalized
     red = reduce(unit, root)
     upper = solve(big, method="greedy").objective / big.flow_scale
+    prune(red, unit, upper)  # the instance's cached parts (distances, bounds' set-up) once, outside the clock
     t0 = time.perf_counter()
     whole = prune(red, unit, upper)
     whole_seconds = time.perf_counter() - t0
     assert whole.stats["pruned_anchor_pairs"] > 0
-    limit = min(0.1, 0.25 * whole_seconds)  # well inside the whole pruning (0.2 s on an idle machine)
-    t0 = time.perf_counter()
-    with pytest.raises(TimeUp):
-        prune(red, unit, upper, deadline=Deadline.after(limit))
-    took = time.perf_counter() - t0
-    assert took < limit + 0.5 and took < limit + 0.5 * whole_seconds, (took, limit, whole_seconds)
+    limit = min(0.1, 0.25 * whole_seconds)  # well inside the whole pruning
+    # The best of three tries: a loaded machine may stall a test worker once for half a second
+    # (the clean-clone CI saw 0.57 s once, at a limit of 0.05 s); a pruning that does not look at
+    # its deadline overruns every try.
+    tries = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        with pytest.raises(TimeUp):
+            prune(red, unit, upper, deadline=Deadline.after(limit))
+        tries.append(time.perf_counter() - t0)
+        if tries[-1] < limit + 0.5 and tries[-1] < limit + 0.5 * whole_seconds:
+            break
+    took = min(tries)
+    assert took < limit + 0.5 and took < limit + 0.5 * whole_seconds, (tries, limit, whole_seconds)
 
 
 def test_units_do_not_change_what_is_pruned():
